@@ -1,0 +1,1 @@
+"""Continuum models of segregation and dense granular flow (see issue 4)."""

@@ -1,0 +1,1 @@
+"""Post-processing of DEM output into coarse-grained fields (see issue 3)."""

@@ -1,0 +1,585 @@
+"""Coarse-grained continuum fields of a DEM case, and their self-describing HDF5 files.
+
+:func:`profile_fields` gives depth profiles (chute, shear cell); :func:`annular_fields` gives
+axisymmetric (r, z) fields of the annular cell; both stream the frames (memory ~ one frame
+plus the window sums). See :mod:`postprocess.coarse` for the definitions.
+
+Derived quantities, per bin (compressive stress positive; ``f`` flow axis, ``g`` depth /
+gradient axis, ``D`` dimension):
+
+* volume fraction ``phi = sum_s phi_s``, concentrations ``c_s = phi_s / phi`` (so
+  ``c_large + c_small = 1``), volume-weighted mean diameter ``d_bar = sum V_i d_i / sum V_i``;
+* velocity ``V = p / rho`` and per-species ``V_s = p_s / rho_s``; shear rate
+  ``gdot = dV_f / dz_g`` (central differences on the grid, Lees-Edwards jump included);
+* ``sigma = sigma^k + sigma^c + sigma^w``; pressure ``P = tr(sigma) / D`` (in-plane trace in
+  2D); shear stress ``tau = -(sigma_fg + sigma_gf) / 2`` (positive when ``gdot > 0``);
+  ``mu = |tau| / P``; inertial number ``I = |gdot| d_bar / sqrt(P / rho_p)`` with the
+  intrinsic density ``rho_p = rho / phi`` (GDR MiDi 2004; mixture-mean diameter as in
+  seed 004 and Bancroft & Johnson 2021 eq. 3.14);
+* partial stresses ``sigma_s = sigma^k_s + sigma^c_s + sigma^w_s`` with ``sum_s sigma_s =
+  sigma``;
+* seed 004 intrinsic stresses: contacts involving at least one grain of species ``s``
+  (mixed contacts counted in both), divided by the species volume fraction,
+  ``sigma^int_s = [sum_{contacts with s} f (x) b phi] / phi_s``; eigenvalues ``l1 >= l2`` of
+  its symmetric (flow, depth) block give ``p_s = (l1 + l2)/2``, ``q_s = (l1 - l2)/2`` and
+  ``q_s / p_s`` (seed 004 eq. 2).
+
+Time averaging: extensive sums (mass, momentum, ``sum m v v``, contact stress) are averaged
+over the frames of a window first; velocities and the kinetic stress follow from the averaged
+sums, so the kinetic stress is the fluctuation about the *window-mean* local velocity.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from postprocess.coarse import Axis, ProfileDeposit, half_contacts, make_axis
+from postprocess.frame import CaseData, Frame, axis_index
+from postprocess.kernels import Kernel, make_kernel
+from postprocess.reader import iter_frames, read_case
+
+__all__ = ["AnnularFields", "ProfileFields", "annular_fields", "profile_fields",
+           "unit_table"]
+
+SPECIES_KEYS = ("phi_species", "concentration", "velocity_species", "stress_partial",
+                "stress_partial_kinetic", "stress_partial_contact", "stress_partial_wall",
+                "stress_intrinsic", "intrinsic_pressure", "intrinsic_q", "intrinsic_q_over_p")
+_EXT = ("mass", "volume", "number", "vol_diam", "momentum", "second", "contact")
+
+
+def unit_table(units: str, dimension: int) -> dict[str, str]:
+    """Unit strings for the case's unit system (``"si"`` or ``"lj"``)."""
+    if units == "si":
+        L, T, M = "m", "s", "kg"
+    else:
+        L, T, M = "sigma", "tau", "m_lj"
+    vol = f"{L}^{dimension}"
+    return {
+        "length": L, "time": T, "velocity": f"{L} {T}^-1", "rate": f"{T}^-1",
+        "density": f"{M} {L}^-{dimension}", "stress": f"{M} {L}^{2 - dimension} {T}^-2",
+        "number_density": f"{L}^-{dimension}", "1": "1", "diffusivity": f"{L}^2 {T}^-1",
+        "acceleration": f"{L} {T}^-2", "volume": vol, "mass": M, "force": f"{M} {L} {T}^-2",
+    }
+
+
+def _check_width(case: CaseData, width: float | None) -> float:
+    dmin = min(s.diameter for s in case.flowing)
+    if width is None:
+        return case.mean_diameter
+    if not (np.isfinite(width) and width >= dmin):
+        raise ValueError(f"width={width!r}: the kernel width must not be below the grain size "
+                         f"(smallest flowing diameter {dmin:g} in {case.path / 'case.json'})")
+    return float(width)
+
+
+def _frame_selection(frames: slice | None) -> tuple[int, int | None, int]:
+    if frames is None:
+        return 0, None, 1
+    if not isinstance(frames, slice):
+        raise TypeError(f"frames={frames!r}: give a slice, e.g. slice(10, None, 2)")
+    return (frames.start or 0, frames.stop, frames.step or 1)
+
+
+@dataclass
+class _Sums:
+    n: int = 0
+    t: float = 0.0
+    data: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def add(self, dep: Any, time: float) -> None:
+        for k in _EXT:
+            arr = getattr(dep, k)
+            if k in self.data:
+                self.data[k] += arr
+            else:
+                self.data[k] = arr.copy()
+        self.n += 1
+        self.t += time
+
+    def mean(self) -> dict[str, np.ndarray]:
+        return {k: v / self.n for k, v in self.data.items()}
+
+
+def _tensor_invariants(sig: np.ndarray, f: int, g: int, dim: int
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Pressure ``tr/D`` and shear stress ``-(s_fg + s_gf)/2`` of ``(..., 3, 3)`` tensors."""
+    if dim == 2:
+        p = 0.5 * (sig[..., 0, 0] + sig[..., 1, 1])
+    else:
+        p = np.trace(sig, axis1=-2, axis2=-1) / 3.0
+    tau = -0.5 * (sig[..., f, g] + sig[..., g, f])
+    return p, tau
+
+
+def _pq(sig: np.ndarray, f: int, g: int) -> tuple[np.ndarray, np.ndarray]:
+    """Seed 004 eq. 2: ``p = (l1 + l2)/2``, ``q = (l1 - l2)/2`` of the (f, g) block."""
+    a = sig[..., f, f]
+    d = sig[..., g, g]
+    b = 0.5 * (sig[..., f, g] + sig[..., g, f])
+    p = 0.5 * (a + d)
+    q = np.sqrt(0.25 * (a - d) ** 2 + b**2)
+    return p, q
+
+
+def _safe_div(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(b > 0, a / np.where(b > 0, b, 1.0), np.nan)
+
+
+def derive(ext: dict[str, np.ndarray], *, dim: int, f: int, g: int) -> dict[str, np.ndarray]:
+    """Fields from (time-averaged) extensive sums of one window; shapes as in ProfileDeposit.
+
+    Returns per-bin arrays (``...`` = the grid shape): ``phi (...)``, ``phi_species
+    (S, ...)``, ``concentration (S, ...)``, ``density``, ``mean_diameter``, ``velocity
+    (..., 3)``, ``velocity_species (S, ..., 3)``, ``stress_kinetic|contact|wall|total
+    (..., 3, 3)``, ``stress_partial (S, ..., 3, 3)`` (+ ``_kinetic``/``_contact``/``_wall``),
+    ``stress_intrinsic (S, ..., 3, 3)``, ``pressure``, ``shear_stress``, ``mu``,
+    ``intrinsic_pressure (S, ...)``, ``intrinsic_q (S, ...)``, ``intrinsic_q_over_p``.
+    """
+    mass_s, vol_s = ext["mass"], ext["volume"]
+    nsp = mass_s.shape[0]
+    rho = mass_s.sum(0)
+    phi = vol_s.sum(0)
+    mom_s = ext["momentum"]
+    mom = mom_s.sum(0)
+    vel = _safe_div(mom, rho[..., None])
+    vel_s = _safe_div(mom_s, mass_s[..., None])
+    v0 = np.nan_to_num(vel)
+    second_s = ext["second"]
+    # partial kinetic stress about the mixture velocity: M2_s - p_s V - V p_s + rho_s V V
+    kin_s = (second_s - mom_s[..., :, None] * v0[None, ..., None, :]
+             - v0[None, ..., :, None] * mom_s[..., None, :]
+             + mass_s[..., None, None] * (v0[..., :, None] * v0[..., None, :])[None])
+    contact = ext["contact"]                           # (S, S+1, ..., 3, 3)
+    con_s = contact[:, :nsp].sum(1)
+    wall_s = contact[:, nsp]
+    partial = kin_s + con_s + wall_s
+    kin, con, wall = kin_s.sum(0), con_s.sum(0), wall_s.sum(0)
+    total = kin + con + wall
+    p, tau = _tensor_invariants(total, f, g, dim)
+    intr = np.empty_like(con_s)
+    for s in range(nsp):
+        # halves of grains of s (any partner, walls included) + the other halves of mixed
+        others = [o for o in range(nsp) if o != s]
+        intr[s] = contact[s].sum(0) + sum((contact[o, s] for o in others),
+                                          np.zeros_like(con_s[0]))
+    intr = _safe_div(intr, vol_s[..., None, None])
+    ip, iq = _pq(intr, f, g)
+    return {
+        "phi": phi, "phi_species": vol_s, "concentration": _safe_div(vol_s, phi[None]),
+        "density": rho, "number_density": ext["number"].sum(0),
+        "mean_diameter": _safe_div(ext["vol_diam"].sum(0), phi),
+        "velocity": vel, "velocity_species": vel_s,
+        "stress_kinetic": kin, "stress_contact": con, "stress_wall": wall,
+        "stress_total": total, "stress_partial": partial, "stress_partial_kinetic": kin_s,
+        "stress_partial_contact": con_s, "stress_partial_wall": wall_s,
+        "stress_intrinsic": intr, "intrinsic_pressure": ip, "intrinsic_q": iq,
+        "intrinsic_q_over_p": _safe_div(iq, np.abs(ip)) * np.sign(ip),
+        "pressure": p, "shear_stress": tau, "mu": _safe_div(np.abs(tau), p),
+    }
+
+
+# --------------------------------------------------------------------------- profiles
+_PROFILE_META: dict[str, tuple[str, str]] = {
+    "phi": ("1", "solid volume fraction (area fraction in 2D)"),
+    "phi_species": ("1", "volume fraction of each flowing species (species, window, bin)"),
+    "c_large": ("1", "volume concentration of the large species, phi_l / phi"),
+    "c_small": ("1", "volume concentration of the small species, phi_s / phi"),
+    "concentration": ("1", "volume concentration of each species (species, window, bin)"),
+    "density": ("density", "coarse-grained mass density"),
+    "number_density": ("number_density", "coarse-grained number density"),
+    "mean_diameter": ("length", "volume-weighted mean diameter sum V d / sum V"),
+    "velocity": ("velocity", "mass-weighted mean velocity p/rho (window, bin, xyz)"),
+    "velocity_species": ("velocity", "per-species velocity p_s/rho_s (species, window, bin, xyz)"),
+    "shear_rate": ("rate", "dV_flow/d(depth) of the coarse-grained velocity"),
+    "stress_kinetic": ("stress", "kinetic stress sum m v'v' phi, compressive positive"),
+    "stress_contact": ("stress", "contact stress with the branch line integral"),
+    "stress_wall": ("stress", "boundary stress of contacts with frozen grains and walls"),
+    "stress_total": ("stress", "kinetic + contact + wall stress"),
+    "stress_partial": ("stress", "per-species partial stress; sums to stress_total"),
+    "stress_partial_kinetic": ("stress", "per-species kinetic stress about the mixture velocity"),
+    "stress_partial_contact": ("stress", "per-species half-contact stress"),
+    "stress_partial_wall": ("stress", "per-species boundary stress"),
+    "stress_intrinsic": ("stress", "seed 004 intrinsic stress of contacts involving >= 1 grain "
+                                   "of the species, per species volume"),
+    "intrinsic_pressure": ("stress", "seed 004 p = (l1 + l2)/2 of the intrinsic stress"),
+    "intrinsic_q": ("stress", "seed 004 q = (l1 - l2)/2 of the intrinsic stress"),
+    "intrinsic_q_over_p": ("1", "seed 004 q/p per species"),
+    "pressure": ("stress", "tr(sigma)/D"),
+    "shear_stress": ("stress", "-(sigma_fg + sigma_gf)/2, f flow and g depth axis"),
+    "mu": ("1", "stress ratio |tau|/P"),
+    "inertial_number": ("1", "I = |gdot| d_bar / sqrt(P / rho_p), d_bar mixture-mean diameter"),
+    "t": ("time", "mean time of each window"),
+}
+
+
+class ProfileFields:
+    """Depth profiles of one case; all field arrays are ``(n_windows, n_bins)`` scalars,
+    ``(n_windows, n_bins, 3)`` vectors or ``(n_windows, n_bins, 3, 3)`` tensors; per-species
+    arrays have a leading species axis ``(S, n_windows, n_bins, ...)`` in the order of
+    ``species`` (the flowing species sorted by type).
+
+    Attributes: ``z (n_bins,)`` bin centres, ``edges (n_bins + 1,)``, ``t (n_windows,)``,
+    ``species`` (names), ``large``/``small`` (indices), and every key of :func:`derive`
+    plus ``c_large``, ``c_small``, ``shear_rate``, ``inertial_number``.
+    """
+
+    def __init__(self, *, case: CaseData, axis: int, kernel: Kernel, edges: np.ndarray,
+                 window: int, data: dict[str, np.ndarray], t: np.ndarray,
+                 settings: dict[str, Any]) -> None:
+        self.case = case
+        self.axis = axis
+        self.kernel = kernel
+        self.edges = edges
+        self.z = 0.5 * (edges[1:] + edges[:-1])
+        self.window = window
+        self.t = t
+        self.settings = settings
+        self.species = [s.name for s in case.flowing]
+        self.large = case.large
+        self.small = case.small
+        self._data = data
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        data = self.__dict__.get("_data", {})
+        if name in data:
+            return data[name]
+        raise AttributeError(f"ProfileFields has no field {name!r}; fields: {sorted(data)}")
+
+    @property
+    def names(self) -> list[str]:
+        return sorted(self._data)
+
+    def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
+        """Write all fields (units and descriptions as attributes) atomically."""
+        from segflow.h5io import Dataset, write_h5
+
+        u = unit_table(self.case.units, self.case.dimension)
+        axis_name = "xyz"[self.axis]
+        ds: dict[str, Any] = {
+            "z": Dataset(self.z, u["length"], f"bin centres along the {axis_name} axis"),
+            "edges": Dataset(self.edges, u["length"], "bin edges"),
+            "t": Dataset(self.t, u["time"], "mean time of each window"),
+        }
+        for name, arr in self._data.items():
+            unit, desc = _PROFILE_META.get(name, ("1", name))
+            ds[name] = Dataset(arr, u.get(unit, unit), desc)
+        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance, attrs={
+            "species": self.species, "settings": self.settings, "case_dir": str(self.case.path),
+        })
+
+
+def profile_fields(
+    case_dir: str | Path | CaseData | None = None,
+    *,
+    frames_iter: Iterable[Frame] | None = None,
+    case: CaseData | None = None,
+    axis: str | int | None = None,
+    nbins: int | None = None,
+    bin_edges: np.ndarray | None = None,
+    kernel: str = "gaussian",
+    width: float | None = None,
+    frames: slice | None = None,
+    window: int = 1,
+) -> ProfileFields:
+    """Coarse-grained depth profiles, averaged over windows of ``window`` frames.
+
+    Parameters
+    ----------
+    case_dir
+        A case folder (``case.json`` + dumps); alternatively pass ``case`` (a
+        :class:`CaseData`, for its species table and axes) and ``frames_iter`` (any iterable of
+        :class:`Frame`, e.g. synthetic systems).
+    axis
+        Profile axis, default the case's ``depth_axis``.
+    nbins, bin_edges
+        Uniform bins over the box (periodic) or explicit edges (non-periodic: inside the box).
+    kernel, width
+        ``"gaussian"`` (std ``width``, cut-off ``3 width``) or ``"lucy"`` (cut-off ``3 width``);
+        ``width`` defaults to the mean species diameter and may not be below the smallest.
+    frames, window
+        Frame slice of the dump, and the number of consecutive frames per time window
+        (a trailing incomplete window is dropped).
+    """
+    if case_dir is not None:
+        case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
+    if case is None:
+        raise ValueError("profile_fields: give case_dir, or case= together with frames_iter=")
+    ax = case.depth_axis if axis is None else axis_index(axis, name="axis")
+    w = _check_width(case, width)
+    kern = make_kernel(kernel, w)
+    if int(window) < 1:
+        raise ValueError(f"window={window!r}: need at least one frame per window")
+    window = int(window)
+    start, stop, step = _frame_selection(frames)
+    stream = frames_iter if frames_iter is not None else iter_frames(case, start, stop, step)
+    nsp = len(case.flowing)
+    grid: Axis | None = None
+    sums = _Sums()
+    out: list[dict[str, np.ndarray]] = []
+    times: list[float] = []
+    dep = None
+    jump = None
+    for fr in stream:
+        if grid is None:
+            grid = make_axis(fr.box, ax, nbins=nbins, bin_edges=bin_edges)
+            dep = ProfileDeposit(grid, ax, kern, nsp)
+        assert dep is not None
+        sums.add(dep.compute(fr), fr.time)
+        jump = fr.box.image_velocity[ax]
+        if sums.n == window:
+            out.append(sums.mean())
+            times.append(sums.t / sums.n)
+            sums = _Sums()
+    if grid is None or not out:
+        raise ValueError(f"profile_fields: no complete window of {window} frames in "
+                         f"{getattr(case, 'path', 'the frame stream')} (frames={frames})")
+    dim = case.dimension
+    f = case.flow_axis
+    per = [derive(e, dim=dim, f=f, g=ax) for e in out]
+    data: dict[str, np.ndarray] = {}
+    for key in per[0]:
+        arr = np.stack([p[key] for p in per])
+        if key in SPECIES_KEYS:
+            arr = np.moveaxis(arr, 1, 0)          # (S, n_windows, ...)
+        data[key] = arr
+    data["c_large"] = data["concentration"][case.large]
+    data["c_small"] = data["concentration"][case.small]
+    vf = data["velocity"][..., f]
+    data["shear_rate"] = np.stack([_gradient(v, grid, float(jump[f])) for v in vf])
+    rho_p = _safe_div(data["density"], data["phi"])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        data["inertial_number"] = (np.abs(data["shear_rate"]) * data["mean_diameter"]
+                                   / np.sqrt(data["pressure"] / rho_p))
+    settings = {"axis": "xyz"[ax], "kernel": kern.name, "width": kern.width,
+                "cutoff": kern.cutoff, "window": window, "frames": [start, stop, step],
+                "n_bins": grid.n}
+    return ProfileFields(case=case, axis=ax, kernel=kern, edges=grid.edges, window=window,
+                         data=data, t=np.asarray(times), settings=settings)
+
+
+def _gradient(v: np.ndarray, grid: Axis, jump: float) -> np.ndarray:
+    """d v / d z on the bin centres; periodic grids use the image values ``v -+ jump``."""
+    z = grid.centers
+    if grid.period is None:
+        if v.size < 2:
+            return np.full_like(v, np.nan)
+        return np.gradient(v, z)
+    L = grid.period
+    vv = np.concatenate([[v[-1] - jump], v, [v[0] + jump]])
+    zz = np.concatenate([[z[-1] - L], z, [z[0] + L]])
+    return (vv[2:] - vv[:-2]) / (zz[2:] - zz[:-2])
+
+
+# --------------------------------------------------------------------------- annular (r, z)
+class AnnularFields:
+    """Axisymmetric ``(r, z)`` fields of the annular cell.
+
+    Arrays are ``(n_windows, n_r, n_z)`` scalars, ``(n_windows, n_r, n_z, 3)`` vectors in the
+    cylindrical basis ``(e_r, e_theta, e_z)`` and ``(n_windows, n_r, n_z, 3, 3)`` tensors in
+    that basis; per-species arrays lead with the species axis. Coordinates ``r (n_r,)``,
+    ``z (n_z,)``. Keys as in :func:`derive` plus ``omega`` (``V_theta / r``).
+    """
+
+    def __init__(self, case: CaseData, r_edges: np.ndarray, z_edges: np.ndarray,
+                 t: np.ndarray, data: dict[str, np.ndarray], settings: dict[str, Any]) -> None:
+        self.case = case
+        self.r_edges, self.z_edges = r_edges, z_edges
+        self.r = 0.5 * (r_edges[1:] + r_edges[:-1])
+        self.z = 0.5 * (z_edges[1:] + z_edges[:-1])
+        self.t = t
+        self.settings = settings
+        self._data = data
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        data = self.__dict__.get("_data", {})
+        if name in data:
+            return data[name]
+        raise AttributeError(f"AnnularFields has no field {name!r}; fields: {sorted(data)}")
+
+    def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
+        from segflow.h5io import Dataset, write_h5
+
+        u = unit_table(self.case.units, self.case.dimension)
+        ds: dict[str, Any] = {
+            "r": Dataset(self.r, u["length"], "radial bin centres"),
+            "z": Dataset(self.z, u["length"], "vertical bin centres"),
+            "t": Dataset(self.t, u["time"], "mean time of each window"),
+        }
+        for name, arr in self._data.items():
+            unit, desc = _PROFILE_META.get(name, ("1", name))
+            if name == "omega":
+                unit, desc = "rate", "angular velocity V_theta / r"
+            ds[name] = Dataset(arr, u.get(unit, unit), desc + " (cylindrical basis r, theta, z)")
+        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
+                        attrs={"settings": self.settings})
+
+
+def _cyl_basis(x: np.ndarray, center: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    d = x[:, :2] - center[None, :2]
+    r = np.hypot(d[:, 0], d[:, 1])
+    rs = np.where(r > 0, r, 1.0)
+    cs, sn = d[:, 0] / rs, d[:, 1] / rs
+    q = np.zeros((x.shape[0], 3, 3))       # rows: e_r, e_theta, e_z in Cartesian
+    q[:, 0, 0], q[:, 0, 1] = cs, sn
+    q[:, 1, 0], q[:, 1, 1] = -sn, cs
+    q[:, 2, 2] = 1.0
+    return r, q
+
+
+def annular_fields(
+    case_dir: str | Path | CaseData | None = None,
+    *,
+    frames_iter: Iterable[Frame] | None = None,
+    case: CaseData | None = None,
+    nr: int = 20,
+    nz: int = 20,
+    r_range: tuple[float, float] | None = None,
+    z_range: tuple[float, float] | None = None,
+    center: tuple[float, float] | None = None,
+    kernel: str = "gaussian",
+    width: float | None = None,
+    frames: slice | None = None,
+    window: int = 1,
+    n_quad: int = 3,
+) -> AnnularFields:
+    """Axisymmetric (r, z) fields of an annular cell (rotation axis along z).
+
+    The kernel is the product ``psi(r - r_i) psi(z - z_i)`` of 1D kernels in the radial and
+    vertical coordinates, integrated over each annular cell, divided by the cell volume
+    ``pi (r_1^2 - r_0^2) (z_1 - z_0)``; mass is conserved to round-off. The contact
+    branch line integral uses ``n_quad`` Gauss-Legendre points on each half-contact arm
+    (the integral of the contact stress over the grid stays exact). Vectors and tensors are
+    rotated into the local cylindrical basis of each grain / quadrature point.
+    ``center`` defaults to the middle of the box in x-y; ``r_range`` to
+    ``(0, min(Lx, Ly)/2)``; ``z_range`` to the box. Wall contacts (``*_fx``... columns) enter
+    the boundary term.
+    """
+    if case_dir is not None:
+        case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
+    if case is None:
+        raise ValueError("annular_fields: give case_dir, or case= together with frames_iter=")
+    if case.dimension != 3:
+        raise ValueError(f"annular_fields needs a 3D case; {case.path} has dimension "
+                         f"{case.dimension}")
+    kern = make_kernel(kernel, _check_width(case, width))
+    start, stop, step = _frame_selection(frames)
+    stream = frames_iter if frames_iter is not None else iter_frames(case, start, stop, step)
+    nsp = len(case.flowing)
+    gl_s, gl_w = np.polynomial.legendre.leggauss(int(n_quad))
+    gl_s, gl_w = 0.5 * (gl_s + 1.0), 0.5 * gl_w
+    raxis = zaxis = None
+    sums = _Sums()
+    out: list[dict[str, np.ndarray]] = []
+    times: list[float] = []
+    ctr = None
+    for fr in stream:
+        if raxis is None:
+            box = fr.box
+            ctr = (box.lo + 0.5 * box.lengths)[:2] if center is None else np.asarray(center)
+            r0, r1 = r_range if r_range is not None else (0.0, 0.5 * min(box.lengths[:2]))
+            if r0 < 0 or r1 <= r0:
+                raise ValueError(f"r_range={r_range!r}: need 0 <= r0 < r1")
+            raxis = Axis(edges=np.linspace(r0, r1, int(nr) + 1))
+            zr = z_range if z_range is not None else (box.lo[2], box.hi[2])
+            zaxis = make_axis(box, 2, nbins=nz, lo=zr[0], hi=zr[1], name="z_range")
+        assert raxis is not None and zaxis is not None and ctr is not None
+        sums.add(_annular_deposit(fr, raxis, zaxis, kern, nsp, ctr, gl_s, gl_w), fr.time)
+        if sums.n == window:
+            out.append(sums.mean())
+            times.append(sums.t / sums.n)
+            sums = _Sums()
+    if not out or raxis is None or zaxis is None:
+        raise ValueError(f"annular_fields: no complete window of {window} frames")
+    per = [derive(e, dim=3, f=1, g=0) for e in out]   # shear stress tau_r_theta
+    data = {k: np.stack([p[k] for p in per]) for k in per[0]}
+    for key in SPECIES_KEYS:
+        data[key] = np.moveaxis(data[key], 1, 0)
+    data["c_large"] = data["concentration"][case.large]
+    data["c_small"] = data["concentration"][case.small]
+    rr = 0.5 * (raxis.edges[1:] + raxis.edges[:-1])
+    data["omega"] = data["velocity"][..., 1] / rr[None, :, None]
+    settings = {"kernel": kern.name, "width": kern.width, "window": window, "nr": int(nr),
+                "nz": int(nz), "center": list(map(float, ctr)), "n_quad": int(n_quad)}
+    return AnnularFields(case, raxis.edges, zaxis.edges, np.asarray(times), data, settings)
+
+
+class _Dep:
+    pass
+
+
+def _annular_deposit(fr: Frame, raxis: Axis, zaxis: Axis, kern: Kernel, nsp: int,
+                     ctr: np.ndarray, gl_s: np.ndarray, gl_w: np.ndarray) -> _Dep:
+    from postprocess.coarse import band
+
+    nr, nz = raxis.n, zaxis.n
+    cellvol = (np.pi * np.diff(raxis.edges**2))[:, None] * zaxis.widths[None, :]   # (nr, nz)
+    inv = 1.0 / cellvol.ravel()
+    ncell = nr * nz
+
+    def weights(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        r, q = _cyl_basis(x, ctr)
+        ir, br, _, wr = band(raxis, kern, r)
+        iz, bz, _, wz = band(zaxis, kern, x[:, 2])
+        # combine the two 1D bands per item: sort entries by item, outer product per item
+        m = x.shape[0]
+        cr = np.bincount(ir, minlength=m)
+        cz = np.bincount(iz, minlength=m)
+        sr = np.concatenate([[0], np.cumsum(cr)])
+        sz = np.concatenate([[0], np.cumsum(cz)])
+        nprod = cr * cz
+        item = np.repeat(np.arange(m), nprod)
+        off = np.arange(item.size) - np.repeat(np.concatenate([[0], np.cumsum(nprod)[:-1]]),
+                                               nprod)
+        czi = np.where(cz[item] > 0, cz[item], 1)
+        er = sr[item] + off // czi
+        ez = sz[item] + off % czi
+        return item, br[er] * nz + bz[ez], wr[er] * wz[ez], q
+
+    dep = _Dep()
+    flow = np.flatnonzero(fr.species >= 0)
+    sp = fr.species[flow]
+    item, cell, w, q = weights(fr.x[flow])
+    flat = sp[item] * ncell + cell
+
+    def acc(vals: np.ndarray) -> np.ndarray:
+        out = np.bincount(flat, weights=w * vals, minlength=nsp * ncell).reshape(nsp, ncell)
+        return (out * inv).reshape(nsp, nr, nz)
+
+    m = fr.mass[flow]
+    vol = fr.volume[flow]
+    vc = np.einsum("nab,nb->na", q, fr.v[flow])          # cylindrical velocity per grain
+    dep.mass = acc(m[item])
+    dep.volume = acc(vol[item])
+    dep.number = acc(np.ones(item.size))
+    dep.vol_diam = acc((vol * 2 * fr.radius[flow])[item])
+    dep.momentum = np.stack([acc((m * vc[:, a])[item]) for a in range(3)], axis=-1)
+    dep.second = np.empty((nsp, nr, nz, 3, 3))
+    for a, b in _SYM_PAIRS:
+        dep.second[..., a, b] = dep.second[..., b, a] = acc((m * vc[:, a] * vc[:, b])[item])
+    hc = half_contacts(fr, nsp)
+    size = nsp * (nsp + 1) * ncell
+    contact = np.zeros((size, 3, 3))
+    for s_q, w_q in zip(gl_s, gl_w, strict=True):
+        if hc.center.shape[0] == 0:
+            break
+        pts = hc.center - s_q * hc.arm
+        it, cell, wq, qq = weights(pts)
+        fc = np.einsum("nab,nb->na", qq, hc.force)
+        ac = np.einsum("nab,nb->na", qq, hc.arm)
+        fl = (hc.species * (nsp + 1) + hc.partner)[it] * ncell + cell
+        for a in range(3):
+            for b in range(3):
+                contact[:, a, b] += w_q * np.bincount(
+                    fl, weights=wq * (fc[:, a] * ac[:, b])[it], minlength=size)
+    contact = contact.reshape(nsp, nsp + 1, ncell, 3, 3) * inv[None, None, :, None, None]
+    dep.contact = contact.reshape(nsp, nsp + 1, nr, nz, 3, 3)
+    return dep
+
+
+_SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]

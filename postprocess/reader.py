@@ -1,0 +1,432 @@
+"""Reading a DEM case folder: ``case.json``, ``particles.dump``, ``contacts.dump``.
+
+Two readers give the same :class:`~postprocess.frame.Frame` stream:
+
+* ``reader="native"`` (default): a streaming LAMMPS text-dump parser (numpy's C text parser
+  on each frame's block). Columns are found **by header name**; frames are streamed, so
+  memory is proportional to one frame.
+* ``reader="mdanalysis"``: MDAnalysis ``LAMMPSDUMP`` (``DumpReader`` with
+  ``additional_columns``). MDAnalysis guesses masses as 1.0 and ignores the box tilt when it
+  unwraps, and drops the box origin, so masses come from radius and density, positions from
+  the dumped ``xu yu zu`` (LAMMPS includes ``ix*Lx + iy*xy + iz*xz``), and the box from the
+  dump header (``/work/shared/NOTES-dem.md``).
+
+Masses: ``m = rho * pi * d^3 / 6`` for every dimension (LAMMPS gives 2D granular disks the
+sphere mass by default). When the dump has a ``mass`` column it must agree (rtol 1e-3).
+
+Bad input raises :class:`DumpFormatError` naming the file; a truncated *last* frame is reported
+with a :class:`TruncatedFrameWarning` and skipped.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import warnings
+from collections.abc import Iterator
+from itertools import islice
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from postprocess.frame import (
+    Box,
+    CaseData,
+    Contacts,
+    Frame,
+    Species,
+    WallContacts,
+    axis_index,
+)
+
+__all__ = [
+    "DumpFormatError",
+    "TruncatedFrameWarning",
+    "iter_dump_blocks",
+    "iter_frames",
+    "read_case",
+]
+
+_CONTACT_ALIASES = {
+    # contract names <- raw LAMMPS names of the contract's dump command (no colname)
+    "c_cprop[1]": "id1", "c_cprop[2]": "id2",
+    "c_cpl[4]": "fnx", "c_cpl[5]": "fny", "c_cpl[6]": "fnz",
+    "c_cpl[7]": "ftx", "c_cpl[8]": "fty", "c_cpl[9]": "ftz",
+    "c_cpl[1]": "bx", "c_cpl[2]": "by", "c_cpl[3]": "bz",
+}
+_CONTACT_REQUIRED = ("id1", "id2", "fnx", "fny", "fnz", "ftx", "fty", "ftz", "bx", "by", "bz")
+
+
+class DumpFormatError(ValueError):
+    """A dump or case file that cannot be read as the data contract says."""
+
+
+class TruncatedFrameWarning(UserWarning):
+    """The last frame of a dump is incomplete (the run was cut off); it was skipped."""
+
+
+# --------------------------------------------------------------------------- case.json
+def read_case(case_dir: str | Path) -> CaseData:
+    """Read ``case.json`` of a DEM case folder.
+
+    Returns a :class:`~postprocess.frame.CaseData` with the species table, cell, dimension,
+    units, timestep, gravity, shear rate, flow/depth axes and the dump paths.
+    Raises ``FileNotFoundError`` / :class:`DumpFormatError` naming the file when something
+    the contract requires is missing.
+    """
+    case_dir = Path(case_dir)
+    path = case_dir / "case.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no case.json in case folder {case_dir}")
+    try:
+        raw = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DumpFormatError(f"{path}: not valid JSON ({exc})") from exc
+    for key in ("species", "dimension", "timestep"):
+        if key not in raw:
+            raise DumpFormatError(f"{path}: missing key {key!r} (data contract of segflow run)")
+    species = []
+    for row in raw["species"]:
+        try:
+            species.append(Species(
+                type=int(row["type"]), name=str(row["name"]), diameter=float(row["diameter"]),
+                density=float(row["density"]), frozen=bool(row.get("frozen", False)),
+                rising=row.get("rising"),
+            ))
+        except KeyError as exc:
+            raise DumpFormatError(f"{path}: species entry {row} lacks {exc}") from exc
+    dim = int(raw["dimension"])
+    if dim not in (2, 3):
+        raise DumpFormatError(f"{path}: dimension={dim}; allowed 2 or 3")
+    particles = case_dir / "particles.dump"
+    contacts = case_dir / "contacts.dump"
+    thermo = case_dir / "thermo.csv"
+    gdot = raw.get("shear_rate")
+    return CaseData(
+        path=case_dir, raw=raw, species=species, cell=str(raw.get("cell", "unknown")),
+        dimension=dim, units=str(raw.get("units", "lj")), timestep=float(raw["timestep"]),
+        gravity=np.asarray(raw.get("gravity", [0.0, 0.0, 0.0]), dtype=float),
+        shear_rate=None if gdot is None else float(gdot),
+        flow_axis=axis_index(raw.get("flow_axis", "x"), name=f"{path}: flow_axis"),
+        depth_axis=axis_index(raw.get("depth_axis", "z"), name=f"{path}: depth_axis"),
+        engine=dict(raw.get("engine", {})),
+        particles_path=particles,
+        contacts_path=contacts if contacts.is_file() else None,
+        thermo_path=thermo if thermo.is_file() else None,
+    )
+
+
+# --------------------------------------------------------------------------- raw dump blocks
+def iter_dump_blocks(
+    path: str | Path, *, select: Any = None
+) -> Iterator[tuple[int, np.ndarray, str, list[str], np.ndarray | None]]:
+    """Stream the frames of a LAMMPS text dump (``dump custom`` or ``dump local``).
+
+    Yields ``(step, bounds (3, 2|3), box_flags, columns, data (n, ncol) | None)``.
+    ``select(k) -> bool`` decides, by frame index ``k``, whether the block is parsed
+    (unselected blocks are skipped without conversion and yield ``data=None``).
+    A truncated last frame gives a :class:`TruncatedFrameWarning` and ends the stream; a
+    truncated frame followed by more data raises :class:`DumpFormatError`.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: dump file not found")
+    with open(path, "rb") as fh:
+        k = -1
+        while True:
+            line = fh.readline()
+            if not line:
+                return
+            if not line.strip():
+                continue
+            k += 1
+            if not line.startswith(b"ITEM: TIMESTEP"):
+                raise DumpFormatError(f"{path}: frame {k}: expected 'ITEM: TIMESTEP', got "
+                                      f"{line[:60]!r}")
+            head = [fh.readline() for _ in range(8)]
+            if not head[-1] or not head[-1].endswith(b"\n"):
+                _truncated(path, k, "header", fh)
+                return
+            try:
+                step = int(head[0])
+                n = int(head[2])
+                box_item = head[3].decode().split()
+                bounds = np.array([[float(t) for t in h.split()] for h in head[4:7]])
+            except ValueError as exc:
+                raise DumpFormatError(f"{path}: frame {k}: unreadable header ({exc})") from exc
+            if not head[1].startswith(b"ITEM: NUMBER OF") or head[3][:15] != b"ITEM: BOX BOUND":
+                raise DumpFormatError(f"{path}: frame {k} (step {step}): malformed header")
+            flags = " ".join(t for t in box_item[3:] if t not in ("xy", "xz", "yz"))
+            cols_item = head[7].decode().split()
+            if len(cols_item) < 3 or cols_item[0] != "ITEM:":
+                raise DumpFormatError(f"{path}: frame {k} (step {step}): no column header")
+            columns = cols_item[2:]
+            lines = list(islice(fh, n))
+            complete = len(lines) == n and (n == 0 or lines[-1].endswith(b"\n"))
+            if not complete or any(ln.startswith(b"ITEM:") for ln in lines[-1:]):
+                bad = next((m for m, ln in enumerate(lines) if ln.startswith(b"ITEM:")), None)
+                if bad is not None:
+                    raise DumpFormatError(
+                        f"{path}: frame {k} (step {step}) has {bad} of {n} lines before the "
+                        "next frame: truncated frame inside the file")
+                _truncated(path, k, f"step {step}: {len(lines)} of {n} lines", fh)
+                return
+            if select is not None and not select(k):
+                yield step, bounds, flags, columns, None
+                continue
+            if n == 0:
+                data = np.empty((0, len(columns)))
+            else:
+                try:
+                    data = np.loadtxt(io.BytesIO(b"".join(lines)), ndmin=2)
+                except ValueError as exc:
+                    raise DumpFormatError(
+                        f"{path}: frame {k} (step {step}): bad numbers or a truncated line "
+                        f"({exc})") from exc
+            if data.shape != (n, len(columns)):
+                raise DumpFormatError(
+                    f"{path}: frame {k} (step {step}): data shape {data.shape}, expected "
+                    f"({n}, {len(columns)}) from the header {columns}")
+            yield step, bounds, flags, columns, data
+
+
+def _truncated(path: Path, k: int, what: str, fh: Any) -> None:
+    rest = fh.read(1 << 16)
+    if b"ITEM: TIMESTEP" in rest:
+        raise DumpFormatError(f"{path}: frame {k} incomplete ({what}) but followed by more "
+                              "frames: corrupt dump")
+    warnings.warn(f"{path}: last frame {k} is truncated ({what}); it was skipped",
+                  TruncatedFrameWarning, stacklevel=3)
+
+
+def _box(bounds: np.ndarray, flags: str, case: CaseData, path: Path) -> Box:
+    triclinic = bounds.shape[1] == 3
+    parts = flags.split()
+    if len(parts) != 3:
+        raise DumpFormatError(f"{path}: box flags {flags!r}: expected three boundary flags")
+    periodic = tuple(p == "pp" for p in parts)
+    box = Box.from_lammps_bounds(bounds, triclinic=triclinic, periodic=periodic,  # type: ignore[arg-type]
+                                 dimension=case.dimension)
+    if case.shear_rate and case.cell in ("shear_cell", "lees_edwards"):
+        g = case.depth_axis
+        box.image_velocity[g, case.flow_axis] = case.shear_rate * box.lengths[g]
+    return box
+
+
+def _col(columns: list[str], names: tuple[str, ...], path: Path, *, required: bool = True
+         ) -> list[int] | None:
+    idx = {c: k for k, c in enumerate(columns)}
+    missing = [c for c in names if c not in idx]
+    if missing:
+        if required:
+            raise DumpFormatError(f"{path}: missing columns {missing}; header has {columns}")
+        return None
+    return [idx[c] for c in names]
+
+
+def _species_maps(case: CaseData, types: np.ndarray, path: Path) -> tuple[np.ndarray, np.ndarray]:
+    table = {s.type: s for s in case.species}
+    unknown = sorted(set(np.unique(types).astype(int)) - set(table))
+    if unknown:
+        raise DumpFormatError(f"{path}: atom types {unknown} not in the species table of "
+                              f"{case.path / 'case.json'} (types {sorted(table)})")
+    lut_species = np.full(max(table) + 1, -1, dtype=np.int64)
+    lut_density = np.zeros(max(table) + 1)
+    for k, s in enumerate(case.flowing):
+        lut_species[s.type] = k
+    for s in case.species:
+        lut_density[s.type] = s.density
+    t = types.astype(np.int64)
+    return lut_species[t], lut_density[t]
+
+
+def _frame_from_block(case: CaseData, path: Path, step: int, bounds: np.ndarray, flags: str,
+                      columns: list[str], data: np.ndarray) -> Frame:
+    box = _box(bounds, flags, case, path)
+    c_id, c_type, c_rad = _col(columns, ("id", "type", "radius"), path)  # type: ignore[misc]
+    vcols = _col(columns, ("vx", "vy", "vz"), path)
+    order = np.argsort(data[:, c_id], kind="stable")
+    data = data[order]
+    ids = data[:, c_id].astype(np.int64)
+    types = data[:, c_type].astype(np.int64)
+    radius = data[:, c_rad].copy()
+    species, density = _species_maps(case, types, path)
+    mass = density * (4.0 / 3.0) * np.pi * radius**3
+    mcol = _col(columns, ("mass",), path, required=False)
+    if mcol is not None:
+        dumped = data[:, mcol[0]]
+        bad = ~np.isclose(dumped, mass, rtol=1e-3, atol=0.0)
+        if np.any(bad):
+            k = int(np.flatnonzero(bad)[0])
+            raise DumpFormatError(
+                f"{path}: step {step}: atom {ids[k]} (type {types[k]}) has dumped mass "
+                f"{dumped[k]:g} but rho*pi*d^3/6 = {mass[k]:g} from case.json; fix the species "
+                "density or the LAMMPS 'set density' (2D disks must use sphere mass)")
+    xw = _col(columns, ("x", "y", "z"), path, required=False)
+    xun = _col(columns, ("xu", "yu", "zu"), path, required=False)
+    img = _col(columns, ("ix", "iy", "iz"), path, required=False)
+    if xw is None and xun is None:
+        raise DumpFormatError(f"{path}: no positions: need 'x y z' and/or 'xu yu zu'; "
+                              f"header has {columns}")
+    if xw is not None:
+        x = data[:, xw]
+    else:
+        x = box.wrap(data[:, xun])
+    if xun is not None:
+        xu = data[:, xun]
+    elif img is not None:
+        # LAMMPS unwrapping with the tilt (MDAnalysis ignores the tilt, issue #5138)
+        xu = x + data[:, img] @ box.h.T
+    else:
+        xu = x.copy()
+    ocols = _col(columns, ("omegax", "omegay", "omegaz"), path, required=False)
+    fcols = _col(columns, ("fx", "fy", "fz"), path, required=False)
+    walls = {}
+    for name in _wall_names(columns):
+        wc = _col(columns, tuple(f"{name}_{s}" for s in ("fx", "fy", "fz", "cx", "cy", "cz")),
+                  path)
+        fw = data[:, wc[:3]]
+        touching = np.flatnonzero(np.any(fw != 0.0, axis=1))
+        walls[name] = WallContacts(name=name, index=touching, force=fw[touching],
+                                   point=data[touching][:, wc[3:]])
+    return Frame(
+        step=step, time=step * case.timestep, box=box, ids=ids, types=types, species=species,
+        radius=radius, mass=mass, x=np.ascontiguousarray(x), xu=np.ascontiguousarray(xu),
+        v=np.ascontiguousarray(data[:, vcols]),
+        omega=None if ocols is None else data[:, ocols], f=None if fcols is None else data[:, fcols],
+        walls=walls,
+    )
+
+
+_WALL_RE = re.compile(r"^(\w+)_fx$")
+
+
+def _wall_names(columns: list[str]) -> list[str]:
+    return [m.group(1) for c in columns if (m := _WALL_RE.match(c))]
+
+
+def _contacts_from_block(frame: Frame, path: Path, step: int, columns: list[str],
+                         data: np.ndarray) -> Contacts:
+    columns = [_CONTACT_ALIASES.get(c, c) for c in columns]
+    cols = _col(columns, _CONTACT_REQUIRED, path)
+    d = data[:, cols]
+    id1 = d[:, 0].astype(np.int64)
+    id2 = d[:, 1].astype(np.int64)
+    # newton off + several MPI ranks can list a pair twice: keep one
+    lo, hi = np.minimum(id1, id2), np.maximum(id1, id2)
+    key = lo * (int(frame.ids.max()) + 1) + hi
+    _, first = np.unique(key, return_index=True)
+    if first.size != key.size:
+        first.sort()
+        d, id1, id2 = d[first], id1[first], id2[first]
+    i = np.searchsorted(frame.ids, id1)
+    j = np.searchsorted(frame.ids, id2)
+    i = np.clip(i, 0, frame.n - 1)
+    j = np.clip(j, 0, frame.n - 1)
+    bad = (frame.ids[i] != id1) | (frame.ids[j] != id2)
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise DumpFormatError(f"{path}: step {step}: contact between atom ids {id1[k]} and "
+                              f"{id2[k]} that are not in the particle dump")
+    return Contacts(i=i, j=j, fn=d[:, 2:5], ft=d[:, 5:8], b=d[:, 8:11])
+
+
+# --------------------------------------------------------------------------- frames
+def iter_frames(
+    case_dir: str | Path | CaseData,
+    start: int = 0,
+    stop: int | None = None,
+    step: int = 1,
+    *,
+    contacts: bool = True,
+    reader: str = "native",
+) -> Iterator[Frame]:
+    """Stream the frames ``start:stop:step`` of a case folder as :class:`Frame` objects.
+
+    Contacts (``contacts.dump``, matched by timestep) and wall contacts (``*_fx ... *_cz``
+    particle columns) are attached when present. The atom count must stay constant (a change
+    raises :class:`DumpFormatError` naming the file and step). ``reader="mdanalysis"`` reads
+    the particle dump through MDAnalysis instead (slower; see the module docstring).
+    """
+    case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
+    if step < 1 or start < 0 or (stop is not None and stop < start):
+        raise ValueError(f"frame selection start={start}, stop={stop}, step={step}: need "
+                         "start >= 0, stop >= start (or None), step >= 1")
+
+    def select(k: int) -> bool:
+        return k >= start and (stop is None or k < stop) and (k - start) % step == 0
+
+    ppath = case.particles_path
+    if reader == "native":
+        pblocks = iter_dump_blocks(ppath, select=select)
+    elif reader == "mdanalysis":
+        pblocks = _mda_blocks(ppath, select)
+    else:
+        raise ValueError(f"reader={reader!r}; allowed 'native', 'mdanalysis'")
+    cblocks = None
+    if contacts and case.contacts_path is not None:
+        cblocks = iter_dump_blocks(case.contacts_path, select=select)
+    n_atoms = None
+    for k, (tstep, bounds, flags, columns, data) in enumerate(pblocks):
+        cblock = next(cblocks, None) if cblocks is not None else None
+        if stop is not None and k >= stop:
+            return
+        nk = None if data is None else data.shape[0]
+        if nk is not None:
+            if n_atoms is None:
+                n_atoms = nk
+            elif nk != n_atoms:
+                raise DumpFormatError(f"{ppath}: atom count changed from {n_atoms} to {nk} at "
+                                      f"step {tstep}; runs that insert or delete grains are "
+                                      "not supported")
+        if data is None:
+            continue
+        frame = _frame_from_block(case, ppath, tstep, bounds, flags, columns, data)
+        if cblocks is not None:
+            if cblock is None:
+                warnings.warn(f"{case.contacts_path}: no contact frame for step {tstep}; "
+                              "stream ends here", TruncatedFrameWarning, stacklevel=2)
+                return
+            cstep, _, _, ccols, cdata = cblock
+            if cstep != tstep:
+                raise DumpFormatError(f"{case.contacts_path}: frame {k} is step {cstep}, but "
+                                      f"{ppath} frame {k} is step {tstep}")
+            frame.contacts = _contacts_from_block(frame, case.contacts_path, tstep, ccols, cdata)
+        yield frame
+
+
+def _mda_blocks(path: Path, select: Any) -> Iterator[tuple[int, np.ndarray, str, list[str],
+                                                           np.ndarray | None]]:
+    """MDAnalysis-backed blocks in the native layout (box header read natively).
+
+    MDAnalysis gives float32 positions/velocities; ``xu yu zu`` are taken as dumped (tilt
+    included by LAMMPS) and every other column through ``additional_columns`` (float64).
+    """
+    from MDAnalysis.coordinates.LAMMPS import DumpReader
+
+    first = next(iter_dump_blocks(path, select=lambda k: False), None)
+    if first is None:
+        return
+    columns = first[3]
+    _col(columns, ("xu", "yu", "zu", "vx", "vy", "vz"), path)
+    extra = [c for c in columns if c not in ("xu", "yu", "zu", "vx", "vy", "vz")]
+    headers = iter_dump_blocks(path, select=lambda k: False)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Reader has no dt information")
+        rdr = DumpReader(str(path), lammps_coordinate_convention="unwrapped",
+                         additional_columns=extra)
+        out_cols = ["xu", "yu", "zu", "vx", "vy", "vz", *extra]
+        try:
+            for k, ts in enumerate(rdr):
+                step, bounds, flags, _, _ = next(headers)
+                if not select(k):
+                    yield step, bounds, flags, out_cols, None
+                    continue
+                data = np.column_stack([
+                    ts.positions.astype(float), ts.velocities.astype(float),
+                    *[np.asarray(ts.data[c], dtype=float) for c in extra]])
+                yield step, bounds, flags, out_cols, data
+        finally:
+            rdr.close()

@@ -1,13 +1,35 @@
 """Post-processing of DEM output into coarse-grained fields and segregation measurements.
 
-Modules: :mod:`~postprocess.frame` (data types), :mod:`~postprocess.reader` (case folder and
-LAMMPS dumps), :mod:`~postprocess.kernels` (coarse-graining kernels),
-:mod:`~postprocess.coarse` (the coarse-graining engine), :mod:`~postprocess.fields`
-(profile / annular / box fields and their HDF5 files), :mod:`~postprocess.measure`
-(segregation, percolation and drag, diffusivity, mu(I), steady state, contact counts).
+Modules
+
+* :mod:`postprocess.frame` — data types: :class:`Species`, :class:`Box` (triclinic,
+  Lees-Edwards image velocities), :class:`Contacts`, :class:`WallContacts`, :class:`Frame`,
+  :class:`CaseData`;
+* :mod:`postprocess.reader` — ``case.json`` and streaming LAMMPS dump reading (native fast
+  parser, or MDAnalysis), :func:`read_case`, :func:`iter_frames`;
+* :mod:`postprocess.kernels` — Gaussian and Lucy kernels with exact bin / branch integrals;
+* :mod:`postprocess.coarse` — the coarse-graining engine (half contacts, banded deposition);
+* :mod:`postprocess.fields` — :func:`profile_fields`, :func:`annular_fields`, HDF5 output;
+* :mod:`postprocess.measure` — segregation, percolation/drag, diffusivity, mu(I) fits,
+  steady state, contact counts, :func:`write_measurements`.
 """
 
+from postprocess.fields import AnnularFields, ProfileFields, annular_fields, profile_fields
 from postprocess.frame import Box, CaseData, Contacts, Frame, Species, WallContacts
+from postprocess.measure import (
+    Segregation,
+    block_average,
+    contact_counts,
+    degree_of_segregation,
+    diffusivity,
+    fit_mu_I,
+    fit_mu_I_affine,
+    global_stress,
+    kinetic_energy,
+    percolation_and_drag,
+    steady_state,
+    write_measurements,
+)
 from postprocess.reader import (
     DumpFormatError,
     TruncatedFrameWarning,
@@ -17,6 +39,10 @@ from postprocess.reader import (
 )
 
 __all__ = [
-    "Box", "CaseData", "Contacts", "DumpFormatError", "Frame", "Species",
-    "TruncatedFrameWarning", "WallContacts", "iter_dump_blocks", "iter_frames", "read_case",
+    "AnnularFields", "Box", "CaseData", "Contacts", "DumpFormatError", "Frame",
+    "ProfileFields", "Segregation", "Species", "TruncatedFrameWarning", "WallContacts",
+    "annular_fields", "block_average", "contact_counts", "degree_of_segregation",
+    "diffusivity", "fit_mu_I", "fit_mu_I_affine", "global_stress", "iter_dump_blocks",
+    "iter_frames", "kinetic_energy", "percolation_and_drag", "profile_fields", "read_case",
+    "steady_state", "write_measurements",
 ]

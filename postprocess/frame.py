@@ -298,3 +298,29 @@ class CaseData:
     def mean_diameter(self) -> float:
         """Mean diameter of the flowing species table (unweighted), a default kernel width."""
         return float(np.mean([s.diameter for s in self.flowing]))
+
+    @classmethod
+    def synthetic(
+        cls,
+        species: list[Species],
+        *,
+        dimension: int = 3,
+        cell: str = "synthetic",
+        units: str = "lj",
+        timestep: float = 1.0,
+        shear_rate: float | None = None,
+        flow_axis: int = 0,
+        depth_axis: int = 2,
+        gravity: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        raw: dict[str, Any] | None = None,
+    ) -> CaseData:
+        """A case description without files, for synthetic frame streams (tests, notebooks)."""
+        raw = dict(raw or {})
+        raw.setdefault("species", [vars(s) for s in species])
+        return cls(
+            path=Path("<synthetic>"), raw=raw, species=list(species), cell=cell,
+            dimension=dimension, units=units, timestep=timestep,
+            gravity=np.asarray(gravity, dtype=float), shear_rate=shear_rate,
+            flow_axis=flow_axis, depth_axis=depth_axis, engine={"name": "synthetic"},
+            particles_path=Path("<synthetic>"), contacts_path=None, thermo_path=None,
+        )

@@ -1,0 +1,538 @@
+"""Measurements from particle tracks and coarse-grained fields.
+
+* :func:`degree_of_segregation` — seed 003 eq. 5,
+  ``alpha(t) = 0.5 (1 - (c_1,t - c_2,t) / (c_1,0 - c_2,0))`` with ``c_1``, ``c_2`` the
+  depth-wise centres of mass of the small and large grains;
+* :func:`percolation_and_drag` — seed 001 (Bancroft & Johnson 2021): percolation velocity
+  ``w_p`` of the rising species, drag ``c = b_r / w_p = gdot / (kappa I^{7/4})`` (eq. 3.9),
+  so ``kappa = w_p gdot / (b_r I^{7/4})``, with block-averaged uncertainties;
+* :func:`diffusivity` — ``<(Delta x_j - <Delta x_j>_s)^2> = 2 D_j t`` (seed 001 § 3.4), the
+  mean drift of each species removed, block-averaged;
+* :func:`fit_mu_I` — ``mu = mu_s + (mu_2 - mu_s) / (I_0 / I + 1)`` (GDR MiDi 2004; seed 004
+  eq. 3) and :func:`fit_mu_I_affine` — seed 004's affine ``mu = mu_s + a I``;
+* :func:`steady_state` — first time after which a series (kinetic energy, a concentration
+  profile) stays constant within its noise;
+* :func:`contact_counts` — contacts per tracked grain along its trajectory (seed 003 § 4);
+* :func:`write_measurements` — an HDF5 file with units and descriptions.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+from scipy.optimize import curve_fit
+
+from postprocess.fields import unit_table
+from postprocess.frame import CaseData, Frame
+from postprocess.reader import iter_frames, read_case
+
+__all__ = [
+    "Segregation", "block_average", "contact_counts", "degree_of_segregation", "diffusivity",
+    "fit_mu_I", "fit_mu_I_affine", "global_stress", "kinetic_energy", "percolation_and_drag",
+    "steady_state", "write_measurements",
+]
+
+
+def _case_and_frames(case_dir: Any, frames_iter: Iterable[Frame] | None,
+                     case: CaseData | None, frames: slice | None, contacts: bool
+                     ) -> tuple[CaseData, Iterable[Frame]]:
+    if case_dir is not None:
+        case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
+    if case is None:
+        raise ValueError("give case_dir, or case= together with frames_iter=")
+    if frames_iter is None:
+        fs = frames or slice(None)
+        frames_iter = iter_frames(case, fs.start or 0, fs.stop, fs.step or 1,
+                                  contacts=contacts)
+    return case, frames_iter
+
+
+def block_average(x: np.ndarray, n_blocks: int) -> tuple[float, float]:
+    """Mean and standard error of ``x (n_blocks,)`` block values: ``std(ddof=1)/sqrt(n)``."""
+    x = np.asarray(x, dtype=float)
+    if x.size < 2:
+        raise ValueError(f"n_blocks={n_blocks}: need at least 2 blocks for an uncertainty")
+    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size))
+
+
+def _blocks(n: int, n_blocks: int, name: str = "n_blocks") -> list[slice]:
+    if n_blocks < 2 or n < 2 * n_blocks:
+        raise ValueError(f"{name}={n_blocks}: need >= 2 blocks of >= 2 frames; have {n} frames")
+    edges = np.linspace(0, n, n_blocks + 1).astype(int)
+    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+
+
+# --------------------------------------------------------------------------- segregation
+class Segregation(NamedTuple):
+    """``t (T,)``, ``alpha (T,)``, ``z_com_large (T,)``, ``z_com_small (T,)``."""
+
+    t: np.ndarray
+    alpha: np.ndarray
+    z_com_large: np.ndarray
+    z_com_small: np.ndarray
+
+    @property
+    def rise_large(self) -> np.ndarray:
+        """Centre-of-mass rise of the large grains since the first frame, ``(T,)``."""
+        return self.z_com_large - self.z_com_large[0]
+
+
+def _large_small(case: CaseData | None, fr: Frame) -> tuple[int, int]:
+    if case is not None:
+        return case.large, case.small
+    sp = fr.species[fr.species >= 0]
+    ns = int(sp.max()) + 1
+    mean_r = [fr.radius[fr.species == s].mean() for s in range(ns)]
+    return int(np.argmax(mean_r)), int(np.argmin(mean_r))
+
+
+def degree_of_segregation(source: str | Path | CaseData | Iterable[Frame], *,
+                          axis: int | None = None, frames: slice | None = None) -> Segregation:
+    """Seed 003 eq. 5 from the mass centres along the depth axis (unwrapped positions).
+
+    ``source`` is a case folder / :class:`CaseData` or an iterable of frames (then ``axis``
+    defaults to z and large/small are the species with the largest/smallest mean radius).
+    ``alpha = 0`` initially, 0.5 when the centres coincide, 1 for complete segregation;
+    raises ``ValueError`` if the initial centres coincide (alpha undefined).
+    """
+    case = None
+    if isinstance(source, str | Path | CaseData):
+        case = source if isinstance(source, CaseData) else read_case(source)
+        fs = frames or slice(None)
+        stream: Iterable[Frame] = iter_frames(case, fs.start or 0, fs.stop, fs.step or 1,
+                                              contacts=False)
+        ax = case.depth_axis if axis is None else axis
+    else:
+        stream = source
+        ax = 2 if axis is None else axis
+    t, zl, zs = [], [], []
+    for fr in stream:
+        lg, sm = _large_small(case, fr)
+        z = fr.xu[:, ax]
+        for s, out in ((lg, zl), (sm, zs)):
+            sel = fr.species == s
+            out.append(float(np.sum(fr.mass[sel] * z[sel]) / np.sum(fr.mass[sel])))
+        t.append(fr.time)
+    if not t:
+        raise ValueError("degree_of_segregation: no frames")
+    zl_a, zs_a = np.array(zl), np.array(zs)
+    d0 = zs_a[0] - zl_a[0]
+    if abs(d0) < 1e-12 * max(1.0, abs(zs_a[0])):
+        raise ValueError("degree_of_segregation: the initial centres of mass of the two "
+                         "species coincide, so alpha (seed 003 eq. 5) is undefined")
+    alpha = 0.5 * (1.0 - (zs_a - zl_a) / d0)
+    return Segregation(np.array(t), alpha, zl_a, zs_a)
+
+
+# --------------------------------------------------------------------------- stresses
+def global_stress(fr: Frame, *, flow_axis: int = 0, gradient_axis: int = 2,
+                  remove_linear_profile: bool = True) -> np.ndarray:
+    """Box-averaged stress ``(3, 3)`` (compressive positive) of one frame.
+
+    ``(sum_i m_i v_i' v_i' + sum_contacts f (x) b + sum_walls f (x) (x_i - x_c)) / V`` over
+    flowing grains; ``v'`` is the velocity minus the mass-weighted linear fit
+    ``u0 + gdot z`` of the flow component against the gradient coordinate (uniform shear) and
+    minus the mean of the other components.
+    """
+    flow = fr.species >= 0
+    m, v = fr.mass[flow], fr.v[flow].copy()
+    v -= np.sum(m[:, None] * v, 0) / m.sum()
+    if remove_linear_profile:
+        z = fr.x[flow, gradient_axis]
+        zc = z - np.sum(m * z) / m.sum()
+        slope = np.sum(m * zc * v[:, flow_axis]) / np.sum(m * zc**2)
+        v[:, flow_axis] -= slope * zc
+    sig = np.einsum("i,ia,ib->ab", m, v, v)
+    c = fr.contacts
+    if c is not None and len(c):
+        both = (fr.species[c.i] >= 0) & (fr.species[c.j] >= 0)
+        sig += np.einsum("ia,ib->ab", c.force[both], c.b[both])
+        from postprocess.coarse import half_contacts
+
+        hc = half_contacts(fr, int(fr.species.max()) + 1)
+        bnd = hc.partner == int(fr.species.max()) + 1
+        sig += np.einsum("ia,ib->ab", hc.force[bnd], hc.arm[bnd])
+    elif fr.walls:
+        from postprocess.coarse import half_contacts
+
+        hc = half_contacts(fr, int(fr.species.max()) + 1)
+        sig += np.einsum("ia,ib->ab", hc.force, hc.arm)
+    return sig / fr.box.volume
+
+
+def _pressure(sig: np.ndarray, dim: int) -> float:
+    return float(np.trace(sig[:2, :2]) / 2 if dim == 2 else np.trace(sig) / 3)
+
+
+def _buoyancy(case: CaseData) -> dict[int, float]:
+    """Buoyancy acceleration of each flowing species (index -> value) from case.json."""
+    src = case.raw.get("derived", {}).get("buoyancy_acceleration",
+                                          case.raw.get("buoyancy_acceleration"))
+    where = f"{case.path / 'case.json'}"
+    if src is None:
+        raise KeyError(f"{where}: no derived.buoyancy_acceleration (needed for the drag)")
+    flowing = case.flowing
+    out: dict[int, float] = {}
+    if isinstance(src, Mapping):
+        for k, s in enumerate(flowing):
+            for key in (s.name, str(s.type)):
+                if key in src:
+                    out[k] = float(src[key])
+    elif isinstance(src, list | tuple):
+        for k, s in enumerate(flowing):
+            out[k] = float(src[s.type - 1])
+    else:
+        b = float(src)
+        for k, s in enumerate(flowing):
+            if s.rising is not None:
+                out[k] = b if s.rising else -b
+    if not out:
+        raise KeyError(f"{where}: derived.buoyancy_acceleration={src!r} names no species")
+    return out
+
+
+def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
+                         frames_iter: Iterable[Frame] | None = None,
+                         case: CaseData | None = None, frames: slice | None = None,
+                         n_blocks: int = 5) -> dict[str, float]:
+    """Percolation velocity and drag coefficient kappa of the seed 001 shear cell.
+
+    ``w_p`` is the slope of the mean depth-wise displacement of the rising grains
+    (``rising: true`` in the species table) relative to the mass centre of all flowing
+    grains; ``w_p_falling`` the same for the other species. ``I = gdot d_bar /
+    sqrt(p/rho*)`` with the volume-weighted mean diameter ``d_bar`` (seed 001 eq. 3.14),
+    the intrinsic density ``rho* = sum m / sum V`` and the box-averaged pressure
+    (:func:`global_stress`). ``kappa = w_p gdot / (b_r I^{7/4})`` (eq. 3.9), ``b_r`` the
+    rising species' buoyancy acceleration (``derived.buoyancy_acceleration``). Each value is
+    computed per block of frames; ``*_err`` are block standard errors.
+    Also returned: ``B = b_r / (d_bar gdot^2)`` (eq. 3.2), ``w_p_scaled = w_p / (d_bar
+    gdot)``, ``p``, ``phi``, ``flux_balance = phi_r w_p + phi_f w_pf`` (≈ 0, seed 001 § 2).
+    """
+    case, stream = _case_and_frames(case_dir, frames_iter, case, frames, contacts=True)
+    rising = [k for k, s in enumerate(case.flowing) if s.rising]
+    if len(rising) != 1:
+        raise ValueError(f"{case.path / 'case.json'}: need exactly one species with "
+                         f"rising=true, got {[s.name for s in case.flowing]} / "
+                         f"{[s.rising for s in case.flowing]}")
+    r = rising[0]
+    gdot = case.shear_rate
+    if not gdot:
+        raise ValueError(f"{case.path / 'case.json'}: shear_rate={gdot!r}; the drag needs the "
+                         "imposed shear rate")
+    b_r = _buoyancy(case)[r]
+    g, f = case.depth_axis, case.flow_axis
+    t, zr, zf, press = [], [], [], []
+    z0: np.ndarray | None = None
+    dbar = rho_star = phi = phi_r = None
+    for fr in stream:
+        flow = fr.species >= 0
+        z = fr.xu[:, g]
+        if z0 is None:
+            z0 = z.copy()
+            vol = fr.volume
+            dbar = float(np.sum(vol[flow] * 2 * fr.radius[flow]) / np.sum(vol[flow]))
+            rho_star = float(np.sum(fr.mass[flow]) / np.sum(vol[flow]))
+            phi = float(np.sum(vol[flow]) / fr.box.volume)
+            phi_r = float(np.sum(vol[fr.species == r]) / np.sum(vol[flow]))
+        dz = z - z0
+        com = np.sum(fr.mass[flow] * dz[flow]) / np.sum(fr.mass[flow])
+        zr.append(float(np.mean(dz[fr.species == r]) - com))
+        zf.append(float(np.mean(dz[flow & (fr.species != r)]) - com))
+        press.append(_pressure(global_stress(fr, flow_axis=f, gradient_axis=g), case.dimension))
+        t.append(fr.time)
+    n = len(t)
+    ta, zra, zfa, pa = map(np.asarray, (t, zr, zf, press))
+    blocks = _blocks(n, n_blocks)
+    w, wf, pb = [], [], []
+    for sl in blocks:
+        w.append(np.polyfit(ta[sl], zra[sl], 1)[0])
+        wf.append(np.polyfit(ta[sl], zfa[sl], 1)[0])
+        pb.append(pa[sl].mean())
+    w, wf, pb = map(np.asarray, (w, wf, pb))
+    assert dbar is not None and rho_star is not None and phi is not None and phi_r is not None
+    ib = gdot * dbar / np.sqrt(pb / rho_star)
+    kb = w * gdot / (b_r * ib**1.75)
+    out = {"gdot": float(gdot), "b_r": b_r, "d_bar": dbar, "rho_star": rho_star, "phi": phi,
+           "phi_rising": phi_r, "B": b_r / (dbar * gdot**2), "n_frames": n,
+           "n_blocks": int(n_blocks)}
+    for name, vals in (("w_p", w), ("w_p_falling", wf), ("p", pb), ("I", ib), ("kappa", kb)):
+        out[name], out[f"{name}_err"] = block_average(vals, n_blocks)
+    out["w_p_scaled"] = out["w_p"] / (dbar * gdot)
+    out["w_p_scaled_err"] = out["w_p_err"] / (dbar * gdot)
+    out["flux_balance"] = phi_r * out["w_p"] + (1 - phi_r) * out["w_p_falling"]
+    return out
+
+
+# --------------------------------------------------------------------------- diffusion
+def diffusivity(case_dir: str | Path | CaseData | None = None, *,
+                frames_iter: Iterable[Frame] | None = None, case: CaseData | None = None,
+                frames: slice | None = None, axes: tuple[int, ...] | None = None,
+                max_lag: int | None = None, min_lag: int | None = None,
+                n_blocks: int = 4, n_frames: int | None = None) -> dict[str, float]:
+    """Diffusivities from the mean-squared displacement with the mean drift removed.
+
+    For lag ``l`` frames, ``MSD_j(l) = < (Delta x_j - <Delta x_j>_species)^2 >`` over grains
+    and time origins within a block; ``D_j`` is half the slope of a straight-line fit of
+    ``MSD_j`` against the lag time for lags ``min_lag .. max_lag`` (default: a quarter and a
+    half of the block length), so a ballistic offset at short lags does not bias it. The run
+    is cut into ``n_blocks`` consecutive blocks; ``D_j_err`` is the block standard error.
+    Streaming: a ring buffer of ``max_lag + 1`` frames (memory ~ max_lag frames).
+    ``axes`` default: the axes other than the flow axis (in 2D: the depth axis).
+    ``n_frames`` (needed only for a generic ``frames_iter`` without ``len``) is the number of
+    frames, to lay out the blocks. Keys ``D_x|D_y|D_z`` and ``*_err``, ``lag_times``.
+    """
+    case, stream = _case_and_frames(case_dir, frames_iter, case, frames, contacts=False)
+    if axes is None:
+        axes = tuple(a for a in range(case.dimension) if a != case.flow_axis)
+    if n_frames is None:
+        if frames_iter is not None and hasattr(frames_iter, "__len__"):
+            n_frames = len(frames_iter)  # type: ignore[arg-type]
+        else:
+            n_frames = sum(1 for _ in iter_frames(case, contacts=False)) if frames is None \
+                else len(range(*(frames.indices(10**12))))
+    blocks = _blocks(int(n_frames), n_blocks)
+    blen = min(b.stop - b.start for b in blocks)
+    max_lag = max(1, blen // 2) if max_lag is None else int(max_lag)
+    min_lag = max(1, max_lag // 2) if min_lag is None else int(min_lag)
+    if not (1 <= min_lag < max_lag < blen):
+        raise ValueError(f"min_lag={min_lag}, max_lag={max_lag}: need 1 <= min_lag < max_lag < "
+                         f"block length {blen} frames")
+    na = len(axes)
+    acc = np.zeros((n_blocks, max_lag + 1, na))
+    cnt = np.zeros((n_blocks, max_lag + 1))
+    buf: deque[np.ndarray] = deque(maxlen=max_lag + 1)
+    times: deque[float] = deque(maxlen=max_lag + 1)
+    dt_lag = None
+    block_of = np.searchsorted([b.stop for b in blocks], np.arange(n_frames), side="right")
+    spec = None
+    for k, fr in enumerate(stream):
+        if k >= n_frames:
+            break
+        blk = int(block_of[k])
+        if k > 0 and block_of[k - 1] != blk:
+            buf.clear()
+            times.clear()
+        flow = fr.species >= 0
+        pos = fr.xu[flow][:, list(axes)]
+        if spec is None:
+            spec = fr.species[flow]
+            nsp = int(spec.max()) + 1
+            scount = np.bincount(spec, minlength=nsp)
+        buf.appendleft(pos)
+        times.appendleft(fr.time)
+        for lag in range(1, len(buf)):
+            d = buf[0] - buf[lag]
+            mean = np.stack([np.bincount(spec, weights=d[:, a], minlength=nsp) / scount
+                             for a in range(na)], axis=1)
+            d = d - mean[spec]
+            acc[blk, lag] += np.mean(d**2, axis=0)
+            cnt[blk, lag] += 1
+            if lag == 1 and dt_lag is None:
+                dt_lag = times[0] - times[1]
+    if dt_lag is None or not np.all(cnt[:, 1:] > 0):
+        raise ValueError("diffusivity: not enough frames for the requested lags and blocks")
+    msd = acc / cnt[..., None].clip(min=1)
+    lags = np.arange(max_lag + 1) * dt_lag
+    sel = slice(min_lag, max_lag + 1)
+    out: dict[str, Any] = {"lag_times": lags[1:], "n_blocks": n_blocks}
+    for a_i, a in enumerate(axes):
+        dvals = [0.5 * np.polyfit(lags[sel], msd[b, sel, a_i], 1)[0] for b in range(n_blocks)]
+        name = "D_" + "xyz"[a]
+        out[name], out[name + "_err"] = block_average(np.asarray(dvals), n_blocks)
+        out["msd_" + "xyz"[a]] = msd[:, 1:, a_i].mean(0)
+    return out
+
+
+# --------------------------------------------------------------------------- rheology fits
+def _mu_I(i: np.ndarray, mu_s: float, mu_2: float, i0: float) -> np.ndarray:
+    return mu_s + (mu_2 - mu_s) / (i0 / i + 1.0)
+
+
+def fit_mu_I(I: np.ndarray, mu: np.ndarray, *, sigma: np.ndarray | None = None,
+             p0: tuple[float, float, float] = (0.4, 0.8, 0.3)
+             ) -> tuple[float, float, float, np.ndarray]:
+    """Least-squares fit of ``mu = mu_s + (mu_2 - mu_s) / (I_0/I + 1)``.
+
+    Returns ``(mu_s, mu_2, I_0, covariance (3, 3))``. ``I`` and ``mu`` are 1D arrays of
+    equal length (NaNs dropped; at least 4 points; ``I > 0``).
+    """
+    I = np.asarray(I, dtype=float).ravel()
+    mu = np.asarray(mu, dtype=float).ravel()
+    if I.shape != mu.shape:
+        raise ValueError(f"fit_mu_I: I has shape {I.shape} but mu has {mu.shape}")
+    ok = np.isfinite(I) & np.isfinite(mu) & (I > 0)
+    if ok.sum() < 4:
+        raise ValueError(f"fit_mu_I: need >= 4 finite points with I > 0, got {int(ok.sum())}")
+    s = None if sigma is None else np.asarray(sigma, dtype=float).ravel()[ok]
+    popt, pcov = curve_fit(_mu_I, I[ok], mu[ok], p0=p0, sigma=s, absolute_sigma=s is not None,
+                           bounds=([0, 0, 1e-8], [np.inf, np.inf, np.inf]), maxfev=20000)
+    return float(popt[0]), float(popt[1]), float(popt[2]), pcov
+
+
+def fit_mu_I_affine(I: np.ndarray, mu: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """Seed 004's affine approximation ``mu = mu_s + a I``: ``(mu_s, a, covariance (2, 2))``."""
+    I = np.asarray(I, dtype=float).ravel()
+    mu = np.asarray(mu, dtype=float).ravel()
+    ok = np.isfinite(I) & np.isfinite(mu)
+    if ok.sum() < 3:
+        raise ValueError(f"fit_mu_I_affine: need >= 3 finite points, got {int(ok.sum())}")
+    coef, cov = np.polyfit(I[ok], mu[ok], 1, cov=True)
+    return float(coef[1]), float(coef[0]), cov[::-1, ::-1]
+
+
+# --------------------------------------------------------------------------- steady state
+def steady_state(t: np.ndarray, series: np.ndarray, *, reference: float = 0.25,
+                 window: int | None = None, n_sigma: float = 3.0) -> int | None:
+    """Index of the first frame from which ``series`` stays constant within its noise.
+
+    ``series (T,)`` or ``(T, K)`` (e.g. kinetic energy, or a concentration profile per
+    frame). The last ``reference`` fraction of the run defines the steady mean ``m`` and
+    noise ``s`` (per component). It must itself be steady: a linear trend across it larger
+    than ``s`` returns ``None``. Otherwise the answer is the first index ``i`` such that
+    every running mean over ``window`` frames (default ``max(3, T/20)``) from ``i`` on lies
+    within ``m +- n_sigma s``, for every component; ``None`` if none.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(series, dtype=float)
+    if y.ndim == 1:
+        y = y[:, None]
+    if y.shape[0] != t.size:
+        raise ValueError(f"steady_state: t has {t.size} frames, series {y.shape[0]}")
+    n = t.size
+    nref = max(3, int(round(reference * n)))
+    if n < nref + 2:
+        raise ValueError(f"steady_state: {n} frames are too few (reference={reference})")
+    ref = y[-nref:]
+    tr = t[-nref:]
+    m = ref.mean(0)
+    coef = np.polyfit(tr - tr.mean(), ref, 1)[0]
+    resid = ref - (m + np.outer(tr - tr.mean(), coef))
+    s = resid.std(0, ddof=1)
+    floor = 1e-12 * np.maximum(np.abs(m), 1e-300)
+    s = np.maximum(s, floor)
+    if np.any(np.abs(coef) * (tr[-1] - tr[0]) > 2.0 * s):
+        return None
+    w = max(3, n // 20) if window is None else int(window)
+    kern = np.ones(w) / w
+    run = np.stack([np.convolve(y[:, k], kern, mode="valid") for k in range(y.shape[1])], 1)
+    ok = np.all(np.abs(run - m) <= n_sigma * s, axis=1)           # (n - w + 1,)
+    bad = np.flatnonzero(~ok)
+    first = 0 if bad.size == 0 else int(bad[-1]) + 1
+    if first >= ok.size:
+        return None
+    return first
+
+
+def kinetic_energy(case_dir: str | Path | CaseData, *, frames: slice | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """``(t (T,), KE (T,))`` translational kinetic energy of the flowing grains per frame."""
+    case, stream = _case_and_frames(case_dir, None, None, frames, contacts=False)
+    t, ke = [], []
+    for fr in stream:
+        flow = fr.species >= 0
+        ke.append(0.5 * float(np.sum(fr.mass[flow] * np.sum(fr.v[flow] ** 2, axis=1))))
+        t.append(fr.time)
+    return np.asarray(t), np.asarray(ke)
+
+
+# --------------------------------------------------------------------------- contact counts
+def contact_counts(case_dir: str | Path | CaseData | None, ids: Iterable[int], *,
+                   frames_iter: Iterable[Frame] | None = None, case: CaseData | None = None,
+                   frames: slice | None = None, min_force: float = 0.0) -> dict[str, Any]:
+    """Contacts per tracked grain along its trajectory (seed 003 § 4, "connectivity").
+
+    Counts pair contacts (frozen partners included) and wall contacts whose force magnitude
+    exceeds ``min_force``. Returns ``t (T,)``, ``ids (K,)``, ``counts (T, K)`` and the
+    unwrapped depth coordinate ``depth (T, K)``.
+    """
+    case, stream = _case_and_frames(case_dir, frames_iter, case, frames, contacts=True)
+    ids_a = np.asarray(list(ids), dtype=np.int64)
+    t, counts, depth = [], [], []
+    for fr in stream:
+        idx = np.searchsorted(fr.ids, ids_a)
+        idx = np.clip(idx, 0, fr.n - 1)
+        if np.any(fr.ids[idx] != ids_a):
+            missing = ids_a[fr.ids[idx] != ids_a]
+            raise ValueError(f"contact_counts: ids {missing.tolist()} not in step {fr.step}")
+        per = np.zeros(fr.n, dtype=np.int64)
+        c = fr.contacts
+        if c is not None and len(c):
+            live = np.linalg.norm(c.force, axis=1) > min_force
+            per += np.bincount(c.i[live], minlength=fr.n) + np.bincount(c.j[live],
+                                                                        minlength=fr.n)
+        for wall in fr.walls.values():
+            live = np.linalg.norm(wall.force, axis=1) > min_force
+            per += np.bincount(wall.index[live], minlength=fr.n)
+        counts.append(per[idx])
+        depth.append(fr.xu[idx, case.depth_axis])
+        t.append(fr.time)
+    return {"t": np.asarray(t), "ids": ids_a, "counts": np.asarray(counts),
+            "depth": np.asarray(depth)}
+
+
+# --------------------------------------------------------------------------- storage
+_MEAS_UNITS: dict[str, tuple[str, str]] = {
+    "t": ("time", "time"), "alpha": ("1", "degree of segregation, seed 003 eq. 5"),
+    "z_com_large": ("length", "depth-wise centre of mass of the large grains"),
+    "z_com_small": ("length", "depth-wise centre of mass of the small grains"),
+    "rise_large": ("length", "centre-of-mass rise of the large grains"),
+    "w_p": ("velocity", "percolation velocity of the rising species"),
+    "w_p_falling": ("velocity", "percolation velocity of the falling species"),
+    "w_p_scaled": ("1", "w_p / (d_bar gdot)"), "kappa": ("1", "seed 001 drag constant, eq. 3.9"),
+    "I": ("1", "inertial number gdot d_bar / sqrt(p/rho*)"), "p": ("stress", "pressure"),
+    "gdot": ("rate", "shear rate"), "b_r": ("acceleration", "buoyancy acceleration, rising"),
+    "d_bar": ("length", "volume-weighted mean diameter"), "rho_star": ("density", "grain density"),
+    "phi": ("1", "solid volume fraction"), "phi_rising": ("1", "volume fraction of rising grains"),
+    "B": ("1", "dimensionless buoyancy b_r/(d gdot^2), seed 001 eq. 3.2"),
+    "flux_balance": ("velocity", "phi_r w_p + phi_f w_pf (should vanish)"),
+    "D_x": ("diffusivity", "diffusivity along x"), "D_y": ("diffusivity", "diffusivity along y"),
+    "D_z": ("diffusivity", "diffusivity along z"), "lag_times": ("time", "MSD lag times"),
+    "msd_x": ("area", "mean-squared displacement along x"),
+    "msd_y": ("area", "mean-squared displacement along y"),
+    "msd_z": ("area", "mean-squared displacement along z"),
+    "mu_s": ("1", "static friction of mu(I)"), "mu_2": ("1", "limiting friction of mu(I)"),
+    "I_0": ("1", "mu(I) inertial number scale"), "covariance": ("1", "fit covariance"),
+    "counts": ("1", "contacts per tracked grain"), "ids": ("1", "LAMMPS atom ids"),
+    "depth": ("length", "unwrapped depth coordinate"), "ke": ("energy", "kinetic energy"),
+    "n_frames": ("1", "frames used"), "n_blocks": ("1", "blocks for the uncertainty"),
+    "steady_index": ("1", "first steady frame index (-1: none)"),
+}
+
+
+def write_measurements(path: str | Path, results: Mapping[str, Any], provenance: Mapping[str, Any],
+                       *, units: str = "lj", dimension: int = 3) -> Path:
+    """Write measurement results (nested mappings -> groups) to HDF5 atomically.
+
+    Values may be :class:`segflow.h5io.Dataset` or plain numbers/arrays under a known name
+    (``w_p``, ``kappa``, ``D_y``... and their ``*_err``), whose units follow ``units``
+    (``"si"`` or ``"lj"``). An unknown plain value raises ``TypeError`` naming it.
+    """
+    from segflow.h5io import Dataset, write_h5
+
+    u = dict(unit_table(units, dimension))
+    u["area"] = f"{u['length']}^2"
+    u["energy"] = f"{u['mass']} {u['length']}^2 {u['time']}^-2"
+
+    def conv(items: Mapping[str, Any], where: str) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, val in items.items():
+            if isinstance(val, Dataset):
+                out[key] = val
+            elif isinstance(val, Mapping):
+                out[key] = conv(val, f"{where}{key}/")
+            else:
+                base = key[:-4] if key.endswith("_err") else key
+                if base not in _MEAS_UNITS:
+                    raise TypeError(f"write_measurements: {where}{key} has no known units; wrap "
+                                    "it in segflow.h5io.Dataset(data, units, description)")
+                unit, desc = _MEAS_UNITS[base]
+                if key.endswith("_err"):
+                    desc = "standard error (block averaging) of " + desc
+                out[key] = Dataset(np.asarray(val), u.get(unit, unit), desc)
+        return out
+
+    return write_h5(path, conv(results, ""), kind="measurements", provenance=provenance)

@@ -1,0 +1,653 @@
+"""Nonlocal granular fluidity (NGF) flow solvers.
+
+Geometries
+----------
+* :func:`inclined_plane` -- 1D layer of depth ``h`` on a slope ``theta`` (stress ratio
+  :math:`\\mu=\\tan\\theta`, :math:`P=\\phi\\rho_s G\\cos\\theta(h-z)` are statically determined).
+* :func:`planar_shear` -- 1D layer between a fixed base and a plate moving at ``V`` under a
+  normal load ``P0`` (optionally with gravity); the uniform shear stress is found so that the
+  wall velocity is met.
+* :func:`annular` -- annular Couette cell with gravity, axisymmetric (r, z), azimuthal velocity.
+* :func:`split_bottom` -- split-bottom cell (Fenistein & van Hecke 2003), axisymmetric.
+
+The axisymmetric solvers solve the azimuthal momentum balance together with the fluidity
+equation with one Newton iteration on both unknowns (angular velocity :math:`\\omega=v_\\theta/r`
+and :math:`s=\\ln g`), a colour-grouped finite-difference sparse Jacobian, sparse LU and a
+backtracking line search. Momentum balance (no inertia, per radian):
+
+.. math:: \\frac{\\partial}{\\partial r}\\big(r^3\\eta\\,\\partial_r\\omega\\big) + r^3\\frac{\\partial}{\\partial z}\\big(\\eta\\,\\partial_z\\omega\\big) = 0,
+          \\qquad \\eta = P/g,\\qquad \\dot\\gamma = r|\\nabla\\omega|,\\qquad \\mu = \\dot\\gamma/g,
+
+with a lithostatic pressure :math:`P=\\phi\\rho_s G(H-z)` (the usual NGF assumption for these cells).
+
+Boundary conditions for g (all geometries) are selectable per boundary as ``"neumann"``
+(:math:`\\partial g/\\partial n = 0`, default, Henann & Kamrin 2013) or ``("dirichlet", value)``.
+Units: any consistent set (SI by default: ``G = 9.81`` m/s^2, ``rho_s = 2500`` kg/m^3).
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import solve_banded
+from scipy.optimize import brentq
+
+from continuum.errors import ConvergenceError, ParameterError, check_concentration, check_positive
+from continuum.grids import AxisymmetricGrid
+from continuum.results import FlowResult
+from continuum.rheology import NGFParams
+
+FloatArray = NDArray[np.float64]
+BC = str | tuple[str, float]
+
+__all__ = ["NGFParams", "annular", "inclined_plane", "planar_shear", "split_bottom"]
+
+
+def _parse_bc(name: str, bc: BC) -> tuple[str, float]:
+    if bc == "neumann":
+        return ("neumann", 0.0)
+    if isinstance(bc, tuple) and len(bc) == 2 and bc[0] == "dirichlet" and float(bc[1]) >= 0:
+        return ("dirichlet", float(bc[1]))
+    raise ParameterError(name, bc, "use 'neumann' or ('dirichlet', value >= 0)")
+
+
+def _mean_diameter(c: ArrayLike | None, d: float | None, d_large: float | None, d_small: float | None,
+                   shape: tuple[int, ...]) -> FloatArray:
+    if c is None:
+        if d is None:
+            raise ParameterError("d", None, "give the grain diameter d or c with d_large, d_small")
+        check_positive("d", d)
+        return np.full(shape, float(d))
+    if d_large is None or d_small is None:
+        raise ParameterError("d_large/d_small", (d_large, d_small), "needed when a concentration c is given")
+    check_positive("d_large", d_large)
+    check_positive("d_small", d_small)
+    c = np.broadcast_to(np.asarray(c, dtype=float), shape)
+    check_concentration("c", c)
+    return c * d_large + (1.0 - c) * d_small
+
+
+# ----------------------------------------------------------------------------------------------
+# 1D
+# ----------------------------------------------------------------------------------------------
+def _lap1d(n: int, h: float, bc_lo: tuple[str, float], bc_hi: tuple[str, float]):
+    """Tridiagonal second-difference operator (banded, 3 x n) and the BC source vector."""
+    ab = np.zeros((3, n))
+    ab[0, 1:] = 1.0 / h**2
+    ab[2, :-1] = 1.0 / h**2
+    ab[1, :] = -2.0 / h**2
+    src = np.zeros(n)
+    for end, (kind, val) in ((0, bc_lo), (n - 1, bc_hi)):
+        if kind == "neumann":
+            ab[1, end] += 1.0 / h**2
+        else:
+            ab[1, end] -= 1.0 / h**2
+            src[end] += 2.0 * val / h**2
+    return ab, src
+
+
+def _banded_matvec(ab: FloatArray, x: FloatArray) -> FloatArray:
+    y = ab[1] * x
+    y[:-1] += ab[0, 1:] * x[1:]
+    y[1:] += ab[2, :-1] * x[:-1]
+    return y
+
+
+def _fluidity_1d(mu: FloatArray, P: FloatArray, dbar: FloatArray, h: float, params: NGFParams, rho_s: float,
+                 bc_lo: tuple[str, float], bc_hi: tuple[str, float], form: str,
+                 g_init: FloatArray | None = None, tol: float = 1e-10, max_steps: int = 400) -> tuple[FloatArray, dict[str, Any]]:
+    """Steady fluidity for a given stress-ratio field (1D), linear or dynamic form."""
+    n = mu.size
+    params.check_mu(mu)
+    gloc = params.g_loc(mu, P, dbar, rho_s)
+    a = params.A**2 * dbar**2
+    lap, src = _lap1d(n, h, bc_lo, bc_hi)
+    if form == "linear":
+        K = params.K(mu)
+        if params.A == 0:
+            return gloc.copy(), {"iterations": 0}
+        ab = lap * a[None, :]  # row scaling: a_i * Lap_ij  (banded layout: row i entries)
+        ab = np.zeros_like(lap)
+        ab[1] = a * lap[1] - K
+        ab[0, 1:] = a[:-1] * lap[0, 1:]
+        ab[2, :-1] = a[1:] * lap[2, :-1]
+        g = solve_banded((1, 1), ab, -K * gloc - a * src)
+        return g, {"iterations": 1}
+    if form != "dynamic":
+        raise ParameterError("form", form, "'linear' or 'dynamic'")
+    Kd = (params.mu_2 - params.mu_s) * (mu - params.mu_s) / (params.mu_2 - mu)
+    Q = (params.mu_2 - params.mu_s) * mu / params.I_0 * np.sqrt(rho_s / P) * dbar
+    t0 = dbar * np.sqrt(rho_s / P)
+    g = np.maximum(gloc, 0.0).copy() if g_init is None else g_init.copy()
+    if np.all(g == 0):
+        g = np.full(n, 1e-3) * np.sqrt(P.max() / rho_s) / dbar.max()
+    scale = max(float(np.max(np.abs(Kd) * np.maximum(gloc, 1e-300))), 1e-300)
+    if not np.any(gloc > 0):
+        scale = float(np.max(np.abs(Kd) * g))
+    dtau = 0.1 * float(np.min(t0 / np.maximum(np.abs(Kd), 1e-12)))
+    hist = []
+
+    def resid(gg):
+        return a * (_banded_matvec(lap, gg) + src) + Kd * gg - Q * gg**2
+
+    for _ in range(max_steps):
+        gold = g.copy()
+        for _ in range(20):
+            R = resid(g) - t0 * (g - gold) / dtau
+            ab = np.zeros_like(lap)
+            ab[1] = a * lap[1] + Kd - 2 * Q * g - t0 / dtau
+            ab[0, 1:] = a[:-1] * lap[0, 1:]
+            ab[2, :-1] = a[1:] * lap[2, :-1]
+            dg = solve_banded((1, 1), ab, -R)
+            g = g + dg
+            if np.max(np.abs(dg)) <= 1e-13 * max(1e-300, np.max(np.abs(g))) + 1e-300:
+                break
+        r = float(np.max(np.abs(resid(g)))) / scale
+        hist.append(r)
+        if r < tol and dtau > 1e6 * float(np.max(t0)):
+            return g, {"iterations": len(hist), "residuals": hist}
+        dtau *= 2.0
+    raise ConvergenceError("dynamic NGF fluidity (pseudo-transient Newton)", hist, tol)
+
+
+def inclined_plane(h: float, theta: float, d: float | None = None, *, params: NGFParams = NGFParams(),
+                   n: int = 200, c: ArrayLike | None = None, d_large: float | None = None,
+                   d_small: float | None = None, G: float = 9.81, rho_s: float = 2500.0, phi: float = 0.6,
+                   bc_base: BC = "neumann", bc_surface: BC = "neumann", form: str = "linear") -> FlowResult:
+    """Steady NGF flow down an inclined plane (no-slip base at ``z=0``, free surface at ``z=h``).
+
+    .. math::
+
+        \\mu = \\tan\\theta,\\qquad P = \\phi\\rho_s G\\cos\\theta\\,(h-z),\\qquad
+        A^2\\bar d^2 g'' - K(\\mu)(g-g_{\\rm loc}) = 0,\\qquad v(z) = \\int_0^z \\mu g\\,dz'.
+
+    Parameters
+    ----------
+    h
+        Layer depth (length).
+    theta
+        Slope angle (rad); :math:`\\tan\\theta<\\mu_2` is required.
+    d
+        Grain diameter (length), or give ``c`` (large-grain concentration on the cells, scalar or
+        ``(n,)``) with ``d_large``, ``d_small`` for :math:`\\bar d=c d^{\\rm l}+(1-c)d^{\\rm s}`.
+    params
+        :class:`~continuum.rheology.NGFParams`.
+    n
+        Number of cells; the cell size must be <= :math:`A\\bar d_{\\min}`.
+    G, rho_s, phi
+        Gravity (length/time^2), grain density, solid fraction.
+    bc_base, bc_surface
+        Fluidity BCs (``"neumann"`` or ``("dirichlet", g_w)``); ``("dirichlet", 0)`` at the base
+        gives the flow threshold :math:`h_{\\rm stop}` with ``form="dynamic"``.
+    form
+        ``"linear"`` (seed 000 steady form) or ``"dynamic"`` (admits :math:`g=0`, see
+        :mod:`continuum.rheology`).
+
+    Returns
+    -------
+    FlowResult
+        ``z`` ``(n,)``; fields ``velocity``, ``fluidity``, ``shear_rate``, ``pressure``, ``mu``,
+        ``dbar`` (all ``(n,)``), and ``z_faces``/``velocity_faces`` ``(n+1,)``.
+    """
+    check_positive("h", h)
+    check_positive("n", n)
+    check_positive("G", G)
+    check_positive("rho_s", rho_s)
+    check_positive("phi", phi)
+    if not 0 < theta < np.pi / 2:
+        raise ParameterError("theta", theta, "slope angle must lie in (0, pi/2) rad")
+    n = int(n)
+    hz = h / n
+    zf = np.linspace(0.0, h, n + 1)
+    z = 0.5 * (zf[1:] + zf[:-1])
+    db = _mean_diameter(c, d, d_large, d_small, (n,))
+    params.check_resolution(hz, float(db.min()), "n")
+    mu = np.full(n, np.tan(theta))
+    params.check_mu(mu, "theta (tan theta)")
+    P = phi * rho_s * G * np.cos(theta) * (h - z)
+    g, info = _fluidity_1d(mu, P, db, hz, params, rho_s, _parse_bc("bc_base", bc_base),
+                           _parse_bc("bc_surface", bc_surface), form)
+    gd = mu * g
+    vf = np.concatenate([[0.0], np.cumsum(gd * hz)])
+    v = 0.5 * (vf[1:] + vf[:-1])
+    return FlowResult(
+        coords={"z": z},
+        fields={
+            "velocity": (v, "m/s", "downslope velocity at cell centres"),
+            "velocity_faces": (vf, "m/s", "downslope velocity at cell faces"),
+            "z_faces": (zf, "m", "cell faces"),
+            "fluidity": (g, "1/s", "granular fluidity g"),
+            "shear_rate": (gd, "1/s", "shear rate gamma_dot = mu g"),
+            "pressure": (P, "Pa", "pressure"),
+            "mu": (mu, "1", "stress ratio"),
+            "dbar": (db, "m", "mean grain diameter"),
+        },
+        info={"geometry": "inclined_plane", "form": form, **{k: v for k, v in info.items() if k == "iterations"}},
+    )
+
+
+def planar_shear(H: float, V: float, P0: float, d: float | None = None, *, params: NGFParams = NGFParams(),
+                 n: int = 200, c: ArrayLike | None = None, d_large: float | None = None,
+                 d_small: float | None = None, G: float = 0.0, rho_s: float = 2500.0, phi: float = 0.6,
+                 bc_base: BC = "neumann", bc_top: BC = "neumann", form: str = "linear") -> FlowResult:
+    """Steady planar shear between a fixed base (``z=0``) and a plate at ``z=H`` moving at ``V``
+    under normal stress ``P0``; optional gravity ``G`` normal to the plates.
+
+    The shear stress :math:`\\tau` is uniform; :math:`\\mu(z)=\\tau/P(z)` with
+    :math:`P = P_0 + \\phi\\rho_s G(H-z)`, and :math:`\\tau` is found (Brent) such that
+    :math:`\\int_0^H \\mu g\\,dz = V`. Returns the fields of :func:`inclined_plane` plus ``tau`` in
+    ``info``.
+    """
+    check_positive("H", H)
+    check_positive("V", V)
+    check_positive("P0", P0)
+    check_positive("G", G, strict=False)
+    n = int(n)
+    hz = H / n
+    zf = np.linspace(0.0, H, n + 1)
+    z = 0.5 * (zf[1:] + zf[:-1])
+    db = _mean_diameter(c, d, d_large, d_small, (n,))
+    params.check_resolution(hz, float(db.min()), "n")
+    P = P0 + phi * rho_s * G * (H - z)
+    bl, bh = _parse_bc("bc_base", bc_base), _parse_bc("bc_top", bc_top)
+
+    def wall_velocity(tau: float) -> float:
+        mu = tau / P
+        g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form)
+        return float(np.sum(mu * g) * hz)
+
+    lo = params.mu_s * P.min() * 0.5
+    hi = params.mu_2 * P.min() * (1 - 1e-9)
+    f_hi = wall_velocity(hi) - V
+    if f_hi < 0:
+        raise ParameterError("V", V, f"exceeds the largest steady wall velocity {f_hi + V:.4g} (mu -> mu_2)")
+    tau = brentq(lambda t: wall_velocity(t) - V, lo, hi, xtol=1e-14 * hi, rtol=1e-13, maxiter=200)
+    mu = tau / P
+    g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form)
+    gd = mu * g
+    vf = np.concatenate([[0.0], np.cumsum(gd * hz)])
+    return FlowResult(
+        coords={"z": z},
+        fields={
+            "velocity": (0.5 * (vf[1:] + vf[:-1]), "m/s", "velocity at cell centres"),
+            "velocity_faces": (vf, "m/s", "velocity at faces"),
+            "z_faces": (zf, "m", "cell faces"),
+            "fluidity": (g, "1/s", "granular fluidity"),
+            "shear_rate": (gd, "1/s", "shear rate"),
+            "pressure": (P, "Pa", "pressure"),
+            "mu": (mu, "1", "stress ratio"),
+            "dbar": (db, "m", "mean grain diameter"),
+        },
+        info={"geometry": "planar_shear", "tau": float(tau), "form": form},
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# axisymmetric (r, z)
+# ----------------------------------------------------------------------------------------------
+@dataclass
+class AxisymmetricNGF:
+    """Physics of the coupled azimuthal momentum / fluidity problem on an (r, z) grid.
+
+    ``omega_bc`` gives, for the sides ``"inner"`` (r = r0 > 0), ``"outer"``, ``"bottom"``, either
+    ``None`` (stress-free) or an array of prescribed angular velocities along that side; the top
+    is a free surface; ``r0 = 0`` is the axis. ``g_bc`` holds the fluidity BC of each side
+    (``"inner", "outer", "bottom", "top"``).
+    """
+
+    grid: AxisymmetricGrid
+    P: FloatArray
+    dbar: FloatArray
+    params: NGFParams
+    rho_s: float
+    omega_bc: dict[str, FloatArray | None]
+    g_bc: dict[str, tuple[str, float]]
+    max_log_step: float = 5.0
+    #: fluidity floor in the viscosity eta = P / (g + g_floor) (set by the drivers to 1e-10 Omega):
+    #: regularises rigid zones; its effect on velocities is O(g_floor * length)
+    g_floor: float = 0.0
+    g_ref: float = 1.0
+    s_min: float = -700.0
+
+    def __post_init__(self) -> None:
+        g = self.grid
+        nr, nz = g.shape
+        rf, zf = g.faces
+        dr, dz = float(rf[1] - rf[0]), float(zf[1] - zf[0])
+        self.dr, self.dz = dr, dz
+        self.rc = g.centres[0][:, None] * np.ones((1, nz))
+        # torque conductances (per radian)
+        self.wr = (rf[1:-1] ** 3 * dz / dr)[:, None] * np.ones((1, nz))            # (nr-1, nz)
+        ring4 = (rf[1:] ** 4 - rf[:-1] ** 4) / 4.0
+        self.wz = (ring4 / dz)[:, None] * np.ones((1, nz - 1))                      # (nr, nz-1)
+        self.w_in = rf[0] ** 3 * dz / (dr / 2)
+        self.w_out = rf[-1] ** 3 * dz / (dr / 2)
+        self.w_bot = ring4 / (dz / 2)
+        # scalar Laplacian areas (per radian)
+        ring2 = (rf[1:] ** 2 - rf[:-1] ** 2) / 2.0
+        self.vol = ring2[:, None] * dz * np.ones((1, nz))
+        self.ar = (rf[1:-1] * dz / dr)[:, None] * np.ones((1, nz))
+        self.az = (ring2 / dz)[:, None] * np.ones((1, nz - 1))
+        self.a_in, self.a_out = rf[0] * dz / (dr / 2), rf[-1] * dz / (dr / 2)
+        self.a_bz = ring2 / (dz / 2)
+        self.mu_cap = self.params.mu_2 - 1e-6 * (self.params.mu_2 - self.params.mu_s)
+
+    # -- helpers
+    def _ghost_grad(self, w: FloatArray) -> tuple[FloatArray, FloatArray]:
+        nr, nz = w.shape
+        gr = np.empty((nr + 2, nz))
+        gr[1:-1] = w
+        inner = self.omega_bc.get("inner")
+        outer = self.omega_bc.get("outer")
+        gr[0] = w[0] if inner is None else 2 * inner - w[0]
+        gr[-1] = w[-1] if outer is None else 2 * outer - w[-1]
+        gz = np.empty((nr, nz + 2))
+        gz[:, 1:-1] = w
+        bot = self.omega_bc.get("bottom")
+        gz[:, 0] = w[:, 0] if bot is None else 2 * bot - w[:, 0]
+        gz[:, -1] = w[:, -1]
+        return (gr[2:] - gr[:-2]) / (2 * self.dr), (gz[:, 2:] - gz[:, :-2]) / (2 * self.dz)
+
+    def shear_rate(self, w: FloatArray) -> FloatArray:
+        wr, wz = self._ghost_grad(w)
+        return self.rc * np.sqrt(wr**2 + wz**2)
+
+    def strain_rate_tensor(self, w: FloatArray) -> FloatArray:
+        """:math:`D_{ij}` in the (r, theta, z) frame, shape ``(N_cells, 3, 3)``."""
+        wr, wz = self._ghost_grad(w)
+        D = np.zeros((w.size, 3, 3))
+        D[:, 0, 1] = D[:, 1, 0] = 0.5 * (self.rc * wr).ravel()
+        D[:, 2, 1] = D[:, 1, 2] = 0.5 * (self.rc * wz).ravel()
+        return D
+
+    def laplacian(self, g: FloatArray) -> FloatArray:
+        out = np.zeros_like(g)
+        fr = self.ar * (g[1:] - g[:-1])
+        out[:-1] += fr
+        out[1:] -= fr
+        fz = self.az * (g[:, 1:] - g[:, :-1])
+        out[:, :-1] += fz
+        out[:, 1:] -= fz
+        for side, sl, area in (("inner", (0, slice(None)), self.a_in), ("outer", (-1, slice(None)), self.a_out),
+                               ("bottom", (slice(None), 0), self.a_bz), ("top", (slice(None), -1), self.a_bz)):
+            kind, val = self.g_bc[side]
+            if kind == "dirichlet" and not (side == "inner" and self.grid.faces[0][0] == 0):
+                out[sl] += area * (val - g[sl])
+        return out / self.vol
+
+    def residual(self, x: FloatArray) -> FloatArray:
+        nr, nz = self.grid.shape
+        n = nr * nz
+        w = x[:n].reshape(nr, nz)
+        s = np.clip(x[n:], -700, 700).reshape(nr, nz)
+        g = np.exp(s)
+        P = self.P
+        gr = g + self.g_floor
+        fl = gr / P  # 1/eta
+        Rw = np.zeros((nr, nz))
+        eta_r = 2.0 / (fl[1:] + fl[:-1])
+        fr = self.wr * eta_r * (w[1:] - w[:-1])
+        Rw[:-1] += fr
+        Rw[1:] -= fr
+        eta_z = 2.0 / (fl[:, 1:] + fl[:, :-1])
+        fz = self.wz * eta_z * (w[:, 1:] - w[:, :-1])
+        Rw[:, :-1] += fz
+        Rw[:, 1:] -= fz
+        eta = 1.0 / fl
+        if self.omega_bc.get("inner") is not None and self.w_in > 0:
+            Rw[0] += self.w_in * eta[0] * (self.omega_bc["inner"] - w[0])
+        if self.omega_bc.get("outer") is not None:
+            Rw[-1] += self.w_out * eta[-1] * (self.omega_bc["outer"] - w[-1])
+        if self.omega_bc.get("bottom") is not None:
+            Rw[:, 0] += self.w_bot * eta[:, 0] * (self.omega_bc["bottom"] - w[:, 0])
+        gd = self.shear_rate(w)
+        mu = np.minimum(gd / gr, self.mu_cap)
+        p = self.params
+        K = p.K(mu)
+        gloc = p.g_loc(mu, P, self.dbar, self.rho_s)
+        # scaled by 1/(g + g_ref): same roots, linear in g where g << g_ref, O(1) rows where g >> g_ref
+        Rg = (p.A**2 * self.dbar**2 * self.laplacian(g) - K * (g - gloc)) / (g + self.g_ref)
+        return np.concatenate([Rw.ravel(), Rg.ravel()])
+
+    # -- Jacobian by colour groups (5-point stencil: colour = (i + 2 j) mod 5)
+    def jacobian(self, x: FloatArray, R0: FloatArray, typ: FloatArray) -> sp.csc_matrix:
+        nr, nz = self.grid.shape
+        n = nr * nz
+        I, Jx = np.meshgrid(np.arange(nr), np.arange(nz), indexing="ij")
+        colour = ((I + 2 * Jx) % 5).ravel()
+        hstep = 1e-7 * np.maximum(np.abs(x), typ)
+        dR = {}
+        for vb in range(2):
+            for col in range(5):
+                e = np.zeros(2 * n)
+                sel = np.flatnonzero(colour == col) + vb * n
+                e[sel] = hstep[sel]
+                dR[vb, col] = (self.residual(x + e) - R0)
+        rows, cols, vals = [], [], []
+        cell = np.arange(n).reshape(nr, nz)
+        for di, dj in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)):
+            i0, i1 = max(0, -di), nr - max(0, di)
+            j0, j1 = max(0, -dj), nz - max(0, dj)
+            rc = cell[i0:i1, j0:j1].ravel()
+            nb = cell[i0 + di:i1 + di, j0 + dj:j1 + dj].ravel()
+            for vb in range(2):
+                colnb = colour[nb]
+                for rb in range(2):
+                    v = np.empty(rc.size)
+                    for col in range(5):
+                        m = colnb == col
+                        v[m] = dR[vb, col][rb * n + rc[m]]
+                    rows.append(rb * n + rc)
+                    cols.append(vb * n + nb)
+                    vals.append(v / hstep[vb * n + nb])
+        return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(2 * n, 2 * n))
+
+    def initial_guess(self, Omega: float) -> FloatArray:
+        """Momentum balance with uniform fluidity (eta = P) for omega; g from a mid-range mu."""
+        nr, nz = self.grid.shape
+        n = nr * nz
+        p = self.params
+        g0 = np.full(n, 1.0)
+        x = np.concatenate([np.zeros(n), np.log(g0)])
+        R0 = self.residual(x)
+        typ = np.concatenate([np.full(n, max(Omega, 1e-30)), np.ones(n)])
+        J = self.jacobian(x, R0, typ)
+        Jw = J[:n, :n]
+        w = spla.spsolve(Jw.tocsc(), -R0[:n])
+        gd = self.shear_rate(w.reshape(nr, nz)).ravel()
+        mu0 = 0.5 * (p.mu_s + p.mu_2)
+        gfloor = 1e-6 * max(float(gd.max()), 1e-300) / mu0
+        g = np.maximum(gd / mu0, gfloor)
+        return np.concatenate([w, np.log(g)])
+
+    def solve(self, x0: FloatArray, Omega: float, *, tol: float = 1e-9, max_iter: int = 60) -> tuple[FloatArray, dict[str, Any]]:
+        nr, nz = self.grid.shape
+        n = nr * nz
+        typ = np.concatenate([np.full(n, max(abs(Omega), 1e-30)), np.ones(n)])
+        x = x0.copy()
+        R = self.residual(x)
+        hist: list[float] = []
+        t0 = _time.perf_counter()
+        for it in range(max_iter):
+            J = self.jacobian(x, R, typ)
+            scale = 1.0 / np.maximum(abs(J).max(axis=1).toarray().ravel(), 1e-300)
+            norm = float(np.max(np.abs(scale * R)))
+            hist.append(norm)
+            if norm < tol:
+                return x, {"iterations": it, "residuals": hist, "wall_s": _time.perf_counter() - t0}
+            try:
+                dx = spla.spsolve(J, -R)
+            except RuntimeError as exc:  # singular factor
+                raise ConvergenceError(f"NGF Newton (linear solve failed: {exc})", hist, tol) from exc
+            if not np.all(np.isfinite(dx)):
+                raise ConvergenceError("NGF Newton (non-finite update)", hist, tol)
+            big = float(np.max(np.abs(dx[n:])))
+            if big > self.max_log_step:
+                dx *= self.max_log_step / big
+            merit = float(np.linalg.norm(scale * R))
+            alpha = 1.0
+            for _ in range(14):
+                xt = x + alpha * dx
+                Rt = self.residual(xt)
+                mt = float(np.linalg.norm(scale * Rt))
+                if np.isfinite(mt) and mt < (1 - 1e-4 * alpha) * merit:
+                    break
+                alpha *= 0.5
+            x = xt
+            x[n:] = np.maximum(x[n:], self.s_min)
+            R = self.residual(x)
+        raise ConvergenceError("NGF momentum-fluidity Newton", hist, tol)
+
+    def fields(self, x: FloatArray) -> dict[str, FloatArray]:
+        nr, nz = self.grid.shape
+        n = nr * nz
+        w = x[:n].reshape(nr, nz)
+        g = np.exp(x[n:]).reshape(nr, nz)
+        gd = self.shear_rate(w)
+        return {"omega": w, "velocity": self.rc * w, "fluidity": g, "shear_rate": gd,
+                "mu": gd / (g + self.g_floor)}
+
+
+def _axisym_result(phys: AxisymmetricNGF, x: FloatArray, info: dict[str, Any], geometry: str) -> FlowResult:
+    f = phys.fields(x)
+    params = phys.params
+    mu_max = float(f["mu"].max())
+    if mu_max >= phys.mu_cap:
+        raise ConvergenceError(f"NGF {geometry}: stress ratio reached mu_2 ({mu_max:.4g}); no steady dense flow",
+                               info.get("residuals", []), 0.0)
+    r, z = phys.grid.centres
+    info = {**info, "geometry": geometry, "mu_2": params.mu_2}
+    res = FlowResult(
+        coords={"r": r, "z": z},
+        fields={
+            "velocity": (f["velocity"], "m/s", "azimuthal velocity v_theta(r, z)"),
+            "omega": (f["omega"], "1/s", "angular velocity v_theta / r"),
+            "fluidity": (f["fluidity"], "1/s", "granular fluidity g"),
+            "shear_rate": (f["shear_rate"], "1/s", "shear rate r |grad omega|"),
+            "pressure": (phys.P, "Pa", "lithostatic pressure"),
+            "mu": (f["mu"], "1", "stress ratio gamma_dot / g"),
+            "dbar": (phys.dbar, "m", "mean grain diameter"),
+        },
+        info=info,
+    )
+    res.info["state"] = x
+    res.info["physics"] = phys
+    return res
+
+
+def _axisym_setup(grid: AxisymmetricGrid, H: float, *, params: NGFParams, c, d, d_large, d_small, G, rho_s, phi,
+                  omega_bc, g_bc, check: bool = True) -> AxisymmetricNGF:
+    check_positive("G", G)
+    check_positive("rho_s", rho_s)
+    check_positive("phi", phi)
+    db = _mean_diameter(c, d, d_large, d_small, grid.shape)
+    h = max(float(grid.spacing[0][0]), float(grid.spacing[1][0]))
+    if check:
+        params.check_resolution(h, float(db.min()), "nr/nz")
+    zc = grid.centres[1]
+    P = phi * rho_s * G * (H - zc)[None, :] * np.ones((grid.shape[0], 1))
+    gbc = {side: _parse_bc(f"g_bc[{side!r}]", g_bc.get(side, "neumann")) for side in ("inner", "outer", "bottom", "top")}
+    return AxisymmetricNGF(grid=grid, P=P, dbar=db, params=params, rho_s=rho_s, omega_bc=omega_bc, g_bc=gbc)
+
+
+def _coarsen(c: FloatArray, nr: int, nz: int) -> FloatArray:
+    from scipy.ndimage import zoom
+
+    return np.clip(zoom(c, (nr / c.shape[0], nz / c.shape[1]), order=1), 0.0, 1.0)
+
+
+def _interp_state(src: FlowResult, grid: AxisymmetricGrid) -> FloatArray:
+    """Bilinear interpolation of a coarse solution (omega, ln g) onto ``grid`` (nested iteration)."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    pts = np.stack(np.meshgrid(*grid.centres, indexing="ij"), axis=-1).reshape(-1, 2)
+    out = []
+    for arr in (src.omega, np.log(src.fluidity)):
+        f = RegularGridInterpolator((src.r, src.z), arr, bounds_error=False, fill_value=None)
+        out.append(f(pts))
+    return np.concatenate(out)
+
+
+def annular(R_i: float, R_o: float, H: float, Omega: float, d: float | None = None, *,
+            params: NGFParams = NGFParams(), nr: int = 100, nz: int = 100, c: ArrayLike | None = None,
+            d_large: float | None = None, d_small: float | None = None, G: float = 9.81,
+            rho_s: float = 2500.0, phi: float = 0.6, bottom: str = "stress_free",
+            g_bc: dict[str, BC] | None = None, x0: FloatArray | None = None, tol: float = 1e-9,
+            _check: bool = True) -> FlowResult:
+    """Steady NGF flow in an annular Couette cell with gravity (axisymmetric r-z).
+
+    The inner cylinder (radius ``R_i``) turns at ``Omega`` (rad/time), the outer one (``R_o``) is
+    fixed, the layer has depth ``H`` with a free surface; ``bottom`` is ``"stress_free"``
+    (default), ``"fixed"`` or ``"rotating"`` (with the inner cylinder). Seed 000 case:
+    :math:`R_i=20d`, :math:`R_o=40d`, :math:`H=30d`, :math:`R_i\\Omega/\\sqrt{Gd}=1`.
+
+    ``c`` (scalar or ``(nr, nz)``) sets :math:`\\bar d`; ``x0`` warm-starts Newton (``info["state"]`` of a
+    previous result). Returns fields ``velocity``, ``omega``, ``fluidity``, ``shear_rate``,
+    ``pressure``, ``mu``, ``dbar`` of shape ``(nr, nz)``. Raises :class:`ConvergenceError` with the
+    residual history if Newton fails.
+    """
+    for name, v in (("R_i", R_i), ("H", H), ("Omega", Omega)):
+        check_positive(name, v)
+    if not R_o > R_i:
+        raise ParameterError("R_o", R_o, f"must exceed R_i = {R_i}")
+    grid = AxisymmetricGrid(r=(R_i, R_o), z=(0.0, H), nr=nr, nz=nz)
+    bot = {"stress_free": None, "fixed": np.zeros(nr), "rotating": np.full(nr, Omega)}
+    if bottom not in bot:
+        raise ParameterError("bottom", bottom, "one of 'stress_free', 'fixed', 'rotating'")
+    omega_bc = {"inner": np.full(nz, Omega), "outer": np.zeros(nz), "bottom": bot[bottom]}
+    phys = _axisym_setup(grid, H, params=params, c=c, d=d, d_large=d_large, d_small=d_small, G=G, rho_s=rho_s,
+                         phi=phi, omega_bc=omega_bc, g_bc=g_bc or {}, check=_check)
+    phys.g_floor, phys.g_ref, phys.s_min = 1e-10 * Omega, 1e-3 * Omega, float(np.log(1e-60 * Omega))
+    if x0 is None and min(nr, nz) >= 60:  # nested iteration: start from the solution on a 2x coarser grid
+        cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
+        coarse = annular(R_i, R_o, H, Omega, d, params=params, nr=nr // 2, nz=nz // 2, c=cc, d_large=d_large,
+                         d_small=d_small, G=G, rho_s=rho_s, phi=phi, bottom=bottom, g_bc=g_bc, tol=1e-7,
+                         _check=False)
+        x0 = _interp_state(coarse, grid)
+    x0 = phys.initial_guess(Omega) if x0 is None else x0
+    x, info = phys.solve(x0, Omega, tol=tol)
+    res = _axisym_result(phys, x, info, "annular")
+    # torque on the inner cylinder per radian: sum over wall faces of r^2 tau_r_theta dz
+    w = res.omega
+    eta = phys.P[0] / (res.fluidity[0] + phys.g_floor)
+    res.info["torque_inner"] = float(np.sum(phys.w_in * eta * (Omega - w[0])))
+    return res
+
+
+def split_bottom(R: float, R_s: float, H: float, Omega: float, d: float | None = None, *,
+                 params: NGFParams = NGFParams(), nr: int = 100, nz: int = 60, c: ArrayLike | None = None,
+                 d_large: float | None = None, d_small: float | None = None, G: float = 9.81,
+                 rho_s: float = 2500.0, phi: float = 0.6, g_bc: dict[str, BC] | None = None,
+                 x0: FloatArray | None = None, tol: float = 1e-9, _check: bool = True) -> FlowResult:
+    """Steady NGF flow in a split-bottom cell (Fenistein & van Hecke 2003), axisymmetric r-z.
+
+    A cylinder of radius ``R`` filled to depth ``H``; the outer wall and the bottom ring
+    ``r > R_s`` turn at ``Omega``, the central disc ``r < R_s`` is fixed; free surface on top,
+    ``r = 0`` is the axis. Fields as in :func:`annular`.
+    """
+    for name, v in (("R", R), ("H", H), ("Omega", Omega), ("R_s", R_s)):
+        check_positive(name, v)
+    if not R_s < R:
+        raise ParameterError("R_s", R_s, f"must be smaller than R = {R}")
+    grid = AxisymmetricGrid(r=(0.0, R), z=(0.0, H), nr=nr, nz=nz)
+    rc = grid.centres[0]
+    omega_bc = {"inner": None, "outer": np.full(nz, Omega), "bottom": np.where(rc > R_s, Omega, 0.0)}
+    phys = _axisym_setup(grid, H, params=params, c=c, d=d, d_large=d_large, d_small=d_small, G=G, rho_s=rho_s,
+                         phi=phi, omega_bc=omega_bc, g_bc=g_bc or {}, check=_check)
+    phys.g_floor, phys.g_ref, phys.s_min = 1e-10 * Omega, 1e-3 * Omega, float(np.log(1e-60 * Omega))
+    if x0 is None and min(nr, nz) >= 60:
+        cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
+        coarse = split_bottom(R, R_s, H, Omega, d, params=params, nr=nr // 2, nz=nz // 2, c=cc, d_large=d_large,
+                              d_small=d_small, G=G, rho_s=rho_s, phi=phi, g_bc=g_bc, tol=1e-7, _check=False)
+        x0 = _interp_state(coarse, grid)
+    x0 = phys.initial_guess(Omega) if x0 is None else x0
+    x, info = phys.solve(x0, Omega, tol=tol)
+    return _axisym_result(phys, x, info, "split_bottom")

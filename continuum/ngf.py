@@ -580,7 +580,7 @@ def annular(R_i: float, R_o: float, H: float, Omega: float, d: float | None = No
             params: NGFParams = NGFParams(), nr: int = 100, nz: int = 100, c: ArrayLike | None = None,
             d_large: float | None = None, d_small: float | None = None, G: float = 9.81,
             rho_s: float = 2500.0, phi: float = 0.6, bottom: str = "stress_free",
-            g_bc: dict[str, BC] | None = None, x0: FloatArray | None = None, tol: float = 1e-9,
+            g_bc: dict[str, BC] | None = None, x0: FloatArray | None = None, tol: float = 1e-6,
             _check: bool = True) -> FlowResult:
     """Steady NGF flow in an annular Couette cell with gravity (axisymmetric r-z).
 
@@ -626,7 +626,7 @@ def split_bottom(R: float, R_s: float, H: float, Omega: float, d: float | None =
                  params: NGFParams = NGFParams(), nr: int = 100, nz: int = 60, c: ArrayLike | None = None,
                  d_large: float | None = None, d_small: float | None = None, G: float = 9.81,
                  rho_s: float = 2500.0, phi: float = 0.6, g_bc: dict[str, BC] | None = None,
-                 x0: FloatArray | None = None, tol: float = 1e-9, _check: bool = True) -> FlowResult:
+                 x0: FloatArray | None = None, tol: float = 1e-6, _check: bool = True) -> FlowResult:
     """Steady NGF flow in a split-bottom cell (Fenistein & van Hecke 2003), axisymmetric r-z.
 
     A cylinder of radius ``R`` filled to depth ``H``; the outer wall and the bottom ring

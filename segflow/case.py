@@ -1,0 +1,592 @@
+"""The case description: one typed, validated description of a DEM case.
+
+A case names the cell (chute, 2D chute, Lees-Edwards buoyancy shear cell, annular shear cell),
+the grains (bidisperse: small diameter, size ratio, relative size spread, species volume
+fractions, grain density), the contact law, the run (timestep, durations, output cadence,
+seed) and the engine. Everything that can be derived (contact time, ``dt / t_c``, particle
+counts from volume fractions, the stiffness ratio ``kn / (P d)`` at the expected pressure,
+buoyancy accelerations) is computed by :func:`derive`, never typed twice.
+
+Units
+-----
+``units: "si"`` means metres, kilograms, seconds (gravity 9.81 m/s^2 by default);
+``units: "lj"`` means reduced units (LAMMPS ``units lj``): lengths in any unit chosen by the
+user (usually ``d_small = 1``), mass and time consistent with it. Geometry lengths carry the
+suffix ``_d`` and are given in multiples of the **small grain diameter** ``grains.d_small``,
+so a preset keeps its shape whatever the units.
+
+Validation refuses bad input before any engine starts: every refusal names the field, the
+value, and what is allowed (:class:`CaseError`). Strings never reach an engine script: the
+only string fields are names from fixed lists (``Literal``), everything else is a checked
+number.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+#: Random close packing of monodisperse spheres (Scott & Kilgour 1969; ~0.64) and of
+#: monodisperse disks (~0.82-0.84, Berryman 1983). Solid fractions above these are refused.
+RCP_3D = 0.64
+RCP_2D = 0.84
+
+#: Largest timestep allowed, as a fraction of the binary contact time.
+MAX_DT_OVER_TC = 0.1
+
+
+class CaseError(ValueError):
+    """An invalid case description. The message names field, value and what is allowed."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
+
+
+Fraction = Annotated[float, Field(ge=0.0, le=1.0)]
+Positive = Annotated[float, Field(gt=0.0)]
+
+
+# --------------------------------------------------------------------------- grains
+class Grains(_Model):
+    """Bidisperse grains: a small and a large class, each with a uniform size spread."""
+
+    d_small: Positive = Field(description="small grain diameter [length]")
+    size_ratio: Annotated[float, Field(ge=1.0, le=10.0)] = Field(
+        description="d_large / d_small [1]; 1 gives equal sizes (two labelled species)"
+    )
+    spread: Annotated[float, Field(ge=0.0, lt=0.5)] = Field(
+        default=0.0,
+        description="relative half-width of the uniform diameter distribution of each class "
+        "[1]: d in [d (1 - spread), d (1 + spread)]",
+    )
+    volume_fractions: dict[Literal["small", "large"], Fraction] = Field(
+        description="species volume fractions of the solid (must sum to 1) [1]"
+    )
+    density: Positive = Field(description="intrinsic grain density [mass / length^3]")
+
+    @model_validator(mode="after")
+    def _fractions_sum_to_one(self) -> Grains:
+        missing = {"small", "large"} - set(self.volume_fractions)
+        if missing:
+            raise ValueError(
+                f"volume_fractions must give both 'small' and 'large', missing {sorted(missing)}"
+            )
+        total = sum(self.volume_fractions.values())
+        if abs(total - 1.0) > 1e-9:
+            raise ValueError(
+                f"volume_fractions = {dict(self.volume_fractions)} sum to {total:.12g}; "
+                "they must sum to 1"
+            )
+        return self
+
+    @property
+    def d_large(self) -> float:
+        return self.d_small * self.size_ratio
+
+
+# --------------------------------------------------------------------------- contact laws
+class LinearContact(_Model):
+    """Linear spring-dashpot with Coulomb friction (Cundall & Strack 1979).
+
+    Normal stiffness ``kn`` [force/length]; tangential ``kt = 2 kn / 7``; normal damping set
+    from the restitution coefficient for each pair's effective mass; tangential damping
+    ``tangential_damping`` times the normal one.
+    """
+
+    model: Literal["linear"]
+    kn: Positive = Field(description="normal spring stiffness [force / length]")
+    restitution: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        description="normal coefficient of restitution [1]"
+    )
+    friction: Annotated[float, Field(ge=0.0, le=10.0)] = Field(
+        description="sliding friction coefficient [1]"
+    )
+    tangential_damping: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        default=0.5, description="tangential / normal damping ratio [1]"
+    )
+    pair_style: Literal["auto", "gran/hooke/history", "granular"] = Field(
+        default="auto",
+        description="LAMMPS implementation: 'gran/hooke/history' is ~1.8x faster but its "
+        "damping is per unit effective mass, exact restitution only for equal masses; "
+        "'granular' sets the damping per pair from the restitution; 'auto' picks the fast "
+        "style when all grains have one mass",
+    )
+
+    @property
+    def kt(self) -> float:
+        return 2.0 * self.kn / 7.0
+
+
+class HertzContact(_Model):
+    """Hertz-Mindlin contact from material constants (LAMMPS ``hertz/material`` + ``mindlin``)."""
+
+    model: Literal["hertz"]
+    youngs_modulus: Positive = Field(description="Young's modulus E [pressure]")
+    poisson_ratio: Annotated[float, Field(gt=-1.0, lt=0.5)] = Field(
+        description="Poisson's ratio nu [1]"
+    )
+    restitution: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        description="normal coefficient of restitution [1]"
+    )
+    friction: Annotated[float, Field(ge=0.0, le=10.0)] = Field(
+        description="sliding friction coefficient [1]"
+    )
+    tangential_damping: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        default=0.5, description="tangential / normal damping ratio [1]"
+    )
+
+
+Contact = Annotated[LinearContact | HertzContact, Field(discriminator="model")]
+
+
+# --------------------------------------------------------------------------- cells
+class ChuteCell(_Model):
+    """Periodic chute on a rough base of frozen grains, with tilted gravity and a free surface.
+
+    3D: x downslope, y cross-slope, z normal to the base. 2D (``dimension: 2``, disks): x
+    downslope, y normal to the base. The bed is poured under (untilted) gravity, then gravity
+    is tilted to ``angle_deg``.
+    """
+
+    kind: Literal["chute"]
+    dimension: Literal[2, 3] = 3
+    length_d: Annotated[float, Field(ge=4.0, le=1000.0)] = Field(
+        description="periodic length along the slope [d_small]"
+    )
+    width_d: Annotated[float, Field(ge=4.0, le=1000.0)] | None = Field(
+        default=None, description="periodic cross-slope width [d_small]; 3D only"
+    )
+    height_d: Annotated[float, Field(ge=2.0, le=1000.0)] = Field(
+        description="settled bed height above the base [d_small]"
+    )
+    angle_deg: Annotated[float, Field(ge=0.0, lt=60.0)] = Field(description="slope angle [deg]")
+    packing: Annotated[float, Field(gt=0.2, le=0.84)] = Field(
+        default=0.6,
+        description="solid fraction of the settled bed used to count grains [1] "
+        "(3D: about 0.6; 2D disks: about 0.8)",
+    )
+    initial: Literal["layered", "mixed"] = Field(
+        default="layered", description="'layered': large grains poured below small; 'mixed'"
+    )
+    base_diameter_d: Annotated[float, Field(ge=0.5, le=5.0)] = Field(
+        default=1.0, description="diameter of the frozen base grains [d_small]"
+    )
+    pour_fraction: Annotated[float, Field(ge=0.05, le=0.45)] = Field(
+        default=0.25, description="solid fraction of the loose random deposit before pouring [1]"
+    )
+
+    @model_validator(mode="after")
+    def _width_matches_dimension(self) -> ChuteCell:
+        if self.dimension == 3 and self.width_d is None:
+            raise ValueError("width_d is required for a 3D chute (dimension: 3)")
+        if self.dimension == 2 and self.width_d is not None:
+            raise ValueError(f"width_d = {self.width_d} must be absent for a 2D chute")
+        return self
+
+
+class ShearCell(_Model):
+    """Gravity-free Lees-Edwards uniform shear with opposing 'buoyancy' forces (seed 001).
+
+    Flow along x, velocity gradient along z (shear in the x-z plane), buoyancy along z.
+    The rising species gets ``b_r = +2 b (1 - phi_r)``, the falling one
+    ``b_f = -2 b (1 - phi_f)`` (seed 001, section 2), applied from the realised species masses
+    so that the net force is zero exactly.
+    """
+
+    kind: Literal["shear_cell"]
+    box_d: Annotated[float, Field(ge=4.0, le=200.0)] = Field(
+        description="side of the cubic periodic box [d_small]"
+    )
+    solid_fraction: Annotated[float, Field(gt=0.0)] = Field(
+        description="solid volume fraction Phi [1]; at most random close packing (0.64)"
+    )
+    shear_rate: Positive = Field(description="imposed shear rate gamma_dot [1/time]")
+    buoyancy: Annotated[float, Field(ge=0.0)] = Field(
+        description="buoyancy parameter b: relative acceleration b_r - b_f = 2 b [length/time^2]"
+    )
+    rising: Literal["large", "small"] = Field(
+        default="large", description="which species the buoyancy force pushes up (+z)"
+    )
+    box_tilt_flip: bool = Field(
+        default=True, description="let LAMMPS flip the box when the tilt exceeds half the box"
+    )
+
+
+class AnnularCell(_Model):
+    """Cylindrical Couette cell with gravity: rotating inner wall, fixed outer wall, free top."""
+
+    kind: Literal["annular"]
+    inner_radius_d: Annotated[float, Field(ge=2.0, le=500.0)] = Field(
+        description="inner wall radius R_i [d_small]"
+    )
+    outer_radius_d: Annotated[float, Field(ge=3.0, le=1000.0)] = Field(
+        description="outer wall radius R_o [d_small]"
+    )
+    height_d: Annotated[float, Field(ge=2.0, le=500.0)] = Field(
+        description="settled fill height [d_small]"
+    )
+    wall_froude: Annotated[float, Field(gt=0.0, le=20.0)] = Field(
+        default=1.0,
+        description="inner-wall speed R_i Omega / sqrt(g d_small) [1] (seed 000: 1)",
+    )
+    bottom: Literal["rough", "flat"] = Field(
+        default="rough", description="'rough': frozen grains on a flat floor; 'flat': floor only"
+    )
+    packing: Annotated[float, Field(gt=0.2, le=0.7)] = Field(
+        default=0.6, description="solid fraction of the settled bed used to count grains [1]"
+    )
+    pour_fraction: Annotated[float, Field(ge=0.05, le=0.45)] = Field(
+        default=0.25, description="solid fraction of the loose random deposit [1]"
+    )
+    initial: Literal["layered", "mixed"] = Field(
+        default="mixed", description="'layered': large grains below small; 'mixed'"
+    )
+
+    @model_validator(mode="after")
+    def _radii_ordered(self) -> AnnularCell:
+        if self.outer_radius_d <= self.inner_radius_d + 2.0:
+            raise ValueError(
+                f"outer_radius_d = {self.outer_radius_d} must exceed inner_radius_d = "
+                f"{self.inner_radius_d} by more than 2 small diameters"
+            )
+        return self
+
+
+Cell = Annotated[ChuteCell | ShearCell | AnnularCell, Field(discriminator="kind")]
+
+
+# --------------------------------------------------------------------------- run & output
+class Run(_Model):
+    """Time integration. Durations are physical times; step counts are derived."""
+
+    timestep: Positive | None = Field(
+        default=None,
+        description="timestep [time]; default contact_time / 50; refused above contact_time / 10",
+    )
+    settle_time: Annotated[float, Field(ge=0.0)] = Field(
+        default=0.0, description="pouring / settling time before the production run [time]"
+    )
+    duration: Positive = Field(description="production run length [time]")
+    seed: Annotated[int, Field(ge=1, le=900_000_000)] = Field(
+        default=12345, description="random seed (placement, sizes, velocities) [1]"
+    )
+    gravity: Positive | None = Field(
+        default=None, description="gravity magnitude [length/time^2]; default 9.81 (si), 1 (lj)"
+    )
+    restart_interval: Annotated[float, Field(ge=0.0)] = Field(
+        default=0.0, description="write a restart file every this much time; 0 disables [time]"
+    )
+
+
+class Output(_Model):
+    dump_interval: Positive = Field(description="time between particle and contact dumps [time]")
+    thermo_interval: Positive = Field(description="time between thermo lines [time]")
+    contacts: bool = Field(default=True, description="write the contact dump")
+
+
+class Case(_Model):
+    """A complete DEM case description."""
+
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")] = Field(
+        description="case name (letters, digits, '_', '.', '-'); used for folder names only"
+    )
+    engine: Literal["lammps", "liggghts"] = "lammps"
+    units: Literal["si", "lj"]
+    grains: Grains
+    contact: Contact
+    cell: Cell
+    run: Run
+    output: Output
+
+
+# --------------------------------------------------------------------------- errors
+def _format_validation_error(err: ValidationError, source: str) -> str:
+    lines = [f"invalid case description ({source}):"]
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"] if not (isinstance(p, str) and "[" in p))
+        value = e.get("input")
+        shown = json.dumps(value) if isinstance(value, str | int | float | bool) else "..."
+        if e["type"] == "missing":
+            lines.append(f"  field '{loc}': missing; it is required")
+        else:
+            lines.append(f"  field '{loc}' = {shown}: {e['msg']}")
+    return "\n".join(lines)
+
+
+def _check(cond: bool, field: str, value: Any, allowed: str) -> None:
+    if not cond:
+        raise CaseError(f"invalid case description: field '{field}' = {value!r}: {allowed}")
+
+
+# --------------------------------------------------------------------------- loading
+def load_case(source: str | Path | Mapping[str, Any]) -> Case:
+    """Validate a case description given as a mapping or a YAML/JSON file path.
+
+    Raises :class:`CaseError` naming each offending field, its value and what is allowed.
+    The physical consistency checks of :func:`derive` (solid fraction, timestep, engine
+    capabilities) are run too, so a case that loads is a case that can be rendered.
+    """
+    if isinstance(source, Mapping):
+        data, where = dict(source), "mapping"
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise CaseError(f"case file {str(path)!r} does not exist")
+        data = yaml.safe_load(path.read_text())
+        where = str(path)
+        if not isinstance(data, dict):
+            raise CaseError(f"case file {where!r} must hold a mapping, got {type(data).__name__}")
+    try:
+        case = Case.model_validate(data)
+    except ValidationError as err:
+        raise CaseError(_format_validation_error(err, where)) from None
+    derive(case)  # physical checks
+    return case
+
+
+def case_to_dict(case: Case) -> dict[str, Any]:
+    """The case as plain JSON-able data (round-trips through :func:`load_case`)."""
+    return case.model_dump(mode="json", exclude_none=True)
+
+
+# --------------------------------------------------------------------------- derived
+def _mean_d3(d: float, spread: float) -> float:
+    """Mean of d^3 for diameters uniform on [d(1-s), d(1+s)]."""
+    if spread == 0.0:
+        return d**3
+    a, b = d * (1 - spread), d * (1 + spread)
+    return (b**4 - a**4) / (4.0 * (b - a))
+
+
+def _mean_d2(d: float, spread: float) -> float:
+    if spread == 0.0:
+        return d**2
+    a, b = d * (1 - spread), d * (1 + spread)
+    return (b**3 - a**3) / (3.0 * (b - a))
+
+
+def _grain_measure(d: float, spread: float, dimension: int) -> float:
+    """Mean grain volume (3D) or disk area (2D) of one class."""
+    if dimension == 3:
+        return math.pi / 6.0 * _mean_d3(d, spread)
+    return math.pi / 4.0 * _mean_d2(d, spread)
+
+
+def _mass(d: float, density: float) -> float:
+    # LAMMPS atom_style sphere gives disks in 2D the mass of a sphere of the same diameter
+    # (unless the 'disc' option of atom_modify is set); we keep that convention in both.
+    return density * math.pi / 6.0 * d**3
+
+
+def _linear_contact_time(kn: float, m_eff: float, e: float) -> float:
+    """Binary contact duration of a linear spring-dashpot with restitution ``e``.
+
+    .. math:: t_c = \\pi / \\sqrt{k_n/m_{eff} - \\beta^2},\\quad
+              \\beta = -\\ln(e)\\,\\omega/\\pi \\Rightarrow t_c = \\frac{\\pi}{\\omega_0}
+              \\sqrt{1 + (\\ln e/\\pi)^2}
+    """
+    w0 = math.sqrt(kn / m_eff)
+    return math.pi / w0 * math.sqrt(1.0 + (math.log(e) / math.pi) ** 2)
+
+
+def _hertz_contact_time(E: float, nu: float, R_eff: float, m_eff: float, v: float) -> float:
+    """Hertz collision time at impact speed ``v`` (Johnson 1985, eq. 11.24):
+
+    .. math:: t_c = 2.87\\,\\left(\\frac{m_{eff}^2}{R_{eff} E^{*2} v}\\right)^{1/5},
+              \\quad E^* = \\frac{E}{2(1-\\nu^2)}
+    """
+    E_star = E / (2.0 * (1.0 - nu**2))
+    return 2.87 * (m_eff**2 / (R_eff * E_star**2 * v)) ** 0.2
+
+
+def _restitution_linear_fast(kn: float, m_eff: float, gamma_n: float) -> float:
+    """Restitution of gran/hooke/history (damping per unit effective mass) for one pair."""
+    w0sq = kn / m_eff
+    beta = 0.5 * gamma_n
+    if beta**2 >= w0sq:
+        return 0.0
+    w = math.sqrt(w0sq - beta**2)
+    return math.exp(-beta * math.pi / w)
+
+
+def derive(case: Case) -> dict[str, Any]:
+    """Quantities derived from the case, with the physical consistency checks.
+
+    Returns a JSON-able dict: gravity, particle counts, species table (type ids, diameters,
+    masses, buoyancy), contact time and ``dt / t_c``, step counts, the expected base pressure
+    and stiffness ratio ``kn / (P d)``, and the geometry in length units.
+    Raises :class:`CaseError` for physically impossible or unsupported cases.
+    """
+    g = case.grains
+    cell = case.cell
+    dim = cell.dimension if isinstance(cell, ChuteCell) else 3
+    ds, dl = g.d_small, g.d_large
+    gravity = case.run.gravity or (9.81 if case.units == "si" else 1.0)
+    if isinstance(cell, ShearCell):
+        gravity_vec = 0.0
+    else:
+        gravity_vec = gravity
+
+    if case.engine == "liggghts":
+        _check(
+            not isinstance(cell, ShearCell), "engine", case.engine,
+            "the LIGGGHTS 3.8.0 build gives triclinic boxes no ghost atoms, so Lees-Edwards "
+            "shear is impossible; use engine 'lammps' for cell kind 'shear_cell'",
+        )
+        _check(
+            False, "engine", case.engine,
+            "LIGGGHTS templates are not part of this release; allowed: 'lammps'",
+        )
+
+    # ---- particle counts from volume fractions
+    fl, fs = g.volume_fractions["large"], g.volume_fractions["small"]
+    vs = _grain_measure(ds, g.spread, dim)
+    vl = _grain_measure(dl, g.spread, dim)
+    geometry: dict[str, float] = {}
+    if isinstance(cell, ChuteCell):
+        L = cell.length_d * ds
+        H = cell.height_d * ds
+        if dim == 3:
+            W = (cell.width_d or 0.0) * ds
+            bed = L * W * H
+        else:
+            W = 0.0
+            bed = L * H
+        _check(cell.packing <= (RCP_3D if dim == 3 else RCP_2D), "cell.packing", cell.packing,
+               f"must not exceed random close packing ({RCP_3D if dim == 3 else RCP_2D})")
+        solid = cell.packing * bed
+        expected_pressure = g.density * cell.packing * gravity * H * math.cos(
+            math.radians(cell.angle_deg))
+        geometry = {"length": L, "width": W, "height": H,
+                    "base_diameter": cell.base_diameter_d * ds}
+        char_velocity = math.sqrt(gravity * ds)
+    elif isinstance(cell, ShearCell):
+        _check(cell.solid_fraction <= RCP_3D, "cell.solid_fraction", cell.solid_fraction,
+               f"must not exceed random close packing of spheres ({RCP_3D})")
+        Lb = cell.box_d * ds
+        _check(cell.box_d * ds >= 4.0 * dl, "cell.box_d", cell.box_d,
+               f"the box must be at least 4 large diameters wide (>= {4 * g.size_ratio:g})")
+        solid = cell.solid_fraction * Lb**3
+        geometry = {"box": Lb}
+        # Inertial-number estimate from seed 001 eq. (3.6): Phi_c - Phi ~ 0.4 I (mu = 0.5);
+        # only used for the stiffness ratio estimate below.
+        I_est = max((0.587 - cell.solid_fraction) / 0.4, 0.01)
+        d_mean = fs * ds + fl * dl
+        expected_pressure = g.density * (cell.shear_rate * d_mean / I_est) ** 2
+        char_velocity = cell.shear_rate * ds
+    else:
+        Ri, Ro, H = cell.inner_radius_d * ds, cell.outer_radius_d * ds, cell.height_d * ds
+        solid = cell.packing * math.pi * (Ro**2 - Ri**2) * H
+        expected_pressure = g.density * cell.packing * gravity * H
+        omega = cell.wall_froude * math.sqrt(gravity * ds) / Ri
+        geometry = {"inner_radius": Ri, "outer_radius": Ro, "height": H, "omega": omega,
+                    "wall_speed": omega * Ri}
+        char_velocity = max(omega * Ri, math.sqrt(gravity * ds))
+
+    n_large = round(fl * solid / vl)
+    n_small = round(fs * solid / vs)
+    _check(n_large + n_small >= 2, "cell", cell.kind,
+           "the cell holds fewer than 2 grains; enlarge it")
+    _check(n_large + n_small <= 5_000_000, "cell", cell.kind,
+           f"{n_large + n_small} grains exceeds the 5,000,000 supported")
+
+    # ---- contact time, using the smallest pair (small-small): the stiffest, fastest contact
+    m_s = _mass(ds, g.density)
+    m_l = _mass(dl, g.density)
+    m_eff_ss = 0.5 * m_s * (1 - g.spread) ** 3
+    c = case.contact
+    if isinstance(c, LinearContact):
+        t_c = _linear_contact_time(c.kn, m_eff_ss, c.restitution)
+        kn_eff = c.kn
+        one_mass = g.spread == 0.0 and (g.size_ratio == 1.0 or fl in (0.0, 1.0))
+        if c.pair_style == "auto":
+            pair_style = "gran/hooke/history" if one_mass else "granular"
+        else:
+            pair_style = c.pair_style
+        # damping coefficient of gran/hooke/history chosen to give exact e for small-small
+        w0 = math.sqrt(c.kn / (0.5 * m_s))
+        beta = -math.log(c.restitution) * w0 / math.sqrt(math.pi**2 + math.log(c.restitution) ** 2)
+        gamma_n = 2.0 * beta
+        restitution_pairs = {
+            "small-small": c.restitution, "small-large": c.restitution,
+            "large-large": c.restitution,
+        }
+        if pair_style == "gran/hooke/history":
+            restitution_pairs = {
+                "small-small": _restitution_linear_fast(c.kn, 0.5 * m_s, gamma_n),
+                "small-large": _restitution_linear_fast(c.kn, m_s * m_l / (m_s + m_l), gamma_n),
+                "large-large": _restitution_linear_fast(c.kn, 0.5 * m_l, gamma_n),
+            }
+        contact = {"pair_style": pair_style, "kt": c.kt, "gamma_n": gamma_n,
+                   "restitution_pairs": restitution_pairs}
+    else:
+        R_eff = 0.25 * ds * (1 - g.spread)
+        t_c = _hertz_contact_time(c.youngs_modulus, c.poisson_ratio, R_eff, m_eff_ss,
+                                  char_velocity)
+        E_star = c.youngs_modulus / (2.0 * (1.0 - c.poisson_ratio**2))
+        # effective normal stiffness at the expected overlap: k ~ E* d (Hertz scaling)
+        kn_eff = E_star * ds
+        contact = {"pair_style": "granular", "E_star": E_star}
+
+    dt = case.run.timestep if case.run.timestep is not None else t_c / 50.0
+    _check(dt <= MAX_DT_OVER_TC * t_c, "run.timestep", dt,
+           f"must be at most a tenth of the contact time t_c = {t_c:.4g} "
+           f"(<= {MAX_DT_OVER_TC * t_c:.4g})")
+
+    def steps(t: float) -> int:
+        return max(round(t / dt), 0)
+
+    run_steps = max(steps(case.run.duration), 1)
+    dump_every = max(steps(case.output.dump_interval), 1)
+    thermo_every = max(steps(case.output.thermo_interval), 1)
+    _check(dump_every <= run_steps, "output.dump_interval", case.output.dump_interval,
+           f"must not exceed run.duration = {case.run.duration}")
+
+    species = [
+        {"type": 1, "name": "small", "diameter": ds, "spread": g.spread, "density": g.density,
+         "frozen": False, "count": n_small},
+        {"type": 2, "name": "large", "diameter": dl, "spread": g.spread, "density": g.density,
+         "frozen": False, "count": n_large},
+    ]
+    derived: dict[str, Any] = {
+        "dimension": dim,
+        "gravity": gravity_vec,
+        "n_small": n_small,
+        "n_large": n_large,
+        "n_flowing": n_small + n_large,
+        "contact_time": t_c,
+        "timestep": dt,
+        "dt_over_tc": dt / t_c,
+        "settle_steps": steps(case.run.settle_time),
+        "run_steps": run_steps,
+        "dump_every": dump_every,
+        "thermo_every": thermo_every,
+        "restart_every": steps(case.run.restart_interval) if case.run.restart_interval else 0,
+        "expected_pressure": expected_pressure,
+        "stiffness_ratio": kn_eff / (expected_pressure * ds) if expected_pressure > 0 else None,
+        "contact": contact,
+        "geometry": geometry,
+        "species": species,
+    }
+    if isinstance(cell, ShearCell):
+        rising = cell.rising
+        falling = "small" if rising == "large" else "large"
+        phi_r = g.volume_fractions[rising]
+        derived["rising_fraction"] = phi_r
+        derived["buoyancy_nominal"] = {rising: 2 * cell.buoyancy * (1 - phi_r),
+                                       falling: -2 * cell.buoyancy * phi_r}
+        for sp in species:
+            sp["rising"] = sp["name"] == rising
+        derived["shear_rate"] = cell.shear_rate
+    if not isinstance(cell, ShearCell):
+        species.append({"type": 3, "name": "base", "frozen": True, "density": g.density,
+                        "diameter": geometry.get("base_diameter", ds), "spread": 0.0,
+                        "count": None})
+    return derived

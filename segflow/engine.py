@@ -1,0 +1,103 @@
+"""Where the engines are, and how to start them without the user exporting anything.
+
+The PyPI ``lammps`` wheel's ``liblammps.so`` needs ``libmpi.so.12`` from the ``mpich`` wheel,
+which lives in ``<venv>/lib`` — outside the library's ``$ORIGIN`` RPATH (``../shared/NOTES-dem.md``).
+:func:`ensure_lammps_importable` preloads it globally so ``import lammps`` works;
+:func:`engine_env` gives subprocesses an ``LD_LIBRARY_PATH`` that finds it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import re
+import shutil
+import subprocess
+import sys
+from functools import lru_cache
+from pathlib import Path
+
+
+class EngineError(RuntimeError):
+    """An engine is missing, failed to start, or failed during a run."""
+
+
+@lru_cache(maxsize=1)
+def mpi_lib_dir() -> Path | None:
+    """The folder holding ``libmpi.so.12`` of the mpich wheel (``<prefix>/lib``)."""
+    for base in (Path(sys.prefix), Path(sys.base_prefix)):
+        cand = base / "lib" / "libmpi.so.12"
+        if cand.exists():
+            return cand.parent
+    return None
+
+
+def ensure_lammps_importable() -> None:
+    """Preload ``libmpi.so.12`` (RTLD_GLOBAL) so that ``import lammps`` resolves it."""
+    lib = mpi_lib_dir()
+    if lib is not None:
+        ctypes.CDLL(str(lib / "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
+
+
+def engine_env() -> dict[str, str]:
+    """Environment for engine subprocesses: ``LD_LIBRARY_PATH`` includes the MPI library."""
+    env = dict(os.environ)
+    lib = mpi_lib_dir()
+    if lib is not None:
+        parts = [p for p in env.get("LD_LIBRARY_PATH", "").split(":") if p]
+        if str(lib) not in parts:
+            env["LD_LIBRARY_PATH"] = ":".join([str(lib), *parts])
+    env.setdefault("OMP_NUM_THREADS", "1")
+    return env
+
+
+@lru_cache(maxsize=1)
+def lammps_binary() -> Path:
+    """The bare ``lmp`` executable shipped inside the ``lammps`` wheel."""
+    import importlib.util  # noqa: PLC0415
+
+    spec = importlib.util.find_spec("lammps")
+    if spec is None or not spec.submodule_search_locations:
+        raise EngineError("the 'lammps' Python package is not installed (pip install lammps)")
+    exe = Path(next(iter(spec.submodule_search_locations))) / "lmp"
+    if not exe.exists():
+        found = shutil.which("lmp")
+        if found is None:
+            raise EngineError(f"no LAMMPS executable at {exe} nor on PATH")
+        exe = Path(found)
+    return exe
+
+
+@lru_cache(maxsize=1)
+def mpirun_binary() -> Path:
+    """``mpirun`` from the mpich wheel (the venv's bin), else from PATH."""
+    cand = Path(sys.prefix) / "bin" / "mpirun"
+    if cand.exists():
+        return cand
+    found = shutil.which("mpirun")
+    if found is None:
+        raise EngineError("mpirun not found: install the 'mpich' wheel")
+    return Path(found)
+
+
+@lru_cache(maxsize=1)
+def lammps_version() -> str:
+    """The version line of the LAMMPS executable, e.g. ``22 Jul 2025 - Update 4``."""
+    out = subprocess.run([str(lammps_binary()), "-h"], capture_output=True, text=True,
+                         env=engine_env(), timeout=60, check=False)
+    m = re.search(r"Large-scale Atomic/Molecular Massively Parallel Simulator - (.+)",
+                  out.stdout)
+    if out.returncode != 0 or m is None:
+        raise EngineError(f"could not start LAMMPS ({lammps_binary()}): {out.stderr[-500:]}")
+    return m.group(1).strip()
+
+
+def engine_command(nprocs: int, script: str = "in.segflow") -> list[str]:
+    """Command line running ``script`` with the bare LAMMPS binary on ``nprocs`` MPI ranks."""
+    if nprocs < 1:
+        raise EngineError(f"nprocs = {nprocs}: must be at least 1")
+    base = [str(lammps_binary()), "-in", script, "-log", "log.lammps", "-screen", "none",
+            "-nocite"]
+    if nprocs == 1:
+        return base
+    return [str(mpirun_binary()), "-n", str(nprocs), *base]

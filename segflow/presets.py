@@ -1,0 +1,158 @@
+"""Case presets: the source papers' set-ups at paper scale, and reduced versions of each.
+
+Paper-scale presets reproduce the set-ups of the seeds (``../shared/seeds/README.md``):
+
+* ``chute-seed003``: 3D bidisperse chute, LIGGGHTS-era Hertz contacts (E = 5 MPa, nu = 0.45,
+  e = 0.4), d_s = 5 mm, d_l = 10 mm, L = W = H = 40 d_s, mu = 0.4, theta = 25 deg, layered
+  (large below small), small-grain volume fraction 0.53 (seed 003, table 1 group I). The grain
+  density is not given in seed 003; 2500 kg/m^3 (glass) is assumed.
+* ``chute-seed000``: the seed 000 inclined plane: H/d = 50, theta = 26 deg, c_l = 0.5,
+  d_l/d_s = 1.5 (reduced units, linear contacts, mu = 0.5).
+* ``chute2d-seed004``: 2D disks, d_L/d_S = 2 with 8 % uniform spread in each class, width
+  70 d_S, height ~60 d_S, mu = 0.5, e = 0.25, theta = 24 deg, large fraction 0.3.
+* ``shear-seed001``: the Lees-Edwards buoyancy cell: cubic periodic box of side 12 d,
+  kn = 1e3, kt = 2 kn / 7, mu = 0.5, e = 0.8, Phi = 0.56, phi_r = 0.5, s = 1 (seed 001,
+  table 1); reduced units with d = 1, rho = 1, gamma_dot = 1.
+* ``annular-seed000``: R_i = 20 d, R_o = 40 d, H = 30 d, R_i Omega / sqrt(g d) = 1, rough
+  bottom, d_l/d_s = 1.5, c_l = 0.5 (seed 000 annular shear with gravity).
+
+Reduced presets (suffix ``-reduced``) keep the physics but shrink cell and run length so that a
+laptop runs them in a minute or less; tests and the default campaign use them.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+_LJ_LINEAR = {"model": "linear", "kn": 2.0e5, "restitution": 0.8, "friction": 0.5}
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "chute-seed003": {
+        "name": "chute-seed003",
+        "units": "si",
+        "grains": {"d_small": 0.005, "size_ratio": 2.0, "spread": 0.0,
+                   "volume_fractions": {"small": 0.53, "large": 0.47}, "density": 2500.0},
+        "contact": {"model": "hertz", "youngs_modulus": 5.0e6, "poisson_ratio": 0.45,
+                    "restitution": 0.4, "friction": 0.4},
+        "cell": {"kind": "chute", "dimension": 3, "length_d": 40.0, "width_d": 40.0,
+                 "height_d": 40.0, "angle_deg": 25.0, "initial": "layered"},
+        "run": {"settle_time": 2.0, "duration": 200.0, "seed": 3003,
+                "restart_interval": 10.0},
+        "output": {"dump_interval": 1.0, "thermo_interval": 0.1},
+    },
+    "chute-seed000": {
+        "name": "chute-seed000",
+        "units": "lj",
+        "grains": {"d_small": 1.0, "size_ratio": 1.5, "spread": 0.0,
+                   "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
+        "contact": dict(_LJ_LINEAR),
+        "cell": {"kind": "chute", "dimension": 3, "length_d": 20.0, "width_d": 10.0,
+                 "height_d": 50.0, "angle_deg": 26.0, "initial": "mixed"},
+        "run": {"settle_time": 30.0, "duration": 2000.0, "seed": 3000,
+                "restart_interval": 100.0},
+        "output": {"dump_interval": 10.0, "thermo_interval": 1.0},
+    },
+    "chute2d-seed004": {
+        "name": "chute2d-seed004",
+        "units": "lj",
+        "grains": {"d_small": 1.0, "size_ratio": 2.0, "spread": 0.08,
+                   "volume_fractions": {"small": 0.7, "large": 0.3}, "density": 1.0},
+        "contact": {"model": "linear", "kn": 2.0e5, "restitution": 0.25, "friction": 0.5},
+        "cell": {"kind": "chute", "dimension": 2, "length_d": 70.0, "height_d": 60.0,
+                 "angle_deg": 24.0, "initial": "mixed", "packing": 0.8,
+                 "base_diameter_d": 2.0},
+        "run": {"settle_time": 30.0, "duration": 1000.0, "seed": 4004,
+                "restart_interval": 100.0},
+        "output": {"dump_interval": 5.0, "thermo_interval": 1.0},
+    },
+    "shear-seed001": {
+        "name": "shear-seed001",
+        "units": "lj",
+        "grains": {"d_small": 1.0, "size_ratio": 1.0, "spread": 0.0,
+                   "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
+        "contact": {"model": "linear", "kn": 1.0e3, "restitution": 0.8, "friction": 0.5},
+        "cell": {"kind": "shear_cell", "box_d": 12.0, "solid_fraction": 0.56,
+                 "shear_rate": 1.0, "buoyancy": 0.005, "rising": "large"},
+        "run": {"settle_time": 40.0, "duration": 400.0, "seed": 1001,
+                "restart_interval": 50.0},
+        "output": {"dump_interval": 0.5, "thermo_interval": 0.5},
+    },
+    "annular-seed000": {
+        "name": "annular-seed000",
+        "units": "lj",
+        "grains": {"d_small": 1.0, "size_ratio": 1.5, "spread": 0.0,
+                   "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
+        "contact": dict(_LJ_LINEAR),
+        "cell": {"kind": "annular", "inner_radius_d": 20.0, "outer_radius_d": 40.0,
+                 "height_d": 30.0, "wall_froude": 1.0, "bottom": "rough", "initial": "mixed"},
+        "run": {"settle_time": 30.0, "duration": 2000.0, "seed": 5000,
+                "restart_interval": 100.0},
+        "output": {"dump_interval": 10.0, "thermo_interval": 1.0},
+    },
+}
+
+# Reduced versions: same physics, laptop size. Softer linear springs (kn = 2e4 in units of
+# rho g d^3 / d ... reduced) keep kn / (P d) above 10^3 at these depths.
+_REDUCED: dict[str, dict[str, Any]] = {
+    "chute-seed003-reduced": {
+        "base": "chute-seed003",
+        "cell": {"length_d": 8.0, "width_d": 6.0, "height_d": 8.0},
+        "run": {"settle_time": 0.5, "duration": 2.0, "restart_interval": 0.0},
+        "output": {"dump_interval": 0.1, "thermo_interval": 0.02},
+    },
+    "chute-seed000-reduced": {
+        "base": "chute-seed000",
+        "contact": {"kn": 2.0e4},
+        "cell": {"length_d": 8.0, "width_d": 6.0, "height_d": 10.0},
+        "run": {"settle_time": 10.0, "duration": 40.0, "restart_interval": 0.0},
+        "output": {"dump_interval": 2.0, "thermo_interval": 0.5},
+    },
+    "chute2d-seed004-reduced": {
+        "base": "chute2d-seed004",
+        "contact": {"kn": 2.0e4},
+        "cell": {"length_d": 30.0, "height_d": 15.0},
+        "run": {"settle_time": 10.0, "duration": 40.0, "restart_interval": 0.0},
+        "output": {"dump_interval": 2.0, "thermo_interval": 0.5},
+    },
+    "shear-seed001-reduced": {
+        "base": "shear-seed001",
+        "cell": {"box_d": 7.0},
+        "run": {"settle_time": 10.0, "duration": 30.0, "restart_interval": 0.0},
+        "output": {"dump_interval": 0.5, "thermo_interval": 0.5},
+    },
+    "annular-seed000-reduced": {
+        "base": "annular-seed000",
+        "contact": {"kn": 2.0e4},
+        "cell": {"inner_radius_d": 5.0, "outer_radius_d": 10.0, "height_d": 6.0},
+        "run": {"settle_time": 10.0, "duration": 30.0, "restart_interval": 0.0},
+        "output": {"dump_interval": 2.0, "thermo_interval": 0.5},
+    },
+}
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+for _name, _spec in _REDUCED.items():
+    _over = {k: v for k, v in _spec.items() if k != "base"}
+    PRESETS[_name] = _merge(PRESETS[_spec["base"]], {**_over, "name": _name})
+
+
+def preset(name: str, **overrides: Any) -> dict[str, Any]:
+    """A copy of a preset case description, with nested ``overrides`` merged in."""
+    if name not in PRESETS:
+        raise KeyError(f"unknown preset {name!r}; allowed: {', '.join(sorted(PRESETS))}")
+    return _merge(PRESETS[name], overrides)
+
+
+def merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    """Nested merge of ``overrides`` into a copy of ``base``."""
+    return _merge(base, overrides)

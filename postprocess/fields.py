@@ -92,7 +92,7 @@ class _Sums:
     data: dict[str, np.ndarray] = field(default_factory=dict)
 
     def add(self, dep: Any, time: float) -> None:
-        for k in _EXT:
+        for k in getattr(dep, "extensive", _EXT):
             arr = getattr(dep, k)
             if k in self.data:
                 self.data[k] += arr
@@ -383,7 +383,7 @@ class AnnularFields:
     Arrays are ``(n_windows, n_r, n_z)`` scalars, ``(n_windows, n_r, n_z, 3)`` vectors in the
     cylindrical basis ``(e_r, e_theta, e_z)`` and ``(n_windows, n_r, n_z, 3, 3)`` tensors in
     that basis; per-species arrays lead with the species axis. Coordinates ``r (n_r,)``,
-    ``z (n_z,)``. Keys as in :func:`derive` plus ``omega`` (``V_theta / r``).
+    ``z (n_z,)``. Keys as in :func:`derive` plus ``omega``, ``c_large``, ``c_small``.
     """
 
     def __init__(self, case: CaseData, r_edges: np.ndarray, z_edges: np.ndarray,
@@ -414,7 +414,7 @@ class AnnularFields:
         for name, arr in self._data.items():
             unit, desc = _PROFILE_META.get(name, ("1", name))
             if name == "omega":
-                unit, desc = "rate", "angular velocity V_theta / r"
+                unit, desc = "rate", "angular velocity sum m r v_theta / sum m r^2"
             ds[name] = Dataset(arr, u.get(unit, unit), desc + " (cylindrical basis r, theta, z)")
         return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
                         attrs={"settings": self.settings})
@@ -502,8 +502,9 @@ def annular_fields(
         data[key] = np.moveaxis(data[key], 1, 0)
     data["c_large"] = data["concentration"][case.large]
     data["c_small"] = data["concentration"][case.small]
-    rr = 0.5 * (raxis.edges[1:] + raxis.edges[:-1])
-    data["omega"] = data["velocity"][..., 1] / rr[None, :, None]
+    ang = np.stack([e["angular_momentum"].sum(0) for e in out])
+    mom_inertia = np.stack([e["inertia"].sum(0) for e in out])
+    data["omega"] = _safe_div(ang, mom_inertia)
     settings = {"kernel": kern.name, "width": kern.width, "window": window, "nr": int(nr),
                 "nz": int(nz), "center": list(map(float, ctr)), "n_quad": int(n_quad)}
     return AnnularFields(case, raxis.edges, zaxis.edges, np.asarray(times), data, settings)
@@ -559,6 +560,10 @@ def _annular_deposit(fr: Frame, raxis: Axis, zaxis: Axis, kern: Kernel, nsp: int
     dep.number = acc(np.ones(item.size))
     dep.vol_diam = acc((vol * 2 * fr.radius[flow])[item])
     dep.momentum = np.stack([acc((m * vc[:, a])[item]) for a in range(3)], axis=-1)
+    r_flow = np.hypot(*(fr.x[flow, :2] - ctr[None, :]).T)
+    dep.angular_momentum = acc((m * r_flow * vc[:, 1])[item])
+    dep.inertia = acc((m * r_flow**2)[item])
+    dep.extensive = (*_EXT, "angular_momentum", "inertia")
     dep.second = np.empty((nsp, nr, nz, 3, 3))
     for a, b in _SYM_PAIRS:
         dep.second[..., a, b] = dep.second[..., b, a] = acc((m * vc[:, a] * vc[:, b])[item])

@@ -63,7 +63,7 @@ def _blocks(n: int, n_blocks: int, name: str = "n_blocks") -> list[slice]:
     if n_blocks < 2 or n < 2 * n_blocks:
         raise ValueError(f"{name}={n_blocks}: need >= 2 blocks of >= 2 frames; have {n} frames")
     edges = np.linspace(0, n, n_blocks + 1).astype(int)
-    return [slice(a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
 
 
 # --------------------------------------------------------------------------- segregation
@@ -295,7 +295,7 @@ def diffusivity(case_dir: str | Path | CaseData | None = None, *,
             n_frames = sum(1 for _ in iter_frames(case, contacts=False)) if frames is None \
                 else len(range(*(frames.indices(10**12))))
     blocks = _blocks(int(n_frames), n_blocks)
-    blen = min(b.stop - b.start for b in blocks)
+    blen = int(min(b.stop - b.start for b in blocks))
     max_lag = max(1, blen // 2) if max_lag is None else int(max_lag)
     min_lag = max(1, max_lag // 2) if min_lag is None else int(min_lag)
     if not (1 <= min_lag < max_lag < blen):

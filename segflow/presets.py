@@ -11,8 +11,10 @@ Paper-scale presets reproduce the set-ups of the seeds (``../shared/seeds/README
 * ``chute2d-seed004``: 2D disks, d_L/d_S = 2 with 8 % uniform spread in each class, width
   70 d_S, height ~60 d_S, mu = 0.5, e = 0.25, theta = 24 deg, large fraction 0.3.
 * ``shear-seed001``: the Lees-Edwards buoyancy cell: cubic periodic box of side 12 d,
-  kn = 1e3, kt = 2 kn / 7, mu = 0.5, e = 0.8, Phi = 0.56, phi_r = 0.5, s = 1 (seed 001,
-  table 1); reduced units with d = 1, rho = 1, gamma_dot = 1.
+  kt = 2 kn / 7, mu = 0.5, e = 0.8, Phi = 0.56, phi_r = 0.5, s = 1 (seed 001, table 1), in
+  reduced units d = 1, rho = 1, gamma_dot = 1. Seed 001's kn = 1e3 N/m with d = 1 mm,
+  rho = 2500 kg/m^3 is kn = 4e8 in these units; the results are independent of kn in the
+  inertial regime (seed 001, section 2), so kn = 2e5 (kn / (P d) ~ 10^3) is used.
 * ``annular-seed000``: R_i = 20 d, R_o = 40 d, H = 30 d, R_i Omega / sqrt(g d) = 1, rough
   bottom, d_l/d_s = 1.5, c_l = 0.5 (seed 000 annular shear with gravity).
 
@@ -71,7 +73,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "units": "lj",
         "grains": {"d_small": 1.0, "size_ratio": 1.0, "spread": 0.0,
                    "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
-        "contact": {"model": "linear", "kn": 1.0e3, "restitution": 0.8, "friction": 0.5},
+        "contact": {"model": "linear", "kn": 2.0e5, "restitution": 0.8, "friction": 0.5},
         "cell": {"kind": "shear_cell", "box_d": 12.0, "solid_fraction": 0.56,
                  "shear_rate": 1.0, "buoyancy": 0.005, "rising": "large"},
         "run": {"settle_time": 40.0, "duration": 400.0, "seed": 1001,
@@ -146,11 +148,12 @@ for _name, _spec in _REDUCED.items():
     PRESETS[_name] = _merge(PRESETS[_spec["base"]], {**_over, "name": _name})
 
 
-def preset(name: str, **overrides: Any) -> dict[str, Any]:
+def preset(preset_name: str, /, **overrides: Any) -> dict[str, Any]:
     """A copy of a preset case description, with nested ``overrides`` merged in."""
-    if name not in PRESETS:
-        raise KeyError(f"unknown preset {name!r}; allowed: {', '.join(sorted(PRESETS))}")
-    return _merge(PRESETS[name], overrides)
+    if preset_name not in PRESETS:
+        raise KeyError(
+            f"unknown preset {preset_name!r}; allowed: {', '.join(sorted(PRESETS))}")
+    return _merge(PRESETS[preset_name], overrides)
 
 
 def merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:

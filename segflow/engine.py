@@ -101,3 +101,23 @@ def engine_command(nprocs: int, script: str = "in.segflow") -> list[str]:
     if nprocs == 1:
         return base
     return [str(mpirun_binary()), "-n", str(nprocs), *base]
+
+
+_PTH_NAME = "segflow_mpi_preload.pth"
+_PTH_LINE = (
+    "import ctypes, os, sys; _p = os.path.join(sys.prefix, 'lib', 'libmpi.so.12'); "
+    "os.path.exists(_p) and ctypes.CDLL(_p, mode=ctypes.RTLD_GLOBAL)\n"
+)
+
+
+def install_preload_pth() -> Path:
+    """Install a ``.pth`` file that preloads ``libmpi.so.12`` at interpreter start-up.
+
+    With it, a plain ``import lammps`` works in this environment without anyone exporting
+    ``LD_LIBRARY_PATH``. The file only acts when the library exists in ``sys.prefix/lib``.
+    """
+    import sysconfig  # noqa: PLC0415
+
+    target = Path(sysconfig.get_paths()["purelib"]) / _PTH_NAME
+    target.write_text(_PTH_LINE)
+    return target

@@ -209,7 +209,7 @@ def template_context(case: Case, derived: dict[str, Any], box_info: dict[str, An
         "units": case.units,
         "contact": contact,
         "contacts": case.output.contacts,
-        "skin": 0.25 * g.d_small,
+        "skin": 0.1 * dmax,
         "dt": derived["timestep"],
         "gravity": derived["gravity"],
         "settle_steps": derived["settle_steps"],

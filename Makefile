@@ -1,0 +1,36 @@
+# segflow: two commands do everything (see README "Quick start").
+#   make campaign   set up, then run the default Snakemake campaign (reduced size, 2 cores)
+#   make test       set up, then run the test suite
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.stamp-install
+CORES  ?= 2
+
+.PHONY: setup test campaign bench lint clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e ".[test]"
+	$(BIN)/python -c "from segflow.engine import install_preload_pth as f; print('preload:', f())"
+	touch $@
+
+setup: $(STAMP)
+
+test: setup
+	$(BIN)/python -m pytest
+
+campaign: setup
+	$(BIN)/snakemake --cores $(CORES) --workflow-profile profiles/default
+
+bench: setup
+	$(BIN)/python benchmarks/bench_dem.py
+
+lint: setup
+	$(BIN)/ruff check segflow postprocess continuum tests benchmarks
+	$(BIN)/snakemake --lint
+	$(BIN)/snakefmt --check Snakefile workflow
+
+clean:
+	rm -rf $(VENV) .pytest_cache .snakemake

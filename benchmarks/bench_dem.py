@@ -1,0 +1,122 @@
+"""DEM throughput: segflow's chute against LAMMPS's own chute benchmark, driver overhead, MPI.
+
+Run:  .venv/bin/python benchmarks/bench_dem.py [--grains 20000] [--steps 2000]
+
+Prints, measured side by side in this one process:
+1. atom-steps/s of LAMMPS's ``bench/in.chute`` (32,000 grains, gran/hooke/history kn = 2e5,
+   shipped in the wheel) and of segflow's 3D chute at the same stiffness (monodisperse, so
+   'auto' selects the same pair style), both on 1 rank, and their ratio (target >= 0.8);
+2. segflow's driver (``run_case``: render + run + provenance) against the bare ``lmp`` binary
+   on the same rendered script (target overhead <= 5 %);
+3. the chute's production rate on 2 MPI ranks against 1 rank (target >= 1.7x).
+Rates come from LAMMPS's own "Loop time" lines of the production run, so settling is
+excluded from the atom-step rates; wall times include everything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from segflow.case import derive, load_case
+from segflow.engine import engine_command, engine_env, lammps_binary
+from segflow.presets import preset
+from segflow.run import run_case
+
+LOOP = re.compile(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms")
+
+
+def loop_rates(log: Path) -> list[tuple[float, int, int, int]]:
+    """(seconds, procs, steps, atoms) of every run in a LAMMPS log."""
+    return [(float(a), int(b), int(c), int(d)) for a, b, c, d in LOOP.findall(log.read_text())]
+
+
+def rate_of_last_run(log: Path) -> float:
+    sec, _, steps, atoms = loop_rates(log)[-1]
+    return steps * atoms / sec
+
+
+def bench_chute(work: Path, steps: int) -> float:
+    src = lammps_binary().parent / "share" / "lammps" / "bench"
+    d = work / "lammps_bench"
+    d.mkdir()
+    shutil.copy(src / "data.chute", d)
+    script = (src / "in.chute").read_text().replace("run             100", f"run {steps}")
+    (d / "in.chute").write_text(script)
+    subprocess.run([str(lammps_binary()), "-in", "in.chute", "-log", "log.lammps", "-screen",
+                    "none"], cwd=d, env=engine_env(), check=True)
+    return rate_of_last_run(d / "log.lammps")
+
+
+def project_case(grains: int, steps: int):
+    # monodisperse chute at the bench's stiffness (kn = 2e5, e from gamma_n = 50 at m_eff=0.26)
+    height = grains * (3.141592653589793 / 6) / 0.6 / (40.0 * 20.0)
+    spec = preset(
+        "chute-seed000",
+        name="bench-chute",
+        grains={"size_ratio": 1.0, "volume_fractions": {"small": 0.5, "large": 0.5}},
+        contact={"kn": 2.0e5, "restitution": 0.88},
+        cell={"length_d": 40.0, "width_d": 20.0, "height_d": round(height, 3),
+              "pour_fraction": 0.45, "angle_deg": 26.0},
+        run={"settle_time": 1.0, "timestep": 1.0e-4, "restart_interval": 0.0},
+        output={"dump_interval": 1.0e9, "thermo_interval": 0.01, "contacts": False},
+    )
+    spec["run"]["duration"] = steps * 1.0e-4
+    spec["output"]["dump_interval"] = spec["run"]["duration"]
+    return load_case(spec)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grains", type=int, default=20000)
+    ap.add_argument("--steps", type=int, default=2000)
+    args = ap.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="segflow-bench-"))
+    case = project_case(args.grains, args.steps)
+    n = derive(case)["n_flowing"]
+    print(f"segflow chute: {n} flowing grains, pair style "
+          f"{derive(case)['contact']['pair_style']}, {args.steps} production steps")
+
+    r_bench = bench_chute(work, args.steps)
+
+    t0 = time.perf_counter()
+    folder = run_case(case, work / "driver")
+    wall_driver = time.perf_counter() - t0
+    r_proj = rate_of_last_run(folder / "log.lammps")
+
+    # bare binary on the same rendered script, same folder contents
+    bare = work / "bare"
+    bare.mkdir()
+    for name in ("in.segflow", "data.init"):
+        shutil.copy(folder / name, bare)
+    t0 = time.perf_counter()
+    subprocess.run(engine_command(1), cwd=bare, env=engine_env(), check=True)
+    wall_bare = time.perf_counter() - t0
+
+    mpi = work / "mpi2"
+    mpi.mkdir()
+    for name in ("in.segflow", "data.init"):
+        shutil.copy(folder / name, mpi)
+    subprocess.run(engine_command(2), cwd=mpi, env=engine_env(), check=True)
+    r_mpi = rate_of_last_run(mpi / "log.lammps")
+    r_bare = rate_of_last_run(bare / "log.lammps")
+
+    print(f"{'measurement':<48}{'value':>14}{'target':>12}")
+    print(f"{'LAMMPS bench/in.chute, 1 rank [M atom-steps/s]':<48}{r_bench / 1e6:>14.2f}")
+    print(f"{'segflow chute, 1 rank [M atom-steps/s]':<48}{r_proj / 1e6:>14.2f}")
+    print(f"{'  ratio segflow / bench':<48}{r_proj / r_bench:>14.2f}{'>= 0.80':>12}")
+    print(f"{'segflow driver wall [s]':<48}{wall_driver:>14.2f}")
+    print(f"{'bare lmp wall, same script [s]':<48}{wall_bare:>14.2f}")
+    print(f"{'  driver overhead':<48}{wall_driver / wall_bare - 1:>13.1%}{'<= 5 %':>12}")
+    print(f"{'segflow chute, 2 ranks [M atom-steps/s]':<48}{r_mpi / 1e6:>14.2f}")
+    print(f"{'  speed-up 2 ranks / 1 rank (bare runs)':<48}{r_mpi / r_bare:>14.2f}{'>= 1.70':>12}")
+    shutil.rmtree(work)
+
+
+if __name__ == "__main__":
+    main()

@@ -53,7 +53,7 @@ def bench_chute(work: Path, steps: int) -> float:
     return rate_of_last_run(d / "log.lammps")
 
 
-def project_case(grains: int, steps: int):
+def project_case(grains: int, steps: int, settle: float):
     # monodisperse chute at the bench's stiffness (kn = 2e5, e from gamma_n = 50 at m_eff=0.26)
     height = grains * (3.141592653589793 / 6) / 0.6 / (40.0 * 20.0)
     spec = preset(
@@ -63,7 +63,7 @@ def project_case(grains: int, steps: int):
         contact={"kn": 2.0e5, "restitution": 0.88},
         cell={"length_d": 40.0, "width_d": 20.0, "height_d": round(height, 3),
               "pour_fraction": 0.45, "angle_deg": 26.0},
-        run={"settle_time": 1.0, "timestep": 1.0e-4, "restart_interval": 0.0},
+        run={"settle_time": settle, "timestep": 1.0e-4, "restart_interval": 0.0},
         output={"dump_interval": 1.0e9, "thermo_interval": 0.01, "contacts": False},
     )
     spec["run"]["duration"] = steps * 1.0e-4
@@ -75,9 +75,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grains", type=int, default=20000)
     ap.add_argument("--steps", type=int, default=2000)
+    ap.add_argument("--settle", type=float, default=6.0,
+                    help="pouring time before the measured production run [tau]; the bench's "
+                    "state is a dense flow, so the chute must have settled into one too")
     args = ap.parse_args()
     work = Path(tempfile.mkdtemp(prefix="segflow-bench-"))
-    case = project_case(args.grains, args.steps)
+    case = project_case(args.grains, args.steps, args.settle)
     n = derive(case)["n_flowing"]
     print(f"segflow chute: {n} flowing grains, pair style "
           f"{derive(case)['contact']['pair_style']}, {args.steps} production steps")

@@ -41,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 
 from postprocess.frame import Box, Frame
 from postprocess.kernels import Kernel
@@ -129,15 +130,16 @@ def make_axis(box: Box, axis: int, *, nbins: int | None = None,
     return Axis(edges=edges, period=None)
 
 
-def band(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None = None
-         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def band_dense(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bin-integrated kernel weights of points (``arm=None``) or segments ``x - s*arm``.
 
-    Returns flat arrays ``(item (E,), bin (E,), image (E,), weight (E,))``: item ``item[e]``
-    puts the fraction ``weight[e]`` of itself into bin ``bin[e]``; ``image`` is the index of
-    the periodic image that does so (0: the item itself; +1: its copy displaced by one period
-    in the + direction). Entries outside a non-periodic grid are dropped.
-    Memory is ``O(M K)`` with ``K`` the number of bins a kernel spans.
+    Every item touches at most ``K`` consecutive bins (``K`` from the kernel support, the
+    longest arm and the narrowest bin). Returns ``(bin (M, K), image (M, K), weight (M, K))``:
+    item ``m`` puts the fraction ``weight[m, k]`` of itself into bin ``bin[m, k]``;
+    ``image`` is the index of the periodic image that does so (0: the item itself; +1: its
+    copy displaced by one period in the + direction). Out-of-grid parts of a non-periodic
+    grid get weight 0 (bin clipped). Memory ``O(M K)``.
     """
     x = np.asarray(x, dtype=float)
     m = x.size
@@ -148,11 +150,16 @@ def band(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None = Non
     else:
         arm = np.asarray(arm, dtype=float)
         lo = np.minimum(x, x - arm) - c
-        span = 2 * c + float(np.max(np.abs(arm))) if m else 2 * c
-    k = int(np.ceil(span / axis.widths.min())) + 2
+        span = 2 * c + (float(np.max(np.abs(arm))) if m else 0.0)
+    widths = axis.widths
+    k = int(np.ceil(span / widths.min())) + 2
     g0 = axis.global_bin(lo)
     g = g0[:, None] + np.arange(k + 1)[None, :]          # (M, K+1) edge indices
-    e = axis.edge(g) - x[:, None]                        # edge positions relative to x
+    uniform = np.ptp(widths) <= 1e-12 * widths[0]
+    if uniform and axis.period is not None:
+        e = (axis.edges[0] - x)[:, None] + g * widths[0]  # edge positions relative to x
+    else:
+        e = axis.edge(g) - x[:, None]
     if arm is None:
         cum = kernel.cdf(e)
     else:
@@ -160,14 +167,60 @@ def band(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None = Non
     w = np.diff(cum, axis=1)                             # (M, K)
     gb = g[:, :-1]
     if axis.period is None:
-        keep = (gb >= 0) & (gb < axis.n) & (w != 0.0)
-        item = np.broadcast_to(np.arange(m)[:, None], w.shape)[keep]
-        return item, gb[keep], np.zeros(item.size, dtype=np.int64), w[keep]
-    keep = w != 0.0
-    item = np.broadcast_to(np.arange(m)[:, None], w.shape)[keep]
-    q, b = np.divmod(gb[keep], axis.n)
+        out = (gb < 0) | (gb >= axis.n)
+        w[out] = 0.0
+        return np.clip(gb, 0, axis.n - 1), np.zeros_like(gb), w
+    q, b = np.divmod(gb, axis.n)
     # kernel mass that lands q periods away is the contribution of the image displaced by -q
-    return item, b, -q, w[keep]
+    return b, -q, w
+
+
+def band(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None = None
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`band_dense` as flat arrays ``(item (E,), bin (E,), image (E,), weight (E,))``
+    with the zero weights dropped."""
+    b, img, w = band_dense(axis, kernel, x, arm)
+    keep = w != 0.0
+    item = np.broadcast_to(np.arange(w.shape[0])[:, None], w.shape)[keep]
+    return item, b[keep], img[keep], w[keep]
+
+
+def _matrix(rows: np.ndarray, w: np.ndarray, n_rows: int) -> sparse.csc_matrix:
+    """``(n_rows, M)`` sparse deposition matrix from dense ``(M, K)`` bands (no sorting)."""
+    m, k = w.shape
+    return sparse.csc_matrix((w.ravel(), rows.ravel(), np.arange(0, m * k + 1, k)),
+                             shape=(n_rows, m))
+
+
+_CHUNK = 8192
+
+
+def _deposit(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None,
+             row0: np.ndarray, values: np.ndarray, n_rows: int,
+             image_values: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """``sum_items weight * values`` into ``n_rows`` rows (row = ``row0 + bin``).
+
+    Works through the items in chunks of ``_CHUNK`` so the band arrays stay in cache and
+    memory stays ``O(chunk K)``. With ``image_values (M, C')`` it also returns
+    ``sum weight * image * image_values`` and ``sum weight * image^2 * image_values[:, 0]``
+    (the Lees-Edwards velocity corrections).
+    """
+    out = np.zeros((n_rows, values.shape[1]))
+    o1 = o2 = None
+    if image_values is not None:
+        o1 = np.zeros((n_rows, image_values.shape[1]))
+        o2 = np.zeros(n_rows)
+    for start in range(0, x.size, _CHUNK):
+        sl = slice(start, start + _CHUNK)
+        b, img, w = band_dense(axis, kernel, x[sl], None if arm is None else arm[sl])
+        rows = row0[sl, None] + b
+        out += _matrix(rows, w, n_rows) @ values[sl]
+        if image_values is not None and np.any(img):
+            wi = w * img
+            o1 += _matrix(rows, wi, n_rows) @ image_values[sl]
+            o2 += _matrix(rows, wi * img, n_rows) @ image_values[sl, 0]
+    return out, o1, o2
 
 
 @dataclass
@@ -256,42 +309,48 @@ class ProfileDeposit:
         norm = 1.0 / (box.cross_section(k) * ax.widths)        # (B,)
         flow = np.flatnonzero(frame.species >= 0)
         sp = frame.species[flow]
-        item, b, img, w = band(ax, self.kernel, frame.x[flow, k])
-        s_e = sp[item]
-        flat = s_e * nb + b
         size = nsp * nb
-
-        def dep(vals: np.ndarray) -> np.ndarray:
-            return np.bincount(flat, weights=w * vals, minlength=size).reshape(nsp, nb) * norm
-
         m = frame.mass[flow]
         vol = frame.volume[flow]
-        self.mass = dep(m[item])
-        self.volume = dep(vol[item])
-        self.number = dep(np.ones(item.size))
-        self.vol_diam = dep((vol * 2 * frame.radius[flow])[item])
-        v = frame.v[flow][item]
+        v = frame.v[flow]
+        cols = [m, vol, np.ones_like(m), vol * 2 * frame.radius[flow]]
+        cols += [m * v[:, a] for a in range(3)]
+        cols += [m * v[:, a] * v[:, b] for a, b in _SYM]
         dv = box.image_velocity[k]
-        if np.any(dv != 0) and np.any(img != 0):
-            v = v + img[:, None] * dv[None, :]
-        me = m[item]
-        self.momentum = np.stack([dep(me * v[:, a]) for a in range(3)], axis=-1)
+        le = bool(np.any(dv != 0))
+        dep, p1, p2 = _deposit(ax, self.kernel, frame.x[flow, k], None, sp * nb,
+                               np.column_stack(cols), size,
+                               np.column_stack([m, m[:, None] * v]) if le else None)
+        dep = dep.reshape(nsp, nb, -1) * norm[None, :, None]
+        mom = dep[..., 4:7]
+        sec = dep[..., 7:]
+        if le:
+            # images across the Lees-Edwards boundary move with v + image * dv
+            p1 = p1.reshape(nsp, nb, 4) * norm[None, :, None]
+            p2 = p2.reshape(nsp, nb) * norm[None, :]
+            mom = mom + p1[..., :1] * dv
+            sec = sec.copy()
+            for n_c, (a, b) in enumerate(_SYM):
+                sec[..., n_c] += (dv[b] * p1[..., 1 + a] + dv[a] * p1[..., 1 + b]
+                                  + dv[a] * dv[b] * p2)
+        self.mass, self.volume = dep[..., 0], dep[..., 1]
+        self.number, self.vol_diam = dep[..., 2], dep[..., 3]
+        self.momentum = np.ascontiguousarray(mom)
         second = np.empty((nsp, nb, 3, 3))
-        for a, bb in _SYM:
-            second[..., a, bb] = second[..., bb, a] = dep(me * v[:, a] * v[:, bb])
+        for n_c, (a, b) in enumerate(_SYM):
+            second[..., a, b] = second[..., b, a] = sec[..., n_c]
         self.second = second
 
         hc = half_contacts(frame, nsp)
-        contact = np.zeros((nsp * (nsp + 1) * nb, 3, 3))
+        ng = nsp * (nsp + 1)
         if hc.center.shape[0]:
-            item, b, _img, w = band(ax, self.kernel, hc.center[:, k], hc.arm[:, k])
-            flat = (hc.species[item] * (nsp + 1) + hc.partner[item]) * nb + b
-            f, a = hc.force[item], hc.arm[item]
-            size = contact.shape[0]
-            for p in range(3):
-                fw = w * f[:, p]
-                for q in range(3):
-                    contact[:, p, q] = np.bincount(flat, weights=fw * a[:, q], minlength=size)
-        self.contact = contact.reshape(nsp, nsp + 1, nb, 3, 3) * norm[None, None, :, None, None]
+            group = hc.species * (nsp + 1) + hc.partner
+            fa = (hc.force[:, :, None] * hc.arm[:, None, :]).reshape(-1, 9)
+            contact, _, _ = _deposit(ax, self.kernel, hc.center[:, k], hc.arm[:, k],
+                                     group * nb, fa, ng * nb)
+            contact = contact.reshape(nsp, nsp + 1, nb, 3, 3)
+        else:
+            contact = np.zeros((nsp, nsp + 1, nb, 3, 3))
+        self.contact = contact * norm[None, None, :, None, None]
         self._done = True
         return self

@@ -75,20 +75,23 @@ class Kernel:
         return 0.5 + np.sign(x) * odd
 
     def cdf2(self, x: np.ndarray) -> np.ndarray:
+        """``G(x)`` from its closed form (``erf`` for the Gaussian)."""
         x = np.asarray(x, dtype=float)
         c = self.cutoff
         xc = np.clip(x, -c, c)
         if self.name == "gaussian":
             s = self._s
-            inner = (xc * erf(xc / s)
-                     + s / math.sqrt(math.pi) * (np.exp(-((xc / s) ** 2)) - self._ec))
-            g = 0.5 * xc + 0.5 * inner / self._a
+            t = xc * (1.0 / s)
+            inner = xc * erf(t)
+            inner += (s / math.sqrt(math.pi)) * (np.exp(-(t * t)) - self._ec)
+            g = 0.5 * xc + (0.5 / self._a) * inner
         else:
             u = np.abs(xc) / c
             h = u**2 / 2 - u**4 / 2 + 0.4 * u**5 - u**6 / 10
             g = 0.5 * (xc + c) + 1.25 * c * (h - 0.3)
-        # beyond the support G grows like x (F = 1) and vanishes below it
-        return np.where(x >= c, x, np.where(x <= -c, 0.0, g))
+        # beyond the support G grows like x (F = 1) and vanishes below it: g(c) = c, g(-c) = 0
+        g += np.maximum(x - xc, 0.0)
+        return g
 
     def segment_cdf(self, x: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``int_0^1 F(x + s a) ds`` elementwise (``a`` broadcasts against ``x``).

@@ -1,0 +1,267 @@
+"""Benchmark of segflow's post-processing on one core (issue 3, "Performance").
+
+One frame of 20,000 bidisperse grains and 60,000 contacts in a Lees-Edwards (tilted) box is
+written as LAMMPS text dumps (the data contract's columns), then:
+
+* parsing: native streaming reader vs MDAnalysis ``DumpReader`` on the same particle dump;
+* coarse-graining the whole field set (concentration, velocity, kinetic and contact stress,
+  both species, partial and intrinsic stresses, 64 depth bins, Gaussian w = d_small):
+  frames per second;
+* the same deposition written as a naive per-particle / per-contact Python loop (run on a
+  subset and scaled linearly — its cost is linear in the number of items — after checking
+  that it gives the same numbers as the vectorised code on that subset);
+* peak memory of the coarse-graining of one frame (tracemalloc).
+
+Run:  .venv/bin/python benchmarks/bench_postprocess.py [--json out.json]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import tracemalloc  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.spatial import cKDTree  # noqa: E402
+
+import postprocess as pp  # noqa: E402
+from postprocess.coarse import ProfileDeposit, band, half_contacts, make_axis  # noqa: E402
+from postprocess.fields import derive  # noqa: E402
+from postprocess.kernels import Kernel  # noqa: E402
+
+N_GRAINS, N_CONTACTS, N_BINS, WIDTH = 20_000, 60_000, 64, 1.0
+
+
+def build_case(folder: Path, n_frames: int = 2, seed: int = 7) -> None:
+    rng = np.random.default_rng(seed)
+    n_large = N_GRAINS * 3 // 10
+    types = np.r_[np.ones(N_GRAINS - n_large, int), np.full(n_large, 2)]
+    diam = np.where(types == 1, 1.0, 1.5)
+    L = (np.sum(np.pi / 6 * diam**3) / 0.55) ** (1 / 3)
+    tilt = 0.3 * L
+    h = np.array([[L, 0, tilt], [0, L, 0], [0, 0, L]])
+    case = {
+        "case": {"name": "bench"}, "derived": {}, "engine": {"name": "lammps"},
+        "species": [{"type": 1, "name": "small", "diameter": 1.0, "density": 1.0},
+                    {"type": 2, "name": "large", "diameter": 1.5, "density": 1.0}],
+        "cell": "shear_cell", "dimension": 3, "units": "lj", "timestep": 1e-4,
+        "gravity": [0, 0, 0], "shear_rate": 0.5, "flow_axis": "x", "depth_axis": "z"}
+    (folder / "case.json").write_text(json.dumps(case))
+    cols = ("id type radius mass x y z ix iy iz xu yu zu vx vy vz omegax omegay omegaz "
+            "fx fy fz")
+    with open(folder / "particles.dump", "w") as fp, open(folder / "contacts.dump", "w") as fc:
+        for k in range(n_frames):
+            s = rng.uniform(0, 1, (N_GRAINS, 3))
+            x = s @ h.T
+            img = rng.integers(-2, 3, (N_GRAINS, 3))
+            xu = x + img @ h.T
+            v = rng.normal(0, 0.3, (N_GRAINS, 3))
+            v[:, 0] += 0.5 * (x[:, 2] - L / 2)
+            r = diam / 2
+            m = np.pi / 6 * diam**3
+            data = np.column_stack([np.arange(1, N_GRAINS + 1), types, r, m, x, img, xu, v,
+                                    rng.normal(size=(N_GRAINS, 6))])
+            bounds = (f"{min(0, tilt):.16e} {L + max(0, tilt):.16e} 0.0\n"
+                      f"0.0 {L:.16e} {tilt:.16e}\n0.0 {L:.16e} 0.0\n")
+            fp.write(f"ITEM: TIMESTEP\n{k * 1000}\nITEM: NUMBER OF ATOMS\n{N_GRAINS}\n"
+                     f"ITEM: BOX BOUNDS xy xz yz pp pp pp\n{bounds}ITEM: ATOMS {cols}\n")
+            np.savetxt(fp, data, fmt="%d %d" + " %g" * 2 + " %g %g %g %d %d %d"
+                       + " %g" * 12)
+            # contacts: the nearest pairs (minimum image through a periodic KD-tree on s)
+            tree = cKDTree(s, boxsize=1.0)
+            pairs = tree.query_pairs(1.45 / L, output_type="ndarray")[:N_CONTACTS]
+            i, j = pairs[:, 0], pairs[:, 1]
+            ds = s[i] - s[j]
+            ds -= np.rint(ds)
+            b = ds @ h.T
+            fn = b * rng.uniform(0.5, 2.0, (len(i), 1))
+            ft = rng.normal(0, 0.2, (len(i), 3))
+            cd = np.column_stack([i + 1, j + 1, fn, ft, b])
+            fc.write(f"ITEM: TIMESTEP\n{k * 1000}\nITEM: NUMBER OF ENTRIES\n{len(i)}\n"
+                     f"ITEM: BOX BOUNDS xy xz yz pp pp pp\n{bounds}"
+                     "ITEM: ENTRIES id1 id2 fnx fny fnz ftx fty ftz bx by bz\n")
+            np.savetxt(fc, cd, fmt="%d %d" + " %g" * 9)
+
+
+def coarse_grain(frame: pp.Frame, case: pp.CaseData) -> dict[str, np.ndarray]:
+    axis = make_axis(frame.box, 2, nbins=N_BINS)
+    dep = ProfileDeposit(axis, 2, Kernel("gaussian", WIDTH), len(case.flowing)).compute(frame)
+    ext = {k: getattr(dep, k) for k in ("mass", "volume", "number", "vol_diam", "momentum",
+                                        "second", "contact")}
+    return derive(ext, dim=3, f=0, g=2)
+
+
+def naive_deposit(frame: pp.Frame, n_part: int, n_half: int) -> dict[str, np.ndarray]:
+    """The same deposition as ProfileDeposit, one particle / half contact at a time."""
+    kern = Kernel("gaussian", WIDTH)
+    axis = make_axis(frame.box, 2, nbins=N_BINS)
+    e, L, nb = axis.edges, axis.period, axis.n
+    dz = e[1] - e[0]
+    area = frame.box.cross_section(2)
+    c, s2, a_n = kern.cutoff, math.sqrt(2) * WIDTH, math.erf(3 / math.sqrt(2))
+    ec = math.exp(-4.5)
+    dv = frame.box.image_velocity[2]
+
+    def F(x):
+        x = max(-c, min(c, x))
+        return 0.5 * (1 + math.erf(x / s2) / a_n)
+
+    def G(x):
+        if x >= c:
+            return x
+        if x <= -c:
+            return 0.0
+        inner = x * math.erf(x / s2) + s2 / math.sqrt(math.pi) * (math.exp(-(x / s2) ** 2) - ec)
+        return 0.5 * x + 0.5 * inner / a_n
+
+    mass = np.zeros((2, nb))
+    mom = np.zeros((2, nb, 3))
+    sec = np.zeros((2, nb, 3, 3))
+    con = np.zeros((2, 3, nb, 3, 3))
+    for p in range(n_part):
+        z = frame.x[p, 2]
+        sp = frame.species[p]
+        g0 = int(math.floor((z - c - e[0]) / dz))
+        for g in range(g0, g0 + int(2 * c / dz) + 3):
+            q, b = divmod(g, nb)
+            lo, hi = e[0] + g * dz, e[0] + (g + 1) * dz
+            w = F(hi - z) - F(lo - z)
+            if w == 0.0:
+                continue
+            v = frame.v[p] - q * dv
+            mass[sp, b] += w * frame.mass[p]
+            for a in range(3):
+                mom[sp, b, a] += w * frame.mass[p] * v[a]
+                for bb in range(3):
+                    sec[sp, b, a, bb] += w * frame.mass[p] * v[a] * v[bb]
+    hc = half_contacts(frame, 2)
+    for h in range(n_half):
+        z, az = hc.center[h, 2], hc.arm[h, 2]
+        g0 = int(math.floor((min(z, z - az) - c - e[0]) / dz))
+        for g in range(g0, g0 + int((2 * c + abs(az)) / dz) + 3):
+            b = g % nb
+            lo, hi = e[0] + g * dz, e[0] + (g + 1) * dz
+            if abs(az) < 1e-6 * WIDTH:
+                w = F(hi - z + az / 2) - F(lo - z + az / 2)
+            else:
+                w = ((G(hi - z + az) - G(hi - z)) - (G(lo - z + az) - G(lo - z))) / az
+            if w == 0.0:
+                continue
+            for a in range(3):
+                for bb in range(3):
+                    con[hc.species[h], hc.partner[h], b, a, bb] += (
+                        w * hc.force[h, a] * hc.arm[h, bb])
+    norm = 1.0 / (area * dz)
+    del L
+    return {"mass": mass * norm, "momentum": mom * norm, "second": sec * norm,
+            "contact": con * norm}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", type=Path, help="write the numbers here too")
+    ap.add_argument("--naive-fraction", type=float, default=0.05,
+                    help="fraction of grains/contacts the naive loop runs on (scaled up)")
+    args = ap.parse_args()
+    out: dict[str, float | int | str] = {"n_grains": N_GRAINS, "n_contacts": N_CONTACTS,
+                                         "n_bins": N_BINS, "kernel_width": WIDTH}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        build_case(folder)
+        out["dump_MB"] = round(((folder / "particles.dump").stat().st_size
+                                + (folder / "contacts.dump").stat().st_size) / 2**20, 1)
+        case = pp.read_case(folder)
+        # ---- parsing
+        t0 = time.perf_counter()
+        frames = list(pp.iter_frames(case))
+        t_native = (time.perf_counter() - t0) / len(frames)
+        t0 = time.perf_counter()
+        n = sum(1 for _ in pp.iter_frames(case, contacts=False))
+        t_native_p = (time.perf_counter() - t0) / n
+        from MDAnalysis.coordinates.LAMMPS import DumpReader
+
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            rdr = DumpReader(str(folder / "particles.dump"),
+                             lammps_coordinate_convention="unwrapped",
+                             additional_columns=["type", "radius", "x", "y", "z", "omegax",
+                                                 "omegay", "omegaz"])
+            nm = 0
+            for ts in rdr:
+                _ = ts.positions.sum()
+                nm += 1
+            rdr.close()
+        t_mda = (time.perf_counter() - t0) / nm
+        t0 = time.perf_counter()
+        nm2 = sum(1 for _ in pp.iter_frames(case, contacts=False, reader="mdanalysis"))
+        t_mda_frames = (time.perf_counter() - t0) / nm2
+        out |= {"parse_native_particles_s": t_native_p, "parse_native_with_contacts_s": t_native,
+                "parse_mdanalysis_particles_s": t_mda,
+                "parse_mdanalysis_frames_s": t_mda_frames,
+                "parse_speedup_vs_mdanalysis": t_mda / t_native_p}
+        fr = frames[0]
+        out["n_contacts_read"] = len(fr.contacts)
+        # ---- coarse-graining
+        coarse_grain(fr, case)                       # warm-up
+        reps = 5
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            coarse_grain(fr, case)
+        t_cg = (time.perf_counter() - t0) / reps
+        out |= {"coarse_grain_s_per_frame": t_cg, "coarse_grain_frames_per_s": 1 / t_cg}
+        tracemalloc.start()
+        coarse_grain(fr, case)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        out["coarse_grain_peak_MB"] = round(peak / 2**20, 1)
+        # ---- naive loop on a subset, checked against the vectorised deposit, scaled up
+        frac = args.naive_fraction
+        n_part = int(N_GRAINS * frac)
+        hc = half_contacts(fr, 2)
+        n_half = int(hc.center.shape[0] * frac)
+        t0 = time.perf_counter()
+        naive = naive_deposit(fr, n_part, n_half)
+        t_naive = (time.perf_counter() - t0) / frac
+        sub = pp.Frame(step=fr.step, time=fr.time, box=fr.box, ids=fr.ids, types=fr.types,
+                       species=np.where(np.arange(fr.n) < n_part, fr.species, -1),
+                       radius=fr.radius, mass=fr.mass, x=fr.x, xu=fr.xu, v=fr.v)
+        axis = make_axis(fr.box, 2, nbins=N_BINS)
+        ref = ProfileDeposit(axis, 2, Kernel("gaussian", WIDTH), 2).compute(sub)
+        err = max(float(np.max(np.abs(naive[k] - getattr(ref, k))))
+                  / max(float(np.max(np.abs(getattr(ref, k)))), 1e-300)
+                  for k in ("mass", "momentum", "second"))
+        # contact part: the first n_half half contacts through the vectorised band()
+        it, b, _, w = band(axis, Kernel("gaussian", WIDTH), hc.center[:n_half, 2],
+                           hc.arm[:n_half, 2])
+        flat = (hc.species[it] * 3 + hc.partner[it]) * N_BINS + b
+        norm = 1.0 / (fr.box.cross_section(2) * axis.widths[0])
+        vec = np.zeros((2 * 3 * N_BINS, 3, 3))
+        for a in range(3):
+            for c in range(3):
+                vec[:, a, c] = np.bincount(flat, weights=w * hc.force[it, a] * hc.arm[it, c],
+                                           minlength=vec.shape[0]) * norm
+        vec = vec.reshape(2, 3, N_BINS, 3, 3)
+        err = max(err, float(np.max(np.abs(naive["contact"] - vec)) / np.max(np.abs(vec))))
+        out |= {"naive_loop_s_per_frame_extrapolated": t_naive,
+                "naive_fraction": frac, "naive_vs_vectorised_max_rel_diff": err,
+                "speedup_vs_naive_loop": t_naive / t_cg}
+    for k, v in out.items():
+        print(f"{k:40s} {v:.4g}" if isinstance(v, float) else f"{k:40s} {v}")
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()

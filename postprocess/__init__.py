@@ -9,12 +9,21 @@ Modules
   parser, or MDAnalysis), :func:`read_case`, :func:`iter_frames`;
 * :mod:`postprocess.kernels` — Gaussian and Lucy kernels with exact bin / branch integrals;
 * :mod:`postprocess.coarse` — the coarse-graining engine (half contacts, banded deposition);
-* :mod:`postprocess.fields` — :func:`profile_fields`, :func:`annular_fields`, HDF5 output;
+* :mod:`postprocess.grid` — the N-D (annular r-z, Cartesian 3D) grid engine;
+* :mod:`postprocess.fields` — :func:`profile_fields`, :func:`annular_fields`,
+  :func:`box_fields`, HDF5 output;
 * :mod:`postprocess.measure` — segregation, percolation/drag, diffusivity, mu(I) fits,
   steady state, contact counts, :func:`write_measurements`.
 """
 
-from postprocess.fields import AnnularFields, ProfileFields, annular_fields, profile_fields
+from postprocess.fields import (
+    AnnularFields,
+    BoxFields,
+    ProfileFields,
+    annular_fields,
+    box_fields,
+    profile_fields,
+)
 from postprocess.frame import Box, CaseData, Contacts, Frame, Species, WallContacts
 from postprocess.measure import (
     Segregation,
@@ -39,9 +48,9 @@ from postprocess.reader import (
 )
 
 __all__ = [
-    "AnnularFields", "Box", "CaseData", "Contacts", "DumpFormatError", "Frame",
+    "AnnularFields", "Box", "BoxFields", "CaseData", "Contacts", "DumpFormatError", "Frame",
     "ProfileFields", "Segregation", "Species", "TruncatedFrameWarning", "WallContacts",
-    "annular_fields", "block_average", "contact_counts", "degree_of_segregation",
+    "annular_fields", "block_average", "box_fields", "contact_counts", "degree_of_segregation",
     "diffusivity", "fit_mu_I", "fit_mu_I_affine", "global_stress", "iter_dump_blocks",
     "iter_frames", "kinetic_energy", "percolation_and_drag", "profile_fields", "read_case",
     "steady_state", "write_measurements",

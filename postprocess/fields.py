@@ -1,8 +1,8 @@
 """Coarse-grained continuum fields of a DEM case, and their self-describing HDF5 files.
 
 :func:`profile_fields` gives depth profiles (chute, shear cell); :func:`annular_fields` gives
-axisymmetric (r, z) fields of the annular cell; both stream the frames (memory ~ one frame
-plus the window sums). See :mod:`postprocess.coarse` for the definitions.
+axisymmetric (r, z) fields of the annular cell; :func:`box_fields` Cartesian 3D fields
+(:mod:`postprocess.grid`). All stream the frames (memory ~ one frame plus the window sums). See :mod:`postprocess.coarse` for the definitions.
 
 Derived quantities, per bin (compressive stress positive; ``f`` flow axis, ``g`` depth /
 gradient axis, ``D`` dimension):
@@ -38,13 +38,14 @@ from typing import Any
 
 import numpy as np
 
-from postprocess.coarse import Axis, ProfileDeposit, half_contacts, make_axis
+from postprocess.coarse import Axis, ProfileDeposit, make_axis
+from postprocess.grid import AnnularDeposit, GridDeposit
 from postprocess.frame import CaseData, Frame, axis_index
 from postprocess.kernels import Kernel, make_kernel
 from postprocess.reader import iter_frames, read_case
 
-__all__ = ["AnnularFields", "ProfileFields", "annular_fields", "profile_fields",
-           "unit_table"]
+__all__ = ["AnnularFields", "BoxFields", "ProfileFields", "annular_fields", "box_fields",
+           "profile_fields", "unit_table"]
 
 SPECIES_KEYS = ("phi_species", "concentration", "velocity_species", "stress_partial",
                 "stress_partial_kinetic", "stress_partial_contact", "stress_partial_wall",
@@ -420,18 +421,6 @@ class AnnularFields:
                         attrs={"settings": self.settings})
 
 
-def _cyl_basis(x: np.ndarray, center: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    d = x[:, :2] - center[None, :2]
-    r = np.hypot(d[:, 0], d[:, 1])
-    rs = np.where(r > 0, r, 1.0)
-    cs, sn = d[:, 0] / rs, d[:, 1] / rs
-    q = np.zeros((x.shape[0], 3, 3))       # rows: e_r, e_theta, e_z in Cartesian
-    q[:, 0, 0], q[:, 0, 1] = cs, sn
-    q[:, 1, 0], q[:, 1, 1] = -sn, cs
-    q[:, 2, 2] = 1.0
-    return r, q
-
-
 def annular_fields(
     case_dir: str | Path | CaseData | None = None,
     *,
@@ -471,15 +460,14 @@ def annular_fields(
     start, stop, step = _frame_selection(frames)
     stream = frames_iter if frames_iter is not None else iter_frames(case, start, stop, step)
     nsp = len(case.flowing)
-    gl_s, gl_w = np.polynomial.legendre.leggauss(int(n_quad))
-    gl_s, gl_w = 0.5 * (gl_s + 1.0), 0.5 * gl_w
     raxis = zaxis = None
     sums = _Sums()
     out: list[dict[str, np.ndarray]] = []
     times: list[float] = []
     ctr = None
+    dep = None
     for fr in stream:
-        if raxis is None:
+        if dep is None:
             box = fr.box
             ctr = (box.lo + 0.5 * box.lengths)[:2] if center is None else np.asarray(center)
             r0, r1 = r_range if r_range is not None else (0.0, 0.5 * min(box.lengths[:2]))
@@ -488,8 +476,8 @@ def annular_fields(
             raxis = Axis(edges=np.linspace(r0, r1, int(nr) + 1))
             zr = z_range if z_range is not None else (box.lo[2], box.hi[2])
             zaxis = make_axis(box, 2, nbins=nz, lo=zr[0], hi=zr[1], name="z_range")
-        assert raxis is not None and zaxis is not None and ctr is not None
-        sums.add(_annular_deposit(fr, raxis, zaxis, kern, nsp, ctr, gl_s, gl_w), fr.time)
+            dep = AnnularDeposit(raxis, zaxis, kern, nsp, ctr, n_quad=n_quad)
+        sums.add(dep.compute(fr), fr.time)
         if sums.n == window:
             out.append(sums.mean())
             times.append(sums.t / sums.n)
@@ -510,81 +498,100 @@ def annular_fields(
     return AnnularFields(case, raxis.edges, zaxis.edges, np.asarray(times), data, settings)
 
 
-class _Dep:
-    pass
+# --------------------------------------------------------------------------- 3D boxes
+class BoxFields:
+    """Cartesian 3D fields: arrays ``(n_windows, n_x, n_y, n_z)`` (+ ``(3,)`` / ``(3, 3)``),
+    per-species arrays lead with the species axis; coordinates ``x, y, z`` (bin centres)
+    and ``edges`` (three arrays). Keys as in :func:`derive` plus ``c_large``, ``c_small``.
+    """
+
+    def __init__(self, case: CaseData, edges: list[np.ndarray], t: np.ndarray,
+                 data: dict[str, np.ndarray], settings: dict[str, Any]) -> None:
+        self.case = case
+        self.edges = edges
+        self.x, self.y, self.z = (0.5 * (e[1:] + e[:-1]) for e in edges)
+        self.t = t
+        self.settings = settings
+        self._data = data
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        data = self.__dict__.get("_data", {})
+        if name in data:
+            return data[name]
+        raise AttributeError(f"BoxFields has no field {name!r}; fields: {sorted(data)}")
+
+    def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
+        from segflow.h5io import Dataset, write_h5
+
+        u = unit_table(self.case.units, self.case.dimension)
+        ds: dict[str, Any] = {
+            name: Dataset(c, u["length"], f"bin centres along {name}")
+            for name, c in (("x", self.x), ("y", self.y), ("z", self.z))}
+        ds["t"] = Dataset(self.t, u["time"], "mean time of each window")
+        for name, arr in self._data.items():
+            unit, desc = _PROFILE_META.get(name, ("1", name))
+            ds[name] = Dataset(arr, u.get(unit, unit), desc)
+        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
+                        attrs={"settings": self.settings})
 
 
-def _annular_deposit(fr: Frame, raxis: Axis, zaxis: Axis, kern: Kernel, nsp: int,
-                     ctr: np.ndarray, gl_s: np.ndarray, gl_w: np.ndarray) -> _Dep:
-    from postprocess.coarse import band
+def box_fields(
+    case_dir: str | Path | CaseData | None = None,
+    *,
+    frames_iter: Iterable[Frame] | None = None,
+    case: CaseData | None = None,
+    nbins: tuple[int, int, int] = (8, 8, 8),
+    kernel: str = "gaussian",
+    width: float | None = None,
+    frames: slice | None = None,
+    window: int = 1,
+    n_quad: int = 3,
+) -> BoxFields:
+    """Cartesian 3D fields on ``nbins`` uniform cells spanning an orthogonal box.
 
-    nr, nz = raxis.n, zaxis.n
-    cellvol = (np.pi * np.diff(raxis.edges**2))[:, None] * zaxis.widths[None, :]   # (nr, nz)
-    inv = 1.0 / cellvol.ravel()
-    ncell = nr * nz
-
-    def weights(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        r, q = _cyl_basis(x, ctr)
-        ir, br, _, wr = band(raxis, kern, r)
-        iz, bz, _, wz = band(zaxis, kern, x[:, 2])
-        # combine the two 1D bands per item: sort entries by item, outer product per item
-        m = x.shape[0]
-        cr = np.bincount(ir, minlength=m)
-        cz = np.bincount(iz, minlength=m)
-        sr = np.concatenate([[0], np.cumsum(cr)])
-        sz = np.concatenate([[0], np.cumsum(cz)])
-        nprod = cr * cz
-        item = np.repeat(np.arange(m), nprod)
-        off = np.arange(item.size) - np.repeat(np.concatenate([[0], np.cumsum(nprod)[:-1]]),
-                                               nprod)
-        czi = np.where(cz[item] > 0, cz[item], 1)
-        er = sr[item] + off // czi
-        ez = sz[item] + off % czi
-        return item, br[er] * nz + bz[ez], wr[er] * wz[ez], q
-
-    dep = _Dep()
-    flow = np.flatnonzero(fr.species >= 0)
-    sp = fr.species[flow]
-    item, cell, w, q = weights(fr.x[flow])
-    flat = sp[item] * ncell + cell
-
-    def acc(vals: np.ndarray) -> np.ndarray:
-        out = np.bincount(flat, weights=w * vals, minlength=nsp * ncell).reshape(nsp, ncell)
-        return (out * inv).reshape(nsp, nr, nz)
-
-    m = fr.mass[flow]
-    vol = fr.volume[flow]
-    vc = np.einsum("nab,nb->na", q, fr.v[flow])          # cylindrical velocity per grain
-    dep.mass = acc(m[item])
-    dep.volume = acc(vol[item])
-    dep.number = acc(np.ones(item.size))
-    dep.vol_diam = acc((vol * 2 * fr.radius[flow])[item])
-    dep.momentum = np.stack([acc((m * vc[:, a])[item]) for a in range(3)], axis=-1)
-    r_flow = np.hypot(*(fr.x[flow, :2] - ctr[None, :]).T)
-    dep.angular_momentum = acc((m * r_flow * vc[:, 1])[item])
-    dep.inertia = acc((m * r_flow**2)[item])
-    dep.extensive = (*_EXT, "angular_momentum", "inertia")
-    dep.second = np.empty((nsp, nr, nz, 3, 3))
-    for a, b in _SYM_PAIRS:
-        dep.second[..., a, b] = dep.second[..., b, a] = acc((m * vc[:, a] * vc[:, b])[item])
-    hc = half_contacts(fr, nsp)
-    size = nsp * (nsp + 1) * ncell
-    contact = np.zeros((size, 3, 3))
-    for s_q, w_q in zip(gl_s, gl_w, strict=True):
-        if hc.center.shape[0] == 0:
-            break
-        pts = hc.center - s_q * hc.arm
-        it, cell, wq, qq = weights(pts)
-        fc = np.einsum("nab,nb->na", qq, hc.force)
-        ac = np.einsum("nab,nb->na", qq, hc.arm)
-        fl = (hc.species * (nsp + 1) + hc.partner)[it] * ncell + cell
-        for a in range(3):
-            for b in range(3):
-                contact[:, a, b] += w_q * np.bincount(
-                    fl, weights=wq * (fc[:, a] * ac[:, b])[it], minlength=size)
-    contact = contact.reshape(nsp, nsp + 1, ncell, 3, 3) * inv[None, None, :, None, None]
-    dep.contact = contact.reshape(nsp, nsp + 1, nr, nz, 3, 3)
-    return dep
-
-
-_SYM_PAIRS = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)]
+    Product kernel of 1D kernels in x, y, z (exact cell integrals; periodic axes wrap),
+    branch line integral by ``n_quad`` Gauss-Legendre points per half-contact arm.
+    Tilted (Lees-Edwards) boxes are refused: their fields are uniform along the flow and
+    :func:`profile_fields` handles them exactly.
+    """
+    if case_dir is not None:
+        case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
+    if case is None:
+        raise ValueError("box_fields: give case_dir, or case= together with frames_iter=")
+    if len(tuple(nbins)) != 3:
+        raise ValueError(f"nbins={nbins!r}: need three bin counts (n_x, n_y, n_z)")
+    kern = make_kernel(kernel, _check_width(case, width))
+    start, stop, step = _frame_selection(frames)
+    stream = frames_iter if frames_iter is not None else iter_frames(case, start, stop, step)
+    nsp = len(case.flowing)
+    sums = _Sums()
+    out: list[dict[str, np.ndarray]] = []
+    times: list[float] = []
+    dep = None
+    axes: list[Axis] = []
+    for fr in stream:
+        if fr.box.is_triclinic:
+            raise ValueError(f"box_fields: step {fr.step} has a tilted box (tilt "
+                             f"{fr.box.tilt.tolist()}); use profile_fields for Lees-Edwards "
+                             "cells")
+        if dep is None:
+            axes = [make_axis(fr.box, d, nbins=int(n), name=f"nbins[{d}]")
+                    for d, n in enumerate(nbins)]
+            vol = np.einsum("i,j,k->ijk", *(a.widths for a in axes))
+            dep = GridDeposit(axes, kern, nsp, lambda x: (x, None), vol, n_quad=n_quad)
+        sums.add(dep.compute(fr), fr.time)
+        if sums.n == window:
+            out.append(sums.mean())
+            times.append(sums.t / sums.n)
+            sums = _Sums()
+    if not out:
+        raise ValueError(f"box_fields: no complete window of {window} frames")
+    per = [derive(e, dim=case.dimension, f=case.flow_axis, g=case.depth_axis) for e in out]
+    data = {k: np.stack([p[k] for p in per]) for k in per[0]}
+    for key in SPECIES_KEYS:
+        data[key] = np.moveaxis(data[key], 1, 0)
+    data["c_large"] = data["concentration"][case.large]
+    data["c_small"] = data["concentration"][case.small]
+    settings = {"kernel": kern.name, "width": kern.width, "window": window,
+                "nbins": [int(n) for n in nbins], "n_quad": int(n_quad)}
+    return BoxFields(case, [a.edges for a in axes], np.asarray(times), data, settings)

@@ -310,3 +310,26 @@ def test_profile_hdf5_is_self_describing(tmp_path):
         assert g["stress_total"].attrs["units"] == "m_lj sigma^-1 tau^-2"
         np.testing.assert_allclose(g["velocity"][...], F.velocity)
     assert [p.name for p in tmp_path.iterdir()] == ["fields.h5"]     # no temporary left
+
+
+def test_box_fields_lattice_stress_and_mass(tmp_path):
+    fx, fy, fz, t = 2.0, 3.0, 5.0, 0.7
+    case, fr = _contact_lattice(6, 6, fx, fy, fz, t)
+    fr.v[:] = np.random.default_rng(3).normal(size=fr.v.shape)
+    B = pp.box_fields(case=case, frames_iter=[fr], nbins=(6, 6, 6), width=1.0)
+    assert B.phi.shape == (1, 6, 6, 6) and B.stress_total.shape == (1, 6, 6, 6, 3, 3)
+    assert np.sum(B.density) == pytest.approx(fr.mass.sum(), rel=1e-10)   # unit cells
+    exp = np.zeros((3, 3))
+    exp[0, 0], exp[1, 1], exp[2, 2], exp[0, 2] = fx, fy, fz, -t
+    # one grain per cell and identical cells: the quadrature line integral is exact here
+    np.testing.assert_allclose(B.stress_contact[0], np.broadcast_to(exp, (6, 6, 6, 3, 3)),
+                               atol=1e-9 * fz)
+    np.testing.assert_allclose(B.stress_partial.sum(0), B.stress_total, atol=1e-12 * fz)
+    mom = np.sum(B.velocity[0] * B.density[0][..., None], axis=(0, 1, 2))
+    np.testing.assert_allclose(mom, (fr.mass[:, None] * fr.v).sum(0), atol=1e-10)
+    path = B.to_hdf5(tmp_path / "box.h5", provenance(stage="fields"))
+    with h5py.File(path) as fh:
+        assert fh["fields/phi"].attrs["units"] == "1"
+    case2, fr2 = _lees_edwards_lattice(0.5)
+    with pytest.raises(ValueError, match="tilted box"):
+        pp.box_fields(case=case2, frames_iter=[fr2], nbins=(2, 2, 2))

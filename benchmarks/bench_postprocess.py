@@ -23,22 +23,22 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-import tracemalloc  # noqa: E402
-import warnings  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import json
+import math
+import tempfile
+import time
+import tracemalloc
+import warnings
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-from scipy.spatial import cKDTree  # noqa: E402
+import numpy as np
+from scipy.spatial import cKDTree
 
-import postprocess as pp  # noqa: E402
-from postprocess.coarse import ProfileDeposit, band, half_contacts, make_axis  # noqa: E402
-from postprocess.fields import derive  # noqa: E402
-from postprocess.kernels import Kernel  # noqa: E402
+import postprocess as pp
+from postprocess.coarse import ProfileDeposit, band, half_contacts, make_axis
+from postprocess.fields import derive
+from postprocess.kernels import Kernel
 
 N_GRAINS, N_CONTACTS, N_BINS, WIDTH = 20_000, 60_000, 64, 1.0
 
@@ -132,7 +132,7 @@ def naive_deposit(frame: pp.Frame, n_part: int, n_half: int) -> dict[str, np.nda
     for p in range(n_part):
         z = frame.x[p, 2]
         sp = frame.species[p]
-        g0 = int(math.floor((z - c - e[0]) / dz))
+        g0 = math.floor((z - c - e[0]) / dz)
         for g in range(g0, g0 + int(2 * c / dz) + 3):
             q, b = divmod(g, nb)
             lo, hi = e[0] + g * dz, e[0] + (g + 1) * dz
@@ -148,7 +148,7 @@ def naive_deposit(frame: pp.Frame, n_part: int, n_half: int) -> dict[str, np.nda
     hc = half_contacts(frame, 2)
     for h in range(n_half):
         z, az = hc.center[h, 2], hc.arm[h, 2]
-        g0 = int(math.floor((min(z, z - az) - c - e[0]) / dz))
+        g0 = math.floor((min(z, z - az) - c - e[0]) / dz)
         for g in range(g0, g0 + int((2 * c + abs(az)) / dz) + 3):
             b = g % nb
             lo, hi = e[0] + g * dz, e[0] + (g + 1) * dz

@@ -160,10 +160,7 @@ def band_dense(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None
         e = (axis.edges[0] - x)[:, None] + g * widths[0]  # edge positions relative to x
     else:
         e = axis.edge(g) - x[:, None]
-    if arm is None:
-        cum = kernel.cdf(e)
-    else:
-        cum = kernel.segment_cdf(e, arm[:, None])
+    cum = kernel.cdf(e) if arm is None else kernel.segment_cdf(e, arm[:, None])
     w = np.diff(cum, axis=1)                             # (M, K)
     gb = g[:, :-1]
     if axis.period is None:

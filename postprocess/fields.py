@@ -2,7 +2,8 @@
 
 :func:`profile_fields` gives depth profiles (chute, shear cell); :func:`annular_fields` gives
 axisymmetric (r, z) fields of the annular cell; :func:`box_fields` Cartesian 3D fields
-(:mod:`postprocess.grid`). All stream the frames (memory ~ one frame plus the window sums). See :mod:`postprocess.coarse` for the definitions.
+(:mod:`postprocess.grid`). All stream the frames (memory ~ one frame plus the window
+sums). See :mod:`postprocess.coarse` for the definitions.
 
 Derived quantities, per bin (compressive stress positive; ``f`` flow axis, ``g`` depth /
 gradient axis, ``D`` dimension):
@@ -39,8 +40,8 @@ from typing import Any
 import numpy as np
 
 from postprocess.coarse import Axis, ProfileDeposit, make_axis
-from postprocess.grid import AnnularDeposit, GridDeposit
 from postprocess.frame import CaseData, Frame, axis_index
+from postprocess.grid import AnnularDeposit, GridDeposit
 from postprocess.kernels import Kernel, make_kernel
 from postprocess.reader import iter_frames, read_case
 

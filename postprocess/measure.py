@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Iterable, Mapping
+from itertools import pairwise
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -63,7 +64,7 @@ def _blocks(n: int, n_blocks: int, name: str = "n_blocks") -> list[slice]:
     if n_blocks < 2 or n < 2 * n_blocks:
         raise ValueError(f"{name}={n_blocks}: need >= 2 blocks of >= 2 frames; have {n} frames")
     edges = np.linspace(0, n, n_blocks + 1).astype(int)
-    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    return [slice(int(a), int(b)) for a, b in pairwise(edges)]
 
 
 # --------------------------------------------------------------------------- segregation
@@ -403,7 +404,7 @@ def steady_state(t: np.ndarray, series: np.ndarray, *, reference: float = 0.25,
     if y.shape[0] != t.size:
         raise ValueError(f"steady_state: t has {t.size} frames, series {y.shape[0]}")
     n = t.size
-    nref = max(3, int(round(reference * n)))
+    nref = max(3, round(reference * n))
     if n < nref + 2:
         raise ValueError(f"steady_state: {n} frames are too few (reference={reference})")
     ref = y[-nref:]
@@ -430,7 +431,7 @@ def steady_state(t: np.ndarray, series: np.ndarray, *, reference: float = 0.25,
 def kinetic_energy(case_dir: str | Path | CaseData, *, frames: slice | None = None
                    ) -> tuple[np.ndarray, np.ndarray]:
     """``(t (T,), KE (T,))`` translational kinetic energy of the flowing grains per frame."""
-    case, stream = _case_and_frames(case_dir, None, None, frames, contacts=False)
+    _, stream = _case_and_frames(case_dir, None, None, frames, contacts=False)
     t, ke = [], []
     for fr in stream:
         flow = fr.species >= 0

@@ -207,7 +207,8 @@ def _box(bounds: np.ndarray, flags: str, case: CaseData, path: Path) -> Box:
     if len(parts) != 3:
         raise DumpFormatError(f"{path}: box flags {flags!r}: expected three boundary flags")
     periodic = tuple(p == "pp" for p in parts)
-    box = Box.from_lammps_bounds(bounds, triclinic=triclinic, periodic=periodic,  # type: ignore[arg-type]
+    box = Box.from_lammps_bounds(bounds, triclinic=triclinic,
+                                 periodic=periodic,  # type: ignore[arg-type]
                                  dimension=case.dimension)
     if case.shear_rate and case.cell in ("shear_cell", "lees_edwards"):
         g = case.depth_axis
@@ -270,10 +271,7 @@ def _frame_from_block(case: CaseData, path: Path, step: int, bounds: np.ndarray,
     if xw is None and xun is None:
         raise DumpFormatError(f"{path}: no positions: need 'x y z' and/or 'xu yu zu'; "
                               f"header has {columns}")
-    if xw is not None:
-        x = data[:, xw]
-    else:
-        x = box.wrap(data[:, xun])
+    x = data[:, xw] if xw is not None else box.wrap(data[:, xun])
     if xun is not None:
         xu = data[:, xun]
     elif img is not None:
@@ -295,7 +293,8 @@ def _frame_from_block(case: CaseData, path: Path, step: int, bounds: np.ndarray,
         step=step, time=step * case.timestep, box=box, ids=ids, types=types, species=species,
         radius=radius, mass=mass, x=np.ascontiguousarray(x), xu=np.ascontiguousarray(xu),
         v=np.ascontiguousarray(data[:, vcols]),
-        omega=None if ocols is None else data[:, ocols], f=None if fcols is None else data[:, fcols],
+        omega=None if ocols is None else data[:, ocols],
+        f=None if fcols is None else data[:, fcols],
         walls=walls,
     )
 

@@ -90,7 +90,7 @@ def _lees_edwards_lattice(gdot, *, image_velocity=True, tilt=2.3):
     box = _box([L] * 3, tilt=(0.0, tilt, 0.0))
     if image_velocity:
         box.image_velocity[2] = [gdot * L, 0.0, 0.0]
-    x = box.wrap(x + [[tilt * 0.05, 0, 0]])       # a tilted lattice, wrapped
+    x = box.wrap(x + np.array([tilt * 0.05, 0.0, 0.0]))       # a tilted lattice, wrapped
     v = np.zeros_like(x)
     v[:, 0] = gdot * (x[:, 2] - 5.0)
     return case, make_frame(case, x, types, box, v=v)
@@ -235,7 +235,7 @@ def test_ideal_gas_kinetic_stress(rng):
     types = np.ones(n, int)
     fr = make_frame(case, x, types, _box([L] * 3))
     m = fr.mass[0]
-    fr.v[:] = rng.normal(0.0, np.sqrt(kT / m), (n, 3)) + [1.5, -0.5, 0.0]
+    fr.v[:] = rng.normal(0.0, np.sqrt(kT / m), (n, 3)) + np.array([1.5, -0.5, 0.0])
     F = pp.profile_fields(case=case, frames_iter=[fr], nbins=10, width=0.5)
     nkt = n / L**3 * kT
     sk = F.stress_kinetic[0]

@@ -93,7 +93,7 @@ def test_degree_of_segregation_from_known_centres(rng):
     np.testing.assert_allclose(seg.t, np.arange(7.0))
     np.testing.assert_allclose(seg.alpha, np.arange(7.0) / 12, atol=1e-12)
     np.testing.assert_allclose(seg.rise_large, 0.5 * np.arange(7.0), atol=1e-12)
-    t, alpha, zl, zs = seg
+    _, _, zl, zs = seg
     np.testing.assert_allclose(zs - zl, 6 - np.arange(7.0), atol=1e-12)
     # coinciding initial centres: alpha is undefined
     same = [make_frame(case, np.c_[rng.uniform(0, L, (n, 2)), np.full(n, 5.0)], types, _box())]

@@ -122,7 +122,7 @@ def test_native_reader_on_fixture_and_tilt_unwrapping():
         assert np.allclose(fr.mass, np.where(fr.types == 2, np.pi * 1.4**3 / 6, np.pi / 6))
     # unwrapping with the tilt, from x + image flags, reproduces LAMMPS's xu
     blocks = list(pp.iter_dump_blocks(case.particles_path))
-    step, bounds, flags, cols, data = blocks[5]
+    _, _, _, cols, data = blocks[5]
     box = frames[5].box
     data = data[np.argsort(data[:, cols.index("id")])]
     img = data[:, [cols.index(c) for c in ("ix", "iy", "iz")]]
@@ -152,11 +152,11 @@ def test_frame_selection():
 
 
 def test_missing_files_and_columns(tmp_path):
-    with pytest.raises(FileNotFoundError, match="case.json"):
+    with pytest.raises(FileNotFoundError, match=r"case\.json"):
         pp.read_case(tmp_path)
     case = _copy_fixture(tmp_path)
     (case / "particles.dump").unlink()
-    with pytest.raises(FileNotFoundError, match="particles.dump"):
+    with pytest.raises(FileNotFoundError, match=r"particles\.dump"):
         next(pp.iter_frames(case))
     case2 = tmp_path / "c2"
     shutil.copytree(FIXTURE, case2)
@@ -186,7 +186,7 @@ def test_truncated_frame_inside_file_raises(tmp_path):
     lines = p.read_text().splitlines(keepends=True)
     del lines[400:450]                        # frame 1 loses 50 atom lines
     p.write_text("".join(lines))
-    with pytest.raises(pp.DumpFormatError, match="particles.dump"):
+    with pytest.raises(pp.DumpFormatError, match=r"particles\.dump"):
         list(pp.iter_frames(case))
 
 

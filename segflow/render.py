@@ -37,7 +37,7 @@ _SAFE_TOKENS = frozenset({
     "si", "lj", "linear", "hertz", "granular", "gran/hooke/history", "p p fm", "p fm p",
     "p p p", "f f fm", "rough", "flat", "yes", "no", "z", "y", "zplane", "yplane",
     "0.0 -1.0", "-1.0 0.0", "inner", "outer", "bottom", "layered", "mixed",
-    "chute, 3D", "chute, 2D",
+    "chute, 3D", "chute, 2D", "restart.a", "restart.b",
 })
 _NAME = re.compile(r"[A-Za-z0-9_.+-]{1,64}")
 #: context keys whose (single-word) values the templates print only in comment lines
@@ -187,9 +187,13 @@ def _data_file(grains: dict[str, Any], density: float) -> str:
 
 
 # --------------------------------------------------------------------------- context
-def template_context(case: Case, derived: dict[str, Any], box_info: dict[str, Any]
-                     ) -> dict[str, Any]:
-    """Everything a template may use: validated numbers and fixed-list names only."""
+def template_context(case: Case, derived: dict[str, Any], box_info: dict[str, Any],
+                     restart_file: str | None = None) -> dict[str, Any]:
+    """Everything a template may use: validated numbers and fixed-list names only.
+
+    ``restart_file`` (``"restart.a"`` or ``"restart.b"``) renders the resume variant: the
+    production stage continued from that checkpoint up to the planned last step.
+    """
     g = case.grains
     c = case.contact
     dmax = g.d_large * (1 + g.spread)
@@ -218,7 +222,12 @@ def template_context(case: Case, derived: dict[str, Any], box_info: dict[str, An
         "thermo_every": derived["thermo_every"],
         "restart_every": derived["restart_every"],
         "d_max": dmax,
+        "resume": restart_file is not None,
     }
+    if restart_file is not None:
+        if restart_file not in ("restart.a", "restart.b"):
+            raise RenderError(f"restart_file = {restart_file!r}: allowed 'restart.a', 'restart.b'")
+        ctx["restart_file"] = restart_file
     cell = case.cell
     if isinstance(cell, ChuteCell):
         th = math.radians(cell.angle_deg)
@@ -244,12 +253,13 @@ def template_context(case: Case, derived: dict[str, Any], box_info: dict[str, An
 
 
 def render_script(case: Case, derived: dict[str, Any] | None = None,
-                  box_info: dict[str, Any] | None = None) -> str:
-    """The engine script for a case (no files written)."""
+                  box_info: dict[str, Any] | None = None,
+                  restart_file: str | None = None) -> str:
+    """The engine script for a case (no files written); see :func:`template_context`."""
     derived = derived if derived is not None else derive(case)
     if box_info is None:
         box_info = _initial_grains(case, derived)["box"]
-    ctx = template_context(case, derived, box_info)
+    ctx = template_context(case, derived, box_info, restart_file)
     template = {"chute": "chute", "shear_cell": "shear_cell", "annular": "annular"}[
         case.cell.kind]
     return render_template(f"lammps/{template}.lmp.j2", ctx)

@@ -28,7 +28,7 @@ from segflow.case import Case, derive
 from segflow.engine import EngineError, engine_command, engine_env, lammps_version
 from segflow.h5io import write_text_atomic
 from segflow.provenance import provenance, to_json
-from segflow.render import render_case
+from segflow.render import render_case, render_script
 
 ProgressFn = Callable[[dict[str, Any]], None]
 
@@ -71,17 +71,96 @@ def print_progress(stream: TextIO = sys.stderr) -> ProgressFn:
     return report
 
 
+def restart_step(path: Path) -> int | None:
+    """The timestep stored in a LAMMPS restart file, or None if it cannot be read."""
+    from segflow.engine import ensure_lammps_importable  # noqa: PLC0415
+
+    ensure_lammps_importable()
+    import lammps  # noqa: PLC0415
+
+    lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    try:
+        lmp.command(f"read_restart {path.resolve()}")
+        return int(lmp.extract_global("ntimestep"))
+    except Exception:  # noqa: BLE001 - any failure means: not a usable checkpoint
+        return None
+    finally:
+        lmp.close()
+
+
+def latest_checkpoint(work: Path) -> tuple[str, int] | None:
+    """The newest readable checkpoint (``restart.a`` / ``restart.b``) of a partial run."""
+    found = []
+    for name in ("restart.a", "restart.b"):
+        p = work / name
+        if p.exists():
+            step = restart_step(p)
+            if step is not None:
+                found.append((step, name))
+    if not found:
+        return None
+    step, name = max(found)
+    return name, step
+
+
+def _trim_dump(path: Path, first_bad_step: int) -> None:
+    """Cut a text dump before the first frame whose step is >= ``first_bad_step``."""
+    if not path.exists():
+        return
+    with open(path, "rb+") as fh:
+        offset = 0
+        cut = None
+        expect_step = False
+        frame_start = 0
+        for line in fh:
+            if expect_step:
+                if int(line) >= first_bad_step:
+                    cut = frame_start
+                    break
+                expect_step = False
+            elif line.startswith(b"ITEM: TIMESTEP"):
+                frame_start = offset
+                expect_step = True
+            offset += len(line)
+        if cut is not None:
+            fh.truncate(cut)
+
+
+def _trim_thermo(path: Path, last_good_step: int) -> None:
+    """Drop thermo rows of the production stage written after ``last_good_step``."""
+    if not path.exists():
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    steps = [int(ln.split("\t")[0]) if ln.split("\t")[0].isdigit() else None for ln in lines]
+    start = 0  # first row of the last stage (the step counter restarts at each stage)
+    prev = -1
+    for i, st in enumerate(steps):
+        if st is not None:
+            if st < prev:
+                start = i
+            prev = st
+    keep = [ln for i, (ln, st) in enumerate(zip(lines, steps, strict=True))
+            if i < start or st is None or st <= last_good_step]
+    write_text_atomic(path, "".join(keep))
+
+
 def run_case(
     case: Case,
     folder: str | Path,
     *,
     nprocs: int = 1,
     overwrite: bool = False,
+    resume: bool = False,
     progress: ProgressFn | None = None,
     progress_interval: float = 10.0,
     timeout: float | None = None,
 ) -> Path:
     """Render ``case`` and run it with LAMMPS on ``nprocs`` ranks into ``folder``.
+
+    With ``resume=True``, a partial run left in ``<folder>.running`` by a killed job (e.g. at a
+    scheduler's time limit) continues from its newest readable checkpoint: outputs written
+    after the checkpoint are cut, and the production stage runs on ``upto`` its planned last
+    step. Without a checkpoint the case starts afresh.
 
     Returns the finished folder. Raises :class:`EngineError` (with the tail of the LAMMPS
     log) when the engine fails; the partial run is left in ``<folder>.running`` for
@@ -92,12 +171,26 @@ def run_case(
         raise FileExistsError(f"case folder {final} exists; pass overwrite=True to replace it")
     derived = derive(case)  # validation before anything is written or started
     work = final.with_name(final.name + ".running")
-    if work.exists():
-        shutil.rmtree(work)
-    render_case(case, work)
-    version = lammps_version()
-    cmd = engine_command(nprocs)
+    checkpoint = latest_checkpoint(work) if (resume and work.exists()) else None
     total = _total_steps(derived, case)
+    script = "in.segflow"
+    if checkpoint is not None:
+        name, step = checkpoint
+        for dump in ("particles.dump", "contacts.dump"):
+            _trim_dump(work / dump, step)
+        _trim_thermo(work / "thermo.tsv", step)
+        write_text_atomic(work / "in.resume", render_script(case, derived, restart_file=name))
+        script = "in.resume"
+        total = derived["run_steps"] - step
+        with open(work / "resumed.log", "a") as fh:
+            fh.write(f"resumed from {name} at step {step}\n")
+    else:
+        if work.exists():
+            shutil.rmtree(work)
+        render_case(case, work)
+    step_offset = checkpoint[1] if checkpoint is not None else 0
+    version = lammps_version()
+    cmd = engine_command(nprocs, script)
     t0 = time.perf_counter()
     with open(work / "engine.stdout", "w") as out:
         proc = subprocess.Popen(cmd, cwd=work, env=engine_env(), stdout=out,
@@ -123,7 +216,7 @@ def run_case(
                     if step < last_step:  # reset_timestep between stages
                         stage_steps += last_step
                     last_step = step
-                    done = min(stage_steps + step, total)
+                    done = min(max(stage_steps + step - step_offset, 0), total)
                     rate = done / (now - t0)
                     progress({
                         "name": case.name, "stage": "running", "done": done, "total": total,
@@ -143,7 +236,9 @@ def run_case(
         stage="dem",
     )
     record["run"] = {"wall_s": wall, "total_steps": total,
-                     "atoms": derived["n_flowing"], "status": "finished"}
+                     "atoms": derived["n_flowing"], "status": "finished",
+                     "resumed_from": (None if checkpoint is None
+                                      else {"file": checkpoint[0], "step": checkpoint[1]})}
     write_text_atomic(work / "run.json", to_json(record))
     # record the engine in case.json for the post-processing
     cj = json.loads((work / "case.json").read_text())
@@ -175,7 +270,8 @@ def thermo_table(folder: str | Path) -> dict[str, Any]:
     path = Path(folder) / "thermo.tsv"
     lines = path.read_text().splitlines()
     header = lines[0].lstrip("# ").split("\t")
-    rows = [ln.split("\t") for ln in lines[1:] if ln and not ln.startswith("#")]
+    rows = [ln.split("\t") for ln in lines[1:]
+            if ln and not ln.startswith("#") and ln.split("\t")[0].isdigit()]
     data = np.array(rows, dtype=float) if rows else np.empty((0, len(header)))
     return {name: data[:, i] for i, name in enumerate(header)}
 

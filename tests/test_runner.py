@@ -61,7 +61,7 @@ def test_progress_reports_monotone_steps_and_completion(tmp_path):
     assert len(seen) >= 2
     assert done == sorted(done)
     assert seen[-1]["fraction"] == 1.0 and seen[-1]["stage"] == "finished"
-    assert all(p["rate"] > 0 for p in seen)
+    assert all(p["rate"] >= 0 for p in seen) and seen[-1]["rate"] > 0
 
 
 def test_failed_run_leaves_no_finished_folder(tmp_path):

@@ -429,10 +429,7 @@ def derive(case: Case) -> dict[str, Any]:
     dim = cell.dimension if isinstance(cell, ChuteCell) else 3
     ds, dl = g.d_small, g.d_large
     gravity = case.run.gravity or (9.81 if case.units == "si" else 1.0)
-    if isinstance(cell, ShearCell):
-        gravity_vec = 0.0
-    else:
-        gravity_vec = gravity
+    gravity_vec = 0.0 if isinstance(cell, ShearCell) else gravity
 
     if case.engine == "liggghts":
         _check(

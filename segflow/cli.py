@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
             print(paths["script"])
             return 0
         if args.command == "run":
-            from segflow.run import print_progress, run_case  # noqa: PLC0415
+            from segflow.run import print_progress, run_case
 
             folder = run_case(case, args.out, nprocs=args.np, overwrite=args.overwrite,
                               progress=print_progress(),

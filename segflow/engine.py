@@ -1,7 +1,7 @@
 """Where the engines are, and how to start them without the user exporting anything.
 
 The PyPI ``lammps`` wheel's ``liblammps.so`` needs ``libmpi.so.12`` from the ``mpich`` wheel,
-which lives in ``<venv>/lib`` — outside the library's ``$ORIGIN`` RPATH (``../shared/NOTES-dem.md``).
+which lives in ``<venv>/lib``, outside the library's ``$ORIGIN`` RPATH.
 :func:`ensure_lammps_importable` preloads it globally so ``import lammps`` works;
 :func:`engine_env` gives subprocesses an ``LD_LIBRARY_PATH`` that finds it.
 """
@@ -54,7 +54,7 @@ def engine_env() -> dict[str, str]:
 @lru_cache(maxsize=1)
 def lammps_binary() -> Path:
     """The bare ``lmp`` executable shipped inside the ``lammps`` wheel."""
-    import importlib.util  # noqa: PLC0415
+    import importlib.util
 
     spec = importlib.util.find_spec("lammps")
     if spec is None or not spec.submodule_search_locations:
@@ -116,7 +116,7 @@ def install_preload_pth() -> Path:
     With it, a plain ``import lammps`` works in this environment without anyone exporting
     ``LD_LIBRARY_PATH``. The file only acts when the library exists in ``sys.prefix/lib``.
     """
-    import sysconfig  # noqa: PLC0415
+    import sysconfig
 
     target = Path(sysconfig.get_paths()["purelib"]) / _PTH_NAME
     target.write_text(_PTH_LINE)

@@ -296,10 +296,7 @@ def render_case(case: Case, outdir: str | Path) -> dict[str, Path]:
 def case_json(case: Case, derived: dict[str, Any]) -> dict[str, Any]:
     """The self-description of a case folder (read by ``postprocess``)."""
     cell = case.cell
-    if isinstance(cell, ChuteCell) and cell.dimension == 2:
-        depth_axis = "y"
-    else:
-        depth_axis = "z"
+    depth_axis = "y" if isinstance(cell, ChuteCell) and cell.dimension == 2 else "z"
     gvec: list[float]
     if isinstance(cell, ChuteCell):
         th = math.radians(cell.angle_deg)

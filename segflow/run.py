@@ -73,16 +73,16 @@ def print_progress(stream: TextIO = sys.stderr) -> ProgressFn:
 
 def restart_step(path: Path) -> int | None:
     """The timestep stored in a LAMMPS restart file, or None if it cannot be read."""
-    from segflow.engine import ensure_lammps_importable  # noqa: PLC0415
+    from segflow.engine import ensure_lammps_importable
 
     ensure_lammps_importable()
-    import lammps  # noqa: PLC0415
+    import lammps
 
     lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     try:
         lmp.command(f"read_restart {path.resolve()}")
         return int(lmp.extract_global("ntimestep"))
-    except Exception:  # noqa: BLE001 - any failure means: not a usable checkpoint
+    except Exception:
         return None
     finally:
         lmp.close()
@@ -265,7 +265,7 @@ def _log_tail(work: Path, n: int = 25) -> str:
 
 def thermo_table(folder: str | Path) -> dict[str, Any]:
     """The thermo table of a case folder as a dict of numpy arrays (one per column)."""
-    import numpy as np  # noqa: PLC0415
+    import numpy as np
 
     path = Path(folder) / "thermo.tsv"
     lines = path.read_text().splitlines()

@@ -54,7 +54,8 @@ def test_killed_run_resumes_from_checkpoint(preset_name, tmp_path):
     assert info is not None and 0 < info["step"] < json.loads(
         (resumed / "case.json").read_text())["derived"]["run_steps"]
 
-    ref_frames, res_frames = frames(reference / "particles.dump"), frames(resumed / "particles.dump")
+    ref_frames = frames(reference / "particles.dump")
+    res_frames = frames(resumed / "particles.dump")
     # the same frames, each once, in order: nothing written twice or lost across the kill
     assert [f["step"] for f in res_frames] == [f["step"] for f in ref_frames]
     # up to the checkpoint the trajectories are identical (same seed, same engine)

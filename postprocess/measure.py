@@ -32,7 +32,8 @@ from postprocess.frame import CaseData, Frame
 from postprocess.reader import iter_frames, read_case
 
 __all__ = [
-    "Segregation", "block_average", "contact_counts", "degree_of_segregation", "diffusivity",
+    "Segregation", "block_average", "contact_counts", "degree_of_segregation",
+    "detect_steady_state", "diffusivity",
     "fit_mu_I", "fit_mu_I_affine", "global_stress", "kinetic_energy", "percolation_and_drag",
     "steady_state", "write_measurements",
 ]
@@ -426,6 +427,42 @@ def steady_state(t: np.ndarray, series: np.ndarray, *, reference: float = 0.25,
     if first >= ok.size:
         return None
     return first
+
+
+def detect_steady_state(case_dir: str | Path | CaseData | None = None, *,
+                        frames_iter: Iterable[Frame] | None = None,
+                        case: CaseData | None = None, nbins: int = 20,
+                        width: float | None = None, **kwargs: Any) -> dict[str, Any]:
+    """Steady state of a run: kinetic energy *and* concentration profile constant (seed 003).
+
+    Streams the frames once: per frame the translational kinetic energy of the flowing grains
+    and the large-grain concentration profile ``c_large(z)`` (:func:`profile_fields` with
+    ``nbins``, ``width``). Applies :func:`steady_state` (``kwargs`` passed on) to both and
+    returns ``index_ke``, ``index_concentration``, ``index`` (the later of the two, ``None``
+    if either never settles) and ``t_steady``, with the series ``t``, ``ke``, ``c_large``.
+    """
+    from postprocess.fields import profile_fields
+
+    case, stream = _case_and_frames(case_dir, frames_iter, case, None, contacts=False)
+    t: list[float] = []
+    ke: list[float] = []
+
+    def tap(frames: Iterable[Frame]) -> Iterable[Frame]:
+        for fr in frames:
+            flow = fr.species >= 0
+            ke.append(0.5 * float(np.sum(fr.mass[flow] * np.sum(fr.v[flow] ** 2, axis=1))))
+            t.append(fr.time)
+            yield fr
+
+    prof = profile_fields(case=case, frames_iter=tap(stream), nbins=nbins, width=width)
+    ta, kea = np.asarray(t), np.asarray(ke)
+    c = np.nan_to_num(prof.c_large, nan=0.0)
+    i_ke = steady_state(ta, kea, **kwargs)
+    i_c = steady_state(ta, c, **kwargs)
+    idx = None if i_ke is None or i_c is None else max(i_ke, i_c)
+    return {"index_ke": i_ke, "index_concentration": i_c, "index": idx,
+            "t_steady": None if idx is None else float(ta[idx]), "t": ta, "ke": kea,
+            "c_large": prof.c_large, "z": prof.z}
 
 
 def kinetic_energy(case_dir: str | Path | CaseData, *, frames: slice | None = None

@@ -7,7 +7,7 @@ import json
 import h5py
 import numpy as np
 import pytest
-from pp_synth import make_case, make_frame, two_species
+from pp_synth import DATA, make_case, make_frame, two_species
 
 import postprocess as pp
 from postprocess.frame import Box, Contacts, Species
@@ -333,3 +333,75 @@ def test_box_fields_lattice_stress_and_mass(tmp_path):
     case2, fr2 = _lees_edwards_lattice(0.5)
     with pytest.raises(ValueError, match="tilted box"):
         pp.box_fields(case=case2, frames_iter=[fr2], nbins=(2, 2, 2))
+
+
+def test_two_dimensional_chute_lattice():
+    """2D (x-y) disks: area fraction, force per length, in-plane pressure, depth axis y."""
+    case = make_case([Species(1, "small", 1.0, 1.0), Species(2, "large", 1.0, 1.0)],
+                     dimension=2, depth_axis=1)
+    n = 8
+    g = np.arange(n) + 0.5
+    x2 = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    x = np.c_[x2, np.zeros(n * n)]
+    idx = np.rint(x2 - 0.5).astype(int)
+    types = np.where(idx.sum(1) % 2 == 0, 1, 2)
+    flat = idx[:, 0] * n + idx[:, 1]
+    lookup = np.empty(flat.size, int)
+    lookup[flat] = np.arange(flat.size)
+    fx, fy = 2.0, 6.0
+    ii, jj, fns, bs = [], [], [], []
+    for ax, f in ((0, fx), (1, fy)):
+        nb = idx.copy()
+        nb[:, ax] = (nb[:, ax] + 1) % n
+        b = np.zeros((flat.size, 3))
+        b[:, ax] = -1.0
+        ii.append(np.arange(flat.size))
+        jj.append(lookup[nb[:, 0] * n + nb[:, 1]])
+        fns.append(f * b)
+        bs.append(b)
+    c = Contacts(i=np.concatenate(ii), j=np.concatenate(jj), fn=np.concatenate(fns),
+                 ft=np.zeros((2 * flat.size, 3)), b=np.concatenate(bs))
+    box = Box(lo=np.array([0.0, 0.0, -0.5]), lengths=np.array([n, n, 1.0]),
+              periodic=(True, True, False), dimension=2)
+    fr = make_frame(case, x, types, box, contacts=c)
+    F = pp.profile_fields(case=case, frames_iter=[fr], nbins=n, width=1.0)
+    np.testing.assert_allclose(F.z, g)
+    np.testing.assert_allclose(F.phi[0], np.pi / 4, rtol=1e-9)            # area fraction
+    np.testing.assert_allclose(F.stress_contact[0, :, 0, 0], fx, rtol=1e-9)  # force / length
+    np.testing.assert_allclose(F.stress_contact[0, :, 1, 1], fy, rtol=1e-9)
+    np.testing.assert_allclose(F.pressure[0], (fx + fy) / 2, rtol=1e-9)
+    assert np.sum(F.density[0]) * n == pytest.approx(fr.mass.sum(), rel=1e-12)
+
+
+def test_geometric_wall_contacts_enter_the_wall_term(tmp_path):
+    """Wall columns of the dump (fix wall/gran/region ... contacts) -> boundary stress."""
+    src = DATA / "shear_cell"
+    case_dir = tmp_path / "walls"
+    case_dir.mkdir()
+    (case_dir / "case.json").write_text((src / "case.json").read_text())
+    lines = (src / "particles.dump").read_text().splitlines()[:309]
+    head = lines[:9]
+    head[8] = head[8] + " bottom_fx bottom_fy bottom_fz bottom_cx bottom_cy bottom_cz"
+    body = []
+    touching = {}
+    for ln in lines[9:]:
+        parts = ln.split()
+        aid, z = int(parts[0]), float(parts[6])
+        if aid % 10 == 0:          # every tenth grain pushed up by a wall below it
+            touching[aid] = z
+            body.append(ln + f" 0 0 3.0 {parts[4]} {parts[5]} {z - float(parts[2])}")
+        else:
+            body.append(ln + " 0 0 0 0 0 0")
+    (case_dir / "particles.dump").write_text("\n".join(head + body) + "\n")
+    fr = next(pp.iter_frames(case_dir))
+    wall = fr.walls["bottom"]
+    assert sorted(fr.ids[wall.index].tolist()) == sorted(touching)
+    np.testing.assert_allclose(wall.force[:, 2], 3.0)
+    F = pp.profile_fields(case_dir, nbins=12, width=1.2)
+    dz = np.diff(F.edges)
+    area = fr.box.lengths[0] * fr.box.lengths[1]
+    integral = np.sum(F.stress_wall[0, :, 2, 2] * dz) * area
+    arms = fr.radius[wall.index]                 # contact point one radius below the centre
+    assert integral == pytest.approx(np.sum(3.0 * arms), rel=1e-10)
+    np.testing.assert_allclose(F.stress_partial.sum(0), F.stress_total,
+                               atol=1e-12 * np.abs(F.stress_total).max())

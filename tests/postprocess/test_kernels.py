@@ -13,7 +13,7 @@ from postprocess.kernels import Kernel
 def test_kernel_normalised_with_cutoff_3w(name):
     k = Kernel(name, 0.7)
     assert k.cutoff == pytest.approx(2.1, rel=1e-15)
-    total, _ = quad(k.pdf, -k.cutoff, k.cutoff, points=[0.0], epsabs=1e-14, epsrel=1e-14)
+    total, _ = quad(k.pdf, -k.cutoff, k.cutoff, points=[0.0], epsabs=1e-13, epsrel=1e-13)
     assert total == pytest.approx(1.0, abs=1e-12)
     assert k.pdf(np.array([k.cutoff * 1.0001]))[0] == 0.0
 

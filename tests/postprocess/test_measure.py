@@ -171,3 +171,29 @@ def test_block_average():
     m, e = pp.block_average(np.array([1.0, 2.0, 3.0, 4.0]), 4)
     assert m == 2.5
     assert e == pytest.approx(np.std([1, 2, 3, 4], ddof=1) / 2)
+
+
+def test_detect_steady_state_needs_energy_and_profile(rng):
+    """KE settles at t ~ 30 ln(4/0.06) = 126; the profile (a decaying linear segregation ramp,
+    outer-bin amplitude 0.375 exp(-t/90), binomial noise 0.016 per bin) at
+    ~ 90 ln(0.375/0.047) = 187: the run is steady from the later one."""
+    case = make_case([Species(1, "small", 1.0, 1.0), Species(2, "large", 1.5, 1.0)])
+    n, t_frames = 4000, 400
+    frames = []
+    for k in range(t_frames):
+        amp = 0.5 * np.exp(-k / 90.0)
+        z = rng.uniform(0, L, n)
+        p_large = np.clip(0.5 + amp * (z / L - 0.5) * 2, 0, 1)
+        types = np.where(rng.uniform(size=n) < p_large, 2, 1)
+        x = np.c_[rng.uniform(0, L, (n, 2)), z]
+        fr = make_frame(case, x, types, _box(), step=k, time=float(k))
+        scale = np.sqrt((1 + 4 * np.exp(-k / 30.0) + rng.normal(0, 0.02)) / 1.0)
+        v = rng.normal(size=(n, 3))
+        v *= scale / np.sqrt(0.5 * np.sum(fr.mass[:, None] * v**2) / 1.0)
+        fr.v[:] = v
+        frames.append(fr)
+    out = pp.detect_steady_state(case=case, frames_iter=frames, nbins=4, width=2.0)
+    assert 90 <= out["index_ke"] <= 150
+    assert 140 <= out["index_concentration"] <= 230
+    assert out["index"] == out["index_concentration"]
+    assert out["t_steady"] == pytest.approx(out["index"])

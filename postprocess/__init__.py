@@ -53,6 +53,7 @@ __all__ = [
     "ProfileFields", "Segregation", "Species", "TruncatedFrameWarning", "WallContacts",
     "annular_fields", "block_average", "box_fields", "contact_counts", "degree_of_segregation",
     "detect_steady_state", "diffusivity", "fit_mu_I", "fit_mu_I_affine", "global_stress",
-    "iter_dump_blocks", "iter_frames", "kinetic_energy", "percolation_and_drag", "profile_fields", "read_case",
+    "iter_dump_blocks", "iter_frames", "kinetic_energy", "percolation_and_drag",
+    "profile_fields", "read_case",
     "steady_state", "write_measurements",
 ]

@@ -29,7 +29,7 @@ from scipy.optimize import curve_fit
 
 from postprocess.fields import unit_table
 from postprocess.frame import CaseData, Frame
-from postprocess.reader import iter_frames, read_case
+from postprocess.reader import iter_dump_blocks, iter_frames, read_case
 
 __all__ = [
     "Segregation", "block_average", "contact_counts", "degree_of_segregation",
@@ -294,8 +294,9 @@ def diffusivity(case_dir: str | Path | CaseData | None = None, *,
         if frames_iter is not None and hasattr(frames_iter, "__len__"):
             n_frames = len(frames_iter)  # type: ignore[arg-type]
         else:
-            n_frames = sum(1 for _ in iter_frames(case, contacts=False)) if frames is None \
-                else len(range(*(frames.indices(10**12))))
+            # count frames from the headers only (blocks are skipped, not parsed)
+            total = sum(1 for _ in iter_dump_blocks(case.particles_path, select=lambda k: False))
+            n_frames = len(range(*(frames or slice(None)).indices(total)))
     blocks = _blocks(int(n_frames), n_blocks)
     blen = int(min(b.stop - b.start for b in blocks))
     max_lag = max(1, blen // 2) if max_lag is None else int(max_lag)

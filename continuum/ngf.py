@@ -46,6 +46,8 @@ from continuum.rheology import NGFParams
 
 FloatArray = NDArray[np.float64]
 BC = str | tuple[str, float]
+#: fluidity floor in the viscosity, relative to the wall angular velocity (see AxisymmetricNGF.g_floor)
+G_FLOOR = 1e-10
 
 __all__ = ["NGFParams", "annular", "inclined_plane", "planar_shear", "split_bottom"]
 
@@ -314,6 +316,11 @@ class AxisymmetricNGF:
     #: regularises rigid zones; its effect on velocities is O(g_floor * length)
     g_floor: float = 0.0
     g_ref: float = 1.0
+    #: |mu - mu_s| in K is smoothed as sqrt((mu - mu_s)^2 + kink_eps^2) so that Newton sees a C^1
+    #: residual; this caps the cooperativity length at A d sqrt((mu_2-mu_s)/kink_eps)/(mu_2-mu_s)...
+    #: only within |mu - mu_s| < kink_eps of the yield point
+    kink_eps: float = 0.0
+    eliminate: bool = False
     s_min: float = -700.0
 
     def __post_init__(self) -> None:
@@ -410,7 +417,8 @@ class AxisymmetricNGF:
         gd = self.shear_rate(w)
         mu = np.minimum(gd / gr, self.mu_cap)
         p = self.params
-        K = p.K(mu)
+        dm = mu - p.mu_s
+        K = (p.mu_2 - p.mu_s) * np.sqrt(dm * dm + self.kink_eps**2) / (p.mu_2 - mu)
         gloc = p.g_loc(mu, P, self.dbar, self.rho_s)
         # scaled by 1/(g + g_ref): same roots, linear in g where g << g_ref, O(1) rows where g >> g_ref
         Rg = (p.A**2 * self.dbar**2 * self.laplacian(g) - K * (g - gloc)) / (g + self.g_ref)
@@ -449,6 +457,116 @@ class AxisymmetricNGF:
                     vals.append(v / hstep[vb * n + nb])
         return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                              shape=(2 * n, 2 * n))
+
+    def omega_system(self, g: FloatArray) -> tuple[sp.csr_matrix, FloatArray]:
+        """Linear momentum balance ``M omega = b`` for a given fluidity field ``g`` ``(nr, nz)``."""
+        nr, nz = self.grid.shape
+        n = nr * nz
+        idx = np.arange(n).reshape(nr, nz)
+        fl = (g + self.g_floor) / self.P
+        eta = 1.0 / fl
+        cr = self.wr * 2.0 / (fl[1:] + fl[:-1])
+        cz = self.wz * 2.0 / (fl[:, 1:] + fl[:, :-1])
+        diag = np.zeros((nr, nz))
+        b = np.zeros((nr, nz))
+        diag[:-1] -= cr
+        diag[1:] -= cr
+        diag[:, :-1] -= cz
+        diag[:, 1:] -= cz
+        for side, sl, w in (("inner", (0, slice(None)), self.w_in), ("outer", (-1, slice(None)), self.w_out),
+                            ("bottom", (slice(None), 0), self.w_bot)):
+            val = self.omega_bc.get(side)
+            if val is None or np.all(np.asarray(w) == 0):
+                continue
+            c = w * eta[sl]
+            diag[sl] -= c
+            b[sl] -= c * val
+        rows = np.concatenate([idx.ravel(), idx[:-1].ravel(), idx[1:].ravel(), idx[:, :-1].ravel(), idx[:, 1:].ravel()])
+        cols = np.concatenate([idx.ravel(), idx[1:].ravel(), idx[:-1].ravel(), idx[:, 1:].ravel(), idx[:, :-1].ravel()])
+        vals = np.concatenate([diag.ravel(), cr.ravel(), cr.ravel(), cz.ravel(), cz.ravel()])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n)), b.ravel()
+
+    def fluidity_system(self, mu: FloatArray) -> tuple[sp.csr_matrix, FloatArray]:
+        """Linear fluidity problem ``A^2 d^2 lap(g) - K(mu) (g - g_loc(mu)) = 0`` for a given ``mu``."""
+        nr, nz = self.grid.shape
+        n = nr * nz
+        idx = np.arange(n).reshape(nr, nz)
+        p = self.params
+        a = p.A**2 * self.dbar**2 / self.vol
+        diag = np.zeros((nr, nz))
+        b = np.zeros((nr, nz))
+        cr = self.ar * np.ones((nr - 1, nz))
+        cz = self.az * np.ones((nr, nz - 1))
+        diag[:-1] -= cr
+        diag[1:] -= cr
+        diag[:, :-1] -= cz
+        diag[:, 1:] -= cz
+        for side, sl, area in (("inner", (0, slice(None)), self.a_in), ("outer", (-1, slice(None)), self.a_out),
+                               ("bottom", (slice(None), 0), self.a_bz), ("top", (slice(None), -1), self.a_bz)):
+            kind, val = self.g_bc[side]
+            if kind == "dirichlet" and not (side == "inner" and self.grid.faces[0][0] == 0):
+                diag[sl] -= area
+                b[sl] -= area * val
+        dm = mu - p.mu_s
+        K = (p.mu_2 - p.mu_s) * np.sqrt(dm * dm + self.kink_eps**2) / (p.mu_2 - mu)
+        gloc = p.g_loc(mu, self.P, self.dbar, self.rho_s)
+        rows = np.concatenate([idx.ravel(), idx[:-1].ravel(), idx[1:].ravel(), idx[:, :-1].ravel(), idx[:, 1:].ravel()])
+        cols = np.concatenate([idx.ravel(), idx[1:].ravel(), idx[:-1].ravel(), idx[:, 1:].ravel(), idx[:, :-1].ravel()])
+        av = a.ravel()
+        vals = np.concatenate([(a * diag - K).ravel(), (a[:-1] * cr).ravel(), (a[1:] * cr).ravel(),
+                               (a[:, :-1] * cz).ravel(), (a[:, 1:] * cz).ravel()])
+        del av
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n)), (a * b - K * gloc).ravel()
+
+    def picard(self, x: FloatArray, Omega: float, *, sweeps: int = 60, tol: float = 1e-6) -> tuple[FloatArray, list[float]]:
+        """Robust stage: alternate an exact momentum solve (omega | g) with a Newton solve of the
+        fluidity equation (g | omega) until the fluidity changes by less than ``tol`` (in ln g)."""
+        nr, nz = self.grid.shape
+        n = nr * nz
+        x = x.copy()
+        hist = []
+        I, Jx = np.meshgrid(np.arange(nr), np.arange(nz), indexing="ij")
+        colour = ((I + 2 * Jx) % 5).ravel()
+        cell = np.arange(n).reshape(nr, nz)
+        for _ in range(sweeps):
+            M, b = self.omega_system(np.exp(x[n:]).reshape(nr, nz))
+            x[:n] = spla.spsolve(M.tocsc(), b)
+            s_old = x[n:].copy()
+            for _ in range(30):
+                R = self.residual(x)[n:]
+                hstep = 1e-7 * np.maximum(np.abs(x[n:]), 1.0)
+                dR = []
+                for col in range(5):
+                    e = np.zeros(2 * n)
+                    sel = np.flatnonzero(colour == col)
+                    e[n + sel] = hstep[sel]
+                    dR.append(self.residual(x + e)[n:] - R)
+                rows, cols, vals = [], [], []
+                for di, dj in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)):
+                    i0, i1 = max(0, -di), nr - max(0, di)
+                    j0, j1 = max(0, -dj), nz - max(0, dj)
+                    rc = cell[i0:i1, j0:j1].ravel()
+                    nb = cell[i0 + di:i1 + di, j0 + dj:j1 + dj].ravel()
+                    v = np.empty(rc.size)
+                    for col in range(5):
+                        m = colour[nb] == col
+                        v[m] = dR[col][rc[m]]
+                    rows.append(rc)
+                    cols.append(nb)
+                    vals.append(v / hstep[nb])
+                Jg = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+                ds = spla.spsolve(Jg, -R)
+                big = float(np.max(np.abs(ds)))
+                if big > self.max_log_step:
+                    ds *= self.max_log_step / big
+                x[n:] = np.maximum(x[n:] + ds, self.s_min)
+                if big < 1e-8:
+                    break
+            change = float(np.max(np.abs(x[n:] - s_old)))
+            hist.append(change)
+            if change < tol:
+                break
+        return x, hist
 
     def initial_guess(self, Omega: float) -> FloatArray:
         """Momentum balance with uniform fluidity (eta = P) for omega; g from a mid-range mu."""
@@ -496,15 +614,37 @@ class AxisymmetricNGF:
             alpha = 1.0
             for _ in range(14):
                 xt = x + alpha * dx
+                xt[n:] = np.maximum(xt[n:], self.s_min)
+                # nonlinear elimination: omega exactly balanced for the trial fluidity, so that
+                # rigid zones never see an unbalanced (noisy) strain rate
+                if self.eliminate:
+                    M, b = self.omega_system(np.exp(xt[n:]).reshape(nr, nz))
+                    xt[:n] = spla.spsolve(M.tocsc(), b)
                 Rt = self.residual(xt)
                 mt = float(np.linalg.norm(scale * Rt))
                 if np.isfinite(mt) and mt < (1 - 1e-4 * alpha) * merit:
                     break
                 alpha *= 0.5
-            x = xt
-            x[n:] = np.maximum(x[n:], self.s_min)
-            R = self.residual(x)
+            x, R = xt, Rt
         raise ConvergenceError("NGF momentum-fluidity Newton", hist, tol)
+
+    def solve_robust(self, x0: FloatArray, Omega: float, *, tol: float = 1e-6) -> tuple[FloatArray, dict[str, Any]]:
+        """Newton; if it fails, a Picard stage (exact momentum solve / Newton on the fluidity)
+        followed by Newton with nonlinear elimination of omega. Raises with both histories."""
+        try:
+            return self.solve(x0, Omega, tol=tol)
+        except ConvergenceError as first:
+            xp, ph = self.picard(x0, Omega, sweeps=8, tol=1e-3)
+            self.eliminate = True
+            try:
+                x, info = self.solve(xp, Omega, tol=tol)
+            except ConvergenceError as second:
+                raise ConvergenceError("NGF Newton, then Picard + Newton with elimination",
+                                       first.residuals + ph + second.residuals, tol) from second
+            finally:
+                self.eliminate = False
+            info["fallback"] = "picard+elimination"
+            return x, info
 
     def fields(self, x: FloatArray) -> dict[str, FloatArray]:
         nr, nz = self.grid.shape
@@ -544,7 +684,7 @@ def _axisym_result(phys: AxisymmetricNGF, x: FloatArray, info: dict[str, Any], g
 
 
 def _axisym_setup(grid: AxisymmetricGrid, H: float, *, params: NGFParams, c, d, d_large, d_small, G, rho_s, phi,
-                  omega_bc, g_bc, check: bool = True) -> AxisymmetricNGF:
+                  omega_bc, g_bc, check: bool = True, surcharge: float | None = None) -> AxisymmetricNGF:
     check_positive("G", G)
     check_positive("rho_s", rho_s)
     check_positive("phi", phi)
@@ -553,7 +693,10 @@ def _axisym_setup(grid: AxisymmetricGrid, H: float, *, params: NGFParams, c, d, 
     if check:
         params.check_resolution(h, float(db.min()), "nr/nz")
     zc = grid.centres[1]
-    P = phi * rho_s * G * (H - zc)[None, :] * np.ones((grid.shape[0], 1))
+    # lithostatic pressure, optionally with a surcharge on the free surface
+    Ps = 0.0 if surcharge is None else float(surcharge)
+    check_positive("surcharge", Ps, strict=False)
+    P = Ps + phi * rho_s * G * (H - zc)[None, :] * np.ones((grid.shape[0], 1))
     gbc = {side: _parse_bc(f"g_bc[{side!r}]", g_bc.get(side, "neumann")) for side in ("inner", "outer", "bottom", "top")}
     return AxisymmetricNGF(grid=grid, P=P, dbar=db, params=params, rho_s=rho_s, omega_bc=omega_bc, g_bc=gbc)
 
@@ -605,7 +748,7 @@ def annular(R_i: float, R_o: float, H: float, Omega: float, d: float | None = No
     omega_bc = {"inner": np.full(nz, Omega), "outer": np.zeros(nz), "bottom": bot[bottom]}
     phys = _axisym_setup(grid, H, params=params, c=c, d=d, d_large=d_large, d_small=d_small, G=G, rho_s=rho_s,
                          phi=phi, omega_bc=omega_bc, g_bc=g_bc or {}, check=_check)
-    phys.g_floor, phys.g_ref, phys.s_min = 1e-10 * Omega, 1e-3 * Omega, float(np.log(1e-60 * Omega))
+    phys.g_floor, phys.g_ref, phys.s_min = G_FLOOR * Omega, 1e-3 * Omega, float(np.log(1e-60 * Omega))
     if x0 is None and min(nr, nz) >= 60:  # nested iteration: start from the solution on a 2x coarser grid
         cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
         coarse = annular(R_i, R_o, H, Omega, d, params=params, nr=nr // 2, nz=nz // 2, c=cc, d_large=d_large,
@@ -613,7 +756,7 @@ def annular(R_i: float, R_o: float, H: float, Omega: float, d: float | None = No
                          _check=False)
         x0 = _interp_state(coarse, grid)
     x0 = phys.initial_guess(Omega) if x0 is None else x0
-    x, info = phys.solve(x0, Omega, tol=tol)
+    x, info = phys.solve_robust(x0, Omega, tol=tol)
     res = _axisym_result(phys, x, info, "annular")
     # torque on the inner cylinder per radian: sum over wall faces of r^2 tau_r_theta dz
     w = res.omega
@@ -642,12 +785,12 @@ def split_bottom(R: float, R_s: float, H: float, Omega: float, d: float | None =
     omega_bc = {"inner": None, "outer": np.full(nz, Omega), "bottom": np.where(rc > R_s, Omega, 0.0)}
     phys = _axisym_setup(grid, H, params=params, c=c, d=d, d_large=d_large, d_small=d_small, G=G, rho_s=rho_s,
                          phi=phi, omega_bc=omega_bc, g_bc=g_bc or {}, check=_check)
-    phys.g_floor, phys.g_ref, phys.s_min = 1e-10 * Omega, 1e-3 * Omega, float(np.log(1e-60 * Omega))
+    phys.g_floor, phys.g_ref, phys.s_min = G_FLOOR * Omega, 1e-3 * Omega, float(np.log(1e-60 * Omega))
     if x0 is None and min(nr, nz) >= 60:
         cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
         coarse = split_bottom(R, R_s, H, Omega, d, params=params, nr=nr // 2, nz=nz // 2, c=cc, d_large=d_large,
                               d_small=d_small, G=G, rho_s=rho_s, phi=phi, g_bc=g_bc, tol=1e-7, _check=False)
         x0 = _interp_state(coarse, grid)
     x0 = phys.initial_guess(Omega) if x0 is None else x0
-    x, info = phys.solve(x0, Omega, tol=tol)
+    x, info = phys.solve_robust(x0, Omega, tol=tol)
     return _axisym_result(phys, x, info, "split_bottom")

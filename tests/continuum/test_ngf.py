@@ -1,0 +1,119 @@
+"""NGF flow: local limit (Bagnold), grid convergence, flow threshold, annular and split-bottom cells."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from continuum import ConvergenceError, ParameterError, exact, ngf
+from continuum.rheology import NGFParams
+
+TH = np.deg2rad(26.0)
+D = 1e-3
+
+
+def test_local_limit_is_bagnold():
+    h = 50 * D
+    r = ngf.inclined_plane(h, TH, D, params=NGFParams(A=0.0), n=400)
+    vb = exact.bagnold_velocity(r.z_faces, h=h, theta=TH, d=D)
+    # A = 0: gamma_dot is the Bagnold shear rate at the cell centres to round-off ...
+    I = exact.bagnold_inertial_number(TH)
+    gd_exact = I / D * np.sqrt(0.6 * 9.81 * np.cos(TH) * (h - r.z))
+    assert_allclose(r.shear_rate, gd_exact, rtol=1e-12)
+    # ... and the velocity differs only by the midpoint quadrature of the sqrt(h - z) profile,
+    # whose error is O(dz^{3/2}) at the surface: 1.1e-5 of the surface velocity for 400 cells
+    assert np.max(np.abs(r.velocity_faces - vb)) / vb.max() < 2e-5
+    errs = []
+    for A in (0.4, 0.2, 0.1):
+        r = ngf.inclined_plane(h, TH, D, params=NGFParams(A=A), n=800)
+        vb = exact.bagnold_velocity(r.z_faces, h=h, theta=TH, d=D)
+        errs.append(np.max(np.abs(r.velocity_faces - vb)) / vb.max())
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[-1] < 5e-4
+
+
+def test_inclined_plane_grid_convergence():
+    h = 20 * D
+    vs = [ngf.inclined_plane(h, TH, D, n=n).velocity_faces[-1] for n in (50, 100, 200, 400)]
+    e = np.abs(np.diff(vs))
+    order = np.log2(e[:-1] / e[1:])
+    # the source g_loc ~ sqrt(h - z) is singular in its derivative at the free surface, which
+    # limits the surface velocity to order 3/2 (observed 1.475, 1.483)
+    assert np.all((order > 1.4) & (order < 1.6)), order
+
+
+def test_h_stop_threshold():
+    hs = exact.ngf_h_stop(TH, d=D)
+    for f, flows in ((0.9, False), (1.1, True), (3.0, True)):
+        h = f * hs
+        r = ngf.inclined_plane(h, TH, D, n=200, bc_base=("dirichlet", 0.0), form="dynamic")
+        vb = exact.bagnold_velocity(np.array([h]), h=h, theta=TH, d=D)[0]
+        ratio = r.velocity_faces[-1] / vb
+        if flows:
+            assert ratio > 0.02
+        else:
+            assert ratio < 1e-12
+    # thicker layers flow closer to Bagnold
+    r3 = ngf.inclined_plane(10 * hs, TH, D, n=400, bc_base=("dirichlet", 0.0), form="dynamic")
+    vb3 = exact.bagnold_velocity(np.array([10 * hs]), h=10 * hs, theta=TH, d=D)[0]
+    assert 0.5 < r3.velocity_faces[-1] / vb3 < 1.0
+
+
+def test_planar_shear_without_gravity_is_local_and_uniform():
+    H, V, P0 = 20 * D, 0.02, 1000.0
+    r = ngf.planar_shear(H, V, P0, D, n=100, rho_s=2500.0)
+    assert_allclose(r.velocity_faces[-1], V, rtol=1e-10)
+    gd = V / H
+    I = gd * D / np.sqrt(P0 / 2500.0)
+    p = NGFParams()
+    mu_expected = (p.mu_s * p.I_0 + p.mu_2 * I) / (p.I_0 + I)  # inverse of I = I0 (mu-mu_s)/(mu_2-mu)
+    assert_allclose(r.mu, mu_expected, rtol=1e-10)
+    assert_allclose(r.shear_rate, gd, rtol=1e-8)
+
+
+def test_bad_parameters_are_refused():
+    with pytest.raises(ParameterError, match="mu_2"):
+        NGFParams(mu_s=0.5, mu_2=0.4)
+    with pytest.raises(ParameterError, match="'n'"):
+        ngf.inclined_plane(50 * D, TH, D, n=20)  # cell 2.5 d > 2 A d
+    with pytest.raises(ParameterError, match="theta"):
+        ngf.inclined_plane(50 * D, np.deg2rad(50), D, n=200)  # tan > mu_2
+
+
+def test_annular_grid_convergence_and_signs():
+    kw = dict(G=1.0, rho_s=1.0)
+    res = {n: ngf.annular(20, 40, 30, 1 / 20, 1.0, nr=n, nz=n, **kw) for n in (40, 80)}
+    res[56] = ngf.annular(20, 40, 30, 1 / 20, 1.0, nr=56, nz=56, **kw)
+    T = [res[n].info["torque_inner"] for n in (40, 56, 80)]
+    # torque converges monotonically; relative change between the two finest grids < 0.2 %
+    assert T[0] > T[1] > T[2]
+    assert abs(T[1] - T[2]) / T[2] < 2e-3
+    r = res[80]
+    v = r.velocity
+    assert np.all(np.diff(r.omega[:, -1]) < 0)  # angular velocity falls off from the inner wall
+    assert r.mu.max() < NGFParams().mu_2
+    # shear rate is localised at the inner wall and decays with depth at the wall
+    assert r.shear_rate[0, -5] > 10 * r.shear_rate[-5, -5]
+    assert v.min() >= -1e-12
+
+
+def test_convergence_failure_reports_residuals():
+    g = ngf.AxisymmetricGrid(r=(20, 40), z=(0, 30), nr=30, nz=40)
+    phys = ngf._axisym_setup(g, 30, params=NGFParams(), c=None, d=1.0, d_large=None, d_small=None, G=1.0,
+                             rho_s=1.0, phi=0.6, omega_bc={"inner": np.full(40, 0.05), "outer": np.zeros(40),
+                                                           "bottom": None}, g_bc={})
+    phys.g_floor, phys.g_ref, phys.s_min = 5e-12, 5e-5, np.log(5e-62)
+    with pytest.raises(ConvergenceError, match="residual history") as exc:
+        phys.solve(phys.initial_guess(0.05), 0.05, tol=1e-12, max_iter=2)
+    assert len(exc.value.residuals) == 2
+
+
+def test_split_bottom_band():
+    r = ngf.split_bottom(40, 28, 16, 1 / 40, 1.0, nr=50, nz=40, G=1.0, rho_s=1.0)
+    w = r.omega[:, -1] / (1 / 40)
+    assert w[0] < 0.2 and w[-1] > 0.99  # centre nearly at rest, outside co-rotating
+    # the surface shear band (max d omega/dr) sits inside the split, near R_s
+    rc = r.coords["r"]
+    band = rc[np.argmax(np.abs(np.gradient(w, rc)))]
+    assert 15 < band < 32

@@ -1,0 +1,53 @@
+# Default campaign: reduced cases that finish on a 2-core laptop (see README, "Campaign").
+# Schema: workflow/schemas/config.schema.yaml (every key: description, units, default).
+campaign: default-reduced
+parameters: calibrated
+calibration_chute: chute
+
+cases:
+  chute:
+    preset: chute-seed000-reduced
+    description: 3D periodic chute, theta = 26 deg, d_l/d_s = 1.5, initially mixed; segregates to steady state
+    overrides:
+      run: {settle_time: 10.0, duration: 60.0}
+      output: {dump_interval: 2.0}
+  annular:
+    preset: annular-seed000-reduced
+    description: small annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d)
+    overrides:
+      run: {settle_time: 5.0, duration: 16.0}
+      output: {dump_interval: 1.0}
+
+sweeps:
+  shear:
+    preset: shear-seed001-reduced
+    description: Lees-Edwards buoyancy cell (seed 001), sweep over buoyancy b and solid fraction Phi (sets I)
+    overrides:
+      run: {settle_time: 6.0, duration: 24.0}
+      output: {dump_interval: 0.4}
+    columns: {buoyancy: cell.buoyancy, solid_fraction: cell.solid_fraction}
+    table: config/sweeps/shear.tsv
+  chute2d:
+    preset: chute2d-seed004-reduced
+    description: 2D chute of disks (seed 004), two large fractions
+    overrides:
+      run: {settle_time: 10.0, duration: 40.0}
+    columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}
+    table: config/sweeps/chute2d.tsv
+
+mpi:
+  launcher: mpirun
+  max_tasks: 1
+  atoms_per_task: 5000
+
+postprocess:
+  nbins: 16
+  window: 2
+  annular_nr: 5
+  annular_nz: 6
+
+continuum:
+  sample_times: 4
+
+report:
+  screenshot: true

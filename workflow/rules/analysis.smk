@@ -1,0 +1,16 @@
+rule fields:
+    """Coarse-grained HDF5 fields and the case's measurements (alpha(t), drag, diffusivity)."""
+    input:
+        "results/dem/{case}",
+    output:
+        fields="results/fields/{case}.h5",
+        measurements="results/measurements/{case}.json",
+    params:
+        role=case_role,
+        settings=config["postprocess"],
+    log:
+        "results/logs/fields/{case}.log",
+    benchmark:
+        "results/benchmarks/fields/{case}.tsv"
+    script:
+        "../scripts/fields.py"

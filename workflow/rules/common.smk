@@ -1,0 +1,162 @@
+"""Helpers: config validation with readable messages, the case table, job sizing."""
+
+import math
+from pathlib import Path
+
+import jsonschema
+import pandas as pd
+import yaml
+from snakemake.exceptions import WorkflowError
+from snakemake.utils import Paramspace, validate
+
+from segflow.case import CaseError, case_to_dict, derive, load_case
+from segflow.presets import PRESETS, merge, preset
+
+SCHEMA = workflow.source_path("../schemas/config.schema.yaml")
+ROLES = ("shear", "chute", "chute2d", "annular")
+
+
+def _where(path):
+    return ".".join(str(p) for p in path) or "(top level)"
+
+
+def check_config(cfg):
+    """Raise WorkflowError naming each offending key and the reason (before any job)."""
+    with open(SCHEMA) as fh:
+        schema = yaml.safe_load(fh)
+    errors = sorted(
+        jsonschema.Draft202012Validator(schema).iter_errors(cfg),
+        key=lambda e: list(map(str, e.absolute_path)),
+    )
+    if errors:
+        lines = [f"  config key '{_where(e.absolute_path)}': {e.message}" for e in errors]
+        raise WorkflowError("invalid campaign configuration:\n" + "\n".join(lines))
+    validate(cfg, SCHEMA, set_default=True)
+
+
+def _set_dotted(tree, dotted, value):
+    keys = dotted.split(".")
+    node = tree
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+    node[keys[-1]] = value
+
+
+def _sweep_table(sid, spec):
+    where = f"config key 'sweeps.{sid}'"
+    if bool(spec.get("table")) == bool(spec.get("rows")):
+        raise WorkflowError(f"{where}: give exactly one of 'table' (a file) or 'rows' (inline)")
+    if spec.get("table"):
+        path = Path(spec["table"])
+        if not path.is_file():
+            raise WorkflowError(f"{where}.table: file {str(path)!r} does not exist")
+        df = pd.read_csv(path, sep="\t")
+    else:
+        df = pd.DataFrame(spec["rows"])
+    wanted = list(spec["columns"])
+    missing = [c for c in wanted if c not in df.columns]
+    extra = [c for c in df.columns if c not in wanted]
+    if missing or extra:
+        raise WorkflowError(
+            f"{where}: table columns {list(df.columns)} do not match 'columns' {wanted}"
+            + (f"; missing column(s) {missing}" if missing else "")
+            + (f"; unexpected column(s) {extra}" if extra else "")
+        )
+    if df.isna().any().any():
+        raise WorkflowError(f"{where}: the table has empty cells")
+    return df[wanted]
+
+
+def _role(case):
+    kind = case.cell.kind
+    if kind == "shear_cell":
+        return "shear"
+    if kind == "annular":
+        return "annular"
+    return "chute" if case.cell.dimension == 3 else "chute2d"
+
+
+def _add_case(table, cid, spec, data, sweep=None):
+    if spec["preset"] not in PRESETS:
+        raise WorkflowError(
+            f"case '{cid}': unknown preset {spec['preset']!r}; allowed: {', '.join(sorted(PRESETS))}"
+        )
+    data["name"] = cid.replace("/", "_").replace("~", "-")[:64]
+    try:
+        case = load_case(data)
+    except CaseError as err:
+        raise WorkflowError(f"case '{cid}' (preset {spec['preset']}): {err}") from None
+    d = derive(case)
+    table[cid] = {
+        "case": case_to_dict(case),
+        "role": _role(case),
+        "sweep": sweep,
+        "description": spec.get("description", ""),
+        "n_flowing": d["n_flowing"],
+        "steps": d["run_steps"] + d["settle_steps"] * (1.5 if case.cell.kind == "shear_cell" else 1),
+    }
+
+
+def build_cases(cfg):
+    """Case id -> {case (validated dict), role, sweep, description, n_flowing, steps}."""
+    table = {}
+    for cid, spec in cfg["cases"].items():
+        _add_case(table, cid, spec, merge(preset(spec["preset"]), spec.get("overrides", {})))
+    for sid, spec in cfg["sweeps"].items():
+        df = _sweep_table(sid, spec)
+        space = Paramspace(df, filename_params="*")
+        base = merge(preset(spec["preset"]), spec.get("overrides", {}))
+        for pattern, (_, row) in zip(space.instance_patterns, df.iterrows()):
+            data = merge(base, {})
+            for col, dotted in spec["columns"].items():
+                value = row[col]
+                _set_dotted(data, dotted, value.item() if hasattr(value, "item") else value)
+            _add_case(table, f"{sid}/{pattern}", spec, data, sweep=sid)
+    if not table:
+        raise WorkflowError("invalid campaign configuration: no cases and no sweeps")
+    cal = cfg["calibration_chute"]
+    if not any(r["role"] == "shear" for r in table.values()):
+        raise WorkflowError("invalid campaign configuration: the calibration needs at least one shear-cell case")
+    if cal not in table or table[cal]["role"] not in ("chute", "chute2d"):
+        raise WorkflowError(
+            f"config key 'calibration_chute' = {cal!r}: must name a chute case; chute cases: "
+            f"{[c for c, r in table.items() if r['role'] in ('chute', 'chute2d')]}"
+        )
+    return table
+
+
+def ids(*roles):
+    return [cid for cid, rec in CASES.items() if rec["role"] in roles]
+
+
+# ----------------------------------------------------------------------- job sizing
+def dem_tasks(wildcards):
+    n = CASES[wildcards.case]["n_flowing"]
+    m = config["mpi"]
+    return max(1, min(m["max_tasks"], math.ceil(n / m["atoms_per_task"])))
+
+
+def dem_runtime(wildcards):
+    """Minutes: grains * steps / (rate * tasks) * safety, at least 5."""
+    rec, m = CASES[wildcards.case], config["mpi"]
+    seconds = rec["n_flowing"] * rec["steps"] / (m["atom_steps_per_second"] * dem_tasks(wildcards))
+    return max(5, math.ceil(seconds * m["runtime_safety"] / 60))
+
+
+def dem_mem_mb(wildcards):
+    n = CASES[wildcards.case]["n_flowing"]
+    return int(500 + config["mpi"]["mem_mb_per_kgrain"] * n / 1000)
+
+
+# ----------------------------------------------------------------------- lookups
+def case_dict(wildcards):
+    return CASES[wildcards.case]["case"]
+
+
+def case_role(wildcards):
+    return CASES[wildcards.case]["role"]
+
+
+
+check_config(config)
+CASES = build_cases(config)

@@ -1,0 +1,49 @@
+rule continuum:
+    """Continuum prediction started from the DEM initial state, with the selected parameters."""
+    input:
+        dem="results/dem/{case}",
+        fields="results/fields/{case}.h5",
+        calibration="results/calibration/calibration.yaml",
+    output:
+        "results/continuum/{case}.h5",
+    params:
+        role=case_role,
+        selected=config["parameters"],
+    log:
+        "results/logs/continuum/{case}.log",
+    benchmark:
+        "results/benchmarks/continuum/{case}.tsv"
+    script:
+        "../scripts/continuum.py"
+
+
+rule compare:
+    """Errors of the continuum prediction against the DEM: concentration, centre of mass, velocity."""
+    input:
+        fields="results/fields/{case}.h5",
+        continuum="results/continuum/{case}.h5",
+    output:
+        "results/comparison/{case}.json",
+    params:
+        role=case_role,
+    log:
+        "results/logs/compare/{case}.log",
+    script:
+        "../scripts/compare.py"
+
+
+rule comparison_table:
+    """One row a compared case."""
+    input:
+        expand("results/comparison/{case}.json", case=ids("chute", "chute2d", "annular")),
+    output:
+        report(
+            "results/comparison/summary.tsv",
+            caption="../report/comparison.rst",
+            category="Comparison",
+        ),
+    log:
+        "results/logs/comparison_table.log",
+    localrule: True
+    script:
+        "../scripts/comparison_table.py"

@@ -1,0 +1,86 @@
+def plot_inputs(wildcards):
+    case = wildcards.case
+    inp = {
+        "fields": f"results/fields/{case}.h5",
+        "measurements": f"results/measurements/{case}.json",
+    }
+    if CASES[case]["role"] != "shear":
+        inp["continuum"] = f"results/continuum/{case}.h5"
+        inp["comparison"] = f"results/comparison/{case}.json"
+    return inp
+
+
+rule plots:
+    """Figures of one case and their index (captions, provenance)."""
+    input:
+        unpack(plot_inputs),
+    output:
+        report(
+            directory("results/plots/{case}"),
+            patterns=["{name}.png"],
+            caption="../report/case.rst",
+            category="Cases",
+            subcategory="{case}",
+        ),
+    params:
+        role=case_role,
+        dpi=config["report"]["dpi"],
+        sample_times=config["continuum"]["sample_times"],
+    log:
+        "results/logs/plots/{case}.log",
+    script:
+        "../scripts/plots.py"
+
+
+rule calibration_plots:
+    """Drag vs I (I^-7/4 line), D_z law, mu(I), S_r misfit."""
+    input:
+        "results/calibration/calibration.yaml",
+    output:
+        report(
+            directory("results/calibration/plots"),
+            patterns=["{name}.png"],
+            caption="../report/calibration.rst",
+            category="Calibration",
+        ),
+    params:
+        dpi=config["report"]["dpi"],
+    log:
+        "results/logs/calibration_plots.log",
+    script:
+        "../scripts/calibration_plots.py"
+
+
+rule report_html:
+    """One self-contained HTML file: a page per case, tables, embedded figures, provenance."""
+    input:
+        calibration="results/calibration/calibration.yaml",
+        calibration_plots="results/calibration/plots",
+        comparison="results/comparison/summary.tsv",
+        plots=expand("results/plots/{case}", case=list(CASES)),
+    output:
+        "results/report/report.html",
+    params:
+        cases={cid: {k: rec[k] for k in ("role", "description", "case", "sweep")} for cid, rec in CASES.items()},
+        campaign=config["campaign"],
+        parameters=config["parameters"],
+    log:
+        "results/logs/report.log",
+    localrule: True
+    script:
+        "../scripts/report.py"
+
+
+rule report_screenshot:
+    """Render the report in headless Chromium and check the screenshot is not blank."""
+    input:
+        "results/report/report.html",
+    output:
+        "results/report/screenshot.json",
+    params:
+        enabled=config["report"]["screenshot"],
+    log:
+        "results/logs/screenshot.log",
+    localrule: True
+    script:
+        "../scripts/screenshot.py"

@@ -1,0 +1,256 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: segflow campaign configuration
+description: >
+  One campaign: single cases and case sweeps (tables, one row a case) built from segflow presets
+  with nested overrides, how the DEM runs are launched, post-processing, calibration, continuum
+  comparison and report settings. Every key has a description, units and a default.
+type: object
+additionalProperties: false
+$defs:
+  case_overrides:
+    type: object
+    description: nested overrides merged into the preset (segflow.presets.merge); validated by segflow.case.load_case at start-up
+    units: "-"
+    default: {}
+  case:
+    type: object
+    additionalProperties: false
+    required: [preset]
+    properties:
+      preset:
+        type: string
+        description: name of a segflow preset (segflow.presets.PRESETS)
+        units: "-"
+        default: chute-seed000-reduced
+      overrides:
+        $ref: "#/$defs/case_overrides"
+      description:
+        type: string
+        description: one-line description shown on the case's report page
+        units: "-"
+        default: ""
+  sweep:
+    type: object
+    additionalProperties: false
+    required: [preset, columns]
+    properties:
+      preset:
+        type: string
+        description: name of the segflow preset every row starts from
+        units: "-"
+        default: shear-seed001-reduced
+      overrides:
+        $ref: "#/$defs/case_overrides"
+      description:
+        type: string
+        description: one-line description of the sweep for the report
+        units: "-"
+        default: ""
+      columns:
+        type: object
+        description: "table column -> dotted case key it sets, e.g. buoyancy: cell.buoyancy"
+        units: "-"
+        default: {}
+        minProperties: 1
+        additionalProperties:
+          type: string
+          pattern: "^[a-z_]+(\\.[a-z_]+)+$"
+      table:
+        type: string
+        description: tab-separated table (header = the column names), one row a case; relative to the working directory
+        units: "-"
+        default: ""
+      rows:
+        type: array
+        description: the table given inline instead of a file (a list of column -> value mappings)
+        units: "-"
+        default: []
+        items:
+          type: object
+properties:
+  campaign:
+    type: string
+    pattern: "^[A-Za-z0-9_.-]{1,40}$"
+    description: campaign name printed in the report title
+    units: "-"
+    default: default
+  parameters:
+    type: string
+    enum: [calibrated, paper]
+    description: which constitutive parameters the continuum stage uses (the calibration file holds both)
+    units: "-"
+    default: calibrated
+  calibration_chute:
+    type: string
+    description: id of the chute case whose concentration history fixes the segregation-rate coefficient S_r
+    units: "-"
+    default: chute
+  cases:
+    type: object
+    description: single cases, id -> {preset, overrides, description}
+    units: "-"
+    default: {}
+    propertyNames:
+      pattern: "^[A-Za-z0-9_-]{1,32}$"
+    additionalProperties:
+      $ref: "#/$defs/case"
+  sweeps:
+    type: object
+    description: case sweeps (Paramspace tables), id -> {preset, overrides, columns, table | rows}
+    units: "-"
+    default: {}
+    propertyNames:
+      pattern: "^[A-Za-z0-9_-]{1,32}$"
+    additionalProperties:
+      $ref: "#/$defs/sweep"
+  mpi:
+    type: object
+    additionalProperties: false
+    description: how DEM jobs are launched and sized
+    units: "-"
+    default: {}
+    properties:
+      launcher:
+        type: string
+        enum: [mpirun, srun]
+        description: MPI launcher for DEM jobs with more than one task (profiles/slurm sets srun)
+        units: "-"
+        default: mpirun
+      max_tasks:
+        type: integer
+        minimum: 1
+        maximum: 4096
+        description: upper bound on MPI tasks of one DEM job
+        units: tasks
+        default: 1
+      atoms_per_task:
+        type: integer
+        minimum: 100
+        description: grains per MPI task used to size a DEM job (tasks = ceil(n_flowing / atoms_per_task))
+        units: grains
+        default: 5000
+      atom_steps_per_second:
+        type: number
+        exclusiveMinimum: 0
+        description: throughput of one rank, for the runtime request (runtime = steps * grains / (rate * tasks) * safety)
+        units: grain-steps / s
+        default: 2000000.0
+      runtime_safety:
+        type: number
+        minimum: 1
+        description: factor on the estimated DEM runtime for the scheduler request
+        units: "1"
+        default: 3.0
+      mem_mb_per_kgrain:
+        type: number
+        exclusiveMinimum: 0
+        description: memory request per thousand grains (plus 500 MB)
+        units: MB
+        default: 20.0
+  postprocess:
+    type: object
+    additionalProperties: false
+    description: coarse-graining settings (postprocess.profile_fields / annular_fields)
+    units: "-"
+    default: {}
+    properties:
+      nbins:
+        type: integer
+        minimum: 4
+        maximum: 1000
+        description: depth bins of the 1D profiles
+        units: bins
+        default: 16
+      window:
+        type: integer
+        minimum: 1
+        description: frames averaged into one profile window
+        units: frames
+        default: 2
+      kernel:
+        type: string
+        enum: [gaussian, lucy]
+        description: coarse-graining kernel
+        units: "-"
+        default: gaussian
+      min_phi:
+        type: number
+        minimum: 0
+        maximum: 1
+        description: bins whose time-mean solid fraction is below this fraction of the bed maximum lie outside the bed (surface, base)
+        units: "1"
+        default: 0.5
+      annular_nr:
+        type: integer
+        minimum: 2
+        description: radial bins of the annular (r, z) fields
+        units: bins
+        default: 6
+      annular_nz:
+        type: integer
+        minimum: 2
+        description: vertical bins of the annular (r, z) fields
+        units: bins
+        default: 8
+      shear_blocks:
+        type: integer
+        minimum: 2
+        description: blocks for the shear-cell uncertainties (percolation, diffusivity)
+        units: blocks
+        default: 4
+  continuum:
+    type: object
+    additionalProperties: false
+    description: continuum solve settings
+    units: "-"
+    default: {}
+    properties:
+      sample_times:
+        type: integer
+        minimum: 2
+        maximum: 20
+        description: number of sample times for the profile comparison plots
+        units: times
+        default: 4
+      fit_points:
+        type: integer
+        minimum: 5
+        maximum: 200
+        description: candidate values of S_r on the log grid used by the calibration
+        units: points
+        default: 25
+  paper:
+    type: object
+    additionalProperties: false
+    description: literature parameters, selectable with parameters = paper
+    units: "-"
+    default: {}
+    properties:
+      kappa: {type: number, description: "drag coefficient kappa (seed 001 eq. 3.9)", units: "1", default: 0.17}
+      kappa_err: {type: number, minimum: 0, description: uncertainty of kappa, units: "1", default: 0.03}
+      D_a: {type: number, description: "D_z/(d^2 gdot) = D_a I^-0.25 + D_b I^2 (seed 001 eq. 3.18)", units: "1", default: 0.0275}
+      D_b: {type: number, description: second coefficient of the D_z law, units: "1", default: 0.0275}
+      S_r: {type: number, description: "segregation rate S = S_r d gdot (large grains up)", units: "1", default: 0.1}
+      mu_s: {type: number, description: "static friction of mu(I) (seed 000)", units: "1", default: 0.37}
+      mu_2: {type: number, description: limiting friction of mu(I), units: "1", default: 0.95}
+      I_0: {type: number, description: inertial-number scale of mu(I), units: "1", default: 0.58}
+      A: {type: number, description: NGF nonlocal amplitude, units: "1", default: 0.43}
+  report:
+    type: object
+    additionalProperties: false
+    description: report settings
+    units: "-"
+    default: {}
+    properties:
+      screenshot:
+        type: boolean
+        description: render the HTML report in headless Chromium and check the screenshot (skipped with a note when Chromium is absent)
+        units: "-"
+        default: true
+      dpi:
+        type: integer
+        minimum: 40
+        maximum: 300
+        description: resolution of the report figures
+        units: dots per inch
+        default: 80

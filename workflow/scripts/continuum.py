@@ -1,0 +1,88 @@
+"""Continuum prediction of one chute or annular case, started from the DEM initial state.
+
+Chutes: 1D segregation through the depth (``_model``) and the steady NGF velocity profile
+(continuum.ngf.inclined_plane). Annular cell: the same 1D model in each radial column, driven by
+that column's DEM shear rate (a column model, not the coupled axisymmetric solver).
+"""
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(snakemake.scriptdir)))
+import _model  # noqa: E402
+
+from continuum import ParameterError  # noqa: E402
+from continuum.ngf import NGFParams, inclined_plane  # noqa: E402
+from segflow.h5io import Dataset, write_h5  # noqa: E402
+from segflow.provenance import provenance  # noqa: E402
+
+sys.stderr = open(snakemake.log[0], "w")
+cal = yaml.safe_load(Path(snakemake.input.calibration).read_text())
+which = snakemake.params.selected
+par = cal[which]
+cj = json.loads((Path(snakemake.input.dem) / "case.json").read_text())
+case = cj["case"]
+f = _model.read_fields(snakemake.input.fields)
+t_out = f["t"] - f["t"][0]
+data = {"t": Dataset(t_out, "time", "time since the first DEM window")}
+info = {}
+
+if snakemake.params.role in ("chute", "chute2d"):
+    z = f["z"]
+    gd, inertial, dbar = _model.flow_profiles(f)
+    S, D = _model.coefficients(gd, inertial, dbar, par)
+    c0 = _model.fill_nan(f["c_large"][0])
+    res = _model.solve_1d(z, c0, t_out, S, D)
+    data |= {"z": Dataset(z, "length", "depth coordinate (bin centres)"),
+             "c": Dataset(res.c, "1", "large-grain concentration (n_t, n_z)"),
+             "S": Dataset(S, "length/time", "segregation rate S(z)"),
+             "D": Dataset(D, "length^2/time", "diffusivity D(z)")}
+    # steady NGF velocity on the same bed, with the selected mu(I) parameters
+    theta = np.radians(case["cell"]["angle_deg"])
+    h = float(f["edges"][-1] - f["edges"][0])
+    phi = float(np.nanmean(f["phi"][-1]))
+    d_mean = float(np.mean(dbar))
+    try:
+        ngf = NGFParams(mu_s=par["mu_s"], mu_2=par["mu_2"], I_0=par["I_0"], A=par["A"])
+        n = max(50, int(np.ceil(h / (0.4 * par["A"] * d_mean))))
+        flow = inclined_plane(h, theta, d_mean, params=ngf, n=n, G=float(cj["gravity"] if
+                              np.isscalar(cj.get("gravity")) else np.linalg.norm(cj["gravity"])),
+                              rho_s=case["grains"]["density"], phi=phi)
+        zf = flow.coords["z"] + f["edges"][0]
+        v = np.interp(z, zf, flow.fields["velocity"][0])
+        info["ngf"] = "ok"
+    except (ParameterError, ValueError, RuntimeError) as err:
+        print(f"NGF inclined plane not solvable with {which} parameters: {err}", file=sys.stderr)
+        v = np.full_like(z, np.nan)
+        info["ngf"] = f"failed: {err}"
+    data["velocity"] = Dataset(v, "length/time", "steady NGF downslope velocity at the bins")
+else:
+    r, z = f["r"], f["z"]
+    omega = np.nanmean(f["omega"][1:] if f["t"].size > 1 else f["omega"], axis=0)  # (nr, nz)
+    gd = np.abs(r[:, None] * np.gradient(np.nan_to_num(omega), r, axis=0))
+    c_all = np.empty((t_out.size, r.size, z.size))
+    dbar = np.nanmean(f["mean_diameter"], axis=0)
+    for i in range(r.size):
+        g_i = np.maximum(_model.fill_nan(gd[i]), 1e-6)
+        d_i = _model.fill_nan(dbar[i])
+        p_i = np.nan_to_num(np.nanmean(f["pressure"][:, i], axis=0), nan=1.0)
+        rho = case["grains"]["density"]
+        I_i = np.clip(g_i * d_i / np.sqrt(np.maximum(p_i, 1e-9) / rho), 1e-3, None)
+        S, D = _model.coefficients(g_i, I_i, d_i, par)
+        c_all[:, i] = _model.solve_1d(z, _model.fill_nan(f["c_large"][0, i]), t_out, S, D).c
+    data |= {"r": Dataset(r, "length", "radial bin centres"),
+             "z": Dataset(z, "length", "vertical bin centres"),
+             "c": Dataset(c_all, "1", "large-grain concentration (n_t, n_r, n_z), column model"),
+             "shear_rate": Dataset(gd, "1/time", "r d(omega)/dr from the DEM")}
+for k, v in data.items():  # units in words -> the case's unit system is recorded in attrs
+    data[k] = v
+write_h5(snakemake.output[0], data, kind="continuum",
+         provenance=provenance(case=case, stage="continuum",
+                               inputs={"fields": snakemake.input.fields, "parameters": which,
+                                       "values": par}),
+         attrs={"parameters": which, "units_system": cj.get("units", "lj"), "info": info})
+print(f"continuum {snakemake.wildcards.case}: {which} parameters, {info}", file=sys.stderr)

@@ -1,0 +1,79 @@
+"""Coarse-grained fields (HDF5) and measurements (JSON) of one DEM case: glue over postprocess."""
+
+import json
+import sys
+
+import numpy as np
+
+import postprocess as pp
+from segflow.h5io import write_text_atomic
+from segflow.provenance import provenance, to_json
+
+sys.stderr = open(snakemake.log[0], "w")
+case_dir = snakemake.input[0]
+role = snakemake.params.role
+st = snakemake.params.settings
+case = pp.read_case(case_dir)
+prov = provenance(case=case.raw.get("case"), engine=case.engine, stage="fields",
+                  inputs={"case_dir": case_dir, "settings": st})
+out = {"role": role, "case_dir": case_dir}
+
+
+def bed_extent(axis):
+    """(lo, hi) of the grain bed along ``axis`` from a coarse first pass over the whole box."""
+    coarse = pp.profile_fields(case, nbins=4 * st["nbins"], axis=axis, kernel=st["kernel"],
+                               window=1, frames=slice(0, 1))
+    phi = np.nan_to_num(coarse.phi[0])
+    inside = np.flatnonzero(phi > st["min_phi"] * phi.max())
+    return float(coarse.edges[inside[0]]), float(coarse.edges[inside[-1] + 1])
+
+
+if role in ("chute", "chute2d", "shear"):
+    edges = None
+    if role != "shear":
+        lo, hi = bed_extent(case.depth_axis)
+        edges = np.linspace(lo, hi, st["nbins"] + 1)
+    f = pp.profile_fields(case, nbins=None if edges is not None else st["nbins"],
+                          bin_edges=edges, kernel=st["kernel"], window=st["window"])
+    f.to_hdf5(snakemake.output.fields, prov)
+else:
+    g = case.raw["derived"]["geometry"]
+    lo, hi = bed_extent(2)
+    f = pp.annular_fields(case, nr=st["annular_nr"], nz=st["annular_nz"], window=st["window"],
+                          r_range=(g["inner_radius"], g["outer_radius"]), z_range=(lo, hi),
+                          kernel=st["kernel"])
+    f.to_hdf5(snakemake.output.fields, prov)
+
+if role == "shear":
+    derived = case.raw["derived"]
+    if "buoyancy_acceleration" not in derived:
+        # segflow writes derived.buoyancy_nominal; postprocess reads buoyancy_acceleration.
+        # The template applies b_r = 2 b m_f / (m_r + m_f): realised from the species masses.
+        sp = {s["name"]: s for s in case.raw["species"] if not s.get("frozen")}
+        m = {k: s["count"] * s["density"] * s["diameter"] ** 3 for k, s in sp.items()}
+        b = case.raw["case"]["cell"]["buoyancy"]
+        r = next(k for k, s in sp.items() if s.get("rising"))
+        fl = next(k for k in sp if k != r)
+        derived["buoyancy_acceleration"] = {r: 2 * b * m[fl] / (m[r] + m[fl]),
+                                            fl: -2 * b * m[r] / (m[r] + m[fl])}
+        print("note: derived.buoyancy_acceleration computed from species masses", file=sys.stderr)
+    drag = pp.percolation_and_drag(case, n_blocks=st["shear_blocks"])
+    diff = pp.diffusivity(case, n_blocks=st["shear_blocks"])
+    out["drag"] = {k: v for k, v in drag.items()}
+    out["diffusivity"] = {k: v for k, v in diff.items() if k.startswith("D_")}
+    out["diffusivity"]["msd_z"] = diff.get("msd_z")
+    out["diffusivity"]["lag_times"] = diff["lag_times"]
+else:
+    seg = pp.degree_of_segregation(case, axis=case.depth_axis if role != "annular" else 2)
+    idx = None
+    try:
+        idx = pp.steady_state(seg.t, seg.alpha)
+    except ValueError as err:
+        print(f"steady state: {err}", file=sys.stderr)
+    out["segregation"] = {"t": seg.t, "alpha": seg.alpha, "z_com_large": seg.z_com_large,
+                          "z_com_small": seg.z_com_small,
+                          "steady_index": -1 if idx is None else int(idx)}
+out["provenance"] = prov
+write_text_atomic(snakemake.output.measurements, to_json(out))
+print(json.dumps({k: v for k, v in out.items() if k in ("drag",)}, default=str)[:2000],
+      file=sys.stderr)

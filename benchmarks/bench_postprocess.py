@@ -12,6 +12,9 @@ written as LAMMPS text dumps (the data contract's columns), then:
   that it gives the same numbers as the vectorised code on that subset);
 * peak memory of the coarse-graining of one frame (tracemalloc).
 
+Wall times depend on what else runs on the machine; CPU times (``process_time``) and the
+1-minute load average are reported too.
+
 Run:  .venv/bin/python benchmarks/bench_postprocess.py [--json out.json]
 """
 
@@ -216,11 +219,13 @@ def main() -> None:
         # ---- coarse-graining
         coarse_grain(fr, case)                       # warm-up
         reps = 5
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(reps):
             coarse_grain(fr, case)
         t_cg = (time.perf_counter() - t0) / reps
-        out |= {"coarse_grain_s_per_frame": t_cg, "coarse_grain_frames_per_s": 1 / t_cg}
+        c_cg = (time.process_time() - c0) / reps
+        out |= {"coarse_grain_s_per_frame": t_cg, "coarse_grain_frames_per_s": 1 / t_cg,
+                "coarse_grain_cpu_s_per_frame": c_cg}
         tracemalloc.start()
         coarse_grain(fr, case)
         _, peak = tracemalloc.get_traced_memory()
@@ -231,9 +236,10 @@ def main() -> None:
         n_part = int(N_GRAINS * frac)
         hc = half_contacts(fr, 2)
         n_half = int(hc.center.shape[0] * frac)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         naive = naive_deposit(fr, n_part, n_half)
         t_naive = (time.perf_counter() - t0) / frac
+        c_naive = (time.process_time() - c0) / frac
         sub = pp.Frame(step=fr.step, time=fr.time, box=fr.box, ids=fr.ids, types=fr.types,
                        species=np.where(np.arange(fr.n) < n_part, fr.species, -1),
                        radius=fr.radius, mass=fr.mass, x=fr.x, xu=fr.xu, v=fr.v)
@@ -256,7 +262,9 @@ def main() -> None:
         err = max(err, float(np.max(np.abs(naive["contact"] - vec)) / np.max(np.abs(vec))))
         out |= {"naive_loop_s_per_frame_extrapolated": t_naive,
                 "naive_fraction": frac, "naive_vs_vectorised_max_rel_diff": err,
-                "speedup_vs_naive_loop": t_naive / t_cg}
+                "speedup_vs_naive_loop": t_naive / t_cg,
+                "speedup_vs_naive_loop_cpu": c_naive / c_cg}
+        out["load_average_1min"] = os.getloadavg()[0]
     for k, v in out.items():
         print(f"{k:40s} {v:.4g}" if isinstance(v, float) else f"{k:40s} {v}")
     if args.json:

@@ -152,7 +152,7 @@ def band_dense(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None
         lo = np.minimum(x, x - arm) - c
         span = 2 * c + (float(np.max(np.abs(arm))) if m else 0.0)
     widths = axis.widths
-    k = int(np.ceil(span / widths.min())) + 2
+    k = int(np.ceil(span / widths.min())) + 1   # edge(g0) > lo - dz: K bins reach lo + span
     g0 = axis.global_bin(lo)
     g = g0[:, None] + np.arange(k + 1)[None, :]          # (M, K+1) edge indices
     uniform = np.ptp(widths) <= 1e-12 * widths[0]

@@ -1,0 +1,80 @@
+"""Coupled segregation + NGF flow: signs, symmetry and conservation (seed 000 validation cases)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import continuum as C
+from continuum import coupled
+from continuum.fluxes import FlowFields, simple_shear_N
+
+
+def test_strain_rate_gradient_flux_symmetry_and_sign():
+    """Uniform pressure, shear rate peaked mid-layer: large grains gather symmetrically in the
+    middle (strain-rate-gradient flux up the gradient), mass conserved."""
+    n = 80
+    z = (np.arange(n) + 0.5) / n * 40.0
+    gd = 0.05 + 0.2 * np.exp(-(((z - 20.0) / 6.0) ** 2))
+    flow = FlowFields(gamma_dot=gd, pressure=np.full(n, 100.0), N=simple_shear_N(n, flow=0, gradient=2))
+    law = C.GeneralizedFlux(C_sr=0.5, d_large=1.5, d_small=1.0)
+    r = C.solve_segregation_1d(z, np.full(n, 0.5), flux=law, flow=flow, t_end=4000.0, t_out=3, dt=20.0)
+    c = r.c[-1]
+    assert_allclose(c, c[::-1], atol=1e-10)
+    assert c[n // 2] > 0.6 and c[0] < 0.5
+    assert_allclose(r.c.sum(axis=1), r.c[0].sum(), rtol=1e-12)
+
+
+def test_coupled_inclined_plane_large_rise_and_anti_plane_mode():
+    law = C.GeneralizedFlux(C_sr=0.1, d_large=1.5, d_small=1.0, rho_s=1.0)
+    n = 100
+    out = {}
+    for anti in (False, True):
+        r = coupled.coupled_inclined_plane(50.0, np.deg2rad(26.0), np.full(n, 0.5), flux=law, t_end=3000.0,
+                                           t_out=4, dt=15.0, G=1.0, rho_s=1.0, anti_plane=anti)
+        assert_allclose(r.c.sum(axis=1), r.c[0].sum(), rtol=1e-12)
+        assert r.c.min() >= -1e-12 and r.c.max() <= 1 + 1e-12
+        c = r.c[-1]
+        assert c[-10:].mean() > 0.8 and c[:10].mean() < 0.3  # large grains on top
+        out[anti] = c
+    # in-plane (k = 1/2) and anti-plane (k = 0) coefficients differ, so do the profiles
+    assert np.max(np.abs(out[True] - out[False])) > 1e-3
+
+
+@pytest.mark.slow
+def test_coupled_annular_large_grains_top_inner_corner():
+    law = C.GeneralizedFlux(C_sr=0.1, d_large=1.2, d_small=0.8, rho_s=1.0)
+    nr, nz = 40, 46
+    r = coupled.coupled_axisymmetric("annular", np.full((nr, nz), 0.5), flux=law, t_end=2000.0, t_out=3, dt=50.0,
+                                     flow_every=4, R_i=20.0, R_o=40.0, H=30.0, Omega=1 / 20, G=1.0, rho_s=1.0)
+    g = C.AxisymmetricGrid(r=(20, 40), z=(0, 30), nr=nr, nz=nz)
+    m = r.c.reshape(3, -1) @ g.volumes
+    assert_allclose(m, m[0], rtol=1e-12)
+    c = r.c[-1]
+    assert c.min() >= -1e-12 and c.max() <= 1 + 1e-12
+    top_inner = c[:4, -4:].mean()
+    assert top_inner > 0.95
+    assert top_inner > c[:4, :4].mean() + 0.5  # versus bottom at the inner wall
+    assert top_inner > c[-4:, -4:].mean() + 0.3  # versus top at the outer wall
+
+
+@pytest.mark.slow
+def test_coupled_split_bottom_large_to_top_and_band():
+    law = C.GeneralizedFlux(C_sr=0.1, d_large=1.2, d_small=0.8, rho_s=1.0)
+    nr, nz = 60, 24
+    r = coupled.coupled_axisymmetric("split_bottom", np.full((nr, nz), 0.5), flux=law, t_end=3000.0, t_out=3,
+                                     dt=50.0, flow_every=4, R=40.0, R_s=28.0, H=12.0, Omega=1 / 40, G=1.0,
+                                     rho_s=1.0)
+    g = C.AxisymmetricGrid(r=(0, 40), z=(0, 12), nr=nr, nz=nz)
+    m = r.c.reshape(3, -1) @ g.volumes
+    assert_allclose(m, m[0], rtol=1e-12)
+    c = r.c[-1]
+    gd = r.extra["shear_rate"][0]
+    top = gd[:, -1]
+    band = top > 0.3 * top.max()  # columns of the surface shear band
+    assert 0 < band.sum() < nr // 2
+    c_top = c[:, -3:].mean(axis=1)
+    assert c_top[band].mean() > 0.9  # large grains gather at the top of the band ...
+    assert c_top[band].mean() > c_top[~band].mean() + 0.3  # ... more than anywhere else on top
+    assert c[band, -3:].mean() > c[band, :3].mean() + 0.5  # the band is inversely graded

@@ -37,6 +37,7 @@ from postprocess.measure import (
     global_stress,
     kinetic_energy,
     percolation_and_drag,
+    rheology_points,
     steady_state,
     write_measurements,
 )
@@ -54,6 +55,6 @@ __all__ = [
     "annular_fields", "block_average", "box_fields", "contact_counts", "degree_of_segregation",
     "detect_steady_state", "diffusivity", "fit_mu_I", "fit_mu_I_affine", "global_stress",
     "iter_dump_blocks", "iter_frames", "kinetic_energy", "percolation_and_drag",
-    "profile_fields", "read_case",
+    "profile_fields", "read_case", "rheology_points",
     "steady_state", "write_measurements",
 ]

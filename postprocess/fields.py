@@ -360,7 +360,7 @@ def profile_fields(
                                    / np.sqrt(data["pressure"] / rho_p))
     settings = {"axis": "xyz"[ax], "kernel": kern.name, "width": kern.width,
                 "cutoff": kern.cutoff, "window": window, "frames": [start, stop, step],
-                "n_bins": grid.n}
+                "n_bins": grid.n, "periodic": grid.period is not None}
     return ProfileFields(case=case, axis=ax, kernel=kern, edges=grid.edges, window=window,
                          data=data, t=np.asarray(times), settings=settings)
 

@@ -35,7 +35,7 @@ __all__ = [
     "Segregation", "block_average", "contact_counts", "degree_of_segregation",
     "detect_steady_state", "diffusivity",
     "fit_mu_I", "fit_mu_I_affine", "global_stress", "kinetic_energy", "percolation_and_drag",
-    "steady_state", "write_measurements",
+    "rheology_points", "steady_state", "write_measurements",
 ]
 
 
@@ -374,6 +374,31 @@ def fit_mu_I(I: np.ndarray, mu: np.ndarray, *, sigma: np.ndarray | None = None,
     popt, pcov = curve_fit(_mu_I, I[ok], mu[ok], p0=p0, sigma=s, absolute_sigma=s is not None,
                            bounds=([0, 0, 1e-8], [np.inf, np.inf, np.inf]), maxfev=20000)
     return float(popt[0]), float(popt[1]), float(popt[2]), pcov
+
+
+def rheology_points(fields: Any, *, phi_min: float = 0.3, margin: float | None = None,
+                    i_range: tuple[float, float] = (1e-4, 2.0)) -> tuple[np.ndarray, np.ndarray]:
+    """``(I, mu)`` points of a :class:`~postprocess.fields.ProfileFields` for a mu(I) fit.
+
+    Keeps bins with ``phi >= phi_min`` (drops the dilute free surface), at least ``margin``
+    (default: the kernel cut-off ``3 w``) away from the ends of a non-periodic profile (the
+    base and the top, where the kernel reaches outside the material), and with
+    ``i_range[0] < I < i_range[1]``. Points of all windows are pooled (flattened).
+    """
+    I, mu, phi = fields.inertial_number, fields.mu, fields.phi
+    z = np.broadcast_to(fields.z, I.shape)
+    cut = fields.kernel.cutoff if margin is None else float(margin)
+    keep = np.isfinite(I) & np.isfinite(mu) & (phi >= phi_min)
+    keep &= (i_range[0] < I) & (i_range[1] > I)
+    if not fields.settings.get("periodic", False):
+        # distance from the lowest / highest bin that still holds material
+        filled = phi >= phi_min
+        for w in range(I.shape[0]):
+            if np.any(filled[w]):
+                lo = fields.z[np.argmax(filled[w])]
+                hi = fields.z[len(fields.z) - 1 - np.argmax(filled[w][::-1])]
+                keep[w] &= (z[w] >= lo + cut) & (z[w] <= hi - cut)
+    return I[keep], mu[keep]
 
 
 def fit_mu_I_affine(I: np.ndarray, mu: np.ndarray) -> tuple[float, float, np.ndarray]:

@@ -197,3 +197,33 @@ def test_detect_steady_state_needs_energy_and_profile(rng):
     assert 140 <= out["index_concentration"] <= 230
     assert out["index"] == out["index_concentration"]
     assert out["t_steady"] == pytest.approx(out["index"])
+
+
+def test_rheology_points_drop_surface_and_base():
+    from postprocess.fields import ProfileFields
+    from postprocess.kernels import Kernel
+
+    case = make_case([Species(1, "small", 1.0, 1.0), Species(2, "large", 1.5, 1.0)])
+    edges = np.linspace(0, 20, 21)
+    z = 0.5 * (edges[1:] + edges[:-1])
+    phi = np.where(z < 15, 0.58, 0.05)[None]           # material up to z = 15
+    I = (0.01 + 0.01 * z)[None]
+    mu = 0.4 + 0.5 * I
+    f = ProfileFields(case=case, axis=2, kernel=Kernel("gaussian", 1.0), edges=edges,
+                      window=1, data={"phi": phi, "inertial_number": I, "mu": mu},
+                      t=np.zeros(1), settings={"periodic": False})
+    i_pts, mu_pts = pp.rheology_points(f)
+    # bins from z = 0.5 + 3 to 14.5 - 3 survive (3w from the base and from the surface)
+    np.testing.assert_allclose(i_pts, 0.01 + 0.01 * z[(z >= 3.5) & (z <= 11.5)])
+    np.testing.assert_allclose(mu_pts, 0.4 + 0.5 * i_pts)
+    f.settings["periodic"] = True
+    assert pp.rheology_points(f)[0].size == 15
+
+
+def test_rheology_points_on_the_sheared_fixture():
+    from pp_synth import DATA
+
+    f = pp.profile_fields(DATA / "shear_cell", nbins=12, width=1.2, window=3)
+    i_pts, mu_pts = pp.rheology_points(f)
+    assert i_pts.size == 24                        # periodic: every bin of both windows
+    assert np.all((i_pts > 0.15) & (i_pts < 0.35)) and np.all((mu_pts > 0.3) & (mu_pts < 0.7))

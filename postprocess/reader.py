@@ -141,6 +141,9 @@ def iter_dump_blocks(
                 return
             if not line.strip():
                 continue
+            if line.startswith((b"ITEM: UNITS", b"ITEM: TIME\n", b"ITEM: TIME\r")):
+                fh.readline()          # dump_modify units/time yes: one value line each
+                continue
             k += 1
             if not line.startswith(b"ITEM: TIMESTEP"):
                 raise DumpFormatError(f"{path}: frame {k}: expected 'ITEM: TIMESTEP', got "

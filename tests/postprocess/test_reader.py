@@ -235,3 +235,13 @@ def test_fixture_contacts_consistent_with_positions():
             c = fr.contacts
             d = fr.box.minimum_image(fr.x[c.i] - fr.x[c.j])
             assert np.abs(d - c.b).max() < 0.5 * 7.2 * 2e-4 + 5e-5
+
+
+def test_units_and_time_items_are_skipped(tmp_path):
+    case = _copy_fixture(tmp_path)
+    p = case / "particles.dump"
+    text = p.read_text().replace("ITEM: TIMESTEP\n", "ITEM: UNITS\nlj\nITEM: TIME\n0.5\n"
+                                 "ITEM: TIMESTEP\n")
+    p.write_text(text)
+    steps = [f.step for f in pp.iter_frames(case)]
+    assert steps == [0, 1000, 2000, 3000, 4000, 5000]

@@ -13,4 +13,4 @@ rule fields:
     benchmark:
         "results/benchmarks/fields/{case}.tsv"
     script:
-        "../scripts/fields.py"
+        "../scripts/coarse_grain.py"

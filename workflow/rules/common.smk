@@ -48,6 +48,8 @@ def _sweep_table(sid, spec):
         raise WorkflowError(f"{where}: give exactly one of 'table' (a file) or 'rows' (inline)")
     if spec.get("table"):
         path = Path(spec["table"])
+        if not path.is_file() and not path.is_absolute():
+            path = Path(workflow.basedir) / path  # tables shipped with the workflow
         if not path.is_file():
             raise WorkflowError(f"{where}.table: file {str(path)!r} does not exist")
         df = pd.read_csv(path, sep="\t")

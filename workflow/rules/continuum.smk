@@ -14,7 +14,7 @@ rule continuum:
     benchmark:
         "results/benchmarks/continuum/{case}.tsv"
     script:
-        "../scripts/continuum.py"
+        "../scripts/solve_continuum.py"
 
 
 rule compare:

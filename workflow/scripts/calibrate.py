@@ -8,7 +8,7 @@ import numpy as np
 import yaml
 from scipy.optimize import minimize_scalar
 
-sys.path.insert(0, str(Path(snakemake.scriptdir)))
+sys.path.append(str(Path(snakemake.scriptdir)))
 import _model  # noqa: E402
 
 import postprocess as pp  # noqa: E402
@@ -62,8 +62,8 @@ mu_fit = {"method": "none"}
 try:
     mu_s, mu_2, I_0, pcov = pp.fit_mu_I(Iv, muv)
     err = np.sqrt(np.diag(pcov))
-    if not np.all(np.isfinite(err)) or mu_2 <= mu_s:
-        raise ValueError("degenerate mu(I) fit")
+    if not np.all(np.isfinite(err)) or mu_2 <= mu_s or mu_s < 0.05 or err[0] > 0.5 * mu_s:
+        raise ValueError(f"degenerate fit mu_s={mu_s:.3g}+-{err[0]:.2g}, mu_2={mu_2:.3g}, I_0={I_0:.3g}")
     mu_fit = {"method": "mu_s + (mu_2 - mu_s)/(I_0/I + 1)", "mu_s": mu_s, "mu_s_err": err[0],
               "mu_2": mu_2, "mu_2_err": err[1], "I_0": I_0, "I_0_err": err[2]}
 except (ValueError, RuntimeError) as e:

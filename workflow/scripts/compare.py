@@ -7,7 +7,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-sys.path.insert(0, str(Path(snakemake.scriptdir)))
+sys.path.append(str(Path(snakemake.scriptdir)))
 import _model  # noqa: E402
 
 from segflow.h5io import read_provenance, write_text_atomic  # noqa: E402

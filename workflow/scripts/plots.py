@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(Path(snakemake.scriptdir)))
+sys.path.append(str(Path(snakemake.scriptdir)))
 import _model  # noqa: E402
 
 from segflow.h5io import read_provenance, write_text_atomic  # noqa: E402

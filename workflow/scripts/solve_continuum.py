@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-sys.path.insert(0, str(Path(snakemake.scriptdir)))
+sys.path.append(str(Path(snakemake.scriptdir)))
 import _model  # noqa: E402
 
 from continuum import ParameterError  # noqa: E402

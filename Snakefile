@@ -1,11 +1,13 @@
-"""segflow campaign: render -> DEM -> fields -> calibration -> continuum -> comparison -> report."""
+# segflow campaign: render -> DEM -> fields -> calibration -> continuum -> comparison -> report.
+
+import os
 
 from snakemake.utils import min_version
 
 min_version("9.0")
 
 
-configfile: "config/config.yaml"
+configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
 include: "workflow/rules/common.smk"
@@ -24,7 +26,7 @@ wildcard_constraints:
 
 
 rule all:
+    default_target: True
     input:
         "results/report/report.html",
         "results/report/screenshot.json",
-    default_target: True

@@ -5,12 +5,14 @@ rule fields:
     output:
         fields="results/fields/{case}.h5",
         measurements="results/measurements/{case}.json",
-    params:
-        role=case_role,
-        settings=config["postprocess"],
     log:
         "results/logs/fields/{case}.log",
     benchmark:
         "results/benchmarks/fields/{case}.tsv"
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        role=case_role,
+        settings=config["postprocess"],
     script:
         "../scripts/coarse_grain.py"

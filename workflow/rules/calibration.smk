@@ -5,15 +5,17 @@ rule calibrate:
         chute_fields=expand("results/fields/{case}.h5", case=ids("chute", "chute2d")),
     output:
         "results/calibration/calibration.yaml",
+    log:
+        "results/logs/calibration.log",
+    benchmark:
+        "results/benchmarks/calibration.tsv"
+    conda:
+        "../envs/segflow.yaml"
     params:
         chute_ids=ids("chute", "chute2d"),
         calibration_chute=config["calibration_chute"],
         paper=config["paper"],
         selected=config["parameters"],
         fit_points=config["continuum"]["fit_points"],
-    log:
-        "results/logs/calibration.log",
-    benchmark:
-        "results/benchmarks/calibration.tsv"
     script:
         "../scripts/calibrate.py"

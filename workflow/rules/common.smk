@@ -1,6 +1,7 @@
-"""Helpers: config validation with readable messages, the case table, job sizing."""
+# Helpers: config validation with readable messages, the case table, job sizing.
 
 import math
+import re
 from pathlib import Path
 
 import jsonschema
@@ -29,7 +30,9 @@ def check_config(cfg):
         key=lambda e: list(map(str, e.absolute_path)),
     )
     if errors:
-        lines = [f"  config key '{_where(e.absolute_path)}': {e.message}" for e in errors]
+        lines = [
+            f"  config key '{_where(e.absolute_path)}': {e.message}" for e in errors
+        ]
         raise WorkflowError("invalid campaign configuration:\n" + "\n".join(lines))
     validate(cfg, SCHEMA, set_default=True)
 
@@ -45,7 +48,9 @@ def _set_dotted(tree, dotted, value):
 def _sweep_table(sid, spec):
     where = f"config key 'sweeps.{sid}'"
     if bool(spec.get("table")) == bool(spec.get("rows")):
-        raise WorkflowError(f"{where}: give exactly one of 'table' (a file) or 'rows' (inline)")
+        raise WorkflowError(
+            f"{where}: give exactly one of 'table' (a file) or 'rows' (inline)"
+        )
     if spec.get("table"):
         path = Path(spec["table"])
         if not path.is_file() and not path.is_absolute():
@@ -83,7 +88,7 @@ def _add_case(table, cid, spec, data, sweep=None):
         raise WorkflowError(
             f"case '{cid}': unknown preset {spec['preset']!r}; allowed: {', '.join(sorted(PRESETS))}"
         )
-    data["name"] = cid.replace("/", "_").replace("~", "-")[:64]
+    data["name"] = re.sub(r"[~/]", "-", cid)[:64]
     try:
         case = load_case(data)
     except CaseError as err:
@@ -95,7 +100,8 @@ def _add_case(table, cid, spec, data, sweep=None):
         "sweep": sweep,
         "description": spec.get("description", ""),
         "n_flowing": d["n_flowing"],
-        "steps": d["run_steps"] + d["settle_steps"] * (1.5 if case.cell.kind == "shear_cell" else 1),
+        "steps": d["run_steps"]
+        + d["settle_steps"] * (1.5 if case.cell.kind == "shear_cell" else 1),
     }
 
 
@@ -103,7 +109,9 @@ def build_cases(cfg):
     """Case id -> {case (validated dict), role, sweep, description, n_flowing, steps}."""
     table = {}
     for cid, spec in cfg["cases"].items():
-        _add_case(table, cid, spec, merge(preset(spec["preset"]), spec.get("overrides", {})))
+        _add_case(
+            table, cid, spec, merge(preset(spec["preset"]), spec.get("overrides", {}))
+        )
     for sid, spec in cfg["sweeps"].items():
         df = _sweep_table(sid, spec)
         space = Paramspace(df, filename_params="*")
@@ -112,13 +120,17 @@ def build_cases(cfg):
             data = merge(base, {})
             for col, dotted in spec["columns"].items():
                 value = row[col]
-                _set_dotted(data, dotted, value.item() if hasattr(value, "item") else value)
+                _set_dotted(
+                    data, dotted, value.item() if hasattr(value, "item") else value
+                )
             _add_case(table, f"{sid}/{pattern}", spec, data, sweep=sid)
     if not table:
         raise WorkflowError("invalid campaign configuration: no cases and no sweeps")
     cal = cfg["calibration_chute"]
     if not any(r["role"] == "shear" for r in table.values()):
-        raise WorkflowError("invalid campaign configuration: the calibration needs at least one shear-cell case")
+        raise WorkflowError(
+            "invalid campaign configuration: the calibration needs at least one shear-cell case"
+        )
     if cal not in table or table[cal]["role"] not in ("chute", "chute2d"):
         raise WorkflowError(
             f"config key 'calibration_chute' = {cal!r}: must name a chute case; chute cases: "
@@ -141,7 +153,11 @@ def dem_tasks(wildcards):
 def dem_runtime(wildcards):
     """Minutes: grains * steps / (rate * tasks) * safety, at least 5."""
     rec, m = CASES[wildcards.case], config["mpi"]
-    seconds = rec["n_flowing"] * rec["steps"] / (m["atom_steps_per_second"] * dem_tasks(wildcards))
+    seconds = (
+        rec["n_flowing"]
+        * rec["steps"]
+        / (m["atom_steps_per_second"] * dem_tasks(wildcards))
+    )
     return max(5, math.ceil(seconds * m["runtime_safety"] / 60))
 
 
@@ -158,6 +174,17 @@ def case_dict(wildcards):
 def case_role(wildcards):
     return CASES[wildcards.case]["role"]
 
+
+def plot_inputs(wildcards):
+    case = wildcards.case
+    inp = {
+        "fields": f"results/fields/{case}.h5",
+        "measurements": f"results/measurements/{case}.json",
+    }
+    if CASES[case]["role"] != "shear":
+        inp["continuum"] = f"results/continuum/{case}.h5"
+        inp["comparison"] = f"results/comparison/{case}.json"
+    return inp
 
 
 check_config(config)

@@ -6,13 +6,15 @@ rule continuum:
         calibration="results/calibration/calibration.yaml",
     output:
         "results/continuum/{case}.h5",
-    params:
-        role=case_role,
-        selected=config["parameters"],
     log:
         "results/logs/continuum/{case}.log",
     benchmark:
         "results/benchmarks/continuum/{case}.tsv"
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        role=case_role,
+        selected=config["parameters"],
     script:
         "../scripts/solve_continuum.py"
 
@@ -24,10 +26,12 @@ rule compare:
         continuum="results/continuum/{case}.h5",
     output:
         "results/comparison/{case}.json",
-    params:
-        role=case_role,
     log:
         "results/logs/compare/{case}.log",
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        role=case_role,
     script:
         "../scripts/compare.py"
 
@@ -35,7 +39,9 @@ rule compare:
 rule comparison_table:
     """One row a compared case."""
     input:
-        expand("results/comparison/{case}.json", case=ids("chute", "chute2d", "annular")),
+        expand(
+            "results/comparison/{case}.json", case=ids("chute", "chute2d", "annular")
+        ),
     output:
         report(
             "results/comparison/summary.tsv",
@@ -45,5 +51,7 @@ rule comparison_table:
     log:
         "results/logs/comparison_table.log",
     localrule: True
+    conda:
+        "../envs/segflow.yaml"
     script:
         "../scripts/comparison_table.py"

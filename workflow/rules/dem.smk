@@ -2,11 +2,13 @@ rule render_case:
     """Validated case description (preset + overrides merged) as YAML."""
     output:
         "results/cases/{case}.yaml",
-    params:
-        case=case_dict,
     log:
         "results/logs/render/{case}.log",
     localrule: True
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        case=case_dict,
     script:
         "../scripts/render_case.py"
 
@@ -17,6 +19,12 @@ rule dem:
         "results/cases/{case}.yaml",
     output:
         directory("results/dem/{case}"),
+    log:
+        "results/logs/dem/{case}.log",
+    benchmark:
+        "results/benchmarks/dem/{case}.tsv"
+    conda:
+        "../envs/segflow.yaml"
     threads: dem_tasks
     resources:
         tasks=dem_tasks,
@@ -24,9 +32,5 @@ rule dem:
         mpi=config["mpi"]["launcher"],
         runtime=dem_runtime,
         mem_mb=dem_mem_mb,
-    log:
-        "results/logs/dem/{case}.log",
-    benchmark:
-        "results/benchmarks/dem/{case}.tsv"
     script:
         "../scripts/run_dem.py"

@@ -1,15 +1,3 @@
-def plot_inputs(wildcards):
-    case = wildcards.case
-    inp = {
-        "fields": f"results/fields/{case}.h5",
-        "measurements": f"results/measurements/{case}.json",
-    }
-    if CASES[case]["role"] != "shear":
-        inp["continuum"] = f"results/continuum/{case}.h5"
-        inp["comparison"] = f"results/comparison/{case}.json"
-    return inp
-
-
 rule plots:
     """Figures of one case and their index (captions, provenance)."""
     input:
@@ -22,12 +10,14 @@ rule plots:
             category="Cases",
             subcategory="{case}",
         ),
+    log:
+        "results/logs/plots/{case}.log",
+    conda:
+        "../envs/segflow.yaml"
     params:
         role=case_role,
         dpi=config["report"]["dpi"],
         sample_times=config["continuum"]["sample_times"],
-    log:
-        "results/logs/plots/{case}.log",
     script:
         "../scripts/plots.py"
 
@@ -43,10 +33,12 @@ rule calibration_plots:
             caption="../report/calibration.rst",
             category="Calibration",
         ),
-    params:
-        dpi=config["report"]["dpi"],
     log:
         "results/logs/calibration_plots.log",
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        dpi=config["report"]["dpi"],
     script:
         "../scripts/calibration_plots.py"
 
@@ -60,13 +52,18 @@ rule report_html:
         plots=expand("results/plots/{case}", case=list(CASES)),
     output:
         "results/report/report.html",
-    params:
-        cases={cid: {k: rec[k] for k in ("role", "description", "case", "sweep")} for cid, rec in CASES.items()},
-        campaign=config["campaign"],
-        parameters=config["parameters"],
     log:
         "results/logs/report.log",
     localrule: True
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        cases={
+            cid: {k: rec[k] for k in ("role", "description", "case", "sweep")}
+            for cid, rec in CASES.items()
+        },
+        campaign=config["campaign"],
+        parameters=config["parameters"],
     script:
         "../scripts/report.py"
 
@@ -77,10 +74,12 @@ rule report_screenshot:
         "results/report/report.html",
     output:
         "results/report/screenshot.json",
-    params:
-        enabled=config["report"]["screenshot"],
     log:
         "results/logs/screenshot.log",
     localrule: True
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        enabled=config["report"]["screenshot"],
     script:
         "../scripts/screenshot.py"

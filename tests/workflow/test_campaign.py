@@ -1,0 +1,93 @@
+"""The tiny campaign run for real: numbers of every stage checked."""
+
+import json
+import math
+import re
+from pathlib import Path
+
+import h5py
+import numpy as np
+import yaml
+
+TINY = yaml.safe_load(Path(__file__).with_name("tiny.yaml").read_text())
+
+
+def case_ids():
+    ids = list(TINY["cases"])
+    for sid, sw in TINY["sweeps"].items():
+        for row in sw["rows"]:
+            ids.append(sid + "/" + "_".join(f"{k}~{v}" for k, v in row.items()))
+    return ids
+
+
+def test_dem_folders_finished_and_no_running_leftovers(tiny_campaign):
+    dem = tiny_campaign / "results" / "dem"
+    for cid in case_ids():
+        run = json.loads((dem / cid / "run.json").read_text())
+        assert run["run"]["status"] == "finished"
+    assert not list(dem.rglob("*.running"))
+
+
+def test_fields_are_physical(tiny_campaign):
+    for cid in case_ids():
+        with h5py.File(tiny_campaign / "results" / "fields" / f"{cid}.h5") as fh:
+            c = fh["fields/c_large"][()]
+            phi = fh["fields/phi"][()]
+        finite = c[np.isfinite(c)]
+        assert finite.size > 0.5 * c.size, cid
+        assert np.all((finite >= -1e-9) & (finite <= 1 + 1e-9)), cid
+        p = phi[np.isfinite(phi)]
+        assert np.all((p >= 0) & (p <= 1)) and p.max() > 0.3, cid
+
+
+def test_calibration_kappa_and_diffusivity(tiny_campaign):
+    cal = yaml.safe_load((tiny_campaign / "results/calibration/calibration.yaml").read_text())
+    c = cal["calibrated"]
+    assert math.isfinite(c["kappa"]) and c["kappa"] > 0
+    assert math.isfinite(c["kappa_err"]) and 0 < c["kappa_err"] < c["kappa"]
+    # same order as seed 001 (0.17 +- 0.03); the tiny runs are short, so a factor 3
+    assert 0.17 / 3 < c["kappa"] < 0.17 * 3
+    # D_z / (d^2 gdot) ~ 0.05 over 0.01 < I < 0.8 (seed 001 eq. 3.18)
+    for run in cal["shear_runs"]:
+        assert 0.01 < run["Dz_scaled"] < 0.2, run
+    assert c["S_r"] > 0 and math.isfinite(c["S_r_err"])
+    assert cal["paper"]["kappa"] == 0.17 and cal["selected"] == "calibrated"
+
+
+def test_comparison_errors_computed(tiny_campaign):
+    lines = (tiny_campaign / "results/comparison/summary.tsv").read_text().strip().splitlines()
+    header = lines[0].split("\t")
+    rows = [dict(zip(header, ln.split("\t"))) for ln in lines[1:]]
+    compared = [i for i in case_ids() if not i.startswith("shear")]
+    assert sorted(r["case"] for r in rows) == sorted(compared)
+    for r in rows:
+        assert 0 <= float(r["rms_c"]) < 0.3, r
+        assert 0 <= float(r["com_err"]) < 0.3, r
+        if r["case"] != "annular":
+            assert 0 <= float(r["velocity_err"]) < 2.0, r
+    for cid in compared:
+        with h5py.File(tiny_campaign / "results/continuum" / f"{cid}.h5") as fh:
+            cc = fh["c"][()]
+        assert np.all((cc >= -1e-9) & (cc <= 1 + 1e-9))
+        # the continuum starts from the DEM's first window
+        with h5py.File(tiny_campaign / "results/fields" / f"{cid}.h5") as fh:
+            c0 = fh["fields/c_large"][0]
+        ok = np.isfinite(c0)
+        assert np.allclose(cc[0][ok], c0[ok], atol=1e-6)
+
+
+def test_report_has_every_case_and_renders(tiny_campaign):
+    html = (tiny_campaign / "results/report/report.html").read_text()
+    for cid in case_ids():
+        assert f'id="case-{cid}"' in html, cid
+    assert "http://" not in html.replace("http://www.w3.org", "")  # self-contained
+    n_img = len(re.findall(r'<img [^>]*src="data:image/png;base64,', html))
+    assert n_img >= 4 * 4 + 4  # chute-like pages have >= 4 figures, plus calibration
+    assert html.count("provenance:") == n_img
+    shot = json.loads((tiny_campaign / "results/report/screenshot.json").read_text())
+    if shot["status"].startswith("skipped"):
+        import pytest
+
+        pytest.skip(f"report not rendered in a browser: {shot['status']}")
+    assert shot["status"] == "rendered"
+    assert shot["pixel_std"] > 0.05 and shot["nonwhite_fraction"] > 0.02

@@ -1,0 +1,106 @@
+"""Dry runs of the default and paper campaigns; config errors caught at start-up."""
+
+import re
+from pathlib import Path
+
+import pytest
+import yaml
+
+from .conftest import ROOT, snakemake
+
+ALL_RULES = {"render_case", "dem", "fields", "calibrate", "continuum", "compare",
+             "comparison_table", "plots", "calibration_plots", "report_html",
+             "report_screenshot", "all"}
+
+
+def job_counts(stdout):
+    counts = {}
+    block = stdout.split("Job stats:")[1].split("\n\n")[0]
+    for line in block.splitlines()[3:]:
+        m = re.match(r"(\w+)\s+(\d+)$", line.strip())
+        if m:
+            counts[m.group(1)] = int(m.group(2))
+    return counts
+
+
+def n_cases(cfg_path):
+    cfg = yaml.safe_load(Path(cfg_path).read_text())
+    n = len(cfg.get("cases", {}))
+    for sw in cfg.get("sweeps", {}).values():
+        table = sw.get("table")
+        n += len(sw["rows"]) if "rows" in sw else len((ROOT / table).read_text().strip().splitlines()) - 1
+    return n
+
+
+@pytest.mark.parametrize("cfg", ["config/config.yaml", "config/paper.yaml"])
+def test_dry_run_resolves_every_rule(tmp_path, cfg):
+    proc = snakemake(tmp_path, "--configfile", ROOT / cfg, "-n", "--cores", "2")
+    assert proc.returncode == 0, proc.stderr[-3000:] + proc.stdout[-3000:]
+    counts = job_counts(proc.stdout)
+    assert set(counts) == ALL_RULES | {"total"}
+    n = n_cases(ROOT / cfg)
+    assert counts["dem"] == counts["fields"] == counts["plots"] == n
+    assert counts["calibrate"] == counts["report_html"] == 1
+    # one continuum solve and one comparison per chute / annular case (not the shear sweep)
+    cfg_d = yaml.safe_load((ROOT / cfg).read_text())
+    n_shear = n - counts["continuum"]
+    assert counts["continuum"] == counts["compare"] and 0 < n_shear < n
+    assert "shear" in cfg_d["sweeps"]
+
+
+def test_paper_cases_request_mpi_tasks_runtime_and_memory(tmp_path):
+    """DEM jobs of the paper presets are sized from the case: several tasks, long runtimes."""
+    proc = snakemake(tmp_path, "--configfile", ROOT / "config/paper.yaml", "-n", "--cores", "64",
+                     "--set-resources", "dem:mpi=srun")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    res = re.findall(r"resources: (.*)", proc.stdout)
+    dem = [r for r in res if "tasks=" in r]
+    assert dem, proc.stdout[-3000:]
+    tasks = [int(re.search(r"tasks=(\d+)", r).group(1)) for r in dem]
+    runtime = [int(re.search(r"runtime=(\d+)", r).group(1)) for r in dem]
+    assert max(tasks) > 1 and min(tasks) >= 1
+    assert max(runtime) > 60  # paper-scale runs take hours, not the 60 min default
+    assert all("mpi=srun" in r for r in dem)
+
+
+def test_slurm_profile_dry_run(tmp_path):
+    pytest.importorskip("snakemake_executor_plugin_slurm")
+    proc = snakemake(tmp_path, "--configfile", ROOT / "config/paper.yaml", "-n",
+                     "--workflow-profile", ROOT / "profiles/slurm")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "mpi=srun" in proc.stdout
+
+
+def write_bad(tmp_path, mutate):
+    cfg = yaml.safe_load((ROOT / "tests/workflow/tiny.yaml").read_text())
+    mutate(cfg)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+BAD = {
+    "unknown key": (lambda c: c["postprocess"].update(nbinz=3), ["postprocess", "nbinz"]),
+    "wrong type": (lambda c: c["mpi"].update(max_tasks="two") if "mpi" in c
+                   else c.update(mpi={"max_tasks": "two"}), ["mpi.max_tasks", "'two' is not of type 'integer'"]),
+    "out of range": (lambda c: c["postprocess"].update(nbins=2), ["postprocess.nbins", "minimum of 4"]),
+    "bad enum": (lambda c: c.update(parameters="guess"), ["parameters", "'guess' is not one of"]),
+    "sweep missing column": (lambda c: c["sweeps"]["shear"].update(
+        rows=[{"buoyancy": 1.0}]), ["sweeps.shear", "missing column(s) ['solid_fraction']"]),
+    "bad case value": (lambda c: c["cases"]["chute"]["overrides"]["cell"].update(angle_deg=75.0),
+                       ["case 'chute'", "cell.angle_deg", "75"]),
+    "unknown preset": (lambda c: c["cases"]["chute"].update(preset="chute-nowhere"),
+                       ["case 'chute'", "unknown preset 'chute-nowhere'"]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_config_fails_at_start_with_key_and_reason(tmp_path, name):
+    mutate, needles = BAD[name]
+    proc = snakemake(tmp_path, "--configfile", write_bad(tmp_path, mutate), "-n")
+    assert proc.returncode != 0
+    text = proc.stdout + proc.stderr
+    for needle in needles:
+        assert needle in text, f"{needle!r} not in:\n{text[-2000:]}"
+    assert "Job stats" not in text  # failed before any job was planned
+    assert not (tmp_path / "results").exists()

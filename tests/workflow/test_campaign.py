@@ -91,3 +91,14 @@ def test_report_has_every_case_and_renders(tiny_campaign):
         pytest.skip(f"report not rendered in a browser: {shot['status']}")
     assert shot["status"] == "rendered"
     assert shot["pixel_std"] > 0.05 and shot["nonwhite_fraction"] > 0.02
+
+
+def test_paper_parameters_selectable_rerun_only_downstream(tiny_campaign):
+    """Switching to the literature parameters reruns continuum and later stages, not the DEM."""
+    from .conftest import TINY as tiny_cfg, snakemake
+
+    proc = snakemake(tiny_campaign, "--configfile", tiny_cfg, "--config", "parameters=paper", "-n")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    plan = proc.stdout.split("Job stats:")[1].split("\n\n")[0]
+    assert "continuum" in plan and "report_html" in plan
+    assert "dem " not in plan and "fields " not in plan

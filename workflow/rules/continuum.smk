@@ -28,6 +28,8 @@ rule compare:
         "results/comparison/{case}.json",
     log:
         "results/logs/compare/{case}.log",
+    benchmark:
+        "results/benchmarks/compare/{case}.tsv"
     conda:
         "../envs/segflow.yaml"
     params:
@@ -50,6 +52,8 @@ rule comparison_table:
         ),
     log:
         "results/logs/comparison_table.log",
+    benchmark:
+        "results/benchmarks/comparison_table.tsv"
     localrule: True
     conda:
         "../envs/segflow.yaml"

@@ -4,6 +4,8 @@ rule render_case:
         "results/cases/{case}.yaml",
     log:
         "results/logs/render/{case}.log",
+    benchmark:
+        "results/benchmarks/render/{case}.tsv"
     localrule: True
     conda:
         "../envs/segflow.yaml"

@@ -12,6 +12,8 @@ rule plots:
         ),
     log:
         "results/logs/plots/{case}.log",
+    benchmark:
+        "results/benchmarks/plots/{case}.tsv"
     conda:
         "../envs/segflow.yaml"
     params:
@@ -35,6 +37,8 @@ rule calibration_plots:
         ),
     log:
         "results/logs/calibration_plots.log",
+    benchmark:
+        "results/benchmarks/calibration_plots.tsv"
     conda:
         "../envs/segflow.yaml"
     params:
@@ -54,6 +58,8 @@ rule report_html:
         "results/report/report.html",
     log:
         "results/logs/report.log",
+    benchmark:
+        "results/benchmarks/report_html.tsv"
     localrule: True
     conda:
         "../envs/segflow.yaml"
@@ -76,6 +82,8 @@ rule report_screenshot:
         "results/report/screenshot.json",
     log:
         "results/logs/screenshot.log",
+    benchmark:
+        "results/benchmarks/report_screenshot.tsv"
     localrule: True
     conda:
         "../envs/segflow.yaml"

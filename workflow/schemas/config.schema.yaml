@@ -230,7 +230,7 @@ properties:
       kappa_err: {type: number, minimum: 0, description: uncertainty of kappa, units: "1", default: 0.03}
       D_a: {type: number, description: "D_z/(d^2 gdot) = D_a I^-0.25 + D_b I^2 (seed 001 eq. 3.18)", units: "1", default: 0.0275}
       D_b: {type: number, description: second coefficient of the D_z law, units: "1", default: 0.0275}
-      S_r: {type: number, description: "segregation rate S = S_r d gdot (large grains up)", units: "1", default: 0.1}
+      S_r: {type: number, description: "segregation rate S = S_r d gdot (large grains up); not in the seeds: order of C_s ln(d_l/d_s) with C_s ~ 0.26 (Schlick et al. 2015), check before quoting", units: "1", default: 0.1}
       mu_s: {type: number, description: "static friction of mu(I) (seed 000)", units: "1", default: 0.37}
       mu_2: {type: number, description: limiting friction of mu(I), units: "1", default: 0.95}
       I_0: {type: number, description: inertial-number scale of mu(I), units: "1", default: 0.58}

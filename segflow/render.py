@@ -167,6 +167,24 @@ def _initial_grains(case: Case, derived: dict[str, Any]) -> dict[str, Any]:
     return {"pos": pos, "diam": diam, "type": types, "box": {"lo": lo, "hi": hi, "tilt": None}}
 
 
+def realised_buoyancy(case: Case, grains: dict[str, Any]) -> dict[str, float]:
+    """Seed 001 buoyancy from the realised species masses: sum over grains of m b = 0.
+
+    ``b_r = 2 b M_f / M`` and ``b_f = -2 b M_r / M`` (M: species masses), i.e.
+    ``b_i = +-2 b (1 - phi_i)`` with the realised volume fractions; the template computes the
+    same values in LAMMPS from ``mass(group)``.
+    """
+    cell = case.cell
+    assert isinstance(cell, ShearCell)
+    rising_type = 2 if cell.rising == "large" else 1
+    vol = grains["diam"] ** 3
+    m_r = float(vol[grains["type"] == rising_type].sum())
+    m_f = float(vol[grains["type"] != rising_type].sum())
+    falling = "small" if cell.rising == "large" else "large"
+    return {cell.rising: 2.0 * cell.buoyancy * m_f / (m_r + m_f),
+            falling: -2.0 * cell.buoyancy * m_r / (m_r + m_f)}
+
+
 def _data_file(grains: dict[str, Any], density: float) -> str:
     """A LAMMPS data file (atom_style sphere: id type diameter density x y z)."""
     box = grains["box"]
@@ -283,6 +301,8 @@ def render_case(case: Case, outdir: str | Path) -> dict[str, Path]:
     script = render_script(case, derived, grains["box"])
     data = _data_file(grains, case.grains.density)
     derived["n_base"] = int(np.sum(grains["type"] == 3))
+    if isinstance(case.cell, ShearCell):
+        derived["buoyancy_acceleration"] = realised_buoyancy(case, grains)
     for sp in derived["species"]:
         if sp["name"] == "base":
             sp["count"] = derived["n_base"]

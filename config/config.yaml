@@ -7,9 +7,10 @@ calibration_chute: chute
 cases:
   chute:
     preset: chute-seed000-reduced
-    description: 3D periodic chute, theta = 26 deg, d_l/d_s = 1.5, initially mixed; segregates to steady state
+    description: 3D periodic chute, theta = 26 deg, d_l/d_s = 1.5, layered start (large below small, seed 003); the layers invert
     overrides:
-      run: {settle_time: 10.0, duration: 60.0}
+      cell: {initial: layered}
+      run: {settle_time: 10.0, duration: 90.0}
       output: {dump_interval: 2.0}
   annular:
     preset: annular-seed000-reduced
@@ -23,7 +24,7 @@ sweeps:
     preset: shear-seed001-reduced
     description: Lees-Edwards buoyancy cell (seed 001), sweep over buoyancy b and solid fraction Phi (sets I)
     overrides:
-      run: {settle_time: 6.0, duration: 24.0}
+      run: {settle_time: 6.0, duration: 30.0}
       output: {dump_interval: 0.4}
     columns: {buoyancy: cell.buoyancy, solid_fraction: cell.solid_fraction}
     table: config/sweeps/shear.tsv

@@ -5,9 +5,9 @@ calibration_chute: chute
 cases:
   chute:
     preset: chute-seed000-reduced
-    description: tiny 3D chute, initially mixed
+    description: tiny 3D chute, layered start
     overrides:
-      cell: {length_d: 6.0, width_d: 5.0, height_d: 8.0}
+      cell: {length_d: 6.0, width_d: 5.0, height_d: 8.0, initial: layered}
       run: {settle_time: 5.0, duration: 24.0}
       output: {dump_interval: 1.5, thermo_interval: 1.0}
   annular:

@@ -187,5 +187,30 @@ def plot_inputs(wildcards):
     return inp
 
 
+# ----------------------------------------------------------------------- in-process jobs
+def write_case_yaml(case, path, log):
+    """Validate a case mapping and write it as YAML (rule render_case)."""
+    from segflow.h5io import write_text_atomic
+
+    validated = load_case(case)
+    write_text_atomic(path, yaml.safe_dump(case_to_dict(validated), sort_keys=False))
+    Path(log).write_text(f"rendered {validated.name}\n")
+
+
+def comparison_table(paths, out):
+    """Collect per-case comparison errors into one TSV (rule comparison_table)."""
+    import json
+
+    from segflow.h5io import write_text_atomic
+
+    cols = ["case", "parameters", "rms_c", "rms_c_static", "com_err", "velocity_err"]
+    lines = ["\t".join(cols)]
+    for path in paths:
+        rec = json.loads(Path(path).read_text())
+        cells = [rec[c] if isinstance(rec[c], str) else f"{rec[c]:.4g}" for c in cols]
+        lines.append("\t".join(cells))
+    write_text_atomic(out, "\n".join(lines) + "\n")
+
+
 check_config(config)
 CASES = build_cases(config)

@@ -39,7 +39,7 @@ rule compare:
 
 
 rule comparison_table:
-    """One row a compared case."""
+    """One row a compared case (in-process)."""
     input:
         expand(
             "results/comparison/{case}.json", case=ids("chute", "chute2d", "annular")
@@ -52,10 +52,6 @@ rule comparison_table:
         ),
     log:
         "results/logs/comparison_table.log",
-    benchmark:
-        "results/benchmarks/comparison_table.tsv"
     localrule: True
-    conda:
-        "../envs/segflow.yaml"
-    script:
-        "../scripts/comparison_table.py"
+    run:
+        comparison_table(input, output[0])

@@ -1,18 +1,14 @@
 rule render_case:
-    """Validated case description (preset + overrides merged) as YAML."""
+    """Validated case description (preset + overrides merged) as YAML (in-process: no job start-up)."""
     output:
         "results/cases/{case}.yaml",
     log:
         "results/logs/render/{case}.log",
-    benchmark:
-        "results/benchmarks/render/{case}.tsv"
     localrule: True
-    conda:
-        "../envs/segflow.yaml"
     params:
         case=case_dict,
-    script:
-        "../scripts/render_case.py"
+    run:
+        write_case_yaml(params.case, output[0], log[0])
 
 
 rule dem:

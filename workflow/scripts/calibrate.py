@@ -62,7 +62,8 @@ mu_fit = {"method": "none"}
 try:
     mu_s, mu_2, I_0, pcov = pp.fit_mu_I(Iv, muv)
     err = np.sqrt(np.diag(pcov))
-    if not np.all(np.isfinite(err)) or mu_2 <= mu_s or mu_s < 0.05 or err[0] > 0.5 * mu_s:
+    rel = err / np.maximum(np.abs([mu_s, mu_2, I_0]), 1e-12)
+    if not np.all(np.isfinite(err)) or mu_2 <= mu_s or mu_s < 0.05 or np.any(rel > 0.5) or mu_2 > 3:
         raise ValueError(f"degenerate fit mu_s={mu_s:.3g}+-{err[0]:.2g}, mu_2={mu_2:.3g}, I_0={I_0:.3g}")
     mu_fit = {"method": "mu_s + (mu_2 - mu_s)/(I_0/I + 1)", "mu_s": mu_s, "mu_s_err": err[0],
               "mu_2": mu_2, "mu_2_err": err[1], "I_0": I_0, "I_0_err": err[2]}

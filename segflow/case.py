@@ -239,6 +239,11 @@ class AnnularCell(_Model):
     bottom: Literal["rough", "flat"] = Field(
         default="rough", description="'rough': frozen grains on a flat floor; 'flat': floor only"
     )
+    walls: Literal["rough", "flat"] = Field(
+        default="rough",
+        description="'rough': a layer of wall grains centred on each cylinder (the inner layer "
+        "turns with the wall) in front of a flat backstop; 'flat': frictional flat cylinders",
+    )
     packing: Annotated[float, Field(gt=0.2, le=0.7)] = Field(
         default=0.6, description="solid fraction of the settled bed used to count grains [1]"
     )
@@ -484,7 +489,10 @@ def derive(case: Case) -> dict[str, Any]:
         expected_pressure = g.density * cell.packing * gravity * H
         omega = cell.wall_froude * math.sqrt(gravity * ds) / Ri
         geometry = {"inner_radius": Ri, "outer_radius": Ro, "height": H, "omega": omega,
-                    "wall_speed": omega * Ri}
+                    "wall_speed": omega * Ri,
+                    "wall_grain_diameter": ds if cell.walls == "rough" else 0.0}
+        if cell.walls == "rough":  # the wall grains' front faces bound the flowing annulus
+            solid = cell.packing * math.pi * ((Ro - 0.5 * ds) ** 2 - (Ri + 0.5 * ds) ** 2) * H
         char_velocity = max(omega * Ri, math.sqrt(gravity * ds))
 
     n_large = round(fl * solid / vl)
@@ -586,4 +594,8 @@ def derive(case: Case) -> dict[str, Any]:
         species.append({"type": 3, "name": "base", "frozen": True, "density": g.density,
                         "diameter": geometry.get("base_diameter", ds), "spread": 0.0,
                         "count": None})
+    if isinstance(cell, AnnularCell) and cell.walls == "rough":
+        # grains glued to the turning inner wall: not integrated, moved rigidly by the engine
+        species.append({"type": 4, "name": "inner_wall", "frozen": True, "density": g.density,
+                        "diameter": ds, "spread": 0.0, "count": None})
     return derived

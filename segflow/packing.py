@@ -173,3 +173,23 @@ def base_layer(rng: np.random.Generator, fp: Footprint, d: float, *, dim: int) -
     jitter = rng.uniform(-1.0, 1.0, size=sites.shape) * 0.49 * (cell[None, :] - d)
     z = 0.5 * d + rng.uniform(0.0, 0.5 * d, size=len(sites))
     return np.column_stack([sites + jitter, z])
+
+
+def cylinder_layer(rng: np.random.Generator, radius: float, d: float, z_lo: float, z_hi: float
+                   ) -> np.ndarray:
+    """Wall grains of diameter ``d`` centred on a cylinder of ``radius`` about the z axis.
+
+    A (theta, z) lattice of spacing ``1.1 d`` along the arc and ``d`` in height, each grain
+    jittered by up to ``0.049 d`` along the arc and radially by up to ``0.1 d``: a rough,
+    bumpy wall reaching at most ``0.6 d`` from the cylinder. Returns centres, shape (n, 3).
+    """
+    n_theta = max(int(2.0 * np.pi * radius // (1.1 * d)), 3)
+    n_z = max(int((z_hi - z_lo) // d), 1)
+    theta = (np.arange(n_theta) + 0.5) * 2.0 * np.pi / n_theta
+    z = z_lo + 0.5 * d + d * np.arange(n_z)
+    tt, zz = np.meshgrid(theta, z, indexing="ij")
+    tt = tt.ravel() + rng.uniform(-1, 1, tt.size) * 0.049 * d / radius
+    # alternate rows are offset by half a spacing, as in a brick wall
+    tt += np.repeat((np.arange(n_z) % 2)[None, :], n_theta, axis=0).ravel() * np.pi / n_theta
+    rr = radius + rng.uniform(-0.1, 0.1, tt.size) * d
+    return np.column_stack([rr * np.cos(tt), rr * np.sin(tt), zz.ravel()])

@@ -28,7 +28,14 @@ from segflow.case import (
     derive,
 )
 from segflow.h5io import write_text_atomic
-from segflow.packing import Footprint, base_layer, cubic_lattice, draw_diameters, pour_deposit
+from segflow.packing import (
+    Footprint,
+    base_layer,
+    cubic_lattice,
+    cylinder_layer,
+    draw_diameters,
+    pour_deposit,
+)
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 
@@ -124,10 +131,12 @@ def _initial_grains(case: Case, derived: dict[str, Any]) -> dict[str, Any]:
         d_base = geom["base_diameter"]
     else:
         Ri, Ro = geom["inner_radius"], geom["outer_radius"]
+        # wall grains (radial jitter 0.1 d) reach 0.6 d into the cell; keep 2 % clearance
+        face = 0.62 * geom["wall_grain_diameter"]
 
         def annulus(xy: np.ndarray, r: float) -> np.ndarray:
             rr = np.hypot(xy[:, 0], xy[:, 1])
-            return (rr > Ri + r) & (rr < Ro - r)
+            return (rr > Ri + face + r) & (rr < Ro - face - r)
 
         fp = Footprint(lo=(-Ro, -Ro), hi=(Ro, Ro), periodic=False, mask=annulus)
         d_base = g.d_small
@@ -151,17 +160,24 @@ def _initial_grains(case: Case, derived: dict[str, Any]) -> dict[str, Any]:
     parts_pos.append(pos)
     parts_d.append(diam)
     parts_t.append(np.where(lab == 0, 2, 1))
+    ztop = top + 2.0 * d_max
+    if isinstance(cell, AnnularCell) and cell.walls == "rough":
+        dw = geom["wall_grain_diameter"]
+        for radius, wall_type in ((geom["inner_radius"], 4), (geom["outer_radius"], 3)):
+            layer = cylinder_layer(rng, radius, dw, 0.0, ztop)
+            parts_pos.append(layer)
+            parts_d.append(np.full(len(layer), dw))
+            parts_t.append(np.full(len(layer), wall_type))
     pos = np.vstack(parts_pos)
     diam = np.concatenate(parts_d)
     types = np.concatenate(parts_t)
-    ztop = top + 2.0 * d_max
     if isinstance(cell, ChuteCell):
         hi = [geom["length"], geom["width"], ztop] if dim == 3 else [geom["length"], ztop, 0.5]
         lo = [0.0, 0.0, 0.0] if dim == 3 else [0.0, 0.0, -0.5]
         if dim == 2:
             pos = np.column_stack([pos, np.zeros(len(pos))])
     else:
-        pad = 2.0 * d_max
+        pad = 2.0 * d_max + geom["wall_grain_diameter"]
         lo = [-geom["outer_radius"] - pad, -geom["outer_radius"] - pad, 0.0]
         hi = [geom["outer_radius"] + pad, geom["outer_radius"] + pad, ztop]
     return {"pos": pos, "diam": diam, "type": types, "box": {"lo": lo, "hi": hi, "tilt": None}}
@@ -189,7 +205,7 @@ def _data_file(grains: dict[str, Any], density: float) -> str:
     """A LAMMPS data file (atom_style sphere: id type diameter density x y z)."""
     box = grains["box"]
     lines = ["segflow initial deposit (generated from the case seed)", "",
-             f"{len(grains['pos'])} atoms", "3 atom types", ""]
+             f"{len(grains['pos'])} atoms", "4 atom types", ""]
     for ax, name in enumerate("xyz"):
         lines.append(f"{box['lo'][ax]!r} {box['hi'][ax]!r} {name}lo {name}hi")
     if box["tilt"] is not None:
@@ -265,8 +281,13 @@ def template_context(case: Case, derived: dict[str, Any], box_info: dict[str, An
         )
     elif isinstance(cell, AnnularCell):
         geom = derived["geometry"]
+        backstop = 0.5 * geom["wall_grain_diameter"]
         ctx.update(inner_radius=geom["inner_radius"], outer_radius=geom["outer_radius"],
-                   omega=geom["omega"], bottom=cell.bottom, zhi=box_info["hi"][2])
+                   inner_backstop=geom["inner_radius"] - backstop,
+                   outer_backstop=geom["outer_radius"] + backstop,
+                   omega=geom["omega"], period=2.0 * math.pi / geom["omega"],
+                   bottom=cell.bottom, rough_walls=cell.walls == "rough",
+                   zhi=4.0 * box_info["hi"][2])  # walls far above any bouncing grain
     return ctx
 
 
@@ -301,11 +322,14 @@ def render_case(case: Case, outdir: str | Path) -> dict[str, Path]:
     script = render_script(case, derived, grains["box"])
     data = _data_file(grains, case.grains.density)
     derived["n_base"] = int(np.sum(grains["type"] == 3))
+    derived["n_wall_moving"] = int(np.sum(grains["type"] == 4))
     if isinstance(case.cell, ShearCell):
         derived["buoyancy_acceleration"] = realised_buoyancy(case, grains)
     for sp in derived["species"]:
         if sp["name"] == "base":
             sp["count"] = derived["n_base"]
+        if sp["name"] == "inner_wall":
+            sp["count"] = derived["n_wall_moving"]
     write_text_atomic(out / "in.segflow", script)
     write_text_atomic(out / "data.init", data)
     write_text_atomic(out / "case.json", json.dumps(case_json(case, derived), indent=2))

@@ -16,7 +16,7 @@ cases:
     preset: annular-seed000-reduced
     description: small annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d)
     overrides:
-      run: {settle_time: 5.0, duration: 16.0}
+      run: {settle_time: 12.0, duration: 16.0}
       output: {dump_interval: 1.0}
 
 sweeps:

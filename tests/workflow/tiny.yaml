@@ -15,7 +15,7 @@ cases:
     description: tiny annular cell
     overrides:
       cell: {inner_radius_d: 4.0, outer_radius_d: 7.0, height_d: 4.0}
-      run: {settle_time: 4.0, duration: 6.0}
+      run: {settle_time: 10.0, duration: 6.0}
       output: {dump_interval: 1.0, thermo_interval: 1.0}
 sweeps:
   shear:

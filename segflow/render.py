@@ -323,6 +323,7 @@ def render_case(case: Case, outdir: str | Path) -> dict[str, Path]:
     data = _data_file(grains, case.grains.density)
     derived["n_base"] = int(np.sum(grains["type"] == 3))
     derived["n_wall_moving"] = int(np.sum(grains["type"] == 4))
+    derived["n_atoms"] = len(grains["type"])
     if isinstance(case.cell, ShearCell):
         derived["buoyancy_acceleration"] = realised_buoyancy(case, grains)
     for sp in derived["species"]:

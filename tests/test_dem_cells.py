@@ -69,7 +69,8 @@ def _layer_means(height, value, n_layers):
 def test_chute_flows_downslope_faster_with_height(which, request):
     folder = request.getfixturevalue(which)
     meta = json.loads((folder / "case.json").read_text())
-    n_all = meta["derived"]["n_flowing"] + meta["derived"]["n_base"]
+    n_all = meta["derived"]["n_atoms"]
+    assert n_all == meta["derived"]["n_flowing"] + meta["derived"]["n_base"]
     fr = _no_lost_atoms(folder, n_all)
     depth = meta["depth_axis"]
     late = fr[len(fr) // 2:]  # second half of the run: time average of a developed flow
@@ -118,7 +119,7 @@ def test_shear_cell_linear_profile_zero_net_force_and_percolation(shear):
 
 def test_annular_velocity_positive_and_decays_from_inner_wall(annular):
     meta = json.loads((annular / "case.json").read_text())
-    n_all = meta["derived"]["n_flowing"] + meta["derived"]["n_base"]
+    n_all = meta["derived"]["n_atoms"]
     fr = _no_lost_atoms(annular, n_all)
     geom = meta["derived"]["geometry"]
     late = fr[2:]
@@ -138,7 +139,35 @@ def test_annular_velocity_positive_and_decays_from_inner_wall(annular):
     assert np.all(np.diff(prof) < 0), prof  # decays outward
     assert prof[0] > 2.5 * prof[-1]
     assert prof[0] < geom["wall_speed"]  # no grain outruns the wall on average
-    # the walls carry load: wall forces are dumped (LAMMPS leaves them out of its stress)
+    # the rough inner wall drags the first layer at a good fraction of its speed
+    assert prof[0] > 0.2 * geom["wall_speed"]
+    # the wall grains turn rigidly with the wall: v_theta = Omega r, omega_z = Omega (1e-9)
+    w = f_last = fr[-1]
+    m = w["type"] == 4
+    r_w = np.hypot(w["x"][m], w["y"][m])
+    v_w = (w["x"][m] * w["vy"][m] - w["y"][m] * w["vx"][m]) / r_w
+    assert np.allclose(v_w, geom["omega"] * r_w, rtol=1e-9)
+    assert np.allclose(f_last["omegaz"][m], geom["omega"], rtol=1e-9)
+    # the flat backstops behind the wall grains stay untouched: no grain leaks through
     f = fr[-1]
-    assert np.abs(f["inner_fx"]).sum() > 0 and np.abs(f["outer_fx"]).sum() > 0
+    assert np.abs(f["inner_fx"]).sum() == 0.0 and np.abs(f["outer_fx"]).sum() == 0.0
+    # the turning wall grains drive the flow: the azimuthal contact force they exert on
+    # flowing grains is positive (torque about +z on the material)
+    types = dict(zip(f["id"].astype(int), f["type"].astype(int), strict=True))
+    pos = {int(i): (x, y) for i, x, y in zip(f["id"], f["x"], f["y"], strict=True)}
+    torque = 0.0
+    for c in frames(annular / "contacts.dump")[-1:]:
+        for k in range(len(c["id1"])):
+            i, j = int(c["id1"][k]), int(c["id2"][k])
+            fx = c["fnx"][k] + c["ftx"][k]
+            fy = c["fny"][k] + c["fty"][k]
+            if types[j] == 4 and types[i] < 3:  # force on flowing grain i from the wall
+                x, y = pos[i]
+            elif types[i] == 4 and types[j] < 3:  # force on j is the opposite
+                x, y = pos[j]
+                fx, fy = -fx, -fy
+            else:
+                continue
+            torque += x * fy - y * fx
+    assert torque > 0.0
     assert f["bottom_fz"].sum() >= 0

@@ -625,7 +625,19 @@ class AxisymmetricNGF:
                 if np.isfinite(mt) and mt < (1 - 1e-4 * alpha) * merit:
                     break
                 alpha *= 0.5
+            step = alpha * dx
             x, R = xt, Rt
+            # update-based stop: a full Newton step that moves omega by < 1e-10 Omega and ln g by
+            # < 1e-8 wherever g exceeds 1e-8 of its maximum (below that, g only enters through the
+            # viscosity floor and cannot change the flow); guards against residual noise in
+            # near-rigid zones, where the scaled residual stalls near 1e-6
+            gx = x[n:]
+            live = gx > gx.max() + np.log(1e-8)
+            if alpha == 1.0 and np.max(np.abs(step[:n])) < 1e-10 * abs(Omega) and \
+                    np.max(np.abs(step[n:][live])) < 1e-8:
+                hist.append(float(np.max(np.abs(scale * R))))
+                return x, {"iterations": it + 1, "residuals": hist, "wall_s": _time.perf_counter() - t0,
+                           "stop": "update"}
         raise ConvergenceError("NGF momentum-fluidity Newton", hist, tol)
 
     def solve_robust(self, x0: FloatArray, Omega: float, *, tol: float = 1e-6) -> tuple[FloatArray, dict[str, Any]]:

@@ -88,7 +88,7 @@ BAD = {
     "sweep missing column": (lambda c: c["sweeps"]["shear"].update(
         rows=[{"buoyancy": 1.0}]), ["sweeps.shear", "missing column(s) ['solid_fraction']"]),
     "bad case value": (lambda c: c["cases"]["chute"]["overrides"]["cell"].update(angle_deg=75.0),
-                       ["case 'chute'", "cell.angle_deg", "75"]),
+                       ["case 'chute'", "angle_deg", "75", "less than 60"]),
     "unknown preset": (lambda c: c["cases"]["chute"].update(preset="chute-nowhere"),
                        ["case 'chute'", "unknown preset 'chute-nowhere'"]),
 }

@@ -83,11 +83,16 @@ def _role(case):
     return "chute" if case.cell.dimension == 3 else "chute2d"
 
 
-def _add_case(table, cid, spec, data, sweep=None):
+def _base(cid, spec):
+    """The preset of a case or sweep merged with its overrides."""
     if spec["preset"] not in PRESETS:
         raise WorkflowError(
             f"case '{cid}': unknown preset {spec['preset']!r}; allowed: {', '.join(sorted(PRESETS))}"
         )
+    return merge(preset(spec["preset"]), spec.get("overrides", {}))
+
+
+def _add_case(table, cid, spec, data, sweep=None):
     data["name"] = re.sub(r"[~/]", "-", cid)[:64]
     try:
         case = load_case(data)
@@ -109,13 +114,11 @@ def build_cases(cfg):
     """Case id -> {case (validated dict), role, sweep, description, n_flowing, steps}."""
     table = {}
     for cid, spec in cfg["cases"].items():
-        _add_case(
-            table, cid, spec, merge(preset(spec["preset"]), spec.get("overrides", {}))
-        )
+        _add_case(table, cid, spec, _base(cid, spec))
     for sid, spec in cfg["sweeps"].items():
         df = _sweep_table(sid, spec)
         space = Paramspace(df, filename_params="*")
-        base = merge(preset(spec["preset"]), spec.get("overrides", {}))
+        base = _base(sid, spec)
         for pattern, (_, row) in zip(space.instance_patterns, df.iterrows()):
             data = merge(base, {})
             for col, dotted in spec["columns"].items():

@@ -39,14 +39,24 @@ def bench_seg1d(skip_pypde: bool) -> None:
     ex = exact.s_profile(z, S=S, D=D)
 
     def ours():
-        return C.solve_segregation_1d(z, np.full(N, 0.5), flux=C.QuadraticFlux(S=S, D=D), t_end=40.0, t_out=[40.0],
-                                      dt=0.01, dt_growth=1.2, steady_tol=1e-12)
+        return C.solve_segregation_1d(
+            z,
+            np.full(N, 0.5),
+            flux=C.QuadraticFlux(S=S, D=D),
+            t_end=40.0,
+            t_out=[40.0],
+            dt=0.01,
+            dt_growth=1.2,
+            steady_tol=1e-12,
+        )
 
     t_ours, r = timed(ours, repeat=3)
     e_ours = np.abs(r.c[-1] - ex).max()
-    print(f"[1] segflow 1D quadratic flux, N={N}: {t_ours * 1e3:.1f} ms to steady state "
-          f"({r.info['steps']} implicit steps), max error vs eq. 15 = {e_ours:.2e}, "
-          f"mass drift = {abs(r.info['mass_final'] - r.info['mass_initial']) / r.info['mass_initial']:.1e}")
+    print(
+        f"[1] segflow 1D quadratic flux, N={N}: {t_ours * 1e3:.1f} ms to steady state "
+        f"({r.info['steps']} implicit steps), max error vs eq. 15 = {e_ours:.2e}, "
+        f"mass drift = {abs(r.info['mass_final'] - r.info['mass_initial']) / r.info['mass_initial']:.1e}"
+    )
     if skip_pypde:
         return
     try:
@@ -55,28 +65,55 @@ def bench_seg1d(skip_pypde: bool) -> None:
         print("    py-pde not installed (pip install py-pde): comparison skipped")
         return
     grid = pde.CartesianGrid([[0, 1]], N)
-    bc = {"x-": {"derivative_expression": f"-{S / D}*value*(1-value)"},
-          "x+": {"derivative_expression": f"{S / D}*value*(1-value)"}}
+    bc = {
+        "x-": {"derivative_expression": f"-{S / D}*value*(1-value)"},
+        "x+": {"derivative_expression": f"{S / D}*value*(1-value)"},
+    }
     eq = pde.PDE({"c": f"-{S}*d_dx(c - c**2) + {D}*laplace(c)"}, bc=bc)
     t0 = time.perf_counter()
-    eq.solve(pde.ScalarField(grid, 0.5), t_range=1e-3, dt=1e-6, solver="euler", adaptive=True, tracker=None)
-    print(f"    py-pde {pde.__version__}: numba compilation (excluded below) {time.perf_counter() - t0:.1f} s")
+    eq.solve(
+        pde.ScalarField(grid, 0.5),
+        t_range=1e-3,
+        dt=1e-6,
+        solver="euler",
+        adaptive=True,
+        tracker=None,
+    )
+    print(
+        f"    py-pde {pde.__version__}: numba compilation (excluded below) {time.perf_counter() - t0:.1f} s"
+    )
     best = None
     for T in (2.0, 4.0, 6.0, 8.0):
-        t, res = timed(lambda T=T: eq.solve(pde.ScalarField(grid, 0.5), t_range=T, dt=1e-5, solver="euler",
-                                             adaptive=True, tracker=None))
+        t, res = timed(
+            lambda T=T: eq.solve(
+                pde.ScalarField(grid, 0.5),
+                t_range=T,
+                dt=1e-5,
+                solver="euler",
+                adaptive=True,
+                tracker=None,
+            )
+        )
         err = np.abs(res.data - ex).max()
-        print(f"    py-pde adaptive Euler to t={T:g}: {t:.2f} s, max error {err:.2e}, mean c {res.data.mean():.5f}")
+        print(
+            f"    py-pde adaptive Euler to t={T:g}: {t:.2f} s, max error {err:.2e}, mean c {res.data.mean():.5f}"
+        )
         if best is None or err < best[1]:
             best = (t, err, T)
     t_p, e_p, T_p = best
     # segflow to the *same* error: the cheapest run whose error is <= py-pde's best error
-    t_same, r2 = timed(lambda: C.solve_segregation_1d(z, np.full(N, 0.5), flux=C.QuadraticFlux(S=S, D=D),
-                                                      t_end=T_p, t_out=[T_p], dt=T_p / 40), repeat=3)
+    t_same, r2 = timed(
+        lambda: C.solve_segregation_1d(
+            z, np.full(N, 0.5), flux=C.QuadraticFlux(S=S, D=D), t_end=T_p, t_out=[T_p], dt=T_p / 40
+        ),
+        repeat=3,
+    )
     e2 = np.abs(r2.c[-1] - ex).max()
-    print(f"    => py-pde's best error {e_p:.2e} (t={T_p:g}, {t_p:.2f} s); segflow to error {e2:.2e}: "
-          f"{t_same * 1e3:.1f} ms -> {t_p / t_same:.0f}x faster; segflow to full steady state "
-          f"(error {e_ours:.1e}): {t_p / t_ours:.0f}x faster")
+    print(
+        f"    => py-pde's best error {e_p:.2e} (t={T_p:g}, {t_p:.2f} s); segflow to error {e2:.2e}: "
+        f"{t_same * 1e3:.1f} ms -> {t_p / t_same:.0f}x faster; segflow to full steady state "
+        f"(error {e_ours:.1e}): {t_p / t_ours:.0f}x faster"
+    )
 
 
 def seed000_annular(nr: int, nz: int, **kw):
@@ -86,9 +123,11 @@ def seed000_annular(nr: int, nz: int, **kw):
 
 def bench_ngf() -> None:
     t, r = timed(lambda: seed000_annular(100, 100))
-    print(f"[2] NGF annular cell 100 x 100 (r, z): {t:.2f} s, {r.info['iterations']} Newton iterations on the "
-          f"finest grid (nested from 50 x 50), torque/rad {r.info['torque_inner']:.6g}, "
-          f"{r.info.get('fallback') or 'no fallback'}")
+    print(
+        f"[2] NGF annular cell 100 x 100 (r, z): {t:.2f} s, {r.info['iterations']} Newton iterations on the "
+        f"finest grid (nested from 50 x 50), torque/rad {r.info['torque_inner']:.6g}, "
+        f"{r.info.get('fallback') or 'no fallback'}"
+    )
 
 
 def bench_coupled(quick: bool) -> None:
@@ -96,16 +135,24 @@ def bench_coupled(quick: bool) -> None:
     nr, nz = 40, 46
 
     def run():
-        return coupled.coupled_axisymmetric("annular", np.full((nr, nz), 0.5), flux=law,
-                                            t_end=2e5 if not quick else 4e3, t_out=2, dt=20.0, dt_growth=1.15,
-                                            steady_tol=1e-6, flow_every=2, R_i=20.0, R_o=40.0, H=30.0,
-                                            Omega=1 / 20, G=1.0, rho_s=1.0)
+        return coupled.coupled_annular(
+            np.full((nr, nz), 0.5), flux=law, t_end=1.6e6 if not quick else 8e3,
+            t_out=[4e5, 8e5, 1.6e6] if not quick else [4e3, 8e3], dt=20.0, dt_growth=1.15,
+            flow_every=2, R_i=20.0, R_o=40.0, H=30.0, Omega=1 / 20, G=1.0, rho_s=1.0)
 
     t, r = timed(run)
     c = r.c[-1]
-    print(f"[3] coupled annular segregation {nr} x {nz}: {t:.1f} s, {r.info['steps']} steps, steady at "
-          f"t = {r.info['steady_at']}, c(top, inner) = {c[:4, -4:].mean():.3f}, "
-          f"c(bottom, inner) = {c[:4, :4].mean():.3f}, c(top, outer) = {c[-4:, -4:].mean():.3f}")
+    change = np.abs(r.c[-1] - r.c[-2]).max()
+    g = C.AxisymmetricGrid(r=(20.0, 40.0), z=(0.0, 30.0), nr=nr, nz=nz)
+    rich = (r.c[:, :, :].reshape(r.c.shape[0], -1) > 0.9) @ g.volumes / g.volumes.sum()
+    print(
+        f"[3] coupled annular segregation {nr} x {nz} (seed 000 case, grain units): {t:.1f} s, "
+        f"{r.info['steps']} implicit steps to t = {r.t[-1]:g}; max |c(t_end) - c(t_end/2)| = {change:.2e}; "
+        f"c(top, inner) = {c[:4, -4:].mean():.3f}, c(bottom, inner) = {c[:4, :4].mean():.3f}, "
+        f"c(top, outer) = {c[-4:, -4:].mean():.3f}; volume fraction with c > 0.9 at the outputs: "
+        f"{np.array2string(rich, precision=3)} (the inner-top pattern is set; the interface keeps "
+        f"creeping outward through the slowly creeping outer zone)"
+    )
 
 
 def slope(ns, ts):
@@ -117,8 +164,17 @@ def bench_scaling(quick: bool) -> None:
     ns, ts = [], []
     for N in (200, 400, 800, 1600, 3200, 6400):
         z = (np.arange(N) + 0.5) / N
-        t, r = timed(lambda z=z, N=N: C.solve_segregation_1d(z, np.full(N, 0.5), flux=C.QuadraticFlux(S=1, D=0.1),
-                                                             t_end=1.0, t_out=[1.0], dt=0.01), repeat=2)
+        t, r = timed(
+            lambda z=z, N=N: C.solve_segregation_1d(
+                z,
+                np.full(N, 0.5),
+                flux=C.QuadraticFlux(S=1, D=0.1),
+                t_end=1.0,
+                t_out=[1.0],
+                dt=0.01,
+            ),
+            repeat=2,
+        )
         ns.append(N)
         ts.append(t / r.info["steps"])
         print(f"    1D segregation N={N:5d}: {ts[-1] * 1e3:.3f} ms per implicit step")
@@ -126,13 +182,22 @@ def bench_scaling(quick: bool) -> None:
     ns, ts = [], []
     for nx in (20, 40, 80, 160):
         g = C.CartesianGrid2D(x=(0, 2), z=(0, 1), nx=nx, nz=nx)
-        t, r = timed(lambda g=g, nx=nx: C.solve_segregation_2d(g, np.full((nx, nx), 0.3), flux=C.QuadraticFlux(S=1, D=0.01),
-                                                                 u=lambda x, z: 0.5 + z, t_end=0.5, t_out=[0.5], dt=0.05))
+        t, r = timed(
+            lambda g=g, nx=nx: C.solve_segregation_2d(
+                g,
+                np.full((nx, nx), 0.3),
+                flux=C.QuadraticFlux(S=1, D=0.01),
+                u=lambda x, z: 0.5 + z,
+                t_end=0.5,
+                t_out=[0.5],
+                dt=0.05,
+            )
+        )
         ns.append(nx * nx)
         ts.append(t / r.info["steps"])
         print(f"    2D segregation {nx} x {nx}: {ts[-1] * 1e3:.1f} ms per implicit step")
     print(f"    -> slope {slope(ns, ts):.2f}")
-    ns, ts, ti = [], [], []
+    ns, ts, _ti = [], [], []
     grids = (40, 56, 80) if quick else (40, 56, 80, 100)
     for n in grids:
         t, r = timed(lambda n=n: seed000_annular(n, n))

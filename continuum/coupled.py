@@ -21,14 +21,25 @@ from continuum.errors import check_concentration, check_positive
 from continuum.fluxes import FlowFields, FluxLaw, simple_shear_N
 from continuum.grids import Grid1D
 from continuum.results import SegregationResult
-from continuum.rheology import NGFParams
+from continuum.rheology import DEFAULT_PARAMS, NGFParams
 from continuum.segregation import ImplicitSolver, SegregationPDE, run
 
 
-def coupled_inclined_plane(h: float, theta: float, c0: ArrayLike, *, flux: FluxLaw, t_end: float,
-                           t_out: ArrayLike | int = 11, dt: float | None = None,
-                           params: NGFParams = NGFParams(), G: float = 9.81, rho_s: float = 2500.0,
-                           phi: float = 0.6, anti_plane: bool = False) -> SegregationResult:
+def coupled_inclined_plane(
+    h: float,
+    theta: float,
+    c0: ArrayLike,
+    *,
+    flux: FluxLaw,
+    t_end: float,
+    t_out: ArrayLike | int = 11,
+    dt: float | None = None,
+    params: NGFParams = DEFAULT_PARAMS,
+    G: float = 9.81,
+    rho_s: float = 2500.0,
+    phi: float = 0.6,
+    anti_plane: bool = False,
+) -> SegregationResult:
     """Coupled segregation on an inclined plane (seed 000 validation case: H/d=50, 26 deg,
     c=0.5, d_l/d_s=1.5). The flow is the NGF inclined-plane solution for the current
     :math:`\\bar d(z)`; ``anti_plane=True`` orients the shear so that the concentration gradient is
@@ -43,24 +54,54 @@ def coupled_inclined_plane(h: float, theta: float, c0: ArrayLike, *, flux: FluxL
     flows: list[Any] = []
 
     def update(c, t):
-        fr = ngf.inclined_plane(h, theta, params=params, n=n, c=np.clip(c, 0, 1), d_large=dl, d_small=ds,
-                                G=G, rho_s=rho_s, phi=phi)
+        fr = ngf.inclined_plane(
+            h,
+            theta,
+            params=params,
+            n=n,
+            c=np.clip(c, 0, 1),
+            d_large=dl,
+            d_small=ds,
+            G=G,
+            rho_s=rho_s,
+            phi=phi,
+        )
         flows.append(fr)
         return FlowFields(gamma_dot=fr.shear_rate, pressure=fr.pressure, N=N, axes3d=(2,))
 
     pde = SegregationPDE(grid=grid, flux=flux, flow=update(c0, 0.0))
     times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
-    t, c, info = run(pde, c0, t_out=times, dt=dt or t_end / 200, update_flow=update, solver=ImplicitSolver())
+    t, c, info = run(
+        pde, c0, t_out=times, dt=dt or t_end / 200, update_flow=update, solver=ImplicitSolver()
+    )
     last = flows[-1]
-    return SegregationResult(coords={"z": grid.z}, t=t, c=c, units={"z": "m"}, info=info,
-                             meta={"flux": type(flux).__name__, "geometry": "inclined_plane"},
-                             extra={"velocity": (last.velocity, "m/s", "final downslope velocity"),
-                                    "shear_rate": (last.shear_rate, "1/s", "final shear rate")})
+    return SegregationResult(
+        coords={"z": grid.z},
+        t=t,
+        c=c,
+        units={"z": "m"},
+        info=info,
+        meta={"flux": type(flux).__name__, "geometry": "inclined_plane"},
+        extra={
+            "velocity": (last.velocity, "m/s", "final downslope velocity"),
+            "shear_rate": (last.shear_rate, "1/s", "final shear rate"),
+        },
+    )
 
 
-def coupled_axisymmetric(geometry: str, c0: ArrayLike, *, flux: FluxLaw, t_end: float, t_out: ArrayLike | int = 5,
-                         dt: float | None = None, flow_every: int = 1, steady_tol: float | None = None,
-                         dt_growth: float = 1.0, **flow_kwargs: Any) -> SegregationResult:
+def coupled_axisymmetric(
+    geometry: str,
+    c0: ArrayLike,
+    *,
+    flux: FluxLaw,
+    t_end: float,
+    t_out: ArrayLike | int = 5,
+    dt: float | None = None,
+    flow_every: int = 1,
+    steady_tol: float | None = None,
+    dt_growth: float = 1.0,
+    **flow_kwargs: Any,
+) -> SegregationResult:
     """Coupled segregation in the annular cell (``geometry="annular"``) or the split-bottom cell
     (``"split_bottom"``); ``flow_kwargs`` go to :func:`continuum.ngf.annular` /
     :func:`continuum.ngf.split_bottom` (``d_large``, ``d_small`` are taken from ``flux``).
@@ -76,15 +117,23 @@ def coupled_axisymmetric(geometry: str, c0: ArrayLike, *, flux: FluxLaw, t_end: 
 
     def update(c, t):
         if state["flow"] is None or state["k"] % flow_every == 0:
-            res = solve(**flow_kwargs, nr=nr, nz=nz, c=np.clip(c.reshape(nr, nz), 0, 1), d_large=dl, d_small=ds,
-                        x0=state["x0"])
+            res = solve(
+                **flow_kwargs,
+                nr=nr,
+                nz=nz,
+                c=np.clip(c.reshape(nr, nz), 0, 1),
+                d_large=dl,
+                d_small=ds,
+                x0=state["x0"],
+            )
             state["x0"] = res.info["state"]
             phys = res.info["physics"]
             D = phys.strain_rate_tensor(res.omega)
             nD = np.sqrt(np.einsum("mij,mij->m", D, D))
             N = D / np.where(nD > 0, nD, 1.0)[:, None, None]
-            state["flow"] = FlowFields(gamma_dot=res.shear_rate.ravel(), pressure=res.pressure.ravel(), N=N,
-                                       axes3d=(0, 2))
+            state["flow"] = FlowFields(
+                gamma_dot=res.shear_rate.ravel(), pressure=res.pressure.ravel(), N=N, axes3d=(0, 2)
+            )
             state["res"] = res
             state["grid"] = phys.grid
         state["k"] += 1
@@ -93,12 +142,39 @@ def coupled_axisymmetric(geometry: str, c0: ArrayLike, *, flux: FluxLaw, t_end: 
     flow0 = update(c0.ravel(), 0.0)
     pde = SegregationPDE(grid=state["grid"], flux=flux, flow=flow0)
     times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
-    t, c, info = run(pde, c0.ravel(), t_out=times, dt=dt or t_end / 50, update_flow=update,
-                     steady_tol=steady_tol, dt_growth=dt_growth, dt_max=t_end / 5)
+    t, c, info = run(
+        pde,
+        c0.ravel(),
+        t_out=times,
+        dt=dt or t_end / 50,
+        update_flow=update,
+        steady_tol=steady_tol,
+        dt_growth=dt_growth,
+        dt_max=t_end / 5,
+    )
     r, z = state["grid"].centres
     last = state["res"]
-    return SegregationResult(coords={"r": r, "z": z}, t=t, c=c.reshape(times.size, nr, nz),
-                             units={"r": "m", "z": "m"}, info=info,
-                             meta={"flux": type(flux).__name__, "geometry": geometry},
-                             extra={"velocity": (last.velocity, "m/s", "final azimuthal velocity"),
-                                    "shear_rate": (last.shear_rate, "1/s", "final shear rate")})
+    return SegregationResult(
+        coords={"r": r, "z": z},
+        t=t,
+        c=c.reshape(times.size, nr, nz),
+        units={"r": "m", "z": "m"},
+        info=info,
+        meta={"flux": type(flux).__name__, "geometry": geometry},
+        extra={
+            "velocity": (last.velocity, "m/s", "final azimuthal velocity"),
+            "shear_rate": (last.shear_rate, "1/s", "final shear rate"),
+        },
+    )
+
+
+def coupled_annular(c0: ArrayLike, *, flux: FluxLaw, t_end: float, **kwargs: Any) -> SegregationResult:
+    """Coupled annular-cell segregation: c(r, z, t) (see :func:`coupled_axisymmetric`); e.g.
+    ``coupled_annular(c0, flux=law, t_end=..., R_i=20, R_o=40, H=30, Omega=1/20, G=1, rho_s=1)``
+    for the seed 000 case in grain units. Large grains gather at the top near the inner wall."""
+    return coupled_axisymmetric("annular", c0, flux=flux, t_end=t_end, **kwargs)
+
+
+def coupled_split_bottom(c0: ArrayLike, *, flux: FluxLaw, t_end: float, **kwargs: Any) -> SegregationResult:
+    """Coupled split-bottom segregation: c(r, z, t) (see :func:`coupled_axisymmetric`)."""
+    return coupled_axisymmetric("split_bottom", c0, flux=flux, t_end=t_end, **kwargs)

@@ -49,4 +49,6 @@ def check_concentration(name: str, c: object) -> None:
     if arr.size == 0 or not np.all(np.isfinite(arr)) or arr.min() < 0.0 or arr.max() > 1.0:
         lo = float(np.nanmin(arr)) if arr.size else float("nan")
         hi = float(np.nanmax(arr)) if arr.size else float("nan")
-        raise ParameterError(name, f"values in [{lo:.6g}, {hi:.6g}]", "concentrations must lie in [0, 1]")
+        raise ParameterError(
+            name, f"values in [{lo:.6g}, {hi:.6g}]", "concentrations must lie in [0, 1]"
+        )

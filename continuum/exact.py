@@ -19,7 +19,9 @@ from continuum.errors import ParameterError
 FloatArray = NDArray[np.float64]
 
 
-def s_profile(z: ArrayLike, *, S: float, D: float, H: float = 1.0, c_mean: float = 0.5) -> FloatArray:
+def s_profile(
+    z: ArrayLike, *, S: float, D: float, H: float = 1.0, c_mean: float = 0.5
+) -> FloatArray:
     """Steady S-profile (Gray 2018, seed 002, eq. 15) as large-grain concentration.
 
     .. math::
@@ -42,8 +44,17 @@ def s_profile(z: ArrayLike, *, S: float, D: float, H: float = 1.0, c_mean: float
     return 1.0 / (1.0 + np.exp(-(np.log(A) + Pe * zh)))
 
 
-def cole_hopf(z: ArrayLike, t: float, *, S: float, D: float, H: float = 1.0, a: float = 1.0,
-              b: float = 1.0, modes: ArrayLike = (0.0,)) -> FloatArray:
+def cole_hopf(
+    z: ArrayLike,
+    t: float,
+    *,
+    S: float,
+    D: float,
+    H: float = 1.0,
+    a: float = 1.0,
+    b: float = 1.0,
+    modes: ArrayLike = (0.0,),
+) -> FloatArray:
     """Exact time-dependent solution of the quadratic-flux equation (Gray & Chugunov 2006 map to
     Burgers; seed 002 §3.4) with no-flux walls.
 
@@ -71,7 +82,9 @@ def cole_hopf(z: ArrayLike, t: float, *, S: float, D: float, H: float = 1.0, a: 
         th = th + damp * np.sin(kn * z)
         thz = thz + damp * kn * np.cos(kn * z)
     if np.any(th <= 0):
-        raise ParameterError("modes", modes, "theta must stay positive (reduce the mode amplitudes)")
+        raise ParameterError(
+            "modes", modes, "theta must stay positive (reduce the mode amplitudes)"
+        )
     return 0.5 * (1.0 + thz / (k * th))
 
 
@@ -87,12 +100,14 @@ def three_shock(x: ArrayLike, z: ArrayLike, *, S: float, c0: float, H: float = 1
     zl = S * (1.0 - c0) * X
     zu = H - S * c0 * X
     before = X < H / S
-    c = np.where(Z < zl, 0.0, np.where(Z > zu, 1.0, c0))
-    after = np.where(Z < H * (1.0 - c0), 0.0, 1.0)
+    c = np.where(zl > Z, 0.0, np.where(zu < Z, 1.0, c0))
+    after = np.where(H * (1.0 - c0) > Z, 0.0, 1.0)
     return np.where(before, c, after)
 
 
-def bagnold_inertial_number(theta: float, *, mu_s: float = 0.37, mu_2: float = 0.95, I_0: float = 0.58) -> float:
+def bagnold_inertial_number(
+    theta: float, *, mu_s: float = 0.37, mu_2: float = 0.95, I_0: float = 0.58
+) -> float:
     """:math:`I = I_0(\\tan\\theta-\\mu_s)/(\\mu_2-\\tan\\theta)` (local :math:`\\mu(I)`, MiDi 2004)."""
     mu = np.tan(theta)
     if not mu_s < mu < mu_2:
@@ -100,15 +115,27 @@ def bagnold_inertial_number(theta: float, *, mu_s: float = 0.37, mu_2: float = 0
     return float(I_0 * (mu - mu_s) / (mu_2 - mu))
 
 
-def bagnold_velocity(z: ArrayLike, *, h: float, theta: float, d: float, G: float = 9.81,
-                     phi: float = 0.6, mu_s: float = 0.37, mu_2: float = 0.95, I_0: float = 0.58) -> FloatArray:
+def bagnold_velocity(
+    z: ArrayLike,
+    *,
+    h: float,
+    theta: float,
+    d: float,
+    G: float = 9.81,
+    phi: float = 0.6,
+    mu_s: float = 0.37,
+    mu_2: float = 0.95,
+    I_0: float = 0.58,
+) -> FloatArray:
     """Bagnold profile :math:`v(z)=\\tfrac23\\tfrac{I}{d}\\sqrt{\\phi G\\cos\\theta}\\,[h^{3/2}-(h-z)^{3/2}]`."""
     I = bagnold_inertial_number(theta, mu_s=mu_s, mu_2=mu_2, I_0=I_0)
     z = np.asarray(z, dtype=float)
     return 2.0 / 3.0 * I / d * np.sqrt(phi * G * np.cos(theta)) * (h**1.5 - (h - z) ** 1.5)
 
 
-def ngf_h_stop(theta: float, *, d: float, mu_s: float = 0.37, mu_2: float = 0.95, A: float = 0.43) -> float:
+def ngf_h_stop(
+    theta: float, *, d: float, mu_s: float = 0.37, mu_2: float = 0.95, A: float = 0.43
+) -> float:
     """Flow threshold of the dynamic-form NGF on a plane with :math:`g=0` at the base and
     :math:`\\partial_z g=0` at the surface: the trivial state :math:`g=0` loses stability when the
     lowest mode :math:`\\sin(\\pi z/2h)` of :math:`A^2d^2g''+K g` grows, i.e.
@@ -120,5 +147,5 @@ def ngf_h_stop(theta: float, *, d: float, mu_s: float = 0.37, mu_2: float = 0.95
     """
     mu = np.tan(theta)
     if not mu_s < mu < mu_2:
-        raise ParameterError("theta", theta, f"need mu_s < tan(theta) < mu_2")
+        raise ParameterError("theta", theta, "need mu_s < tan(theta) < mu_2")
     return float(0.5 * np.pi * A * d * np.sqrt((mu_2 - mu) / ((mu_2 - mu_s) * (mu - mu_s))))

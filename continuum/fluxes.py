@@ -160,7 +160,9 @@ class FaceTerms:
     diffusivity: FloatArray
 
 
-def _to_faces(name: str, value: ArrayLike, grid: _FaceGrid, faces_mask: NDArray[np.bool_] | None = None) -> FloatArray:
+def _to_faces(
+    name: str, value: ArrayLike, grid: _FaceGrid, faces_mask: NDArray[np.bool_] | None = None
+) -> FloatArray:
     """Scalar, cell array ``(N_cells,)`` or 1D all-face array ``(N+1,)`` -> interior faces."""
     arr = np.asarray(value, dtype=float)
     nf = grid.face_left.size
@@ -171,8 +173,12 @@ def _to_faces(name: str, value: ArrayLike, grid: _FaceGrid, faces_mask: NDArray[
     elif grid.ndim == 1 and arr.size == grid.n_cells + 1:
         out = arr[1:-1].copy()
     else:
-        raise ParameterError(name, f"shape {arr.shape}", f"must be a scalar, ({grid.n_cells},) on cells"
-                             + (f" or ({grid.n_cells + 1},) on faces" if grid.ndim == 1 else ""))
+        raise ParameterError(
+            name,
+            f"shape {arr.shape}",
+            f"must be a scalar, ({grid.n_cells},) on cells"
+            + (f" or ({grid.n_cells + 1},) on faces" if grid.ndim == 1 else ""),
+        )
     if not np.all(np.isfinite(out)):
         raise ParameterError(name, "non-finite values", "must be finite")
     if faces_mask is not None:
@@ -262,7 +268,9 @@ class GajjarGrayFlux(_GravityAligned):
     gamma: float = 0.5
 
     def __post_init__(self) -> None:
-        self.shape = CubicShape(beta=float(self.gamma), scale=gajjar_gray_normalisation(float(self.gamma)))
+        self.shape = CubicShape(
+            beta=float(self.gamma), scale=gajjar_gray_normalisation(float(self.gamma))
+        )
         super().__post_init__()
 
 
@@ -274,7 +282,7 @@ def _dbar(c: FloatArray, d_large: float, d_small: float) -> FloatArray:
 def bancroft_johnson_Dz(I: FloatArray) -> FloatArray:
     """:math:`\\mathcal D_z(I) = 0.0275 I^{-1/4} + 0.0275 I^2` (seed 001, eq. 3.18)."""
     I = np.maximum(np.asarray(I, dtype=float), 1e-12)
-    return 0.0275 * I ** -0.25 + 0.0275 * I**2
+    return 0.0275 * I**-0.25 + 0.0275 * I**2
 
 
 @dataclass
@@ -402,7 +410,9 @@ class GeneralizedFlux(FluxLaw):
         r = (self.C_inf - self.C0) / (self.C_inf + self.C0)
         return self.C * J**self.n * (1.0 + r * self._tanh(I))
 
-    def cell_coefficients(self, c: FloatArray, grid: _FaceGrid, flow: FlowFields) -> dict[str, FloatArray]:
+    def cell_coefficients(
+        self, c: FloatArray, grid: _FaceGrid, flow: FlowFields
+    ) -> dict[str, FloatArray]:
         """Cell values of ``dbar, I, kc, kP, C_diff, C_P`` (diagnostics and :meth:`face_terms`)."""
         c = np.asarray(c, dtype=float).ravel()
         P = np.asarray(flow.pressure, dtype=float).ravel()
@@ -469,7 +479,9 @@ class PolydisperseFlux:
         if S.ndim != 2 or S.shape[0] != S.shape[1] or S.shape[0] < 2:
             raise ParameterError("S", f"shape {S.shape}", "must be a square (n, n) matrix, n >= 2")
         if not np.allclose(S, -S.T, atol=1e-14 * max(1.0, np.abs(S).max())):
-            raise ParameterError("S", "not antisymmetric", "S[nu, mu] must equal -S[mu, nu] (seed 002, eq. 17)")
+            raise ParameterError(
+                "S", "not antisymmetric", "S[nu, mu] must equal -S[mu, nu] (seed 002, eq. 17)"
+            )
         check_positive("D", self.D, strict=False)
         self.S = S
 

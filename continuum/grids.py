@@ -129,9 +129,11 @@ class _FaceGrid:
     def gradient(self, values: FloatArray) -> FloatArray:
         """Cell-centred gradient ``(N_cells, ndim)`` (central inside, one-sided at walls)."""
         v = np.asarray(values, dtype=float).reshape(self.shape)
-        grads = np.gradient(v, *self.centres, edge_order=2) if self.ndim > 1 else [
-            np.gradient(v, self.centres[0], edge_order=2)
-        ]
+        grads = (
+            np.gradient(v, *self.centres, edge_order=2)
+            if self.ndim > 1
+            else [np.gradient(v, self.centres[0], edge_order=2)]
+        )
         return np.stack([g.ravel() for g in grads], axis=-1)
 
     def to_faces(self, values: FloatArray) -> FloatArray:
@@ -169,7 +171,11 @@ class Grid1D(_FaceGrid):
             raise ParameterError("z", f"shape {z.shape}", "need a 1D array of >= 2 cell centres")
         h = np.diff(z)
         if np.any(h <= 0) or np.ptp(h) > 1e-6 * abs(h.mean()):
-            raise ParameterError("z", "non-uniform or decreasing", "cell centres must be uniformly spaced and increasing")
+            raise ParameterError(
+                "z",
+                "non-uniform or decreasing",
+                "cell centres must be uniformly spaced and increasing",
+            )
         dz = h.mean()
         return cls(z0=z[0] - 0.5 * dz, z1=z[-1] + 0.5 * dz, n=z.size)
 

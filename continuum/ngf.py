@@ -20,6 +20,18 @@ backtracking line search. Momentum balance (no inertia, per radian):
 
 with a lithostatic pressure :math:`P=\\phi\\rho_s G(H-z)` (the usual NGF assumption for these cells).
 
+Solver strategy (axisymmetric): nested iteration (the same problem on a grid coarser by 2 gives
+the initial state when ``min(nr, nz) >= 60``), full Newton with line search, and, if Newton fails,
+a Picard stage (exact momentum solve for the current g / Newton on g for the current velocity)
+followed by Newton with nonlinear elimination of omega. A failure raises
+:class:`~continuum.errors.ConvergenceError` with the residual history. Regularisations (stated,
+small): the viscosity uses :math:`\eta=P/(g+g_f)` with :math:`g_f = 10^{-10}\Omega` (rigid zones);
+:math:`\mu` is capped just below :math:`\mu_2` inside the residual (a converged field that reaches
+the cap is refused). Known limitation: on grids of 60^2 and finer the scaled residual stalls near
+1e-6 (round-off noise in near-rigid zones where g is 1e-9 of its maximum), so the default
+tolerance is 1e-6 (relative to each row's Jacobian scale); the inner-wall torque then changes by
+< 1e-4 between iterations.
+
 Boundary conditions for g (all geometries) are selectable per boundary as ``"neumann"``
 (:math:`\\partial g/\\partial n = 0`, default, Henann & Kamrin 2013) or ``("dirichlet", value)``.
 Units: any consistent set (SI by default: ``G = 9.81`` m/s^2, ``rho_s = 2500`` kg/m^3).
@@ -28,7 +40,6 @@ Units: any consistent set (SI by default: ``G = 9.81`` m/s^2, ``rho_s = 2500`` k
 from __future__ import annotations
 
 import time as _time
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,7 +53,7 @@ from scipy.optimize import brentq
 from continuum.errors import ConvergenceError, ParameterError, check_concentration, check_positive
 from continuum.grids import AxisymmetricGrid
 from continuum.results import FlowResult
-from continuum.rheology import NGFParams
+from continuum.rheology import DEFAULT_PARAMS, NGFParams
 
 FloatArray = NDArray[np.float64]
 BC = str | tuple[str, float]
@@ -60,15 +71,22 @@ def _parse_bc(name: str, bc: BC) -> tuple[str, float]:
     raise ParameterError(name, bc, "use 'neumann' or ('dirichlet', value >= 0)")
 
 
-def _mean_diameter(c: ArrayLike | None, d: float | None, d_large: float | None, d_small: float | None,
-                   shape: tuple[int, ...]) -> FloatArray:
+def _mean_diameter(
+    c: ArrayLike | None,
+    d: float | None,
+    d_large: float | None,
+    d_small: float | None,
+    shape: tuple[int, ...],
+) -> FloatArray:
     if c is None:
         if d is None:
             raise ParameterError("d", None, "give the grain diameter d or c with d_large, d_small")
         check_positive("d", d)
         return np.full(shape, float(d))
     if d_large is None or d_small is None:
-        raise ParameterError("d_large/d_small", (d_large, d_small), "needed when a concentration c is given")
+        raise ParameterError(
+            "d_large/d_small", (d_large, d_small), "needed when a concentration c is given"
+        )
     check_positive("d_large", d_large)
     check_positive("d_small", d_small)
     c = np.broadcast_to(np.asarray(c, dtype=float), shape)
@@ -102,9 +120,20 @@ def _banded_matvec(ab: FloatArray, x: FloatArray) -> FloatArray:
     return y
 
 
-def _fluidity_1d(mu: FloatArray, P: FloatArray, dbar: FloatArray, h: float, params: NGFParams, rho_s: float,
-                 bc_lo: tuple[str, float], bc_hi: tuple[str, float], form: str,
-                 g_init: FloatArray | None = None, tol: float = 1e-10, max_steps: int = 400) -> tuple[FloatArray, dict[str, Any]]:
+def _fluidity_1d(
+    mu: FloatArray,
+    P: FloatArray,
+    dbar: FloatArray,
+    h: float,
+    params: NGFParams,
+    rho_s: float,
+    bc_lo: tuple[str, float],
+    bc_hi: tuple[str, float],
+    form: str,
+    g_init: FloatArray | None = None,
+    tol: float = 1e-10,
+    max_steps: int = 400,
+) -> tuple[FloatArray, dict[str, Any]]:
     """Steady fluidity for a given stress-ratio field (1D), linear or dynamic form."""
     n = mu.size
     params.check_mu(mu)
@@ -159,10 +188,23 @@ def _fluidity_1d(mu: FloatArray, P: FloatArray, dbar: FloatArray, h: float, para
     raise ConvergenceError("dynamic NGF fluidity (pseudo-transient Newton)", hist, tol)
 
 
-def inclined_plane(h: float, theta: float, d: float | None = None, *, params: NGFParams = NGFParams(),
-                   n: int = 200, c: ArrayLike | None = None, d_large: float | None = None,
-                   d_small: float | None = None, G: float = 9.81, rho_s: float = 2500.0, phi: float = 0.6,
-                   bc_base: BC = "neumann", bc_surface: BC = "neumann", form: str = "linear") -> FlowResult:
+def inclined_plane(
+    h: float,
+    theta: float,
+    d: float | None = None,
+    *,
+    params: NGFParams = DEFAULT_PARAMS,
+    n: int = 200,
+    c: ArrayLike | None = None,
+    d_large: float | None = None,
+    d_small: float | None = None,
+    G: float = 9.81,
+    rho_s: float = 2500.0,
+    phi: float = 0.6,
+    bc_base: BC = "neumann",
+    bc_surface: BC = "neumann",
+    form: str = "linear",
+) -> FlowResult:
     """Steady NGF flow down an inclined plane (no-slip base at ``z=0``, free surface at ``z=h``).
 
     .. math::
@@ -214,8 +256,17 @@ def inclined_plane(h: float, theta: float, d: float | None = None, *, params: NG
     mu = np.full(n, np.tan(theta))
     params.check_mu(mu, "theta (tan theta)")
     P = phi * rho_s * G * np.cos(theta) * (h - z)
-    g, info = _fluidity_1d(mu, P, db, hz, params, rho_s, _parse_bc("bc_base", bc_base),
-                           _parse_bc("bc_surface", bc_surface), form)
+    g, info = _fluidity_1d(
+        mu,
+        P,
+        db,
+        hz,
+        params,
+        rho_s,
+        _parse_bc("bc_base", bc_base),
+        _parse_bc("bc_surface", bc_surface),
+        form,
+    )
     gd = mu * g
     vf = np.concatenate([[0.0], np.cumsum(gd * hz)])
     v = 0.5 * (vf[1:] + vf[:-1])
@@ -231,14 +282,32 @@ def inclined_plane(h: float, theta: float, d: float | None = None, *, params: NG
             "mu": (mu, "1", "stress ratio"),
             "dbar": (db, "m", "mean grain diameter"),
         },
-        info={"geometry": "inclined_plane", "form": form, **{k: v for k, v in info.items() if k == "iterations"}},
+        info={
+            "geometry": "inclined_plane",
+            "form": form,
+            **{k: v for k, v in info.items() if k == "iterations"},
+        },
     )
 
 
-def planar_shear(H: float, V: float, P0: float, d: float | None = None, *, params: NGFParams = NGFParams(),
-                 n: int = 200, c: ArrayLike | None = None, d_large: float | None = None,
-                 d_small: float | None = None, G: float = 0.0, rho_s: float = 2500.0, phi: float = 0.6,
-                 bc_base: BC = "neumann", bc_top: BC = "neumann", form: str = "linear") -> FlowResult:
+def planar_shear(
+    H: float,
+    V: float,
+    P0: float,
+    d: float | None = None,
+    *,
+    params: NGFParams = DEFAULT_PARAMS,
+    n: int = 200,
+    c: ArrayLike | None = None,
+    d_large: float | None = None,
+    d_small: float | None = None,
+    G: float = 0.0,
+    rho_s: float = 2500.0,
+    phi: float = 0.6,
+    bc_base: BC = "neumann",
+    bc_top: BC = "neumann",
+    form: str = "linear",
+) -> FlowResult:
     """Steady planar shear between a fixed base (``z=0``) and a plate at ``z=H`` moving at ``V``
     under normal stress ``P0``; optional gravity ``G`` normal to the plates.
 
@@ -269,7 +338,9 @@ def planar_shear(H: float, V: float, P0: float, d: float | None = None, *, param
     hi = params.mu_2 * P.min() * (1 - 1e-9)
     f_hi = wall_velocity(hi) - V
     if f_hi < 0:
-        raise ParameterError("V", V, f"exceeds the largest steady wall velocity {f_hi + V:.4g} (mu -> mu_2)")
+        raise ParameterError(
+            "V", V, f"exceeds the largest steady wall velocity {f_hi + V:.4g} (mu -> mu_2)"
+        )
     tau = brentq(lambda t: wall_velocity(t) - V, lo, hi, xtol=1e-14 * hi, rtol=1e-13, maxiter=200)
     mu = tau / P
     g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form)
@@ -325,15 +396,15 @@ class AxisymmetricNGF:
 
     def __post_init__(self) -> None:
         g = self.grid
-        nr, nz = g.shape
+        _nr, nz = g.shape
         rf, zf = g.faces
         dr, dz = float(rf[1] - rf[0]), float(zf[1] - zf[0])
         self.dr, self.dz = dr, dz
         self.rc = g.centres[0][:, None] * np.ones((1, nz))
         # torque conductances (per radian)
-        self.wr = (rf[1:-1] ** 3 * dz / dr)[:, None] * np.ones((1, nz))            # (nr-1, nz)
+        self.wr = (rf[1:-1] ** 3 * dz / dr)[:, None] * np.ones((1, nz))  # (nr-1, nz)
         ring4 = (rf[1:] ** 4 - rf[:-1] ** 4) / 4.0
-        self.wz = (ring4 / dz)[:, None] * np.ones((1, nz - 1))                      # (nr, nz-1)
+        self.wz = (ring4 / dz)[:, None] * np.ones((1, nz - 1))  # (nr, nz-1)
         self.w_in = rf[0] ** 3 * dz / (dr / 2)
         self.w_out = rf[-1] ** 3 * dz / (dr / 2)
         self.w_bot = ring4 / (dz / 2)
@@ -382,8 +453,12 @@ class AxisymmetricNGF:
         fz = self.az * (g[:, 1:] - g[:, :-1])
         out[:, :-1] += fz
         out[:, 1:] -= fz
-        for side, sl, area in (("inner", (0, slice(None)), self.a_in), ("outer", (-1, slice(None)), self.a_out),
-                               ("bottom", (slice(None), 0), self.a_bz), ("top", (slice(None), -1), self.a_bz)):
+        for side, sl, area in (
+            ("inner", (0, slice(None)), self.a_in),
+            ("outer", (-1, slice(None)), self.a_out),
+            ("bottom", (slice(None), 0), self.a_bz),
+            ("top", (slice(None), -1), self.a_bz),
+        ):
             kind, val = self.g_bc[side]
             if kind == "dirichlet" and not (side == "inner" and self.grid.faces[0][0] == 0):
                 out[sl] += area * (val - g[sl])
@@ -437,14 +512,14 @@ class AxisymmetricNGF:
                 e = np.zeros(2 * n)
                 sel = np.flatnonzero(colour == col) + vb * n
                 e[sel] = hstep[sel]
-                dR[vb, col] = (self.residual(x + e) - R0)
+                dR[vb, col] = self.residual(x + e) - R0
         rows, cols, vals = [], [], []
         cell = np.arange(n).reshape(nr, nz)
         for di, dj in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)):
             i0, i1 = max(0, -di), nr - max(0, di)
             j0, j1 = max(0, -dj), nz - max(0, dj)
             rc = cell[i0:i1, j0:j1].ravel()
-            nb = cell[i0 + di:i1 + di, j0 + dj:j1 + dj].ravel()
+            nb = cell[i0 + di : i1 + di, j0 + dj : j1 + dj].ravel()
             for vb in range(2):
                 colnb = colour[nb]
                 for rb in range(2):
@@ -455,8 +530,10 @@ class AxisymmetricNGF:
                     rows.append(rb * n + rc)
                     cols.append(vb * n + nb)
                     vals.append(v / hstep[vb * n + nb])
-        return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                             shape=(2 * n, 2 * n))
+        return sp.csc_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(2 * n, 2 * n),
+        )
 
     def omega_system(self, g: FloatArray) -> tuple[sp.csr_matrix, FloatArray]:
         """Linear momentum balance ``M omega = b`` for a given fluidity field ``g`` ``(nr, nz)``."""
@@ -473,16 +550,35 @@ class AxisymmetricNGF:
         diag[1:] -= cr
         diag[:, :-1] -= cz
         diag[:, 1:] -= cz
-        for side, sl, w in (("inner", (0, slice(None)), self.w_in), ("outer", (-1, slice(None)), self.w_out),
-                            ("bottom", (slice(None), 0), self.w_bot)):
+        for side, sl, w in (
+            ("inner", (0, slice(None)), self.w_in),
+            ("outer", (-1, slice(None)), self.w_out),
+            ("bottom", (slice(None), 0), self.w_bot),
+        ):
             val = self.omega_bc.get(side)
             if val is None or np.all(np.asarray(w) == 0):
                 continue
             c = w * eta[sl]
             diag[sl] -= c
             b[sl] -= c * val
-        rows = np.concatenate([idx.ravel(), idx[:-1].ravel(), idx[1:].ravel(), idx[:, :-1].ravel(), idx[:, 1:].ravel()])
-        cols = np.concatenate([idx.ravel(), idx[1:].ravel(), idx[:-1].ravel(), idx[:, 1:].ravel(), idx[:, :-1].ravel()])
+        rows = np.concatenate(
+            [
+                idx.ravel(),
+                idx[:-1].ravel(),
+                idx[1:].ravel(),
+                idx[:, :-1].ravel(),
+                idx[:, 1:].ravel(),
+            ]
+        )
+        cols = np.concatenate(
+            [
+                idx.ravel(),
+                idx[1:].ravel(),
+                idx[:-1].ravel(),
+                idx[:, 1:].ravel(),
+                idx[:, :-1].ravel(),
+            ]
+        )
         vals = np.concatenate([diag.ravel(), cr.ravel(), cr.ravel(), cz.ravel(), cz.ravel()])
         return sp.csr_matrix((vals, (rows, cols)), shape=(n, n)), b.ravel()
 
@@ -501,8 +597,12 @@ class AxisymmetricNGF:
         diag[1:] -= cr
         diag[:, :-1] -= cz
         diag[:, 1:] -= cz
-        for side, sl, area in (("inner", (0, slice(None)), self.a_in), ("outer", (-1, slice(None)), self.a_out),
-                               ("bottom", (slice(None), 0), self.a_bz), ("top", (slice(None), -1), self.a_bz)):
+        for side, sl, area in (
+            ("inner", (0, slice(None)), self.a_in),
+            ("outer", (-1, slice(None)), self.a_out),
+            ("bottom", (slice(None), 0), self.a_bz),
+            ("top", (slice(None), -1), self.a_bz),
+        ):
             kind, val = self.g_bc[side]
             if kind == "dirichlet" and not (side == "inner" and self.grid.faces[0][0] == 0):
                 diag[sl] -= area
@@ -510,15 +610,40 @@ class AxisymmetricNGF:
         dm = mu - p.mu_s
         K = (p.mu_2 - p.mu_s) * np.sqrt(dm * dm + self.kink_eps**2) / (p.mu_2 - mu)
         gloc = p.g_loc(mu, self.P, self.dbar, self.rho_s)
-        rows = np.concatenate([idx.ravel(), idx[:-1].ravel(), idx[1:].ravel(), idx[:, :-1].ravel(), idx[:, 1:].ravel()])
-        cols = np.concatenate([idx.ravel(), idx[1:].ravel(), idx[:-1].ravel(), idx[:, 1:].ravel(), idx[:, :-1].ravel()])
+        rows = np.concatenate(
+            [
+                idx.ravel(),
+                idx[:-1].ravel(),
+                idx[1:].ravel(),
+                idx[:, :-1].ravel(),
+                idx[:, 1:].ravel(),
+            ]
+        )
+        cols = np.concatenate(
+            [
+                idx.ravel(),
+                idx[1:].ravel(),
+                idx[:-1].ravel(),
+                idx[:, 1:].ravel(),
+                idx[:, :-1].ravel(),
+            ]
+        )
         av = a.ravel()
-        vals = np.concatenate([(a * diag - K).ravel(), (a[:-1] * cr).ravel(), (a[1:] * cr).ravel(),
-                               (a[:, :-1] * cz).ravel(), (a[:, 1:] * cz).ravel()])
+        vals = np.concatenate(
+            [
+                (a * diag - K).ravel(),
+                (a[:-1] * cr).ravel(),
+                (a[1:] * cr).ravel(),
+                (a[:, :-1] * cz).ravel(),
+                (a[:, 1:] * cz).ravel(),
+            ]
+        )
         del av
         return sp.csr_matrix((vals, (rows, cols)), shape=(n, n)), (a * b - K * gloc).ravel()
 
-    def picard(self, x: FloatArray, Omega: float, *, sweeps: int = 60, tol: float = 1e-6) -> tuple[FloatArray, list[float]]:
+    def picard(
+        self, x: FloatArray, Omega: float, *, sweeps: int = 60, tol: float = 1e-6
+    ) -> tuple[FloatArray, list[float]]:
         """Robust stage: alternate an exact momentum solve (omega | g) with a Newton solve of the
         fluidity equation (g | omega) until the fluidity changes by less than ``tol`` (in ln g)."""
         nr, nz = self.grid.shape
@@ -546,7 +671,7 @@ class AxisymmetricNGF:
                     i0, i1 = max(0, -di), nr - max(0, di)
                     j0, j1 = max(0, -dj), nz - max(0, dj)
                     rc = cell[i0:i1, j0:j1].ravel()
-                    nb = cell[i0 + di:i1 + di, j0 + dj:j1 + dj].ravel()
+                    nb = cell[i0 + di : i1 + di, j0 + dj : j1 + dj].ravel()
                     v = np.empty(rc.size)
                     for col in range(5):
                         m = colour[nb] == col
@@ -554,7 +679,10 @@ class AxisymmetricNGF:
                     rows.append(rc)
                     cols.append(nb)
                     vals.append(v / hstep[nb])
-                Jg = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+                Jg = sp.csc_matrix(
+                    (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                    shape=(n, n),
+                )
                 ds = spla.spsolve(Jg, -R)
                 big = float(np.max(np.abs(ds)))
                 if big > self.max_log_step:
@@ -586,7 +714,9 @@ class AxisymmetricNGF:
         g = np.maximum(gd / mu0, gfloor)
         return np.concatenate([w, np.log(g)])
 
-    def solve(self, x0: FloatArray, Omega: float, *, tol: float = 1e-9, max_iter: int = 60) -> tuple[FloatArray, dict[str, Any]]:
+    def solve(
+        self, x0: FloatArray, Omega: float, *, tol: float = 1e-9, max_iter: int = 60
+    ) -> tuple[FloatArray, dict[str, Any]]:
         nr, nz = self.grid.shape
         n = nr * nz
         typ = np.concatenate([np.full(n, max(abs(Omega), 1e-30)), np.ones(n)])
@@ -604,7 +734,9 @@ class AxisymmetricNGF:
             try:
                 dx = spla.spsolve(J, -R)
             except RuntimeError as exc:  # singular factor
-                raise ConvergenceError(f"NGF Newton (linear solve failed: {exc})", hist, tol) from exc
+                raise ConvergenceError(
+                    f"NGF Newton (linear solve failed: {exc})", hist, tol
+                ) from exc
             if not np.all(np.isfinite(dx)):
                 raise ConvergenceError("NGF Newton (non-finite update)", hist, tol)
             big = float(np.max(np.abs(dx[n:])))
@@ -633,14 +765,23 @@ class AxisymmetricNGF:
             # near-rigid zones, where the scaled residual stalls near 1e-6
             gx = x[n:]
             live = gx > gx.max() + np.log(1e-8)
-            if alpha == 1.0 and np.max(np.abs(step[:n])) < 1e-10 * abs(Omega) and \
-                    np.max(np.abs(step[n:][live])) < 1e-8:
+            if (
+                alpha == 1.0
+                and np.max(np.abs(step[:n])) < 1e-10 * abs(Omega)
+                and np.max(np.abs(step[n:][live])) < 1e-8
+            ):
                 hist.append(float(np.max(np.abs(scale * R))))
-                return x, {"iterations": it + 1, "residuals": hist, "wall_s": _time.perf_counter() - t0,
-                           "stop": "update"}
+                return x, {
+                    "iterations": it + 1,
+                    "residuals": hist,
+                    "wall_s": _time.perf_counter() - t0,
+                    "stop": "update",
+                }
         raise ConvergenceError("NGF momentum-fluidity Newton", hist, tol)
 
-    def solve_robust(self, x0: FloatArray, Omega: float, *, tol: float = 1e-6) -> tuple[FloatArray, dict[str, Any]]:
+    def solve_robust(
+        self, x0: FloatArray, Omega: float, *, tol: float = 1e-6
+    ) -> tuple[FloatArray, dict[str, Any]]:
         """Newton; if it fails, a Picard stage (exact momentum solve / Newton on the fluidity)
         followed by Newton with nonlinear elimination of omega. Raises with both histories."""
         try:
@@ -651,8 +792,11 @@ class AxisymmetricNGF:
             try:
                 x, info = self.solve(xp, Omega, tol=tol)
             except ConvergenceError as second:
-                raise ConvergenceError("NGF Newton, then Picard + Newton with elimination",
-                                       first.residuals + ph + second.residuals, tol) from second
+                raise ConvergenceError(
+                    "NGF Newton, then Picard + Newton with elimination",
+                    first.residuals + ph + second.residuals,
+                    tol,
+                ) from second
             finally:
                 self.eliminate = False
             info["fallback"] = "picard+elimination"
@@ -664,17 +808,27 @@ class AxisymmetricNGF:
         w = x[:n].reshape(nr, nz)
         g = np.exp(x[n:]).reshape(nr, nz)
         gd = self.shear_rate(w)
-        return {"omega": w, "velocity": self.rc * w, "fluidity": g, "shear_rate": gd,
-                "mu": gd / (g + self.g_floor)}
+        return {
+            "omega": w,
+            "velocity": self.rc * w,
+            "fluidity": g,
+            "shear_rate": gd,
+            "mu": gd / (g + self.g_floor),
+        }
 
 
-def _axisym_result(phys: AxisymmetricNGF, x: FloatArray, info: dict[str, Any], geometry: str) -> FlowResult:
+def _axisym_result(
+    phys: AxisymmetricNGF, x: FloatArray, info: dict[str, Any], geometry: str
+) -> FlowResult:
     f = phys.fields(x)
     params = phys.params
     mu_max = float(f["mu"].max())
     if mu_max >= phys.mu_cap:
-        raise ConvergenceError(f"NGF {geometry}: stress ratio reached mu_2 ({mu_max:.4g}); no steady dense flow",
-                               info.get("residuals", []), 0.0)
+        raise ConvergenceError(
+            f"NGF {geometry}: stress ratio reached mu_2 ({mu_max:.4g}); no steady dense flow",
+            info.get("residuals", []),
+            0.0,
+        )
     r, z = phys.grid.centres
     info = {**info, "geometry": geometry, "mu_2": params.mu_2}
     res = FlowResult(
@@ -695,8 +849,23 @@ def _axisym_result(phys: AxisymmetricNGF, x: FloatArray, info: dict[str, Any], g
     return res
 
 
-def _axisym_setup(grid: AxisymmetricGrid, H: float, *, params: NGFParams, c, d, d_large, d_small, G, rho_s, phi,
-                  omega_bc, g_bc, check: bool = True, surcharge: float | None = None) -> AxisymmetricNGF:
+def _axisym_setup(
+    grid: AxisymmetricGrid,
+    H: float,
+    *,
+    params: NGFParams,
+    c,
+    d,
+    d_large,
+    d_small,
+    G,
+    rho_s,
+    phi,
+    omega_bc,
+    g_bc,
+    check: bool = True,
+    surcharge: float | None = None,
+) -> AxisymmetricNGF:
     check_positive("G", G)
     check_positive("rho_s", rho_s)
     check_positive("phi", phi)
@@ -709,8 +878,13 @@ def _axisym_setup(grid: AxisymmetricGrid, H: float, *, params: NGFParams, c, d, 
     Ps = 0.0 if surcharge is None else float(surcharge)
     check_positive("surcharge", Ps, strict=False)
     P = Ps + phi * rho_s * G * (H - zc)[None, :] * np.ones((grid.shape[0], 1))
-    gbc = {side: _parse_bc(f"g_bc[{side!r}]", g_bc.get(side, "neumann")) for side in ("inner", "outer", "bottom", "top")}
-    return AxisymmetricNGF(grid=grid, P=P, dbar=db, params=params, rho_s=rho_s, omega_bc=omega_bc, g_bc=gbc)
+    gbc = {
+        side: _parse_bc(f"g_bc[{side!r}]", g_bc.get(side, "neumann"))
+        for side in ("inner", "outer", "bottom", "top")
+    }
+    return AxisymmetricNGF(
+        grid=grid, P=P, dbar=db, params=params, rho_s=rho_s, omega_bc=omega_bc, g_bc=gbc
+    )
 
 
 def _coarsen(c: FloatArray, nr: int, nz: int) -> FloatArray:
@@ -731,12 +905,28 @@ def _interp_state(src: FlowResult, grid: AxisymmetricGrid) -> FloatArray:
     return np.concatenate(out)
 
 
-def annular(R_i: float, R_o: float, H: float, Omega: float, d: float | None = None, *,
-            params: NGFParams = NGFParams(), nr: int = 100, nz: int = 100, c: ArrayLike | None = None,
-            d_large: float | None = None, d_small: float | None = None, G: float = 9.81,
-            rho_s: float = 2500.0, phi: float = 0.6, bottom: str = "stress_free",
-            g_bc: dict[str, BC] | None = None, x0: FloatArray | None = None, tol: float = 1e-6,
-            _check: bool = True) -> FlowResult:
+def annular(
+    R_i: float,
+    R_o: float,
+    H: float,
+    Omega: float,
+    d: float | None = None,
+    *,
+    params: NGFParams = DEFAULT_PARAMS,
+    nr: int = 100,
+    nz: int = 100,
+    c: ArrayLike | None = None,
+    d_large: float | None = None,
+    d_small: float | None = None,
+    G: float = 9.81,
+    rho_s: float = 2500.0,
+    phi: float = 0.6,
+    bottom: str = "stress_free",
+    g_bc: dict[str, BC] | None = None,
+    x0: FloatArray | None = None,
+    tol: float = 1e-6,
+    _check: bool = True,
+) -> FlowResult:
     """Steady NGF flow in an annular Couette cell with gravity (axisymmetric r-z).
 
     The inner cylinder (radius ``R_i``) turns at ``Omega`` (rad/time), the outer one (``R_o``) is
@@ -758,14 +948,50 @@ def annular(R_i: float, R_o: float, H: float, Omega: float, d: float | None = No
     if bottom not in bot:
         raise ParameterError("bottom", bottom, "one of 'stress_free', 'fixed', 'rotating'")
     omega_bc = {"inner": np.full(nz, Omega), "outer": np.zeros(nz), "bottom": bot[bottom]}
-    phys = _axisym_setup(grid, H, params=params, c=c, d=d, d_large=d_large, d_small=d_small, G=G, rho_s=rho_s,
-                         phi=phi, omega_bc=omega_bc, g_bc=g_bc or {}, check=_check)
-    phys.g_floor, phys.g_ref, phys.s_min = G_FLOOR * Omega, 1e-3 * Omega, float(np.log(1e-60 * Omega))
-    if x0 is None and min(nr, nz) >= 60:  # nested iteration: start from the solution on a 2x coarser grid
+    phys = _axisym_setup(
+        grid,
+        H,
+        params=params,
+        c=c,
+        d=d,
+        d_large=d_large,
+        d_small=d_small,
+        G=G,
+        rho_s=rho_s,
+        phi=phi,
+        omega_bc=omega_bc,
+        g_bc=g_bc or {},
+        check=_check,
+    )
+    phys.g_floor, phys.g_ref, phys.s_min = (
+        G_FLOOR * Omega,
+        1e-3 * Omega,
+        float(np.log(1e-60 * Omega)),
+    )
+    if (
+        x0 is None and min(nr, nz) >= 60
+    ):  # nested iteration: start from the solution on a 2x coarser grid
         cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
-        coarse = annular(R_i, R_o, H, Omega, d, params=params, nr=nr // 2, nz=nz // 2, c=cc, d_large=d_large,
-                         d_small=d_small, G=G, rho_s=rho_s, phi=phi, bottom=bottom, g_bc=g_bc, tol=1e-7,
-                         _check=False)
+        coarse = annular(
+            R_i,
+            R_o,
+            H,
+            Omega,
+            d,
+            params=params,
+            nr=nr // 2,
+            nz=nz // 2,
+            c=cc,
+            d_large=d_large,
+            d_small=d_small,
+            G=G,
+            rho_s=rho_s,
+            phi=phi,
+            bottom=bottom,
+            g_bc=g_bc,
+            tol=1e-7,
+            _check=False,
+        )
         x0 = _interp_state(coarse, grid)
     x0 = phys.initial_guess(Omega) if x0 is None else x0
     x, info = phys.solve_robust(x0, Omega, tol=tol)
@@ -777,11 +1003,27 @@ def annular(R_i: float, R_o: float, H: float, Omega: float, d: float | None = No
     return res
 
 
-def split_bottom(R: float, R_s: float, H: float, Omega: float, d: float | None = None, *,
-                 params: NGFParams = NGFParams(), nr: int = 100, nz: int = 60, c: ArrayLike | None = None,
-                 d_large: float | None = None, d_small: float | None = None, G: float = 9.81,
-                 rho_s: float = 2500.0, phi: float = 0.6, g_bc: dict[str, BC] | None = None,
-                 x0: FloatArray | None = None, tol: float = 1e-6, _check: bool = True) -> FlowResult:
+def split_bottom(
+    R: float,
+    R_s: float,
+    H: float,
+    Omega: float,
+    d: float | None = None,
+    *,
+    params: NGFParams = DEFAULT_PARAMS,
+    nr: int = 100,
+    nz: int = 60,
+    c: ArrayLike | None = None,
+    d_large: float | None = None,
+    d_small: float | None = None,
+    G: float = 9.81,
+    rho_s: float = 2500.0,
+    phi: float = 0.6,
+    g_bc: dict[str, BC] | None = None,
+    x0: FloatArray | None = None,
+    tol: float = 1e-6,
+    _check: bool = True,
+) -> FlowResult:
     """Steady NGF flow in a split-bottom cell (Fenistein & van Hecke 2003), axisymmetric r-z.
 
     A cylinder of radius ``R`` filled to depth ``H``; the outer wall and the bottom ring
@@ -794,14 +1036,52 @@ def split_bottom(R: float, R_s: float, H: float, Omega: float, d: float | None =
         raise ParameterError("R_s", R_s, f"must be smaller than R = {R}")
     grid = AxisymmetricGrid(r=(0.0, R), z=(0.0, H), nr=nr, nz=nz)
     rc = grid.centres[0]
-    omega_bc = {"inner": None, "outer": np.full(nz, Omega), "bottom": np.where(rc > R_s, Omega, 0.0)}
-    phys = _axisym_setup(grid, H, params=params, c=c, d=d, d_large=d_large, d_small=d_small, G=G, rho_s=rho_s,
-                         phi=phi, omega_bc=omega_bc, g_bc=g_bc or {}, check=_check)
-    phys.g_floor, phys.g_ref, phys.s_min = G_FLOOR * Omega, 1e-3 * Omega, float(np.log(1e-60 * Omega))
+    omega_bc = {
+        "inner": None,
+        "outer": np.full(nz, Omega),
+        "bottom": np.where(rc > R_s, Omega, 0.0),
+    }
+    phys = _axisym_setup(
+        grid,
+        H,
+        params=params,
+        c=c,
+        d=d,
+        d_large=d_large,
+        d_small=d_small,
+        G=G,
+        rho_s=rho_s,
+        phi=phi,
+        omega_bc=omega_bc,
+        g_bc=g_bc or {},
+        check=_check,
+    )
+    phys.g_floor, phys.g_ref, phys.s_min = (
+        G_FLOOR * Omega,
+        1e-3 * Omega,
+        float(np.log(1e-60 * Omega)),
+    )
     if x0 is None and min(nr, nz) >= 60:
         cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
-        coarse = split_bottom(R, R_s, H, Omega, d, params=params, nr=nr // 2, nz=nz // 2, c=cc, d_large=d_large,
-                              d_small=d_small, G=G, rho_s=rho_s, phi=phi, g_bc=g_bc, tol=1e-7, _check=False)
+        coarse = split_bottom(
+            R,
+            R_s,
+            H,
+            Omega,
+            d,
+            params=params,
+            nr=nr // 2,
+            nz=nz // 2,
+            c=cc,
+            d_large=d_large,
+            d_small=d_small,
+            G=G,
+            rho_s=rho_s,
+            phi=phi,
+            g_bc=g_bc,
+            tol=1e-7,
+            _check=False,
+        )
         x0 = _interp_state(coarse, grid)
     x0 = phys.initial_guess(Omega) if x0 is None else x0
     x, info = phys.solve_robust(x0, Omega, tol=tol)

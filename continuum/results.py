@@ -47,7 +47,10 @@ class SegregationResult:
 
     def to_hdf5(self, path: str | os.PathLike[str], provenance: dict[str, Any]) -> Path:
         """Write ``coords/*``, ``t`` and ``c`` (+ extra fields) with units to ``path``."""
-        coords = {k: Dataset(v, self.units.get(k, "m"), f"cell-centre coordinate {k}") for k, v in self.coords.items()}
+        coords = {
+            k: Dataset(v, self.units.get(k, "m"), f"cell-centre coordinate {k}")
+            for k, v in self.coords.items()
+        }
         data: dict[str, Any] = {
             "coords": coords,
             "t": Dataset(self.t, self.units.get("t", "s"), "output times"),
@@ -55,7 +58,7 @@ class SegregationResult:
         }
         for k, (arr, unit, desc) in self.extra.items():
             data[k] = Dataset(arr, unit, desc)
-        attrs = {"solver": "continuum.segregation", **{k: v for k, v in self.meta.items()}}
+        attrs = {"solver": "continuum.segregation", **dict(self.meta.items())}
         return write_h5(path, data, kind="continuum", provenance=provenance, attrs=attrs)
 
 
@@ -81,10 +84,20 @@ class FlowResult:
         raise AttributeError(name)
 
     def to_hdf5(self, path: str | os.PathLike[str], provenance: dict[str, Any]) -> Path:
-        coords = {k: Dataset(v, self.units.get(k, "m"), f"cell-centre coordinate {k}") for k, v in self.coords.items()}
+        coords = {
+            k: Dataset(v, self.units.get(k, "m"), f"cell-centre coordinate {k}")
+            for k, v in self.coords.items()
+        }
         data: dict[str, Any] = {"coords": coords}
         for k, (arr, unit, desc) in self.fields.items():
             data[k] = Dataset(arr, unit, desc)
-        return write_h5(path, data, kind="continuum", provenance=provenance,
-                        attrs={"solver": "continuum.ngf", **{k: v for k, v in self.info.items()
-                                                             if isinstance(v, str | int | float)}})
+        return write_h5(
+            path,
+            data,
+            kind="continuum",
+            provenance=provenance,
+            attrs={
+                "solver": "continuum.ngf",
+                **{k: v for k, v in self.info.items() if isinstance(v, str | int | float)},
+            },
+        )

@@ -66,23 +66,44 @@ class NGFParams:
         mu = np.asarray(mu, dtype=float)
         P = np.asarray(P, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
-            val = self.I_0 * np.sqrt(np.maximum(P, 0.0) / rho_s) / d * (mu - self.mu_s) / (mu * (self.mu_2 - mu))
+            val = (
+                self.I_0
+                * np.sqrt(np.maximum(P, 0.0) / rho_s)
+                / d
+                * (mu - self.mu_s)
+                / (mu * (self.mu_2 - mu))
+            )
         return np.where(mu > self.mu_s, val, 0.0)
 
     def xi(self, mu: ArrayLike, d: ArrayLike) -> FloatArray:
         """Cooperativity length :math:`\\xi(\\mu)` (diverges at :math:`\\mu_s`)."""
         mu = np.asarray(mu, dtype=float)
         with np.errstate(divide="ignore"):
-            return self.A * d * np.sqrt((self.mu_2 - mu) / ((self.mu_2 - self.mu_s) * np.abs(mu - self.mu_s)))
+            return (
+                self.A
+                * d
+                * np.sqrt((self.mu_2 - mu) / ((self.mu_2 - self.mu_s) * np.abs(mu - self.mu_s)))
+            )
 
     def check_mu(self, mu: ArrayLike, what: str = "mu") -> None:
         m = float(np.max(mu))
         if m >= self.mu_2:
-            raise ParameterError(what, m, f"the stress ratio must stay below mu_2 = {self.mu_2} (no steady dense flow)")
+            raise ParameterError(
+                what,
+                m,
+                f"the stress ratio must stay below mu_2 = {self.mu_2} (no steady dense flow)",
+            )
 
     def check_resolution(self, h: float, d_min: float, name: str) -> None:
         """The cell size must resolve the cooperativity length: :math:`\\Delta \\le 2A\\bar d_{\\min}`
         (:math:`\\xi(\\mu)\\approx 2.4A\\bar d` at :math:`\\mu=0.5` with the default parameters)."""
         if self.A > 0 and h > 2.0 * self.A * d_min:
-            raise ParameterError(name, f"cell size {h:.4g}",
-                                 f"must be <= 2*A*d_min = {2 * self.A * d_min:.4g} to resolve the cooperativity length")
+            raise ParameterError(
+                name,
+                f"cell size {h:.4g}",
+                f"must be <= 2*A*d_min = {2 * self.A * d_min:.4g} to resolve the cooperativity length",
+            )
+
+
+#: the seed 000 parameter set (immutable), used as the default of every NGF solver
+DEFAULT_PARAMS = NGFParams()

@@ -51,7 +51,9 @@ FloatArray = NDArray[np.float64]
 # ----------------------------------------------------------------------------------------------
 # physics
 # ----------------------------------------------------------------------------------------------
-def _eo_flux(u: FloatArray, shape: Any, cL: FloatArray, cR: FloatArray, central: NDArray[np.bool_] | None):
+def _eo_flux(
+    u: FloatArray, shape: Any, cL: FloatArray, cR: FloatArray, central: NDArray[np.bool_] | None
+):
     """Face flux and its derivatives with respect to cL and cR for one term ``u q(c)``."""
     cs = shape.cstar
     qs = shape.q(np.asarray(cs))
@@ -116,9 +118,15 @@ class SegregationPDE:
     def __post_init__(self) -> None:
         if self.scheme not in ("hybrid", "upwind", "central"):
             raise ParameterError("scheme", self.scheme, "one of 'hybrid', 'upwind', 'central'")
-        cap = np.ones(self.grid.n_cells) if self.capacity is None else np.asarray(self.capacity, float).ravel()
+        cap = (
+            np.ones(self.grid.n_cells)
+            if self.capacity is None
+            else np.asarray(self.capacity, float).ravel()
+        )
         if cap.size != self.grid.n_cells or np.any(cap <= 0):
-            raise ParameterError("capacity", "shape or sign", f"need ({self.grid.n_cells},) values > 0")
+            raise ParameterError(
+                "capacity", "shape or sign", f"need ({self.grid.n_cells},) values > 0"
+            )
         self.cap_vol = cap * self.grid.volumes
 
     def update_coefficients(self, c: FloatArray) -> FaceTerms:
@@ -139,7 +147,9 @@ class SegregationPDE:
                 self._central.append(np.nan_to_num(pe, nan=0.0, posinf=np.inf) <= 2.0)
         return t
 
-    def flux_divergence(self, c: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    def flux_divergence(
+        self, c: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Integrated net outflow per cell and the face-flux derivatives (dF/dcL, dF/dcR, F)."""
         g = self.grid
         t = self._terms if self._terms is not None else self.update_coefficients(c)
@@ -159,7 +169,9 @@ class SegregationPDE:
             dFL = dFL + np.maximum(vn, 0)
             dFR = dFR + np.minimum(vn, 0)
         A = g.face_area
-        div = np.bincount(L, A * F, minlength=g.n_cells) - np.bincount(R, A * F, minlength=g.n_cells)
+        div = np.bincount(L, A * F, minlength=g.n_cells) - np.bincount(
+            R, A * F, minlength=g.n_cells
+        )
         return div, A * dFL, A * dFR, F
 
     def boundary_terms(self, c: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -220,8 +232,14 @@ class ImplicitSolver:
         if self.order not in (1, 2):
             raise ParameterError("order", self.order, "1 (backward Euler) or 2 (BDF2)")
 
-    def step(self, pde: SegregationPDE, c: FloatArray, c_prev: FloatArray | None, dt: float,
-             dt_prev: float | None) -> FloatArray:
+    def step(
+        self,
+        pde: SegregationPDE,
+        c: FloatArray,
+        c_prev: FloatArray | None,
+        dt: float,
+        dt_prev: float | None,
+    ) -> FloatArray:
         pde.update_coefficients(c)
         V = pde.cap_vol
         if self.order == 2 and c_prev is not None and dt_prev:
@@ -268,12 +286,20 @@ class ExplicitSolver:
         if pde.bulk_velocity is not None:
             rate = rate + np.abs(pde.bulk_velocity)
         a = g.face_area * rate
-        tot = np.bincount(g.face_left, a, minlength=g.n_cells) + np.bincount(g.face_right, a, minlength=g.n_cells)
+        tot = np.bincount(g.face_left, a, minlength=g.n_cells) + np.bincount(
+            g.face_right, a, minlength=g.n_cells
+        )
         m = np.max(tot / pde.cap_vol)
         return float(np.inf if m == 0 else 1.0 / m)
 
-    def step(self, pde: SegregationPDE, c: FloatArray, c_prev: FloatArray | None, dt: float,
-             dt_prev: float | None) -> FloatArray:
+    def step(
+        self,
+        pde: SegregationPDE,
+        c: FloatArray,
+        c_prev: FloatArray | None,
+        dt: float,
+        dt_prev: float | None,
+    ) -> FloatArray:
         lim = self.stable_dt(pde, c)
         if dt > lim * (1 + 1e-12):
             raise ParameterError("dt", dt, f"explicit scheme is stable only for dt <= {lim:.4g}")
@@ -283,11 +309,18 @@ class ExplicitSolver:
 # ----------------------------------------------------------------------------------------------
 # controller
 # ----------------------------------------------------------------------------------------------
-def run(pde: SegregationPDE, c0: FloatArray, *, t_out: FloatArray, dt: float,
-        solver: ImplicitSolver | ExplicitSolver | None = None,
-        update_flow: Callable[[FloatArray, float], FlowFields | None] | None = None,
-        steady_tol: float | None = None, dt_growth: float = 1.0, dt_max: float | None = None,
-        ) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
+def run(
+    pde: SegregationPDE,
+    c0: FloatArray,
+    *,
+    t_out: FloatArray,
+    dt: float,
+    solver: ImplicitSolver | ExplicitSolver | None = None,
+    update_flow: Callable[[FloatArray, float], FlowFields | None] | None = None,
+    steady_tol: float | None = None,
+    dt_growth: float = 1.0,
+    dt_max: float | None = None,
+) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
     """Integrate from ``t=0`` and store the state at every ``t_out``.
 
     ``update_flow(c, t)`` (optional) returns new :class:`FlowFields` before each step (coupling).
@@ -323,20 +356,36 @@ def run(pde: SegregationPDE, c0: FloatArray, *, t_out: FloatArray, dt: float,
             if steady_tol is not None and change < steady_tol:
                 steady_at = t
         out[k] = c
-    info = {"steps": steps, "wall_s": _time.perf_counter() - t_start, "steady_at": steady_at,
-            "mass_initial": mass0, "mass_final": float(np.sum(pde.cap_vol * c))}
+    info = {
+        "steps": steps,
+        "wall_s": _time.perf_counter() - t_start,
+        "steady_at": steady_at,
+        "mass_initial": mass0,
+        "mass_final": float(np.sum(pde.cap_vol * c)),
+    }
     return t_out, out, info
 
 
 # ----------------------------------------------------------------------------------------------
 # drivers
 # ----------------------------------------------------------------------------------------------
-def solve_segregation_1d(z: ArrayLike, c0: ArrayLike, *, flux: FluxLaw, t_end: float,
-                         t_out: ArrayLike | int = 11, diffusivity: ArrayLike | None = None,
-                         flow: FlowFields | None = None, dt: float | None = None, order: int = 1,
-                         scheme: str = "hybrid", explicit: bool = False,
-                         steady_tol: float | None = None, dt_growth: float = 1.0,
-                         units: str = "m") -> SegregationResult:
+def solve_segregation_1d(
+    z: ArrayLike,
+    c0: ArrayLike,
+    *,
+    flux: FluxLaw,
+    t_end: float,
+    t_out: ArrayLike | int = 11,
+    diffusivity: ArrayLike | None = None,
+    flow: FlowFields | None = None,
+    dt: float | None = None,
+    order: int = 1,
+    scheme: str = "hybrid",
+    explicit: bool = False,
+    steady_tol: float | None = None,
+    dt_growth: float = 1.0,
+    units: str = "m",
+) -> SegregationResult:
     """Time-dependent 1D segregation through the depth with no-flux base and surface.
 
     .. math::
@@ -392,15 +441,37 @@ def solve_segregation_1d(z: ArrayLike, c0: ArrayLike, *, flux: FluxLaw, t_end: f
     else:
         solver = ImplicitSolver(order=order)
         dt = dt or t_end / 400.0
-    t, c, info = run(pde, c0, t_out=times, dt=dt, solver=solver, steady_tol=steady_tol,
-                     dt_growth=dt_growth, dt_max=t_end / 10)
-    return SegregationResult(coords={"z": grid.z}, t=t, c=c, units={"z": units}, info=info,
-                             meta={"flux": type(flux).__name__, "scheme": scheme, "order": order})
+    t, c, info = run(
+        pde,
+        c0,
+        t_out=times,
+        dt=dt,
+        solver=solver,
+        steady_tol=steady_tol,
+        dt_growth=dt_growth,
+        dt_max=t_end / 10,
+    )
+    return SegregationResult(
+        coords={"z": grid.z},
+        t=t,
+        c=c,
+        units={"z": units},
+        info=info,
+        meta={"flux": type(flux).__name__, "scheme": scheme, "order": order},
+    )
 
 
-def solve_polydisperse_1d(z: ArrayLike, phi0: ArrayLike, *, flux: PolydisperseFlux, t_end: float,
-                          t_out: ArrayLike | int = 11, dt: float | None = None,
-                          tol: float = 1e-12, max_iter: int = 30) -> SegregationResult:
+def solve_polydisperse_1d(
+    z: ArrayLike,
+    phi0: ArrayLike,
+    *,
+    flux: PolydisperseFlux,
+    t_end: float,
+    t_out: ArrayLike | int = 11,
+    dt: float | None = None,
+    tol: float = 1e-12,
+    max_iter: int = 30,
+) -> SegregationResult:
     """n-class segregation (seed 002, eq. 18) with backward Euler and Newton.
 
     Face flux of class :math:`\\nu` with the pair :math:`\\mu`: :math:`S_{\\nu\\mu}\\phi^\\nu_L\\phi^\\mu_R`
@@ -417,7 +488,9 @@ def solve_polydisperse_1d(z: ArrayLike, phi0: ArrayLike, *, flux: PolydisperseFl
         raise ParameterError("phi0", f"shape {phi.shape}", f"must have shape ({n}, {N})")
     check_concentration("phi0", phi)
     if not np.allclose(phi.sum(axis=0), 1.0, atol=1e-12):
-        raise ParameterError("phi0", "sum over classes != 1", "volume fractions must sum to 1 (seed 002, eq. 2)")
+        raise ParameterError(
+            "phi0", "sum over classes != 1", "volume fractions must sum to 1 (seed 002, eq. 2)"
+        )
     S = np.asarray(flux.S)
     h = grid.dz
     times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
@@ -464,8 +537,10 @@ def solve_polydisperse_1d(z: ArrayLike, phi0: ArrayLike, *, flux: PolydisperseFl
                             rows += [idx[a, rsl], idx[a, rsl]]
                             cols += [idx[b, :-1], idx[b, 1:]]
                             vals += [sign * dL[a, b], sign * dR[a, b]]
-                J = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                                  shape=(n * N, n * N))
+                J = sp.csc_matrix(
+                    (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                    shape=(n * N, n * N),
+                )
                 dx = spla.spsolve(J, -res.ravel()).reshape(n, N)
                 x += dx
                 hist.append(float(np.abs(dx).max()))
@@ -476,8 +551,13 @@ def solve_polydisperse_1d(z: ArrayLike, phi0: ArrayLike, *, flux: PolydisperseFl
             phi = x
             t += st
         out[k] = phi
-    return SegregationResult(coords={"z": grid.z}, t=times, c=out, units={"z": "m"},
-                             meta={"flux": "PolydisperseFlux", "n_species": n})
+    return SegregationResult(
+        coords={"z": grid.z},
+        t=times,
+        c=out,
+        units={"z": "m"},
+        meta={"flux": "PolydisperseFlux", "n_species": n},
+    )
 
 
 def _chute_boundary(grid: CartesianGrid2D, u_in: FloatArray, u_out: FloatArray, c_in: FloatArray):
@@ -491,11 +571,20 @@ def _chute_boundary(grid: CartesianGrid2D, u_in: FloatArray, u_out: FloatArray, 
     return {"cells": cells, "area": area, "vn": vn, "c_in": cin}
 
 
-def solve_segregation_2d(grid: CartesianGrid2D, c0: ArrayLike, *, flux: FluxLaw,
-                         u: Callable[[FloatArray, FloatArray], FloatArray], t_end: float,
-                         t_out: ArrayLike | int = 11, c_in: ArrayLike | None = None,
-                         dt: float | None = None, steady_tol: float | None = None,
-                         dt_growth: float = 1.0, scheme: str = "hybrid") -> SegregationResult:
+def solve_segregation_2d(
+    grid: CartesianGrid2D,
+    c0: ArrayLike,
+    *,
+    flux: FluxLaw,
+    u: Callable[[FloatArray, FloatArray], FloatArray],
+    t_end: float,
+    t_out: ArrayLike | int = 11,
+    c_in: ArrayLike | None = None,
+    dt: float | None = None,
+    steady_tol: float | None = None,
+    dt_growth: float = 1.0,
+    scheme: str = "hybrid",
+) -> SegregationResult:
     """Time-dependent segregation in (x, z) with a prescribed downslope velocity ``u(x, z)``.
 
     The bulk flow is :math:`(u(z), 0)` evaluated on the x-faces (so discretely divergence-free);
@@ -511,7 +600,9 @@ def solve_segregation_2d(grid: CartesianGrid2D, c0: ArrayLike, *, flux: FluxLaw,
     un = np.zeros(grid.face_left.size)
     un[zmask] = u(grid.face_pos[zmask], zc[grid.face_right[zmask] % nz])
     if np.any(un < 0):
-        raise ParameterError("u", "negative values", "the downslope velocity must be >= 0 (inflow at x0)")
+        raise ParameterError(
+            "u", "negative values", "the downslope velocity must be >= 0 (inflow at x0)"
+        )
     x0, x1 = grid.faces[0][0], grid.faces[0][-1]
     u_in = u(np.full(nz, x0), zc)
     u_out = u(np.full(nz, x1), zc)
@@ -520,14 +611,35 @@ def solve_segregation_2d(grid: CartesianGrid2D, c0: ArrayLike, *, flux: FluxLaw,
     bnd = _chute_boundary(grid, u_in, u_out, cin)
     pde = SegregationPDE(grid=grid, flux=flux, bulk_velocity=un, boundary=bnd, scheme=scheme)
     times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
-    t, c, info = run(pde, c0.ravel(), t_out=times, dt=dt or t_end / 200.0, steady_tol=steady_tol,
-                     dt_growth=dt_growth, dt_max=t_end / 5)
-    return SegregationResult(coords={"x": xc, "z": zc}, t=t, c=c.reshape(times.size, nx, nz),
-                             units={"x": "m", "z": "m"}, info=info, meta={"flux": type(flux).__name__})
+    t, c, info = run(
+        pde,
+        c0.ravel(),
+        t_out=times,
+        dt=dt or t_end / 200.0,
+        steady_tol=steady_tol,
+        dt_growth=dt_growth,
+        dt_max=t_end / 5,
+    )
+    return SegregationResult(
+        coords={"x": xc, "z": zc},
+        t=t,
+        c=c.reshape(times.size, nx, nz),
+        units={"x": "m", "z": "m"},
+        info=info,
+        meta={"flux": type(flux).__name__},
+    )
 
 
-def steady_chute(z: ArrayLike, c_in: ArrayLike, *, flux: FluxLaw, u: ArrayLike, x: ArrayLike,
-                 scheme: str = "hybrid", substeps: int = 1) -> SegregationResult:
+def steady_chute(
+    z: ArrayLike,
+    c_in: ArrayLike,
+    *,
+    flux: FluxLaw,
+    u: ArrayLike,
+    x: ArrayLike,
+    scheme: str = "hybrid",
+    substeps: int = 1,
+) -> SegregationResult:
     """Steady chute with inflow: :math:`u(z)\\,\\partial_x c + \\partial_z F = \\partial_z(D\\partial_z c)`.
 
     For a bulk velocity :math:`(u(z), 0)` the steady problem is parabolic in x, so it is marched
@@ -543,8 +655,14 @@ def steady_chute(z: ArrayLike, c_in: ArrayLike, *, flux: FluxLaw, u: ArrayLike, 
     xs = np.asarray(x, dtype=float)
     dx = float(np.min(np.diff(xs))) / max(1, int(substeps)) if xs.size > 1 else float(xs[0])
     xo, c, info = run(pde, c_in, t_out=xs, dt=dx)
-    return SegregationResult(coords={"z": grid.z}, t=xo, c=c, units={"z": "m", "t": "m (x station)"},
-                             info=info, meta={"flux": type(flux).__name__, "kind": "steady chute, x-marching"})
+    return SegregationResult(
+        coords={"z": grid.z},
+        t=xo,
+        c=c,
+        units={"z": "m", "t": "m (x station)"},
+        info=info,
+        meta={"flux": type(flux).__name__, "kind": "steady chute, x-marching"},
+    )
 
 
 def mass(result: SegregationResult, volumes: Sequence[float] | None = None) -> FloatArray:

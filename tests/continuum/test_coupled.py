@@ -17,9 +17,13 @@ def test_strain_rate_gradient_flux_symmetry_and_sign():
     n = 80
     z = (np.arange(n) + 0.5) / n * 40.0
     gd = 0.05 + 0.2 * np.exp(-(((z - 20.0) / 6.0) ** 2))
-    flow = FlowFields(gamma_dot=gd, pressure=np.full(n, 100.0), N=simple_shear_N(n, flow=0, gradient=2))
+    flow = FlowFields(
+        gamma_dot=gd, pressure=np.full(n, 100.0), N=simple_shear_N(n, flow=0, gradient=2)
+    )
     law = C.GeneralizedFlux(C_sr=0.5, d_large=1.5, d_small=1.0)
-    r = C.solve_segregation_1d(z, np.full(n, 0.5), flux=law, flow=flow, t_end=4000.0, t_out=3, dt=20.0)
+    r = C.solve_segregation_1d(
+        z, np.full(n, 0.5), flux=law, flow=flow, t_end=4000.0, t_out=3, dt=20.0
+    )
     c = r.c[-1]
     assert_allclose(c, c[::-1], atol=1e-10)
     assert c[n // 2] > 0.6 and c[0] < 0.5
@@ -31,8 +35,18 @@ def test_coupled_inclined_plane_large_rise_and_anti_plane_mode():
     n = 100
     out = {}
     for anti in (False, True):
-        r = coupled.coupled_inclined_plane(50.0, np.deg2rad(26.0), np.full(n, 0.5), flux=law, t_end=3000.0,
-                                           t_out=4, dt=15.0, G=1.0, rho_s=1.0, anti_plane=anti)
+        r = coupled.coupled_inclined_plane(
+            50.0,
+            np.deg2rad(26.0),
+            np.full(n, 0.5),
+            flux=law,
+            t_end=3000.0,
+            t_out=4,
+            dt=15.0,
+            G=1.0,
+            rho_s=1.0,
+            anti_plane=anti,
+        )
         assert_allclose(r.c.sum(axis=1), r.c[0].sum(), rtol=1e-12)
         assert r.c.min() >= -1e-12 and r.c.max() <= 1 + 1e-12
         c = r.c[-1]
@@ -46,8 +60,21 @@ def test_coupled_inclined_plane_large_rise_and_anti_plane_mode():
 def test_coupled_annular_large_grains_top_inner_corner():
     law = C.GeneralizedFlux(C_sr=0.1, d_large=1.2, d_small=0.8, rho_s=1.0)
     nr, nz = 40, 46
-    r = coupled.coupled_axisymmetric("annular", np.full((nr, nz), 0.5), flux=law, t_end=2000.0, t_out=3, dt=50.0,
-                                     flow_every=4, R_i=20.0, R_o=40.0, H=30.0, Omega=1 / 20, G=1.0, rho_s=1.0)
+    r = coupled.coupled_axisymmetric(
+        "annular",
+        np.full((nr, nz), 0.5),
+        flux=law,
+        t_end=2000.0,
+        t_out=3,
+        dt=50.0,
+        flow_every=4,
+        R_i=20.0,
+        R_o=40.0,
+        H=30.0,
+        Omega=1 / 20,
+        G=1.0,
+        rho_s=1.0,
+    )
     g = C.AxisymmetricGrid(r=(20, 40), z=(0, 30), nr=nr, nz=nz)
     m = r.c.reshape(3, -1) @ g.volumes
     assert_allclose(m, m[0], rtol=1e-12)
@@ -63,9 +90,21 @@ def test_coupled_annular_large_grains_top_inner_corner():
 def test_coupled_split_bottom_large_to_top_and_band():
     law = C.GeneralizedFlux(C_sr=0.1, d_large=1.2, d_small=0.8, rho_s=1.0)
     nr, nz = 60, 24
-    r = coupled.coupled_axisymmetric("split_bottom", np.full((nr, nz), 0.5), flux=law, t_end=3000.0, t_out=3,
-                                     dt=50.0, flow_every=4, R=40.0, R_s=28.0, H=12.0, Omega=1 / 40, G=1.0,
-                                     rho_s=1.0)
+    r = coupled.coupled_axisymmetric(
+        "split_bottom",
+        np.full((nr, nz), 0.5),
+        flux=law,
+        t_end=3000.0,
+        t_out=3,
+        dt=50.0,
+        flow_every=4,
+        R=40.0,
+        R_s=28.0,
+        H=12.0,
+        Omega=1 / 40,
+        G=1.0,
+        rho_s=1.0,
+    )
     g = C.AxisymmetricGrid(r=(0, 40), z=(0, 12), nr=nr, nz=nz)
     m = r.c.reshape(3, -1) @ g.volumes
     assert_allclose(m, m[0], rtol=1e-12)

@@ -67,7 +67,9 @@ def test_planar_shear_without_gravity_is_local_and_uniform():
     gd = V / H
     I = gd * D / np.sqrt(P0 / 2500.0)
     p = NGFParams()
-    mu_expected = (p.mu_s * p.I_0 + p.mu_2 * I) / (p.I_0 + I)  # inverse of I = I0 (mu-mu_s)/(mu_2-mu)
+    mu_expected = (p.mu_s * p.I_0 + p.mu_2 * I) / (
+        p.I_0 + I
+    )  # inverse of I = I0 (mu-mu_s)/(mu_2-mu)
     assert_allclose(r.mu, mu_expected, rtol=1e-10)
     assert_allclose(r.shear_rate, gd, rtol=1e-8)
 
@@ -82,7 +84,7 @@ def test_bad_parameters_are_refused():
 
 
 def test_annular_grid_convergence_and_signs():
-    kw = dict(G=1.0, rho_s=1.0)
+    kw = {"G": 1.0, "rho_s": 1.0}
     res = {n: ngf.annular(20, 40, 30, 1 / 20, 1.0, nr=n, nz=n, **kw) for n in (40, 80)}
     res[56] = ngf.annular(20, 40, 30, 1 / 20, 1.0, nr=56, nz=56, **kw)
     T = [res[n].info["torque_inner"] for n in (40, 56, 80)]
@@ -100,9 +102,20 @@ def test_annular_grid_convergence_and_signs():
 
 def test_convergence_failure_reports_residuals():
     g = ngf.AxisymmetricGrid(r=(20, 40), z=(0, 30), nr=30, nz=40)
-    phys = ngf._axisym_setup(g, 30, params=NGFParams(), c=None, d=1.0, d_large=None, d_small=None, G=1.0,
-                             rho_s=1.0, phi=0.6, omega_bc={"inner": np.full(40, 0.05), "outer": np.zeros(40),
-                                                           "bottom": None}, g_bc={})
+    phys = ngf._axisym_setup(
+        g,
+        30,
+        params=NGFParams(),
+        c=None,
+        d=1.0,
+        d_large=None,
+        d_small=None,
+        G=1.0,
+        rho_s=1.0,
+        phi=0.6,
+        omega_bc={"inner": np.full(40, 0.05), "outer": np.zeros(40), "bottom": None},
+        g_bc={},
+    )
     phys.g_floor, phys.g_ref, phys.s_min = 5e-12, 5e-5, np.log(5e-62)
     with pytest.raises(ConvergenceError, match="residual history") as exc:
         phys.solve(phys.initial_guess(0.05), 0.05, tol=1e-12, max_iter=2)

@@ -20,8 +20,16 @@ def test_s_profile_steady_second_order():
     errs = []
     for n in (50, 100, 200):
         z = _z(n)
-        r = C.solve_segregation_1d(z, np.full(n, 0.5), flux=C.QuadraticFlux(S=S, D=D), t_end=40.0,
-                                   t_out=[40.0], dt=0.01, dt_growth=1.2, steady_tol=1e-13)
+        r = C.solve_segregation_1d(
+            z,
+            np.full(n, 0.5),
+            flux=C.QuadraticFlux(S=S, D=D),
+            t_end=40.0,
+            t_out=[40.0],
+            dt=0.01,
+            dt_growth=1.2,
+            steady_tol=1e-13,
+        )
         errs.append(np.abs(r.c[-1] - exact.s_profile(z, S=S, D=D)).max())
     order = np.log2(np.array(errs[:-1]) / errs[1:])
     assert np.all(order > 1.9), order
@@ -30,12 +38,14 @@ def test_s_profile_steady_second_order():
 
 def test_cole_hopf_time_dependent_order():
     S, D, T = 1.0, 0.05, 0.5
-    kw = dict(S=S, D=D, a=1.0, b=30.0, modes=[40.0, 20.0])
+    kw = {"S": S, "D": D, "a": 1.0, "b": 30.0, "modes": [40.0, 20.0]}
     errs = []
     for n in (40, 80, 160):
         z = _z(n)
         c0 = exact.cole_hopf(z, 0.0, **kw)
-        r = C.solve_segregation_1d(z, c0, flux=C.QuadraticFlux(S=S, D=D), t_end=T, t_out=[T], dt=2 * T / n, order=2)
+        r = C.solve_segregation_1d(
+            z, c0, flux=C.QuadraticFlux(S=S, D=D), t_end=T, t_out=[T], dt=2 * T / n, order=2
+        )
         errs.append(np.abs(r.c[-1] - exact.cole_hopf(z, T, **kw)).max())
     order = np.log2(np.array(errs[:-1]) / errs[1:])
     assert np.all(order > 1.9), order
@@ -50,7 +60,9 @@ def test_three_shock_limit():
     ex = exact.three_shock(x, z, S=S, c0=c0)
     errs = []
     for D in (1e-2, 3e-3, 1e-3):
-        r = C.steady_chute(z, np.full(n, c0), flux=C.QuadraticFlux(S=S, D=D), u=1.0, x=x, substeps=100)
+        r = C.steady_chute(
+            z, np.full(n, c0), flux=C.QuadraticFlux(S=S, D=D), u=1.0, x=x, substeps=100
+        )
         errs.append(np.mean(np.abs(r.c - ex)))
     assert errs[0] > errs[1] > errs[2]
     assert errs[-1] < 0.01
@@ -61,11 +73,27 @@ def test_chute_2d_time_dependent_reaches_marching_solution():
     nx, nz = 30, 40
     g = C.CartesianGrid2D(x=(0.0, 1.5), z=(0.0, 1.0), nx=nx, nz=nz)
     u = lambda x, z: np.ones_like(z)  # noqa: E731
-    r2 = C.solve_segregation_2d(g, np.full((nx, nz), c0), flux=C.QuadraticFlux(S=S, D=D), u=u, t_end=20.0,
-                                t_out=[20.0], c_in=np.full(nz, c0), dt=0.05, dt_growth=1.3, scheme="upwind")
+    r2 = C.solve_segregation_2d(
+        g,
+        np.full((nx, nz), c0),
+        flux=C.QuadraticFlux(S=S, D=D),
+        u=u,
+        t_end=20.0,
+        t_out=[20.0],
+        c_in=np.full(nz, c0),
+        dt=0.05,
+        dt_growth=1.3,
+        scheme="upwind",
+    )
     xs = g.centres[0]
-    r1 = C.steady_chute(g.centres[1], np.full(nz, c0), flux=C.QuadraticFlux(S=S, D=D), u=1.0,
-                        x=np.concatenate([[0.0], xs + 0.5 * (xs[1] - xs[0])]), scheme="upwind")
+    r1 = C.steady_chute(
+        g.centres[1],
+        np.full(nz, c0),
+        flux=C.QuadraticFlux(S=S, D=D),
+        u=1.0,
+        x=np.concatenate([[0.0], xs + 0.5 * (xs[1] - xs[0])]),
+        scheme="upwind",
+    )
     # the 2D implicit upwind steady state equals x-marching with backward Euler in x (same scheme)
     assert_allclose(r2.c[-1], r1.c[1:], atol=1e-8)
     assert r2.c.min() >= -1e-12 and r2.c.max() <= 1 + 1e-12
@@ -75,13 +103,19 @@ def _flow(n):
     z = _z(n, 50.0)
     P = 0.6 * 9.81 * np.cos(0.45) * (50.0 - z)
     gd = 0.3 * np.sqrt(P)
-    return FlowFields(gamma_dot=gd, pressure=P, N=simple_shear_N(n, flow=0, gradient=2), axes3d=(2,))
+    return FlowFields(
+        gamma_dot=gd, pressure=P, N=simple_shear_N(n, flow=0, gradient=2), axes3d=(2,)
+    )
 
 
 LAWS = {
-    "quadratic": lambda rng, n: C.QuadraticFlux(S=rng.uniform(0.5, 2.0, n), D=rng.uniform(0.01, 0.05, n)),
+    "quadratic": lambda rng, n: C.QuadraticFlux(
+        S=rng.uniform(0.5, 2.0, n), D=rng.uniform(0.01, 0.05, n)
+    ),
     "cubic": lambda rng, n: C.CubicFlux(S=1.5, D=0.01),
-    "gajjar_gray": lambda rng, n: C.GajjarGrayFlux(S=rng.uniform(0.5, 2, n + 1), D=0.004, gamma=0.8),
+    "gajjar_gray": lambda rng, n: C.GajjarGrayFlux(
+        S=rng.uniform(0.5, 2, n + 1), D=0.004, gamma=0.8
+    ),
     "drag": lambda rng, n: C.DragFlux(force=rng.uniform(-1.0, 5.0, n), d_large=1.5, d_small=1.0),
     "generalized": lambda rng, n: C.GeneralizedFlux(C_sr=0.2, d_large=1.5, d_small=1.0),
 }
@@ -96,17 +130,23 @@ def test_mass_and_bounds_every_law(law, rng):
     c0[:5] = 0.0
     c0[-5:] = 1.0
     flow = _flow(n) if law in ("drag", "generalized") else None
-    r = C.solve_segregation_1d(z, c0, flux=LAWS[law](rng, n), t_end=5.0, t_out=6, dt=0.05, flow=flow)
+    r = C.solve_segregation_1d(
+        z, c0, flux=LAWS[law](rng, n), t_end=5.0, t_out=6, dt=0.05, flow=flow
+    )
     m = r.c.sum(axis=1)
     assert_allclose(m, m[0], rtol=1e-12, atol=0)
     assert r.c.min() >= -1e-12 and r.c.max() <= 1 + 1e-12
 
 
 def test_polydisperse_conservation_bounds_and_order(rng):
-    S = np.array([[0, 1.0, 0.125], [-1.0, 0, 0.375], [-0.125, -0.375, 0]])  # l, m, s (seed 002 fig 8)
+    S = np.array(
+        [[0, 1.0, 0.125], [-1.0, 0, 0.375], [-0.125, -0.375, 0]]
+    )  # l, m, s (seed 002 fig 8)
     n = 80
     phi = rng.dirichlet([2, 2, 2], size=n).T
-    r = C.solve_polydisperse_1d(_z(n), phi, flux=C.PolydisperseFlux(S=S, D=1e-3), t_end=8.0, t_out=5, dt=0.02)
+    r = C.solve_polydisperse_1d(
+        _z(n), phi, flux=C.PolydisperseFlux(S=S, D=1e-3), t_end=8.0, t_out=5, dt=0.02
+    )
     assert_allclose(r.c.sum(axis=2), np.broadcast_to(phi.sum(axis=1), (5, 3)), rtol=1e-12)
     assert_allclose(r.c.sum(axis=1), 1.0, atol=1e-12)
     assert r.c.min() >= -1e-12
@@ -166,7 +206,9 @@ def test_bad_input_is_refused():
     with pytest.raises(C.ParameterError, match="antisymmetric"):
         C.PolydisperseFlux(S=np.ones((3, 3)))
     with pytest.raises(C.ParameterError, match="diffusivity"):
-        C.solve_segregation_1d(z, np.full(10, 0.5), flux=C.QuadraticFlux(S=1, D=0.1), t_end=1, diffusivity=-1.0)
+        C.solve_segregation_1d(
+            z, np.full(10, 0.5), flux=C.QuadraticFlux(S=1, D=0.1), t_end=1, diffusivity=-1.0
+        )
 
 
 def test_hdf5_round_trip(tmp_path):
@@ -175,7 +217,9 @@ def test_hdf5_round_trip(tmp_path):
     from segflow.provenance import provenance
 
     n = 20
-    r = C.solve_segregation_1d(_z(n), np.full(n, 0.5), flux=C.QuadraticFlux(S=1, D=0.1), t_end=1.0, t_out=3)
+    r = C.solve_segregation_1d(
+        _z(n), np.full(n, 0.5), flux=C.QuadraticFlux(S=1, D=0.1), t_end=1.0, t_out=3
+    )
     p = r.to_hdf5(tmp_path / "seg.h5", provenance(stage="continuum"))
     with h5py.File(p) as fh:
         assert fh.attrs["kind"] == "continuum"

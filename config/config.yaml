@@ -10,13 +10,13 @@ cases:
     description: 3D periodic chute, theta = 26 deg, d_l/d_s = 1.5, layered start (large below small, seed 003); the layers invert
     overrides:
       cell: {initial: layered}
-      run: {settle_time: 10.0, duration: 90.0}
-      output: {dump_interval: 2.0}
+      run: {settle_time: 10.0, duration: 200.0}
+      output: {dump_interval: 4.0}
   annular:
     preset: annular-seed000-reduced
     description: small annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d)
     overrides:
-      run: {settle_time: 12.0, duration: 16.0}
+      run: {settle_time: 12.0, duration: 40.0}
       output: {dump_interval: 1.0}
 
 sweeps:
@@ -24,15 +24,15 @@ sweeps:
     preset: shear-seed001-reduced
     description: Lees-Edwards buoyancy cell (seed 001), sweep over buoyancy b and solid fraction Phi (sets I)
     overrides:
-      run: {settle_time: 6.0, duration: 30.0}
-      output: {dump_interval: 0.4}
+      run: {settle_time: 6.0, duration: 80.0}
+      output: {dump_interval: 1.0}
     columns: {buoyancy: cell.buoyancy, solid_fraction: cell.solid_fraction}
     table: config/sweeps/shear.tsv
   chute2d:
     preset: chute2d-seed004-reduced
     description: 2D chute of disks (seed 004), two large fractions
     overrides:
-      run: {settle_time: 10.0, duration: 40.0}
+      run: {settle_time: 10.0, duration: 100.0}
     columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}
     table: config/sweeps/chute2d.tsv
 

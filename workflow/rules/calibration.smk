@@ -17,5 +17,6 @@ rule calibrate:
         paper=config["paper"],
         selected=config["parameters"],
         fit_points=config["continuum"]["fit_points"],
+        steps=config["continuum"]["steps"],
     script:
         "../scripts/calibrate.py"

@@ -15,6 +15,7 @@ rule continuum:
     params:
         role=case_role,
         selected=config["parameters"],
+        steps=config["continuum"]["steps"],
     script:
         "../scripts/solve_continuum.py"
 

@@ -218,7 +218,14 @@ properties:
         maximum: 200
         description: candidate values of S_r on the log grid used by the calibration
         units: points
-        default: 25
+        default: 13
+      steps:
+        type: integer
+        minimum: 20
+        maximum: 100000
+        description: implicit (backward Euler) time steps of each 1D segregation solve over the DEM time span
+        units: steps
+        default: 200
   paper:
     type: object
     additionalProperties: false

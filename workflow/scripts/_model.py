@@ -46,12 +46,12 @@ def coefficients(gd, inertial, dbar, params):
     return S, np.maximum(D, 1e-12)
 
 
-def solve_1d(z, c0, t_out, S, D):
+def solve_1d(z, c0, t_out, S, D, steps=200):
     """Run continuum.solve_segregation_1d from ``c0`` and return c (n_t, n_z)."""
     t_out = np.asarray(t_out, dtype=float)
     res = continuum.solve_segregation_1d(
         z, np.clip(c0, 0.0, 1.0), flux=continuum.QuadraticFlux(S=S, D=D), t_end=float(t_out[-1]),
-        t_out=t_out, units="d")
+        t_out=t_out, dt=float(t_out[-1]) / steps, units="d")
     return res
 
 

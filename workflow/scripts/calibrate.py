@@ -87,7 +87,7 @@ D_params = {"D_a": D_a, "D_b": D_b}
 
 def misfit(log_sr):
     S, D = _model.coefficients(gd, inertial, dbar, {"S_r": 10**log_sr, **D_params})
-    res = _model.solve_1d(fc["z"], c_dem[0], t_out, S, D)
+    res = _model.solve_1d(fc["z"], c_dem[0], t_out, S, D, steps=P.steps)
     return float(np.mean((res.c - c_dem) ** 2))
 
 

@@ -36,7 +36,7 @@ if snakemake.params.role in ("chute", "chute2d"):
     gd, inertial, dbar = _model.flow_profiles(f)
     S, D = _model.coefficients(gd, inertial, dbar, par)
     c0 = _model.fill_nan(f["c_large"][0])
-    res = _model.solve_1d(z, c0, t_out, S, D)
+    res = _model.solve_1d(z, c0, t_out, S, D, steps=snakemake.params.steps)
     data |= {"z": Dataset(z, "length", "depth coordinate (bin centres)"),
              "c": Dataset(res.c, "1", "large-grain concentration (n_t, n_z)"),
              "S": Dataset(S, "length/time", "segregation rate S(z)"),
@@ -73,7 +73,7 @@ else:
         rho = case["grains"]["density"]
         I_i = np.clip(g_i * d_i / np.sqrt(np.maximum(p_i, 1e-9) / rho), 1e-3, None)
         S, D = _model.coefficients(g_i, I_i, d_i, par)
-        c_all[:, i] = _model.solve_1d(z, _model.fill_nan(f["c_large"][0, i]), t_out, S, D).c
+        c_all[:, i] = _model.solve_1d(z, _model.fill_nan(f["c_large"][0, i]), t_out, S, D, steps=snakemake.params.steps).c
     data |= {"r": Dataset(r, "length", "radial bin centres"),
              "z": Dataset(z, "length", "vertical bin centres"),
              "c": Dataset(c_all, "1", "large-grain concentration (n_t, n_r, n_z), column model"),

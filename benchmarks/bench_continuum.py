@@ -136,9 +136,20 @@ def bench_coupled(quick: bool) -> None:
 
     def run():
         return coupled.coupled_annular(
-            np.full((nr, nz), 0.5), flux=law, t_end=1.6e6 if not quick else 8e3,
-            t_out=[4e5, 8e5, 1.6e6] if not quick else [4e3, 8e3], dt=20.0, dt_growth=1.15,
-            flow_every=2, R_i=20.0, R_o=40.0, H=30.0, Omega=1 / 20, G=1.0, rho_s=1.0)
+            np.full((nr, nz), 0.5),
+            flux=law,
+            t_end=1.6e6 if not quick else 8e3,
+            t_out=[4e5, 8e5, 1.6e6] if not quick else [4e3, 8e3],
+            dt=20.0,
+            dt_growth=1.15,
+            flow_every=2,
+            R_i=20.0,
+            R_o=40.0,
+            H=30.0,
+            Omega=1 / 20,
+            G=1.0,
+            rho_s=1.0,
+        )
 
     t, r = timed(run)
     c = r.c[-1]

@@ -168,13 +168,17 @@ def coupled_axisymmetric(
     )
 
 
-def coupled_annular(c0: ArrayLike, *, flux: FluxLaw, t_end: float, **kwargs: Any) -> SegregationResult:
+def coupled_annular(
+    c0: ArrayLike, *, flux: FluxLaw, t_end: float, **kwargs: Any
+) -> SegregationResult:
     """Coupled annular-cell segregation: c(r, z, t) (see :func:`coupled_axisymmetric`); e.g.
     ``coupled_annular(c0, flux=law, t_end=..., R_i=20, R_o=40, H=30, Omega=1/20, G=1, rho_s=1)``
     for the seed 000 case in grain units. Large grains gather at the top near the inner wall."""
     return coupled_axisymmetric("annular", c0, flux=flux, t_end=t_end, **kwargs)
 
 
-def coupled_split_bottom(c0: ArrayLike, *, flux: FluxLaw, t_end: float, **kwargs: Any) -> SegregationResult:
+def coupled_split_bottom(
+    c0: ArrayLike, *, flux: FluxLaw, t_end: float, **kwargs: Any
+) -> SegregationResult:
     """Coupled split-bottom segregation: c(r, z, t) (see :func:`coupled_axisymmetric`)."""
     return coupled_axisymmetric("split_bottom", c0, flux=flux, t_end=t_end, **kwargs)

@@ -25,8 +25,8 @@ the initial state when ``min(nr, nz) >= 60``), full Newton with line search, and
 a Picard stage (exact momentum solve for the current g / Newton on g for the current velocity)
 followed by Newton with nonlinear elimination of omega. A failure raises
 :class:`~continuum.errors.ConvergenceError` with the residual history. Regularisations (stated,
-small): the viscosity uses :math:`\eta=P/(g+g_f)` with :math:`g_f = 10^{-10}\Omega` (rigid zones);
-:math:`\mu` is capped just below :math:`\mu_2` inside the residual (a converged field that reaches
+small): the viscosity uses :math:`\\eta=P/(g+g_f)` with :math:`g_f = 10^{-10}\\Omega` (rigid zones);
+:math:`\\mu` is capped just below :math:`\\mu_2` inside the residual (a converged field that reaches
 the cap is refused). Known limitation: on grids of 60^2 and finer the scaled residual stalls near
 1e-6 (round-off noise in near-rigid zones where g is 1e-9 of its maximum), so the default
 tolerance is 1e-6 (relative to each row's Jacobian scale); the inner-wall torque then changes by
@@ -287,6 +287,108 @@ def inclined_plane(
             "form": form,
             **{k: v for k, v in info.items() if k == "iterations"},
         },
+    )
+
+
+def inclined_plane_transient(
+    h: float,
+    theta: float,
+    d: float,
+    *,
+    t_out: ArrayLike,
+    dt: float,
+    g0: ArrayLike | None = None,
+    params: NGFParams = DEFAULT_PARAMS,
+    n: int = 200,
+    G: float = 9.81,
+    rho_s: float = 2500.0,
+    phi: float = 0.6,
+    bc_base: BC = "neumann",
+    bc_surface: BC = "neumann",
+    form: str = "linear",
+) -> FlowResult:
+    """Time-dependent NGF on an inclined plane (quasi-static momentum, dynamic fluidity).
+
+    .. math::
+
+        t_0\\,\\partial_t g = A^2 d^2 g'' - K(\\mu)(g-g_{\\rm loc})\\quad(\\text{linear form}),\\qquad
+        t_0 = d\\sqrt{\\rho_s/P},
+
+    or the dynamic form of :mod:`continuum.rheology`; backward Euler with Newton (banded).
+    ``g0`` ``(n,)`` is the initial fluidity (default: a uniform small value). Returns ``z``,
+    ``t`` and fields ``fluidity`` / ``velocity_faces`` of shape ``(n_t, n)`` / ``(n_t, n+1)``.
+    """
+    check_positive("dt", dt)
+    t_out = np.asarray(t_out, dtype=float)
+    steady = inclined_plane(
+        h,
+        theta,
+        d,
+        params=params,
+        n=n,
+        G=G,
+        rho_s=rho_s,
+        phi=phi,
+        bc_base=bc_base,
+        bc_surface=bc_surface,
+        form=form,
+    )
+    z, hz = steady.z, h / n
+    mu = steady.mu
+    P = steady.pressure
+    db = steady.dbar
+    gloc = params.g_loc(mu, P, db, rho_s)
+    a = params.A**2 * db**2
+    lap, src = _lap1d(n, hz, _parse_bc("bc_base", bc_base), _parse_bc("bc_surface", bc_surface))
+    t0 = db * np.sqrt(rho_s / P)
+    if form == "linear":
+        lin, Q, shift = -params.K(mu), np.zeros(n), params.K(mu) * gloc
+    elif form == "dynamic":
+        lin = (params.mu_2 - params.mu_s) * (mu - params.mu_s) / (params.mu_2 - mu)
+        Q = (params.mu_2 - params.mu_s) * mu / params.I_0 * np.sqrt(rho_s / P) * db
+        shift = np.zeros(n)
+    else:
+        raise ParameterError("form", form, "'linear' or 'dynamic'")
+    g = (
+        np.full(n, 1e-3 * float(np.max(gloc) or 1.0))
+        if g0 is None
+        else np.asarray(g0, float).copy()
+    )
+    out_g = np.empty((t_out.size, n))
+    t = 0.0
+    for k, tk in enumerate(t_out):
+        while t < tk - 1e-12 * max(1.0, tk):
+            st = min(dt, tk - t)
+            gold = g.copy()
+            for _ in range(30):
+                R = (
+                    a * (_banded_matvec(lap, g) + src)
+                    + lin * g
+                    - Q * g**2
+                    + shift
+                    - t0 * (g - gold) / st
+                )
+                ab = np.zeros_like(lap)
+                ab[1] = a * lap[1] + lin - 2 * Q * g - t0 / st
+                ab[0, 1:] = a[:-1] * lap[0, 1:]
+                ab[2, :-1] = a[1:] * lap[2, :-1]
+                dg = solve_banded((1, 1), ab, -R)
+                g = g + dg
+                if np.max(np.abs(dg)) <= 1e-12 * max(np.max(np.abs(g)), 1e-300):
+                    break
+            t += st
+        out_g[k] = g
+    gd = mu[None, :] * out_g
+    vf = np.concatenate([np.zeros((t_out.size, 1)), np.cumsum(gd * hz, axis=1)], axis=1)
+    return FlowResult(
+        coords={"z": z, "t": t_out},
+        fields={
+            "fluidity": (out_g, "1/s", "granular fluidity g(t, z)"),
+            "velocity_faces": (vf, "m/s", "downslope velocity at faces, (n_t, n+1)"),
+            "steady_fluidity": (steady.fluidity, "1/s", "steady fluidity"),
+        },
+        units={"t": "s"},
+        info={"geometry": "inclined_plane_transient", "form": form},
     )
 
 
@@ -581,65 +683,6 @@ class AxisymmetricNGF:
         )
         vals = np.concatenate([diag.ravel(), cr.ravel(), cr.ravel(), cz.ravel(), cz.ravel()])
         return sp.csr_matrix((vals, (rows, cols)), shape=(n, n)), b.ravel()
-
-    def fluidity_system(self, mu: FloatArray) -> tuple[sp.csr_matrix, FloatArray]:
-        """Linear fluidity problem ``A^2 d^2 lap(g) - K(mu) (g - g_loc(mu)) = 0`` for a given ``mu``."""
-        nr, nz = self.grid.shape
-        n = nr * nz
-        idx = np.arange(n).reshape(nr, nz)
-        p = self.params
-        a = p.A**2 * self.dbar**2 / self.vol
-        diag = np.zeros((nr, nz))
-        b = np.zeros((nr, nz))
-        cr = self.ar * np.ones((nr - 1, nz))
-        cz = self.az * np.ones((nr, nz - 1))
-        diag[:-1] -= cr
-        diag[1:] -= cr
-        diag[:, :-1] -= cz
-        diag[:, 1:] -= cz
-        for side, sl, area in (
-            ("inner", (0, slice(None)), self.a_in),
-            ("outer", (-1, slice(None)), self.a_out),
-            ("bottom", (slice(None), 0), self.a_bz),
-            ("top", (slice(None), -1), self.a_bz),
-        ):
-            kind, val = self.g_bc[side]
-            if kind == "dirichlet" and not (side == "inner" and self.grid.faces[0][0] == 0):
-                diag[sl] -= area
-                b[sl] -= area * val
-        dm = mu - p.mu_s
-        K = (p.mu_2 - p.mu_s) * np.sqrt(dm * dm + self.kink_eps**2) / (p.mu_2 - mu)
-        gloc = p.g_loc(mu, self.P, self.dbar, self.rho_s)
-        rows = np.concatenate(
-            [
-                idx.ravel(),
-                idx[:-1].ravel(),
-                idx[1:].ravel(),
-                idx[:, :-1].ravel(),
-                idx[:, 1:].ravel(),
-            ]
-        )
-        cols = np.concatenate(
-            [
-                idx.ravel(),
-                idx[1:].ravel(),
-                idx[:-1].ravel(),
-                idx[:, 1:].ravel(),
-                idx[:, :-1].ravel(),
-            ]
-        )
-        av = a.ravel()
-        vals = np.concatenate(
-            [
-                (a * diag - K).ravel(),
-                (a[:-1] * cr).ravel(),
-                (a[1:] * cr).ravel(),
-                (a[:, :-1] * cz).ravel(),
-                (a[:, 1:] * cz).ravel(),
-            ]
-        )
-        del av
-        return sp.csr_matrix((vals, (rows, cols)), shape=(n, n)), (a * b - K * gloc).ravel()
 
     def picard(
         self, x: FloatArray, Omega: float, *, sweeps: int = 60, tol: float = 1e-6

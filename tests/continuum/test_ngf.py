@@ -130,3 +130,25 @@ def test_split_bottom_band():
     rc = r.coords["r"]
     band = rc[np.argmax(np.abs(np.gradient(w, rc)))]
     assert 15 < band < 32
+
+
+def test_transient_fluidity_relaxes_to_steady_and_stops_below_h_stop():
+    h = 20 * D
+    r = ngf.inclined_plane_transient(h, TH, D, t_out=[0.05, 5.0], dt=0.01, n=100)
+    gs = r.steady_fluidity
+    err = np.abs(r.fluidity - gs).max(axis=1) / gs.max()
+    assert err[0] > 1e-3 and err[1] < 1e-8
+    hs = exact.ngf_h_stop(TH, d=D)
+    rd = ngf.inclined_plane_transient(
+        0.8 * hs,
+        TH,
+        D,
+        t_out=[0.1, 0.5, 1.5],
+        dt=0.01,
+        n=40,
+        g0=np.full(40, 10.0),
+        bc_base=("dirichlet", 0.0),
+        form="dynamic",
+    )
+    top = rd.velocity_faces[:, -1]
+    assert np.all(np.diff(top) < 0) and top[-1] < 1e-3 * top[0]

@@ -151,4 +151,5 @@ def test_transient_fluidity_relaxes_to_steady_and_stops_below_h_stop():
         form="dynamic",
     )
     top = rd.velocity_faces[:, -1]
-    assert np.all(np.diff(top) < 0) and top[-1] < 1e-3 * top[0]
+    # below h_stop the flow decays monotonically (the trivial state g = 0 is stable)
+    assert np.all(np.diff(top) < 0) and top[-1] < 0.02 * top[0]

@@ -92,16 +92,9 @@ class Grains(_Model):
 
 
 # --------------------------------------------------------------------------- contact laws
-class LinearContact(_Model):
-    """Linear spring-dashpot with Coulomb friction (Cundall & Strack 1979).
+class _Dissipation(_Model):
+    """What every contact law has: restitution, Coulomb friction, tangential damping."""
 
-    Normal stiffness ``kn`` [force/length]; tangential ``kt = 2 kn / 7``; normal damping set
-    from the restitution coefficient for each pair's effective mass; tangential damping
-    ``tangential_damping`` times the normal one.
-    """
-
-    model: Literal["linear"]
-    kn: Positive = Field(description="normal spring stiffness [force / length]")
     restitution: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
         description="normal coefficient of restitution [1]"
     )
@@ -111,6 +104,18 @@ class LinearContact(_Model):
     tangential_damping: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         default=0.5, description="tangential / normal damping ratio [1]"
     )
+
+
+class LinearContact(_Dissipation):
+    """Linear spring-dashpot with Coulomb friction (Cundall & Strack 1979).
+
+    Normal stiffness ``kn`` [force/length]; tangential ``kt = 2 kn / 7``; normal damping set
+    from the restitution coefficient for each pair's effective mass; tangential damping
+    ``tangential_damping`` times the normal one.
+    """
+
+    model: Literal["linear"]
+    kn: Positive = Field(description="normal spring stiffness [force / length]")
     pair_style: Literal["auto", "gran/hooke/history", "granular"] = Field(
         default="auto",
         description="LAMMPS implementation: 'gran/hooke/history' is ~1.8x faster but its "
@@ -124,22 +129,13 @@ class LinearContact(_Model):
         return 2.0 * self.kn / 7.0
 
 
-class HertzContact(_Model):
+class HertzContact(_Dissipation):
     """Hertz-Mindlin contact from material constants (LAMMPS ``hertz/material`` + ``mindlin``)."""
 
     model: Literal["hertz"]
     youngs_modulus: Positive = Field(description="Young's modulus E [pressure]")
     poisson_ratio: Annotated[float, Field(gt=-1.0, lt=0.5)] = Field(
         description="Poisson's ratio nu [1]"
-    )
-    restitution: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
-        description="normal coefficient of restitution [1]"
-    )
-    friction: Annotated[float, Field(ge=0.0, le=10.0)] = Field(
-        description="sliding friction coefficient [1]"
-    )
-    tangential_damping: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
-        default=0.5, description="tangential / normal damping ratio [1]"
     )
 
 

@@ -27,36 +27,34 @@ def _no_lost_atoms(folder, n_expected):
     return fr
 
 
+def _run(tmp_path_factory, preset_name, label, **overrides):
+    case = load_case(preset(preset_name, **overrides))
+    return run_case(case, tmp_path_factory.mktemp("dem") / label)
+
+
 @pytest.fixture(scope="module")
 def chute3d(tmp_path_factory):
-    case = load_case(preset("chute-seed000-reduced", run={"settle_time": 8.0, "duration": 20.0},
-                            output={"dump_interval": 1.0}))
-    return run_case(case, tmp_path_factory.mktemp("dem") / "chute3d")
+    return _run(tmp_path_factory, "chute-seed000-reduced", "chute3d",
+                run={"settle_time": 8.0, "duration": 20.0}, output={"dump_interval": 1.0})
 
 
 @pytest.fixture(scope="module")
 def chute2d(tmp_path_factory):
-    case = load_case(preset("chute2d-seed004-reduced",
-                            run={"settle_time": 8.0, "duration": 15.0},
-                            output={"dump_interval": 1.0}))
-    return run_case(case, tmp_path_factory.mktemp("dem") / "chute2d")
+    return _run(tmp_path_factory, "chute2d-seed004-reduced", "chute2d",
+                run={"settle_time": 8.0, "duration": 15.0}, output={"dump_interval": 1.0})
 
 
 @pytest.fixture(scope="module")
 def shear(tmp_path_factory):
-    case = load_case(preset("shear-seed001-reduced",
-                            cell={"solid_fraction": 0.5, "buoyancy": 1.0},
-                            run={"settle_time": 3.0, "duration": 15.0},
-                            output={"dump_interval": 0.5}))
-    return run_case(case, tmp_path_factory.mktemp("dem") / "shear")
+    return _run(tmp_path_factory, "shear-seed001-reduced", "shear",
+                cell={"solid_fraction": 0.5, "buoyancy": 1.0},
+                run={"settle_time": 3.0, "duration": 15.0}, output={"dump_interval": 0.5})
 
 
 @pytest.fixture(scope="module")
 def annular(tmp_path_factory):
-    case = load_case(preset("annular-seed000-reduced",
-                            run={"settle_time": 8.0, "duration": 10.0},
-                            output={"dump_interval": 1.0}))
-    return run_case(case, tmp_path_factory.mktemp("dem") / "annular")
+    return _run(tmp_path_factory, "annular-seed000-reduced", "annular",
+                run={"settle_time": 8.0, "duration": 10.0}, output={"dump_interval": 1.0})
 
 
 def _layer_means(height, value, n_layers):

@@ -1,5 +1,6 @@
 # Helpers: config validation with readable messages, the case table, job sizing.
 
+import json
 import math
 import re
 from pathlib import Path
@@ -171,7 +172,8 @@ def dem_mem_mb(wildcards):
 
 # ----------------------------------------------------------------------- lookups
 def case_dict(wildcards):
-    return CASES[wildcards.case]["case"]
+    """The validated case as canonical JSON (sorted keys): a params change means a real change."""
+    return json.dumps(CASES[wildcards.case]["case"], sort_keys=True)
 
 
 def case_role(wildcards):
@@ -195,15 +197,13 @@ def write_case_yaml(case, path, log):
     """Validate a case mapping and write it as YAML (rule render_case)."""
     from segflow.h5io import write_text_atomic
 
-    validated = load_case(case)
+    validated = load_case(json.loads(case))
     write_text_atomic(path, yaml.safe_dump(case_to_dict(validated), sort_keys=False))
     Path(log).write_text(f"rendered {validated.name}\n")
 
 
 def comparison_table(paths, out):
     """Collect per-case comparison errors into one TSV (rule comparison_table)."""
-    import json
-
     from segflow.h5io import write_text_atomic
 
     cols = ["case", "parameters", "rms_c", "rms_c_static", "com_err", "velocity_err"]

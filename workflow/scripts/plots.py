@@ -25,7 +25,8 @@ index = []
 
 
 def save(fig, name, title, caption, sources):
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     fig.savefig(out / f"{name}.png", dpi=dpi)
     plt.close(fig)
     prov = {}
@@ -48,7 +49,7 @@ if role in ("chute", "chute2d"):
     with h5py.File(inp.continuum) as fh:
         cc, v_ngf, which = fh["c"][()], fh["velocity"][()], str(fh.attrs["parameters"])
     z, cd = f["z"], f["c_large"]
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True, layout="constrained")
     for a, c, lab in ((ax[0], cd, "DEM"), (ax[1], cc, f"continuum ({which})")):
         m = a.contourf(t, z, np.nan_to_num(c).T, levels=np.linspace(0, 1, 11), cmap="viridis")
         a.set(xlabel="t", title=lab)
@@ -99,7 +100,7 @@ elif role == "annular":
     with h5py.File(inp.continuum) as fh:
         cc, which = fh["c"][()], str(fh.attrs["parameters"])
     r, z = f["r"], f["z"]
-    fig, ax = plt.subplots(1, 3, figsize=(11, 3.3), sharey=True)
+    fig, ax = plt.subplots(1, 3, figsize=(11, 3.3), sharey=True, layout="constrained")
     panels = ((f["c_large"][0], "DEM, first window"), (f["c_large"][-1], "DEM, last window"),
               (cc[-1], f"continuum ({which}), last"))
     for a, (c, lab) in zip(ax, panels):

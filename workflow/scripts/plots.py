@@ -112,9 +112,14 @@ elif role == "annular":
          [inp.fields, inp.continuum])
     seg = meas["segregation"]
     fig, ax = plt.subplots(figsize=(4.6, 3.4))
-    ax.plot(seg["t"], seg["alpha"], "o-", ms=3)
-    ax.set(xlabel="t", ylabel="alpha", ylim=(-0.05, 1.05))
-    save(fig, "alpha", "Degree of segregation", "alpha(t) of the annular DEM run.", [inp.fields])
+    # a mixed start has coinciding centres of mass, so alpha (seed 003 eq. 5) is ill-defined:
+    # show the centre-of-mass separation of the species instead
+    sep = np.asarray(seg["z_com_large"]) - np.asarray(seg["z_com_small"])
+    ax.plot(seg["t"], sep, "o-", ms=3)
+    ax.set(xlabel="t", ylabel="z_com(large) - z_com(small)")
+    save(fig, "segregation", "Centre-of-mass separation",
+         "Height of the large grains' centre of mass above the small grains' (annular DEM run).",
+         [inp.fields])
 else:  # shear cell
     d = meas["diffusivity"]
     fig, ax = plt.subplots(figsize=(4.6, 3.4))

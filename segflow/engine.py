@@ -92,15 +92,27 @@ def lammps_version() -> str:
     return m.group(1).strip()
 
 
-def engine_command(nprocs: int, script: str = "in.segflow") -> list[str]:
-    """Command line running ``script`` with the bare LAMMPS binary on ``nprocs`` MPI ranks."""
+#: MPI launchers a run may use: the mpich wheel's mpirun (local), srun (SLURM), mpiexec
+LAUNCHERS = ("mpirun", "srun", "mpiexec")
+
+
+def engine_command(nprocs: int, script: str = "in.segflow", launcher: str = "mpirun"
+                   ) -> list[str]:
+    """Command line running ``script`` with the bare LAMMPS binary on ``nprocs`` MPI ranks.
+
+    ``launcher``: ``mpirun`` (the mpich wheel's, found next to this Python), ``srun`` (inside a
+    SLURM allocation) or ``mpiexec`` (from PATH). One rank runs the binary directly.
+    """
     if nprocs < 1:
         raise EngineError(f"nprocs = {nprocs}: must be at least 1")
+    if launcher not in LAUNCHERS:
+        raise EngineError(f"launcher = {launcher!r}: allowed {', '.join(LAUNCHERS)}")
     base = [str(lammps_binary()), "-in", script, "-log", "log.lammps", "-screen", "none",
             "-nocite"]
     if nprocs == 1:
         return base
-    return [str(mpirun_binary()), "-n", str(nprocs), *base]
+    exe = str(mpirun_binary()) if launcher == "mpirun" else launcher
+    return [exe, "-n", str(nprocs), *base]
 
 
 _PTH_NAME = "segflow_mpi_preload.pth"

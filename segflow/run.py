@@ -149,6 +149,7 @@ def run_case(
     folder: str | Path,
     *,
     nprocs: int = 1,
+    launcher: str = "mpirun",
     overwrite: bool = False,
     resume: bool = False,
     progress: ProgressFn | None = None,
@@ -161,6 +162,9 @@ def run_case(
     scheduler's time limit) continues from its newest readable checkpoint: outputs written
     after the checkpoint are cut, and the production stage runs on ``upto`` its planned last
     step. Without a checkpoint the case starts afresh.
+
+    ``launcher`` starts the MPI ranks (``mpirun``, ``srun``, ``mpiexec``; see
+    :func:`segflow.engine.engine_command`).
 
     Returns the finished folder. Raises :class:`EngineError` (with the tail of the LAMMPS
     log) when the engine fails; the partial run is left in ``<folder>.running`` for
@@ -190,7 +194,7 @@ def run_case(
         render_case(case, work)
     step_offset = checkpoint[1] if checkpoint is not None else 0
     version = lammps_version()
-    cmd = engine_command(nprocs, script)
+    cmd = engine_command(nprocs, script, launcher)
     t0 = time.perf_counter()
     with open(work / "engine.stdout", "w") as out:
         proc = subprocess.Popen(cmd, cwd=work, env=engine_env(), stdout=out,

@@ -1,7 +1,8 @@
 rule calibrate:
-    """kappa and the D_z law from the shear sweep; S_r and mu(I) from the chute(s)."""
+    """kappa and the D_z law from the shear sweep; S_r from the chute; mu(I) from both."""
     input:
         shear=expand("results/measurements/{case}.json", case=ids("shear")),
+        shear_fields=expand("results/fields/{case}.h5", case=ids("shear")),
         chute_fields=expand("results/fields/{case}.h5", case=ids("chute", "chute2d")),
     output:
         "results/calibration/calibration.yaml",

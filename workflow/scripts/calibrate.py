@@ -52,15 +52,43 @@ else:  # one inertial number: fit the amplitude with the paper's shape (D_b / D_
     D_a, D_a_err = a, float(np.sqrt(1 / np.sum(shape**2 / ye**2)))
     D_b, D_b_err = a * paper["D_b"] / paper["D_a"], D_a_err * paper["D_b"] / paper["D_a"]
 
-# ---- mu(I) from the calibration chute's steady windows (interior bins)
+# ---- mu(I): the calibration chute's steady interior bins and the shear cells' steady states.
+# A steady uniform chute has mu = tan(theta) at every depth (only I varies), so one slope
+# alone cannot fix mu(I); the shear sweep adds points at other (I, mu) (da Cruz et al. 2005).
 fields = dict(zip(P.chute_ids, snakemake.input.chute_fields))
 fc = _model.read_fields(fields[P.calibration_chute])
 half = slice(fc["t"].size // 2, None)
-Iv = fc["inertial_number"][half][:, 2:-2].ravel()
-muv = fc["mu"][half][:, 2:-2].ravel()
+I_chute = fc["inertial_number"][half][:, 2:-2].ravel()
+mu_chute = fc["mu"][half][:, 2:-2].ravel()
+I_shear, mu_shear = [], []
+for path in snakemake.input.shear_fields:
+    fs = _model.read_fields(path, ["inertial_number", "mu", "t"])
+    sl = slice(fs["t"].size // 2, None)
+    I_shear.append(float(np.nanmean(fs["inertial_number"][sl])))
+    mu_shear.append(float(np.nanmean(fs["mu"][sl])))
+Iv = np.concatenate([I_chute, I_shear])
+muv = np.concatenate([mu_chute, mu_shear])
+# weight: each shear run stands for as many points as the chute contributes per run
+n_ch = max(int(np.isfinite(I_chute).sum()), 1)
+sig = np.concatenate([np.ones(I_chute.size), np.full(len(I_shear), 1.0 / np.sqrt(n_ch))])
 mu_fit = {"method": "none"}
+
+
+def _mu_s_only(I, mu):
+    """mu_s with the paper's mu_2 and I_0 (one-parameter least squares)."""
+    ok = np.isfinite(I) & np.isfinite(mu) & (I > 0)
+    x = 1.0 / (paper["I_0"] / I[ok] + 1.0)
+    # mu = mu_s (1 - x) + mu_2 x  ->  linear in mu_s
+    r = mu[ok] - paper["mu_2"] * x
+    g = 1.0 - x
+    mu_s = float(np.sum(g * r) / np.sum(g * g))
+    resid = r - mu_s * g
+    err = float(np.sqrt(np.sum(resid**2) / max(ok.sum() - 1, 1) / np.sum(g * g)))
+    return mu_s, err
+
+
 try:
-    mu_s, mu_2, I_0, pcov = pp.fit_mu_I(Iv, muv)
+    mu_s, mu_2, I_0, pcov = pp.fit_mu_I(Iv, muv, sigma=sig)
     err = np.sqrt(np.diag(pcov))
     rel = err / np.maximum(np.abs([mu_s, mu_2, I_0]), 1e-12)
     if not np.all(np.isfinite(err)) or mu_2 <= mu_s or mu_s < 0.05 or np.any(rel > 0.5) or mu_2 > 3:
@@ -68,13 +96,12 @@ try:
     mu_fit = {"method": "mu_s + (mu_2 - mu_s)/(I_0/I + 1)", "mu_s": mu_s, "mu_s_err": err[0],
               "mu_2": mu_2, "mu_2_err": err[1], "I_0": I_0, "I_0_err": err[2]}
 except (ValueError, RuntimeError) as e:
-    print(f"mu(I) full fit failed ({e}); affine fit mu = mu_s + a I (seed 004)", file=sys.stderr)
-    try:
-        mu_s, a, cov = pp.fit_mu_I_affine(Iv, muv)
-        mu_fit = {"method": "affine mu_s + a I", "mu_s": mu_s, "mu_s_err": float(np.sqrt(cov[0, 0])),
-                  "a": a, "a_err": float(np.sqrt(cov[1, 1]))}
-    except ValueError as e2:
-        print(f"affine fit failed too: {e2}", file=sys.stderr)
+    print(f"mu(I) three-parameter fit not constrained ({e}); fitting mu_s with the paper's "
+          "mu_2 and I_0", file=sys.stderr)
+    mu_s, mu_s_err = _mu_s_only(Iv, muv)
+    mu_fit = {"method": "mu_s fitted, mu_2 and I_0 from seed 000", "mu_s": mu_s,
+              "mu_s_err": mu_s_err}
+mu_fit["shear_points"] = {"I": I_shear, "mu": mu_shear}
 mu_fit["I_range"] = [float(np.nanmin(Iv)), float(np.nanmax(Iv))] if np.isfinite(Iv).any() else None
 mu_fit["points"] = {"I": Iv.tolist(), "mu": muv.tolist()}
 
@@ -123,7 +150,8 @@ out = {
         "D_z": "weighted fit D_z/(d_bar^2 gdot) = D_a I^-0.25 + D_b I^2 (seed 001 eq. 3.18)",
         "S_r": f"least-squares fit of the 1D model to {P.calibration_chute} "
                "(S = S_r d_bar |gdot|); error from the curvature of the misfit",
-        "mu_I": mu_fit["method"] + f" on {P.calibration_chute}, steady half, interior bins",
+        "mu_I": mu_fit["method"] + f"; points: {P.calibration_chute} (steady half, interior "
+                 "bins) and the shear sweep's steady states",
         "A": "NGF nonlocal amplitude: not calibrated (paper value)",
     },
     "shear_runs": rows,

@@ -58,8 +58,11 @@ ax.set(xscale="log", xlabel="I", ylabel="D_z / (d^2 gdot)")
 ax.legend(fontsize=8)
 save(fig, "diffusivity", "Diffusivity law", "D_z/(d^2 gdot) vs I and the law D_a I^-0.25 + D_b I^2 (seed 001 eq. 3.18).")
 pts = cal["mu_I_fit"]["points"]
+shear_pts = cal["mu_I_fit"].get("shear_points", {"I": [], "mu": []})
+n_chute = len(pts["I"]) - len(shear_pts["I"])
 fig, ax = plt.subplots(figsize=(4.6, 3.4))
-ax.plot(pts["I"], pts["mu"], ".", alpha=0.6, label="DEM chute bins")
+ax.plot(pts["I"][:n_chute], pts["mu"][:n_chute], ".", alpha=0.6, label="DEM chute bins")
+ax.plot(shear_pts["I"], shear_pts["mu"], "s", ms=6, label="DEM shear cells")
 Ii = np.linspace(1e-3, max(np.nanmax(pts["I"]) if pts["I"] else 0.5, 0.1) * 1.2, 60)
 for s, ls, lab in ((c, "-", "calibrated"), (p, "--", "paper")):
     ax.plot(Ii, s["mu_s"] + (s["mu_2"] - s["mu_s"]) / (s["I_0"] / Ii + 1), ls, label=lab)

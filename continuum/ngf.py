@@ -12,8 +12,14 @@ Geometries
 
 The axisymmetric solvers solve the azimuthal momentum balance together with the fluidity
 equation with one Newton iteration on both unknowns (angular velocity :math:`\\omega=v_\\theta/r`
-and :math:`s=\\ln g`), a colour-grouped finite-difference sparse Jacobian, sparse LU and a
-backtracking line search. Momentum balance (no inertia, per radian):
+and :math:`s=\\ln g`), an analytic sparse Jacobian (vectorised, fixed 5-point pattern per block),
+sparse LU (unknowns interleaved per cell, minimum-degree ordering on :math:`J+J^T`, diagonal
+pivots, checked and replaced by partially pivoted SuperLU if inaccurate) and a backtracking line
+search. ``annular(..., _reference=True)`` runs the original solver (colour-grouped
+finite-difference Jacobian, default SuperLU), kept as a check: the finite-difference Jacobian is
+badly wrong in near-rigid cells, where a step of 1e-7 Omega in omega exceeds the local gradient.
+
+Momentum balance (no inertia, per radian):
 
 .. math:: \\frac{\\partial}{\\partial r}\\big(r^3\\eta\\,\\partial_r\\omega\\big) + r^3\\frac{\\partial}{\\partial z}\\big(\\eta\\,\\partial_z\\omega\\big) = 0,
           \\qquad \\eta = P/g,\\qquad \\dot\\gamma = r|\\nabla\\omega|,\\qquad \\mu = \\dot\\gamma/g,
@@ -494,6 +500,7 @@ class AxisymmetricNGF:
     #: only within |mu - mu_s| < kink_eps of the yield point
     kink_eps: float = 0.0
     eliminate: bool = False
+    analytic: bool = True
     s_min: float = -700.0
 
     def __post_init__(self) -> None:
@@ -637,6 +644,181 @@ class AxisymmetricNGF:
             shape=(2 * n, 2 * n),
         )
 
+    # -- analytic Jacobian (same residual, exact derivatives, fixed 5-point sparsity pattern)
+    def _pattern(self, interleaved: bool):
+        """COO -> CSC map of the 4-block 5-point pattern (cached). Unknown k of field f (0: omega,
+        1: ln g) is ``f * n + k`` (blocked) or ``2 k + f`` (interleaved, for a low-fill LU)."""
+        key = ("_pat", interleaved)
+        cache = self.__dict__.setdefault("_cache", {})
+        if key in cache:
+            return cache[key]
+        nr, nz = self.grid.shape
+        n = nr * nz
+        cell = np.arange(n).reshape(nr, nz)
+        rows, cols = [], []
+        for di, dj in self._OFFSETS:
+            i0, i1 = max(0, -di), nr - max(0, di)
+            j0, j1 = max(0, -dj), nz - max(0, dj)
+            rc = cell[i0:i1, j0:j1].ravel()
+            nb = cell[i0 + di : i1 + di, j0 + dj : j1 + dj].ravel()
+            for rb in range(2):
+                for vb in range(2):
+                    if interleaved:
+                        rows.append(2 * rc + rb)
+                        cols.append(2 * nb + vb)
+                    else:
+                        rows.append(rb * n + rc)
+                        cols.append(vb * n + nb)
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        order = np.lexsort((rows, cols))
+        indptr = np.searchsorted(cols[order], np.arange(2 * n + 1)).astype(np.int32)
+        rorder = np.lexsort((cols, rows))
+        rptr = np.searchsorted(rows[rorder], np.arange(2 * n)).astype(np.int64)
+        cache[key] = (order, rows[order].astype(np.int32), indptr, rorder, rptr)
+        return cache[key]
+
+    _OFFSETS = ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1))
+
+    def jacobian_analytic(
+        self, x: FloatArray, *, interleaved: bool = False, row_max: bool = False
+    ) -> sp.csc_matrix | tuple[sp.csc_matrix, FloatArray]:
+        """Exact Jacobian of :meth:`residual` (blocked ``[omega, ln g]`` ordering, or interleaved
+        per cell), optionally with the largest |entry| of each row. Where the residual is not
+        differentiable (mu exactly at mu_s with ``kink_eps = 0``, zero strain rate, mu at the cap)
+        the one-sided value is used."""
+        nr, nz = self.grid.shape
+        n = nr * nz
+        p = self.params
+        w = x[:n].reshape(nr, nz)
+        sraw = x[n:].reshape(nr, nz)
+        s = np.clip(sraw, -700, 700)
+        g = np.exp(s)
+        dg = np.where((sraw > -700) & (sraw < 700), g, 0.0)  # d g / d s
+        P = self.P
+        gr = g + self.g_floor
+        fl = gr / P
+        q = dg / P  # d fl / d s
+        eta = 1.0 / fl
+        # blocks: D[(rb, vb)][offset] with offsets 0: self, 1: i+1, 2: i-1, 3: j+1, 4: j-1
+        z = lambda: np.zeros((nr, nz))  # noqa: E731
+        D = {key: [z() for _ in range(5)] for key in ((0, 0), (0, 1), (1, 0), (1, 1))}
+        ww, ws, sw, ss = D[0, 0], D[0, 1], D[1, 0], D[1, 1]
+        # momentum: r faces
+        eta_r = 2.0 / (fl[1:] + fl[:-1])
+        cr = self.wr * eta_r
+        dw = w[1:] - w[:-1]
+        h = -self.wr * dw * 0.5 * eta_r**2
+        Fa, Fb = h * q[:-1], h * q[1:]  # d flux / d s_i, d s_{i+1}
+        ww[1][:-1] += cr
+        ww[0][:-1] -= cr
+        ww[2][1:] += cr
+        ww[0][1:] -= cr
+        ws[0][:-1] += Fa
+        ws[1][:-1] += Fb
+        ws[2][1:] -= Fa
+        ws[0][1:] -= Fb
+        # z faces
+        eta_z = 2.0 / (fl[:, 1:] + fl[:, :-1])
+        cz = self.wz * eta_z
+        dw = w[:, 1:] - w[:, :-1]
+        h = -self.wz * dw * 0.5 * eta_z**2
+        Fa, Fb = h * q[:, :-1], h * q[:, 1:]
+        ww[3][:, :-1] += cz
+        ww[0][:, :-1] -= cz
+        ww[4][:, 1:] += cz
+        ww[0][:, 1:] -= cz
+        ws[0][:, :-1] += Fa
+        ws[3][:, :-1] += Fb
+        ws[4][:, 1:] -= Fa
+        ws[0][:, 1:] -= Fb
+        deta = -eta * dg / gr
+        for side, sl, wgt, cond in (
+            ("inner", (0, slice(None)), self.w_in, self.w_in > 0),
+            ("outer", (-1, slice(None)), self.w_out, True),
+            ("bottom", (slice(None), 0), self.w_bot, True),
+        ):
+            val = self.omega_bc.get(side)
+            if val is None or not cond:
+                continue
+            ww[0][sl] -= wgt * eta[sl]
+            ws[0][sl] += wgt * deta[sl] * (val - w[sl])
+        # fluidity rows
+        wr_, wz_ = self._ghost_grad(w)
+        m = np.sqrt(wr_**2 + wz_**2)
+        gd = self.rc * m
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ur = np.where(m > 0, self.rc * wr_ / m, 0.0)  # d gd / d (d omega/dr)
+            uz = np.where(m > 0, self.rc * wz_ / m, 0.0)
+        mu_raw = gd / gr
+        free = mu_raw < self.mu_cap
+        mu = np.minimum(mu_raw, self.mu_cap)
+        dmu_dgd = np.where(free, 1.0 / gr, 0.0)
+        dmu_ds = np.where(free, -mu_raw * dg / gr, 0.0)
+        c2 = p.mu_2 - p.mu_s
+        dm = mu - p.mu_s
+        sq = np.sqrt(dm * dm + self.kink_eps**2)
+        den = p.mu_2 - mu
+        K = c2 * sq / den
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dK = c2 * (np.where(sq > 0, dm / sq, 0.0) / den + sq / den**2)
+        Cl = p.I_0 * np.sqrt(np.maximum(P, 0.0) / self.rho_s) / self.dbar
+        flow = mu > p.mu_s
+        with np.errstate(divide="ignore", invalid="ignore"):  # mu = 0 only where flow is False
+            gloc = np.where(flow, Cl * dm / (mu * den), 0.0)
+            dgloc = np.where(flow, Cl * (mu * den - dm * (p.mu_2 - 2 * mu)) / (mu * den) ** 2, 0.0)
+        a = p.A**2 * self.dbar**2
+        Gs = g + self.g_ref
+        N = a * self.laplacian(g) - K * (g - gloc)
+        t = dK * (g - gloc) - K * dgloc  # d [K (g - gloc)] / d mu
+        cw = -t * dmu_dgd / Gs  # d Rg / d gd
+        er, ez = cw * ur / (2 * self.dr), cw * uz / (2 * self.dz)
+        sw[1][:-1] += er[:-1]
+        sw[2][1:] -= er[1:]
+        sw[3][:, :-1] += ez[:, :-1]
+        sw[4][:, 1:] -= ez[:, 1:]
+        # ghost cells: the boundary value enters d omega/dr at the first/last cell
+        sgn = lambda bc: -1.0 if bc is None else 1.0  # noqa: E731
+        sw[0][0] += sgn(self.omega_bc.get("inner")) * er[0]
+        sw[0][-1] -= sgn(self.omega_bc.get("outer")) * er[-1]
+        sw[0][:, 0] += sgn(self.omega_bc.get("bottom")) * ez[:, 0]
+        sw[0][:, -1] += ez[:, -1]  # free surface: mirror ghost
+        # Laplacian coefficients (same as self.laplacian)
+        vol = self.vol
+        lr, lz = self.ar, self.az
+        ld = z()
+        ld[:-1] -= lr
+        ld[1:] -= lr
+        ld[:, :-1] -= lz
+        ld[:, 1:] -= lz
+        for side, sl, area in (
+            ("inner", (0, slice(None)), self.a_in),
+            ("outer", (-1, slice(None)), self.a_out),
+            ("bottom", (slice(None), 0), self.a_bz),
+            ("top", (slice(None), -1), self.a_bz),
+        ):
+            kind, _ = self.g_bc[side]
+            if kind == "dirichlet" and not (side == "inner" and self.grid.faces[0][0] == 0):
+                ld[sl] -= area
+        fa = a / (vol * Gs)
+        ss[0] += fa * ld * dg - (t * dmu_ds + K * dg) / Gs - N * dg / Gs**2
+        ss[1][:-1] += fa[:-1] * lr * dg[1:]
+        ss[2][1:] += fa[1:] * lr * dg[:-1]
+        ss[3][:, :-1] += fa[:, :-1] * lz * dg[:, 1:]
+        ss[4][:, 1:] += fa[:, 1:] * lz * dg[:, :-1]
+        vals = []
+        for k, (di, dj) in enumerate(self._OFFSETS):
+            i0, i1 = max(0, -di), nr - max(0, di)
+            j0, j1 = max(0, -dj), nz - max(0, dj)
+            for rb in range(2):
+                for vb in range(2):
+                    vals.append(D[rb, vb][k][i0:i1, j0:j1].ravel())
+        order, indices, indptr, rorder, rptr = self._pattern(interleaved)
+        coo = np.concatenate(vals)
+        J = sp.csc_matrix((coo[order], indices, indptr), shape=(2 * n, 2 * n))
+        if not row_max:
+            return J
+        return J, np.maximum.reduceat(np.abs(coo[rorder]), rptr)
+
     def omega_system(self, g: FloatArray) -> tuple[sp.csr_matrix, FloatArray]:
         """Linear momentum balance ``M omega = b`` for a given fluidity field ``g`` ``(nr, nz)``."""
         nr, nz = self.grid.shape
@@ -748,7 +930,7 @@ class AxisymmetricNGF:
         x = np.concatenate([np.zeros(n), np.log(g0)])
         R0 = self.residual(x)
         typ = np.concatenate([np.full(n, max(Omega, 1e-30)), np.ones(n)])
-        J = self.jacobian(x, R0, typ)
+        J = self.jacobian_analytic(x) if self.analytic else self.jacobian(x, R0, typ)
         Jw = J[:n, :n]
         w = spla.spsolve(Jw.tocsc(), -R0[:n])
         gd = self.shear_rate(w.reshape(nr, nz)).ravel()
@@ -756,6 +938,27 @@ class AxisymmetricNGF:
         gfloor = 1e-6 * max(float(gd.max()), 1e-300) / mu0
         g = np.maximum(gd / mu0, gfloor)
         return np.concatenate([w, np.log(g)])
+
+    @staticmethod
+    def _solve_interleaved(J: sp.csc_matrix, b: FloatArray) -> FloatArray:
+        """Solve ``J y = b`` for an interleaved-ordered Jacobian; ``b`` and the result are in the
+        blocked ordering. Fast path: minimum-degree ordering on the structure of ``J + J^T`` with
+        diagonal pivots (fill ~1.4 M at 100^2 against ~3.6 M for COLAMD with partial pivoting);
+        accepted only if the relative residual is < 1e-9, else SuperLU with partial pivoting."""
+        n = b.size // 2
+        bi = b.reshape(2, n).T.ravel()
+        y = None
+        try:
+            lu = spla.splu(J, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0)
+            y = lu.solve(bi)
+            bn = np.linalg.norm(bi)
+            if not (np.all(np.isfinite(y)) and np.linalg.norm(J @ y - bi) <= 1e-9 * bn):
+                y = None
+        except RuntimeError:
+            y = None
+        if y is None:
+            y = spla.spsolve(J, bi)
+        return y.reshape(n, 2).T.ravel()
 
     def solve(
         self, x0: FloatArray, Omega: float, *, tol: float = 1e-9, max_iter: int = 60
@@ -768,14 +971,21 @@ class AxisymmetricNGF:
         hist: list[float] = []
         t0 = _time.perf_counter()
         for it in range(max_iter):
-            J = self.jacobian(x, R, typ)
-            scale = 1.0 / np.maximum(abs(J).max(axis=1).toarray().ravel(), 1e-300)
+            if self.analytic:
+                J, rmax = self.jacobian_analytic(x, interleaved=True, row_max=True)
+                scale = 1.0 / np.maximum(rmax.reshape(n, 2).T.ravel(), 1e-300)
+            else:
+                J = self.jacobian(x, R, typ)
+                scale = 1.0 / np.maximum(abs(J).max(axis=1).toarray().ravel(), 1e-300)
             norm = float(np.max(np.abs(scale * R)))
             hist.append(norm)
             if norm < tol:
                 return x, {"iterations": it, "residuals": hist, "wall_s": _time.perf_counter() - t0}
             try:
-                dx = spla.spsolve(J, -R)
+                if self.analytic:
+                    dx = self._solve_interleaved(J, -R)
+                else:
+                    dx = spla.spsolve(J, -R)
             except RuntimeError as exc:  # singular factor
                 raise ConvergenceError(
                     f"NGF Newton (linear solve failed: {exc})", hist, tol
@@ -969,6 +1179,7 @@ def annular(
     x0: FloatArray | None = None,
     tol: float = 1e-6,
     _check: bool = True,
+    _reference: bool = False,
 ) -> FlowResult:
     """Steady NGF flow in an annular Couette cell with gravity (axisymmetric r-z).
 
@@ -1006,6 +1217,9 @@ def annular(
         g_bc=g_bc or {},
         check=_check,
     )
+    # _reference: the original solver (colour-grouped finite-difference Jacobian, default SuperLU),
+    # kept to check the analytic-Jacobian fast path against
+    phys.analytic = not _reference
     phys.g_floor, phys.g_ref, phys.s_min = (
         G_FLOOR * Omega,
         1e-3 * Omega,
@@ -1034,6 +1248,7 @@ def annular(
             g_bc=g_bc,
             tol=1e-7,
             _check=False,
+            _reference=_reference,
         )
         x0 = _interp_state(coarse, grid)
     x0 = phys.initial_guess(Omega) if x0 is None else x0

@@ -153,3 +153,39 @@ def test_transient_fluidity_relaxes_to_steady_and_stops_below_h_stop():
     top = rd.velocity_faces[:, -1]
     # below h_stop the flow decays monotonically (the trivial state g = 0 is stable)
     assert np.all(np.diff(top) < 0) and top[-1] < 0.02 * top[0]
+
+
+def test_annular_fast_path_matches_reference_solver():
+    """Analytic Jacobian + minimum-degree LU (default) against the original finite-difference
+    Jacobian solver, both converged far below the default tolerance (40 x 40, seed 000 case)."""
+    kw = {"G": 1.0, "rho_s": 1.0, "nr": 40, "nz": 40, "tol": 1e-10}
+    fast = ngf.annular(20, 40, 30, 1 / 20, 1.0, **kw)
+    ref = ngf.annular(20, 40, 30, 1 / 20, 1.0, _reference=True, **kw)
+    assert "fallback" not in fast.info and "fallback" not in ref.info
+    assert fast.info["residuals"][-1] < 1e-10 and ref.info["residuals"][-1] < 1e-10
+    assert_allclose(fast.info["torque_inner"], ref.info["torque_inner"], rtol=1e-6)
+    vmax = np.abs(ref.velocity).max()
+    assert np.abs(fast.velocity - ref.velocity).max() <= 1e-6 * vmax
+    live = ref.fluidity > 1e-3 * ref.fluidity.max()
+    assert_allclose(fast.fluidity[live], ref.fluidity[live], rtol=1e-6)
+
+
+def test_analytic_jacobian_matches_central_differences():
+    r = ngf.annular(20, 40, 30, 1 / 20, 1.0, nr=24, nz=27, G=1.0, rho_s=1.0, tol=1e-4, _check=False)
+    phys, x = r.info["physics"], r.info["state"].copy()
+    n = x.size // 2
+    rng = np.random.default_rng(3)
+    x[:n] *= 1 + 1e-3 * rng.standard_normal(n)  # off the solution, all terms active
+    x[n:] += 0.1 * rng.standard_normal(n)
+    J = phys.jacobian_analytic(x)
+    Ji, rmax = phys.jacobian_analytic(x, interleaved=True, row_max=True)
+    p = np.stack([np.arange(n), np.arange(n) + n], axis=1).ravel()
+    assert abs(Ji - J[p][:, p]).max() == 0
+    assert_allclose(rmax, abs(Ji).max(axis=1).toarray().ravel(), rtol=0)
+    for _ in range(3):
+        v = rng.standard_normal(2 * n)
+        v[:n] *= 1e-6 * np.abs(x[:n]) + 1e-30  # relative steps: omega spans ~10 decades
+        v[n:] *= 1e-6
+        fd = (phys.residual(x + v) - phys.residual(x - v)) / 2
+        an = J @ v
+        assert np.all(np.abs(fd - an) <= 1e-6 * (np.abs(fd) + 1e-3 * np.abs(an).max()))

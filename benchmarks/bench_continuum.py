@@ -209,13 +209,17 @@ def bench_scaling(quick: bool) -> None:
         print(f"    2D segregation {nx} x {nx}: {ts[-1] * 1e3:.1f} ms per implicit step")
     print(f"    -> slope {slope(ns, ts):.2f}")
     ns, ts, _ti = [], [], []
-    grids = (40, 56, 80) if quick else (40, 56, 80, 100)
+    grids = (40, 56, 80) if quick else (40, 56, 80, 100, 140, 200)
     for n in grids:
         t, r = timed(lambda n=n: seed000_annular(n, n))
         ns.append(n * n)
         ts.append(t)
-        print(f"    NGF annular {n} x {n}: {t:.2f} s total")
-    print(f"    -> slope {slope(ns, ts):.2f} (sparse LU of the 2-field Newton system dominates)")
+        print(
+            f"    NGF annular {n} x {n}: {t:.2f} s total, {r.info['iterations']} fine-grid Newton iterations"
+        )
+    print(
+        f"    -> slope {slope(ns, ts):.2f} (nested Newton, 2-4 fine-grid iterations; sparse LU dominates)"
+    )
 
 
 def main() -> None:

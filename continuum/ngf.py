@@ -27,16 +27,18 @@ Momentum balance (no inertia, per radian):
 with a lithostatic pressure :math:`P=\\phi\\rho_s G(H-z)` (the usual NGF assumption for these cells).
 
 Solver strategy (axisymmetric): nested iteration (the same problem on a grid coarser by 2 gives
-the initial state when ``min(nr, nz) >= 60``), full Newton with line search, and, if Newton fails,
-a Picard stage (exact momentum solve for the current g / Newton on g for the current velocity)
-followed by Newton with nonlinear elimination of omega. A failure raises
-:class:`~continuum.errors.ConvergenceError` with the residual history. Regularisations (stated,
-small): the viscosity uses :math:`\\eta=P/(g+g_f)` with :math:`g_f = 10^{-10}\\Omega` (rigid zones);
-:math:`\\mu` is capped just below :math:`\\mu_2` inside the residual (a converged field that reaches
-the cap is refused). Known limitation: on grids of 60^2 and finer the scaled residual stalls near
-1e-6 (round-off noise in near-rigid zones where g is 1e-9 of its maximum), so the default
-tolerance is 1e-6 (relative to each row's Jacobian scale); the inner-wall torque then changes by
-< 1e-4 between iterations.
+the initial state when ``min(nr, nz) >= 40``; a failed coarse solve falls back to a cold start),
+full Newton with line search, and, if Newton fails, a Picard stage (exact momentum solve for the
+current g / Newton on g for the current velocity) followed by Newton with nonlinear elimination of
+omega and a final plain-Newton polish (the eliminated iteration alone stops with torques off by
+~1e-4). A failure raises :class:`~continuum.errors.ConvergenceError` with the residual history.
+Regularisations (stated, small): the viscosity uses :math:`\\eta=P/(g+g_f)` with
+:math:`g_f = 10^{-10}\\Omega` (rigid zones); :math:`\\mu` is capped just below :math:`\\mu_2`
+inside the residual (a converged field that reaches the cap is refused). The default tolerance is
+1e-6 on the residual relative to each row's Jacobian scale; with the analytic Jacobian Newton
+converges quadratically (seed 000 case, 100^2: 3 fine-grid iterations, torque within 1e-8 of a
+1e-11 solve). The original finite-difference solver (``_reference=True``) stalled near 1e-6 on
+grids of 60^2 and finer (its Jacobian is wrong in near-rigid cells where g is 1e-9 of its maximum).
 
 Boundary conditions for g (all geometries) are selectable per boundary as ``"neumann"``
 (:math:`\\partial g/\\partial n = 0`, default, Henann & Kamrin 2013) or ``("dirichlet", value)``.
@@ -65,6 +67,8 @@ FloatArray = NDArray[np.float64]
 BC = str | tuple[str, float]
 #: fluidity floor in the viscosity, relative to the wall angular velocity (see AxisymmetricNGF.g_floor)
 G_FLOOR = 1e-10
+#: nested iteration (coarse grid n//2 as the initial state) when min(nr, nz) >= _NEST_MIN
+_NEST_MIN = 40
 
 __all__ = ["NGFParams", "annular", "inclined_plane", "planar_shear", "split_bottom"]
 
@@ -982,10 +986,7 @@ class AxisymmetricNGF:
             if norm < tol:
                 return x, {"iterations": it, "residuals": hist, "wall_s": _time.perf_counter() - t0}
             try:
-                if self.analytic:
-                    dx = self._solve_interleaved(J, -R)
-                else:
-                    dx = spla.spsolve(J, -R)
+                dx = self._solve_interleaved(J, -R) if self.analytic else spla.spsolve(J, -R)
             except RuntimeError as exc:  # singular factor
                 raise ConvergenceError(
                     f"NGF Newton (linear solve failed: {exc})", hist, tol
@@ -1053,6 +1054,17 @@ class AxisymmetricNGF:
             finally:
                 self.eliminate = False
             info["fallback"] = "picard+elimination"
+            if self.analytic:
+                # polish with plain Newton: the eliminated solve meets the tolerance with an
+                # omega residual (~1e-7 of the row scale) that still moves the torque by ~1e-4
+                try:
+                    xn, pol = self.solve(x, Omega, tol=1e-3 * tol, max_iter=10)
+                    x = xn
+                    info["residuals"] = info["residuals"] + pol["residuals"]
+                    info["iterations"] += pol["iterations"]
+                    info["fallback"] = "picard+elimination, Newton polish"
+                except ConvergenceError:
+                    pass
             return x, info
 
     def fields(self, x: FloatArray) -> dict[str, FloatArray]:
@@ -1225,32 +1237,34 @@ def annular(
         1e-3 * Omega,
         float(np.log(1e-60 * Omega)),
     )
-    if (
-        x0 is None and min(nr, nz) >= 60
-    ):  # nested iteration: start from the solution on a 2x coarser grid
+    if x0 is None and min(nr, nz) >= (60 if _reference else _NEST_MIN):
+        # nested iteration: start from the solution on a 2x coarser grid
         cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
-        coarse = annular(
-            R_i,
-            R_o,
-            H,
-            Omega,
-            d,
-            params=params,
-            nr=nr // 2,
-            nz=nz // 2,
-            c=cc,
-            d_large=d_large,
-            d_small=d_small,
-            G=G,
-            rho_s=rho_s,
-            phi=phi,
-            bottom=bottom,
-            g_bc=g_bc,
-            tol=1e-7,
-            _check=False,
-            _reference=_reference,
-        )
-        x0 = _interp_state(coarse, grid)
+        try:
+            coarse = annular(
+                R_i,
+                R_o,
+                H,
+                Omega,
+                d,
+                params=params,
+                nr=nr // 2,
+                nz=nz // 2,
+                c=cc,
+                d_large=d_large,
+                d_small=d_small,
+                G=G,
+                rho_s=rho_s,
+                phi=phi,
+                bottom=bottom,
+                g_bc=g_bc,
+                tol=1e-7,
+                _check=False,
+                _reference=_reference,
+            )
+            x0 = _interp_state(coarse, grid)
+        except ConvergenceError:  # an under-resolved coarse grid may fail: start cold instead
+            x0 = None
     x0 = phys.initial_guess(Omega) if x0 is None else x0
     x, info = phys.solve_robust(x0, Omega, tol=tol)
     res = _axisym_result(phys, x, info, "annular")
@@ -1281,6 +1295,7 @@ def split_bottom(
     x0: FloatArray | None = None,
     tol: float = 1e-6,
     _check: bool = True,
+    _reference: bool = False,
 ) -> FlowResult:
     """Steady NGF flow in a split-bottom cell (Fenistein & van Hecke 2003), axisymmetric r-z.
 
@@ -1319,28 +1334,33 @@ def split_bottom(
         1e-3 * Omega,
         float(np.log(1e-60 * Omega)),
     )
-    if x0 is None and min(nr, nz) >= 60:
+    phys.analytic = not _reference
+    if x0 is None and min(nr, nz) >= (60 if _reference else _NEST_MIN):
         cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
-        coarse = split_bottom(
-            R,
-            R_s,
-            H,
-            Omega,
-            d,
-            params=params,
-            nr=nr // 2,
-            nz=nz // 2,
-            c=cc,
-            d_large=d_large,
-            d_small=d_small,
-            G=G,
-            rho_s=rho_s,
-            phi=phi,
-            g_bc=g_bc,
-            tol=1e-7,
-            _check=False,
-        )
-        x0 = _interp_state(coarse, grid)
+        try:
+            coarse = split_bottom(
+                R,
+                R_s,
+                H,
+                Omega,
+                d,
+                params=params,
+                nr=nr // 2,
+                nz=nz // 2,
+                c=cc,
+                d_large=d_large,
+                d_small=d_small,
+                G=G,
+                rho_s=rho_s,
+                phi=phi,
+                g_bc=g_bc,
+                tol=1e-7,
+                _check=False,
+                _reference=_reference,
+            )
+            x0 = _interp_state(coarse, grid)
+        except ConvergenceError:
+            x0 = None
     x0 = phys.initial_guess(Omega) if x0 is None else x0
     x, info = phys.solve_robust(x0, Omega, tol=tol)
     return _axisym_result(phys, x, info, "split_bottom")

@@ -36,6 +36,14 @@ def loop_rates(log: Path) -> list[tuple[float, int, int, int]]:
     return [(float(a), int(b), int(c), int(d)) for a, b, c, d in LOOP.findall(log.read_text())]
 
 
+NEIGH = re.compile(r"Ave neighs/atom = ([\d.eE+-]+)")
+
+
+def neighbours_of_last_run(log: Path) -> float:
+    """LAMMPS's average neighbours per atom at the end of the last run."""
+    return float(NEIGH.findall(log.read_text())[-1])
+
+
 def rate_of_last_run(log: Path) -> float:
     sec, _, steps, atoms = loop_rates(log)[-1]
     return steps * atoms / sec
@@ -109,10 +117,15 @@ def main() -> None:
     r_mpi = rate_of_last_run(mpi / "log.lammps")
     r_bare = rate_of_last_run(bare / "log.lammps")
 
+    nb_bench = neighbours_of_last_run(work / "lammps_bench" / "log.lammps")
+    nb_proj = neighbours_of_last_run(folder / "log.lammps")
     print(f"{'measurement':<48}{'value':>14}{'target':>12}")
     print(f"{'LAMMPS bench/in.chute, 1 rank [M atom-steps/s]':<48}{r_bench / 1e6:>14.2f}")
     print(f"{'segflow chute, 1 rank [M atom-steps/s]':<48}{r_proj / 1e6:>14.2f}")
     print(f"{'  ratio segflow / bench':<48}{r_proj / r_bench:>14.2f}{'>= 0.80':>12}")
+    print(f"{'  neighbours/atom: bench, segflow':<48}{nb_bench:>7.2f}{nb_proj:>7.2f}")
+    per_pair = (r_proj * nb_proj) / (r_bench * nb_bench)
+    print(f"{'  ratio per neighbour pair (same work unit)':<48}{per_pair:>14.2f}")
     print(f"{'segflow driver wall [s]':<48}{wall_driver:>14.2f}")
     print(f"{'bare lmp wall, same script [s]':<48}{wall_bare:>14.2f}")
     print(f"{'  driver overhead':<48}{wall_driver / wall_bare - 1:>13.1%}{'<= 5 %':>12}")

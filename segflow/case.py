@@ -464,6 +464,12 @@ def derive(case: Case) -> dict[str, Any]:
             math.radians(cell.angle_deg))
         geometry = {"length": L, "width": W, "height": H,
                     "base_diameter": cell.base_diameter_d * ds}
+        # The jittered base lattice (spacing 1.1 d_b, jitter 0.049 d_b) leaves holes that pass
+        # spheres below 0.7 d_b (3D, square hole at worst jitter) or disks below 0.2 d_b (2D).
+        # A flat floor under the base catches grains only where they could fall through; it
+        # costs ~20 % of the step time otherwise (fix wall/gran loops over every grain).
+        hole = (0.7 if dim == 3 else 0.2) * geometry["base_diameter"]
+        geometry["floor_wall"] = ds * (1.0 - g.spread) <= hole
         char_velocity = math.sqrt(gravity * ds)
     elif isinstance(cell, ShearCell):
         _check(cell.solid_fraction <= RCP_3D, "cell.solid_fraction", cell.solid_fraction,

@@ -267,6 +267,7 @@ def template_context(case: Case, derived: dict[str, Any], box_info: dict[str, An
         th = math.radians(cell.angle_deg)
         ctx["dimension"] = cell.dimension
         ctx["angle_deg"] = cell.angle_deg
+        ctx["floor_wall"] = derived["geometry"]["floor_wall"]
         if cell.dimension == 3:
             ctx["slope_vector"] = f"{math.sin(th)!r} 0.0 {-math.cos(th)!r}"
         else:

@@ -12,7 +12,7 @@ from dumpio import frames  # noqa: F401  (keeps the helper importable from this 
 from segflow.case import CaseError, case_to_dict, derive, load_case
 from segflow.cli import main as cli_main
 from segflow.presets import PRESETS, preset
-from segflow.render import RenderError, render_case, render_template
+from segflow.render import RenderError, render_case, render_script, render_template
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
@@ -155,3 +155,16 @@ def test_cli_validate_and_error_exit(capsys, tmp_path):
     assert cli_main(["validate", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "field 'grains': missing" in err
+
+
+def test_floor_wall_only_where_grains_could_fall_through_the_base():
+    # base of small grains holds every grain: no floor (it would cost ~20 % of the step)
+    tight = load_case(preset("chute-seed000-reduced"))
+    assert derive(tight)["geometry"]["floor_wall"] is False
+    assert "wall_bottom" not in render_script(tight)
+    # a base of grains 2 d_s wide has square holes that pass spheres up to 1.4 d_s
+    coarse = load_case(preset("chute-seed000-reduced", cell={"base_diameter_d": 2.0}))
+    assert derive(coarse)["geometry"]["floor_wall"] is True
+    script = render_script(coarse)
+    assert "fix             wall_bottom flow wall/gran" in script
+    assert "bottom_fx" in script

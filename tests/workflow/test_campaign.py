@@ -64,8 +64,14 @@ def test_comparison_errors_computed(tiny_campaign):
     for r in rows:
         assert 0 <= float(r["rms_c"]) < 0.3, r
         assert 0 <= float(r["com_err"]) < 0.3, r
-        if r["case"] != "annular":
-            assert 0 <= float(r["velocity_err"]) < 2.0, r
+        # chutes: RMS error / max DEM speed. Annular: RMS v_theta error / inner-wall speed,
+        # where the steady NGF annular flow converged (the tiny 2-d gap at R_i Omega = sqrt(gd)
+        # has none: the solver says so with its residual history and the error stays NaN)
+        err = float(r["velocity_err"])
+        if r["case"] == "annular":
+            assert math.isnan(err) or 0 <= err < 0.5, r
+        else:
+            assert 0 <= err < 2.0, r
     for cid in compared:
         with h5py.File(tiny_campaign / "results/continuum" / f"{cid}.h5") as fh:
             cc = fh["c"][()]

@@ -17,6 +17,8 @@ f = _model.read_fields(snakemake.input.fields)
 with h5py.File(snakemake.input.continuum) as fh:
     cc = fh["c"][()]
     v_ngf = fh["velocity"][()] if "velocity" in fh else None
+    omega_ngf = fh["omega"][()] if "omega" in fh else None
+    wall_speed = float(fh["wall_speed"][()]) if "wall_speed" in fh else None
     which = fh.attrs["parameters"]
 c_dem = np.nan_to_num(f["c_large"], nan=0.0)
 phi = np.nan_to_num(f["phi"], nan=0.0)
@@ -30,7 +32,16 @@ if snakemake.params.role == "annular":
     w_dem, w_con = c_dem * phi, cc * phi
     com_dem = (w_dem * zz).sum((1, 2)) / w_dem.sum((1, 2))
     com_con = (w_con * zz).sum((1, 2)) / w_con.sum((1, 2))
-    vel_err = float("nan")
+    # azimuthal velocity r*omega of the last window against steady NGF, in the bed
+    # (phi above half its maximum), relative to the inner wall's speed
+    r = f["r"]
+    omega_dem = f["omega"][-1]
+    bed = (phi[-1] > 0.5 * phi[-1].max()) & np.isfinite(omega_dem)
+    if omega_ngf is not None:
+        bed &= np.isfinite(omega_ngf)
+    wall = wall_speed if wall_speed else float(np.nanmax(np.abs(r[:, None] * omega_dem)))
+    vel_err = (float(np.sqrt(np.mean(((omega_ngf - omega_dem) * r[:, None])[bed] ** 2)) / wall)
+               if omega_ngf is not None and bed.any() else float("nan"))
 else:
     com_dem = _model.com(z, c_dem, phi)
     com_con = _model.com(z, cc, phi)

@@ -110,6 +110,23 @@ elif role == "annular":
     fig.colorbar(m, ax=ax, label="c_large")
     save(fig, "field_rz", "Concentration field (r, z)", "c_large(r, z): DEM at start and end, continuum column model at the end.",
          [inp.fields, inp.continuum])
+    with h5py.File(inp.continuum) as fh:
+        om_ngf = fh["omega"][()] if "omega" in fh else None
+    if om_ngf is not None:
+        fig, ax = plt.subplots(figsize=(4.6, 3.4))
+        phi_last = np.nan_to_num(f["phi"][-1])
+        bed = phi_last > 0.5 * phi_last.max()
+        for k in sorted({0, z.size // 2}):
+            if bed[:, k].any():
+                sel = bed[:, k]
+                ax.plot(r[sel], (r * f["omega"][-1][:, k])[sel], "o", ms=4,
+                        label=f"DEM, z = {z[k]:.1f}")
+                ax.plot(r, r * om_ngf[:, k], "-", label=f"NGF ({which}), z = {z[k]:.1f}")
+        ax.set(xlabel="r", ylabel="v_theta")
+        ax.legend(fontsize=7)
+        save(fig, "velocity", "Azimuthal velocity", "v_theta(r) at two heights: DEM (last "
+             "window) and steady axisymmetric NGF (no slip at the turning inner wall).",
+             [inp.fields, inp.continuum])
     seg = meas["segregation"]
     fig, ax = plt.subplots(figsize=(4.6, 3.4))
     # a mixed start has coinciding centres of mass, so alpha (seed 003 eq. 5) is ill-defined:

@@ -2,7 +2,9 @@
 
 Chutes: 1D segregation through the depth (``_model``) and the steady NGF velocity profile
 (continuum.ngf.inclined_plane). Annular cell: the same 1D model in each radial column, driven by
-that column's DEM shear rate (a column model, not the coupled axisymmetric solver).
+that column's DEM shear rate (a column model, not the coupled axisymmetric solver), and the
+steady axisymmetric NGF flow (continuum.ngf.annular) between the wall grains' faces, no slip at
+the turning inner wall, a fixed rough (or stress-free flat) bottom.
 """
 
 import json
@@ -16,7 +18,8 @@ sys.path.append(str(Path(snakemake.scriptdir)))
 import _model  # noqa: E402
 
 from continuum import ParameterError  # noqa: E402
-from continuum.ngf import NGFParams, inclined_plane  # noqa: E402
+from continuum.ngf import NGFParams, annular, inclined_plane  # noqa: E402
+from scipy.interpolate import RegularGridInterpolator  # noqa: E402
 from segflow.h5io import Dataset, write_h5  # noqa: E402
 from segflow.provenance import provenance  # noqa: E402
 
@@ -78,6 +81,31 @@ else:
              "z": Dataset(z, "length", "vertical bin centres"),
              "c": Dataset(c_all, "1", "large-grain concentration (n_t, n_r, n_z), column model"),
              "shear_rate": Dataset(gd, "1/time", "r d(omega)/dr from the DEM")}
+    geom = cj["derived"]["geometry"]
+    face = 0.5 * geom.get("wall_grain_diameter", 0.0)
+    G = float(np.linalg.norm(cj["gravity"]))
+    d_mean = float(np.nanmean(dbar))
+    try:
+        ngf = NGFParams(mu_s=par["mu_s"], mu_2=par["mu_2"], I_0=par["I_0"], A=par["A"])
+        R_i, R_o = geom["inner_radius"] + face, geom["outer_radius"] - face
+        flow = annular(R_i, R_o, geom["height"], geom["omega"], d_mean, params=ngf,
+                       nr=40, nz=40, G=G, rho_s=case["grains"]["density"],
+                       phi=float(case["cell"].get("packing", 0.6)),  # bulk, not wall-smoothed
+                       bottom="fixed" if case["cell"].get("bottom", "rough") == "rough"
+                       else "stress_free")
+        om = np.asarray(flow.fields["omega"][0])
+        interp = RegularGridInterpolator((flow.coords["r"], flow.coords["z"]), om,
+                                         bounds_error=False, fill_value=None)
+        rr, zz = np.meshgrid(r, z, indexing="ij")
+        inside = (rr >= R_i) & (rr <= R_o) & (zz <= geom["height"])
+        omega_ngf = np.where(inside, interp(np.stack([rr, zz], axis=-1)), np.nan)
+        info["ngf"] = "ok"
+    except (ParameterError, ValueError, RuntimeError) as err:
+        print(f"NGF annular not solvable with {which} parameters: {err}", file=sys.stderr)
+        omega_ngf = np.full((r.size, z.size), np.nan)
+        info["ngf"] = f"failed: {err}"
+    data["omega"] = Dataset(omega_ngf, "1/time", "steady NGF angular velocity at the DEM bins")
+    data["wall_speed"] = Dataset(geom["wall_speed"], "length/time", "inner wall speed R_i Omega")
 for k, v in data.items():  # units in words -> the case's unit system is recorded in attrs
     data[k] = v
 write_h5(snakemake.output[0], data, kind="continuum",

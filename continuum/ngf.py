@@ -1170,6 +1170,28 @@ def _interp_state(src: FlowResult, grid: AxisymmetricGrid) -> FloatArray:
     return np.concatenate(out)
 
 
+def _nested_solve(phys, grid, Omega, *, x0, tol, nr, nz, c, reference, coarse):
+    """Set the fluidity floors, warm-start from a 2x coarser grid (nested iteration), solve.
+
+    ``coarse(nr, nz, c)`` solves the same problem on the coarser grid; a coarse failure (an
+    under-resolved grid may fail) falls back to a cold start. Returns ``(x, info)``.
+    """
+    phys.analytic = not reference
+    phys.g_floor, phys.g_ref, phys.s_min = (
+        G_FLOOR * Omega,
+        1e-3 * Omega,
+        float(np.log(1e-60 * Omega)),
+    )
+    if x0 is None and min(nr, nz) >= (60 if reference else _NEST_MIN):
+        cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
+        try:
+            x0 = _interp_state(coarse(nr // 2, nz // 2, cc), grid)
+        except ConvergenceError:
+            x0 = None
+    x0 = phys.initial_guess(Omega) if x0 is None else x0
+    return phys.solve_robust(x0, Omega, tol=tol)
+
+
 def annular(
     R_i: float,
     R_o: float,
@@ -1231,42 +1253,14 @@ def annular(
     )
     # _reference: the original solver (colour-grouped finite-difference Jacobian, default SuperLU),
     # kept to check the analytic-Jacobian fast path against
-    phys.analytic = not _reference
-    phys.g_floor, phys.g_ref, phys.s_min = (
-        G_FLOOR * Omega,
-        1e-3 * Omega,
-        float(np.log(1e-60 * Omega)),
+    x, info = _nested_solve(
+        phys, grid, Omega, x0=x0, tol=tol, nr=nr, nz=nz, c=c, reference=_reference,
+        coarse=lambda n_r, n_z, cc: annular(
+            R_i, R_o, H, Omega, d, params=params, nr=n_r, nz=n_z, c=cc, d_large=d_large,
+            d_small=d_small, G=G, rho_s=rho_s, phi=phi, bottom=bottom, g_bc=g_bc, tol=1e-7,
+            _check=False, _reference=_reference,
+        ),
     )
-    if x0 is None and min(nr, nz) >= (60 if _reference else _NEST_MIN):
-        # nested iteration: start from the solution on a 2x coarser grid
-        cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
-        try:
-            coarse = annular(
-                R_i,
-                R_o,
-                H,
-                Omega,
-                d,
-                params=params,
-                nr=nr // 2,
-                nz=nz // 2,
-                c=cc,
-                d_large=d_large,
-                d_small=d_small,
-                G=G,
-                rho_s=rho_s,
-                phi=phi,
-                bottom=bottom,
-                g_bc=g_bc,
-                tol=1e-7,
-                _check=False,
-                _reference=_reference,
-            )
-            x0 = _interp_state(coarse, grid)
-        except ConvergenceError:  # an under-resolved coarse grid may fail: start cold instead
-            x0 = None
-    x0 = phys.initial_guess(Omega) if x0 is None else x0
-    x, info = phys.solve_robust(x0, Omega, tol=tol)
     res = _axisym_result(phys, x, info, "annular")
     # torque on the inner cylinder per radian: sum over wall faces of r^2 tau_r_theta dz
     w = res.omega
@@ -1329,38 +1323,12 @@ def split_bottom(
         g_bc=g_bc or {},
         check=_check,
     )
-    phys.g_floor, phys.g_ref, phys.s_min = (
-        G_FLOOR * Omega,
-        1e-3 * Omega,
-        float(np.log(1e-60 * Omega)),
+    x, info = _nested_solve(
+        phys, grid, Omega, x0=x0, tol=tol, nr=nr, nz=nz, c=c, reference=_reference,
+        coarse=lambda n_r, n_z, cc: split_bottom(
+            R, R_s, H, Omega, d, params=params, nr=n_r, nz=n_z, c=cc, d_large=d_large,
+            d_small=d_small, G=G, rho_s=rho_s, phi=phi, g_bc=g_bc, tol=1e-7, _check=False,
+            _reference=_reference,
+        ),
     )
-    phys.analytic = not _reference
-    if x0 is None and min(nr, nz) >= (60 if _reference else _NEST_MIN):
-        cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
-        try:
-            coarse = split_bottom(
-                R,
-                R_s,
-                H,
-                Omega,
-                d,
-                params=params,
-                nr=nr // 2,
-                nz=nz // 2,
-                c=cc,
-                d_large=d_large,
-                d_small=d_small,
-                G=G,
-                rho_s=rho_s,
-                phi=phi,
-                g_bc=g_bc,
-                tol=1e-7,
-                _check=False,
-                _reference=_reference,
-            )
-            x0 = _interp_state(coarse, grid)
-        except ConvergenceError:
-            x0 = None
-    x0 = phys.initial_guess(Omega) if x0 is None else x0
-    x, info = phys.solve_robust(x0, Omega, tol=tol)
     return _axisym_result(phys, x, info, "split_bottom")

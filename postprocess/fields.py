@@ -378,8 +378,44 @@ def _gradient(v: np.ndarray, grid: Axis, jump: float) -> np.ndarray:
     return (vv[2:] - vv[:-2]) / (zz[2:] - zz[:-2])
 
 
+# --------------------------------------------------------------------------- grid fields
+class _GridFields:
+    """What the (r, z) and 3D field sets share: fields as attributes, the HDF5 layout."""
+
+    case: CaseData
+    t: np.ndarray
+    settings: dict[str, Any]
+    _data: dict[str, np.ndarray]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        data = self.__dict__.get("_data", {})
+        if name in data:
+            return data[name]
+        raise AttributeError(f"{type(self).__name__} has no field {name!r}; "
+                             f"fields: {sorted(data)}")
+
+    def _coordinates(self) -> dict[str, tuple[np.ndarray, str]]:
+        raise NotImplementedError
+
+    def _describe(self, name: str, unit: str, desc: str) -> tuple[str, str]:
+        return unit, desc
+
+    def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
+        from segflow.h5io import Dataset, write_h5
+
+        u = unit_table(self.case.units, self.case.dimension)
+        ds: dict[str, Any] = {name: Dataset(c, u["length"], desc)
+                              for name, (c, desc) in self._coordinates().items()}
+        ds["t"] = Dataset(self.t, u["time"], "mean time of each window")
+        for name, arr in self._data.items():
+            unit, desc = self._describe(name, *_PROFILE_META.get(name, ("1", name)))
+            ds[name] = Dataset(arr, u.get(unit, unit), desc)
+        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
+                        attrs={"settings": self.settings})
+
+
 # --------------------------------------------------------------------------- annular (r, z)
-class AnnularFields:
+class AnnularFields(_GridFields):
     """Axisymmetric ``(r, z)`` fields of the annular cell.
 
     Arrays are ``(n_windows, n_r, n_z)`` scalars, ``(n_windows, n_r, n_z, 3)`` vectors in the
@@ -398,28 +434,13 @@ class AnnularFields:
         self.settings = settings
         self._data = data
 
-    def __getattr__(self, name: str) -> np.ndarray:
-        data = self.__dict__.get("_data", {})
-        if name in data:
-            return data[name]
-        raise AttributeError(f"AnnularFields has no field {name!r}; fields: {sorted(data)}")
+    def _coordinates(self) -> dict[str, tuple[np.ndarray, str]]:
+        return {"r": (self.r, "radial bin centres"), "z": (self.z, "vertical bin centres")}
 
-    def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
-        from segflow.h5io import Dataset, write_h5
-
-        u = unit_table(self.case.units, self.case.dimension)
-        ds: dict[str, Any] = {
-            "r": Dataset(self.r, u["length"], "radial bin centres"),
-            "z": Dataset(self.z, u["length"], "vertical bin centres"),
-            "t": Dataset(self.t, u["time"], "mean time of each window"),
-        }
-        for name, arr in self._data.items():
-            unit, desc = _PROFILE_META.get(name, ("1", name))
-            if name == "omega":
-                unit, desc = "rate", "angular velocity sum m r v_theta / sum m r^2"
-            ds[name] = Dataset(arr, u.get(unit, unit), desc + " (cylindrical basis r, theta, z)")
-        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
-                        attrs={"settings": self.settings})
+    def _describe(self, name: str, unit: str, desc: str) -> tuple[str, str]:
+        if name == "omega":
+            unit, desc = "rate", "angular velocity sum m r v_theta / sum m r^2"
+        return unit, desc + " (cylindrical basis r, theta, z)"
 
 
 def annular_fields(
@@ -500,7 +521,7 @@ def annular_fields(
 
 
 # --------------------------------------------------------------------------- 3D boxes
-class BoxFields:
+class BoxFields(_GridFields):
     """Cartesian 3D fields: arrays ``(n_windows, n_x, n_y, n_z)`` (+ ``(3,)`` / ``(3, 3)``),
     per-species arrays lead with the species axis; coordinates ``x, y, z`` (bin centres)
     and ``edges`` (three arrays). Keys as in :func:`derive` plus ``c_large``, ``c_small``.
@@ -515,25 +536,9 @@ class BoxFields:
         self.settings = settings
         self._data = data
 
-    def __getattr__(self, name: str) -> np.ndarray:
-        data = self.__dict__.get("_data", {})
-        if name in data:
-            return data[name]
-        raise AttributeError(f"BoxFields has no field {name!r}; fields: {sorted(data)}")
-
-    def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
-        from segflow.h5io import Dataset, write_h5
-
-        u = unit_table(self.case.units, self.case.dimension)
-        ds: dict[str, Any] = {
-            name: Dataset(c, u["length"], f"bin centres along {name}")
-            for name, c in (("x", self.x), ("y", self.y), ("z", self.z))}
-        ds["t"] = Dataset(self.t, u["time"], "mean time of each window")
-        for name, arr in self._data.items():
-            unit, desc = _PROFILE_META.get(name, ("1", name))
-            ds[name] = Dataset(arr, u.get(unit, unit), desc)
-        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
-                        attrs={"settings": self.settings})
+    def _coordinates(self) -> dict[str, tuple[np.ndarray, str]]:
+        return {name: (c, f"bin centres along {name}")
+                for name, c in (("x", self.x), ("y", self.y), ("z", self.z))}
 
 
 def box_fields(

@@ -5,7 +5,7 @@ Run:  .venv/bin/python benchmarks/bench_continuum.py [--skip-pypde] [--quick]
 1. 1D quadratic-flux segregation to steady state on 400 cells, segflow vs py-pde (same equation,
    same no-flux boundary condition, errors against the exact S-profile, seed 002 eq. 15);
 2. steady NGF annular cell (seed 000 case) on a 100 x 100 (r, z) grid;
-3. coupled annular segregation to its steady pattern;
+3. coupled annular segregation to its steady pattern (steady-state stop criterion);
 4. cost versus grid size (log-log slope) for the 1D segregation, 2D segregation steps and NGF.
 """
 
@@ -133,16 +133,19 @@ def bench_ngf() -> None:
 def bench_coupled(quick: bool) -> None:
     law = C.GeneralizedFlux(C_sr=0.1, d_large=1.2, d_small=0.8, rho_s=1.0)
     nr, nz = 40, 46
+    tol = 1e-12  # max|dc/dt| times the shortest shear time 1/max(gamma_dot)
 
-    def run():
+    def run(flow_every):
         return coupled.coupled_annular(
             np.full((nr, nz), 0.5),
             flux=law,
-            t_end=1.6e6 if not quick else 8e3,
-            t_out=[4e5, 8e5, 1.6e6] if not quick else [4e3, 8e3],
+            t_end=1e11 if not quick else 8e3,
+            t_out=np.geomspace(1e4, 1e11, 8) if not quick else [4e3, 8e3],
             dt=20.0,
             dt_growth=1.15,
-            flow_every=2,
+            dt_max=2e9,
+            flow_every=flow_every,
+            steady_tol=tol,
             R_i=20.0,
             R_o=40.0,
             H=30.0,
@@ -151,19 +154,31 @@ def bench_coupled(quick: bool) -> None:
             rho_s=1.0,
         )
 
-    t, r = timed(run)
+    t, r = timed(lambda: run(2))
     c = r.c[-1]
-    change = np.abs(r.c[-1] - r.c[-2]).max()
     g = C.AxisymmetricGrid(r=(20.0, 40.0), z=(0.0, 30.0), nr=nr, nz=nz)
-    rich = (r.c[:, :, :].reshape(r.c.shape[0], -1) > 0.9) @ g.volumes / g.volumes.sum()
+    rich = (r.c.reshape(r.c.shape[0], -1) > 0.9) @ g.volumes / g.volumes.sum()
+    m = r.c.reshape(r.c.shape[0], -1) @ g.volumes
+    i = r.info
     print(
-        f"[3] coupled annular segregation {nr} x {nz} (seed 000 case, grain units): {t:.1f} s, "
-        f"{r.info['steps']} implicit steps to t = {r.t[-1]:g}; max |c(t_end) - c(t_end/2)| = {change:.2e}; "
+        f"[3] coupled annular segregation {nr} x {nz} (seed 000 case, grain units) to its steady "
+        f"pattern: {t:.1f} s, {i['steps']} implicit steps, stopped by {i['stopped_by']} at "
+        f"t = {i['steady_at'] or r.t[-1]:.3g} sqrt(d/g) (max|dc/dt| * t_scale = "
+        f"{i['rate_final_scaled']:.1e} < {tol:g}, re-solved flow {i['steady_check'] or float('nan'):.1e}; "
+        f"t_scale = 1/max(gamma_dot) = {i['t_scale']:.3g}); mass drift {np.abs(m / m[0] - 1).max():.1e}; "
         f"c(top, inner) = {c[:4, -4:].mean():.3f}, c(bottom, inner) = {c[:4, :4].mean():.3f}, "
-        f"c(top, outer) = {c[-4:, -4:].mean():.3f}; volume fraction with c > 0.9 at the outputs: "
-        f"{np.array2string(rich, precision=3)} (the inner-top pattern is set; the interface keeps "
-        f"creeping outward through the slowly creeping outer zone)"
+        f"c(top, outer) = {c[-4:, -4:].mean():.3f}; volume fraction with c > 0.9 at t = "
+        f"{np.array2string(r.t, precision=1)}: {np.array2string(rich, precision=4)} (the interface "
+        f"creeps outward ~log t through the creeping outer zone, min gamma_dot ~ 1e-7, until that "
+        f"zone too has segregated at t ~ 5e9)"
     )
+    if not quick:
+        t1, r1 = timed(lambda: run(1))
+        print(
+            f"    flow_every=1: {t1:.1f} s, steady at t = {r1.info['steady_at'] or r1.t[-1]:.3g}, "
+            f"max |c - c(flow_every=2)| = {np.abs(r1.c[-1] - c).max():.1e} (the flow cadence does "
+            f"not cause the creep)"
+        )
 
 
 def slope(ns, ts):

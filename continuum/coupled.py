@@ -99,13 +99,28 @@ def coupled_axisymmetric(
     dt: float | None = None,
     flow_every: int = 1,
     steady_tol: float | None = None,
+    t_scale: float | None = None,
     dt_growth: float = 1.0,
+    dt_max: float | None = None,
     **flow_kwargs: Any,
 ) -> SegregationResult:
     """Coupled segregation in the annular cell (``geometry="annular"``) or the split-bottom cell
     (``"split_bottom"``); ``flow_kwargs`` go to :func:`continuum.ngf.annular` /
     :func:`continuum.ngf.split_bottom` (``d_large``, ``d_small`` are taken from ``flux``).
     ``c0`` has shape ``(nr, nz)``; the result's ``c`` is ``(n_t, nr, nz)`` = c(r, z, t).
+
+    Steady-state stop: with ``steady_tol`` the run stops before ``t_end`` at the first step with
+    :math:`\\max|\\Delta c|/\\Delta t \\cdot t_{\\rm scale} <` ``steady_tol``, i.e. the largest change
+    of c per time ``t_scale`` (default: the shortest shear time :math:`1/\\max\\dot\\gamma` of the
+    initial flow) is below the tolerance; for backward Euler :math:`\\Delta c/\\Delta t` is the
+    steady residual :math:`\\partial_t c` at the new state, so large steps (``dt_growth``) do not
+    fake a steady state. Later output times then hold the final state. ``info`` adds
+    ``stopped_by`` (``"steady_tol"`` / ``"t_end"``), ``steady_at``, ``t_scale``,
+    ``rate_final_scaled`` (last step's rate times ``t_scale``), ``steady_check`` (the same measure
+    for one more step of the last size with the flow re-solved at the final state, so a stale flow
+    with ``flow_every > 1`` cannot hide a drift; ``None`` unless stopped by ``steady_tol``),
+    ``enriched_fraction`` (volume fraction with c > 0.9 at the end) and ``rate_history``.
+    ``dt_max`` caps the growing step (default ``t_end / 5``).
     """
     solve = {"annular": ngf.annular, "split_bottom": ngf.split_bottom}[geometry]
     c0 = np.asarray(c0, dtype=float)
@@ -142,16 +157,35 @@ def coupled_axisymmetric(
     flow0 = update(c0.ravel(), 0.0)
     pde = SegregationPDE(grid=state["grid"], flux=flux, flow=flow0)
     times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
+    if t_scale is None:
+        t_scale = 1.0 / float(np.max(flow0.gamma_dot))
+    check_positive("t_scale", t_scale)
+    if steady_tol is not None:
+        check_positive("steady_tol", steady_tol)
     t, c, info = run(
         pde,
         c0.ravel(),
         t_out=times,
         dt=dt or t_end / 50,
         update_flow=update,
-        steady_tol=steady_tol,
+        steady_tol=None if steady_tol is None else steady_tol / t_scale,
         dt_growth=dt_growth,
-        dt_max=t_end / 5,
+        dt_max=dt_max or t_end / 5,
     )
+    info["t_scale"] = t_scale
+    info["steady_tol"] = steady_tol
+    info["rate_final_scaled"] = info["rate_final"] * t_scale
+    info["steady_check"] = None
+    if info["stopped_by"] == "steady_tol":
+        cf = c[-1]
+        state["k"] = 0  # force a flow solve at the final state
+        pde.flow = update(cf, info["steady_at"])
+        th = np.concatenate([[0.0], info["rate_history"][:, 0]])
+        h = float(th[-1] - th[-2])
+        cn = ImplicitSolver().step(pde, cf, None, h, None)
+        info["steady_check"] = float(np.max(np.abs(cn - cf))) / h * t_scale
+    vol = state["grid"].volumes
+    info["enriched_fraction"] = float((c[-1] > 0.9) @ vol / vol.sum())
     r, z = state["grid"].centres
     last = state["res"]
     return SegregationResult(

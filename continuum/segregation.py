@@ -327,6 +327,12 @@ def run(
     With ``steady_tol`` the run stops once :math:`\\max|\\Delta c|/\\Delta t <` ``steady_tol``; the last
     state is then stored for all remaining output times. ``dt_growth > 1`` multiplies the step
     after each step up to ``dt_max`` (useful to reach steady states).
+
+    ``info`` holds ``steps``, ``wall_s``, ``steady_at`` (time of the steady stop, or ``None``),
+    ``stopped_by`` (``"steady_tol"`` or ``"t_end"``), ``rate_final`` (the last step's
+    :math:`\\max|\\Delta c|/\\Delta t`; for backward Euler this is the steady residual
+    :math:`\\max|\\partial_t c|` at the new state), ``rate_history`` ``(steps, 2)`` = (t, rate) after
+    every step, and the initial / final mass.
     """
     solver = solver or ImplicitSolver()
     t_out = np.asarray(t_out, dtype=float)
@@ -339,6 +345,8 @@ def run(
     c_prev, dt_prev = None, None
     steps = 0
     steady_at = None
+    history: list[tuple[float, float]] = []
+    change = np.nan
     t_start = _time.perf_counter()
     mass0 = float(np.sum(pde.cap_vol * c))
     for k, tk in enumerate(t_out):
@@ -351,6 +359,7 @@ def run(
             c_prev, dt_prev, c = c, h, cn
             t += h
             steps += 1
+            history.append((t, change))
             if h == dt and dt_growth != 1.0:
                 dt = min(dt * dt_growth, dt_max or np.inf)
             if steady_tol is not None and change < steady_tol:
@@ -360,6 +369,9 @@ def run(
         "steps": steps,
         "wall_s": _time.perf_counter() - t_start,
         "steady_at": steady_at,
+        "stopped_by": "t_end" if steady_at is None else "steady_tol",
+        "rate_final": change,
+        "rate_history": np.asarray(history, dtype=float).reshape(-1, 2),
         "mass_initial": mass0,
         "mass_final": float(np.sum(pde.cap_vol * c)),
     }

@@ -117,3 +117,59 @@ def test_coupled_split_bottom_large_to_top_and_band():
     assert c_top[band].mean() > 0.9  # large grains gather at the top of the band ...
     assert c_top[band].mean() > c_top[~band].mean() + 0.3  # ... more than anywhere else on top
     assert c[band, -3:].mean() > c[band, :3].mean() + 0.5  # the band is inversely graded
+
+
+def test_coupled_annular_stops_at_steady_pattern():
+    """Small annulus (R_i = 10 d, R_o = 16 d, H = 10 d): the driver stops by the steady criterion
+    max|dc/dt| * t_scale < 1e-10 (t_scale = 1/max shear rate) long before t_end; one more step
+    with the flow re-solved at the final state also satisfies it; mass conserved to 1e-12."""
+    law = C.GeneralizedFlux(C_sr=0.1, d_large=1.2, d_small=0.8, rho_s=1.0)
+    nr, nz, tol, t_end = 10, 18, 1e-10, 1e11
+    r = coupled.coupled_annular(
+        np.full((nr, nz), 0.5),
+        flux=law,
+        t_end=t_end,
+        t_out=3,
+        dt=20.0,
+        dt_growth=1.3,
+        dt_max=1e9,
+        steady_tol=tol,
+        R_i=10.0,
+        R_o=16.0,
+        H=10.0,
+        Omega=1 / 10,
+        G=1.0,
+        rho_s=1.0,
+    )
+    info = r.info
+    assert info["stopped_by"] == "steady_tol"
+    assert info["steady_at"] < 1e-3 * t_end
+    assert info["rate_final_scaled"] < tol
+    assert info["steady_check"] < tol  # fresh flow at the final state: still steady
+    assert_allclose(info["t_scale"], 1.0 / r.extra["shear_rate"][0].max(), rtol=0.2)
+    assert_allclose(r.c[-1], r.c[-2], atol=0)  # later outputs hold the final state
+    g = C.AxisymmetricGrid(r=(10, 16), z=(0, 10), nr=nr, nz=nz)
+    m = r.c.reshape(3, -1) @ g.volumes
+    assert_allclose(m, m[0], rtol=1e-12)
+    assert r.c.min() >= -1e-12 and r.c.max() <= 1 + 1e-12
+    c = r.c[-1]
+    assert c[:2, -3:].mean() > 0.99  # large grains at the top near the inner wall
+    assert c[:2, -3:].mean() > c[:2, :3].mean() + 0.8
+    # without the criterion the same run goes on to t_end
+    r2 = coupled.coupled_annular(
+        np.full((nr, nz), 0.5),
+        flux=law,
+        t_end=1e5,
+        t_out=2,
+        dt=20.0,
+        dt_growth=1.3,
+        dt_max=1e4,
+        R_i=10.0,
+        R_o=16.0,
+        H=10.0,
+        Omega=1 / 10,
+        G=1.0,
+        rho_s=1.0,
+    )
+    assert r2.info["stopped_by"] == "t_end" and r2.info["steady_check"] is None
+    assert np.abs(r2.c[-1] - c).max() < 1e-6  # the steady pattern is the long-time state

@@ -164,7 +164,7 @@ def bench_coupled(quick: bool) -> None:
         f"[3] coupled annular segregation {nr} x {nz} (seed 000 case, grain units) to its steady "
         f"pattern: {t:.1f} s, {i['steps']} implicit steps, stopped by {i['stopped_by']} at "
         f"t = {i['steady_at'] or r.t[-1]:.3g} sqrt(d/g) (max|dc/dt| * t_scale = "
-        f"{i['rate_final_scaled']:.1e} < {tol:g}, re-solved flow {i['steady_check'] or float('nan'):.1e}; "
+        f"{i['rate_final_scaled']:.1e} {'<' if i['steady_at'] else '>='} {tol:g}, re-solved flow {i['steady_check'] or float('nan'):.1e}; "
         f"t_scale = 1/max(gamma_dot) = {i['t_scale']:.3g}); mass drift {np.abs(m / m[0] - 1).max():.1e}; "
         f"c(top, inner) = {c[:4, -4:].mean():.3f}, c(bottom, inner) = {c[:4, :4].mean():.3f}, "
         f"c(top, outer) = {c[-4:, -4:].mean():.3f}; volume fraction with c > 0.9 at t = "

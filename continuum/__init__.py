@@ -6,7 +6,7 @@ grids        finite-volume grids (1D depth, 2D (x, z), axisymmetric (r, z))
 fluxes       segregation flux laws (quadratic, cubic, Gajjar-Gray, drag, generalised, polydisperse)
 segregation  conservative implicit FV transport (physics / solver / controller / drivers)
 rheology     NGF parameters and constitutive functions
-ngf          nonlocal granular fluidity flow solvers (inclined plane, planar shear, annular, split-bottom)
+ngf          nonlocal granular fluidity flow solvers (inclined plane, planar shear, annular incl. transient spin-up, split-bottom)
 coupled      flow-segregation coupling drivers
 exact        exact solutions used in the tests
 """

@@ -70,7 +70,7 @@ G_FLOOR = 1e-10
 #: nested iteration (coarse grid n//2 as the initial state) when min(nr, nz) >= _NEST_MIN
 _NEST_MIN = 40
 
-__all__ = ["NGFParams", "annular", "inclined_plane", "planar_shear", "split_bottom"]
+__all__ = ["NGFParams", "annular", "annular_transient", "inclined_plane", "planar_shear", "split_bottom"]
 
 
 def _parse_bc(name: str, bc: BC) -> tuple[str, float]:
@@ -506,6 +506,9 @@ class AxisymmetricNGF:
     eliminate: bool = False
     analytic: bool = True
     s_min: float = -700.0
+    #: backward-Euler fluidity term for the time-dependent solve: ``(t0, dt, g_old)`` adds
+    #: ``-t0 (g - g_old) / dt`` to the fluidity equation (``None``: steady)
+    transient: tuple[FloatArray, float, FloatArray] | None = None
 
     def __post_init__(self) -> None:
         g = self.grid
@@ -609,7 +612,11 @@ class AxisymmetricNGF:
         K = (p.mu_2 - p.mu_s) * np.sqrt(dm * dm + self.kink_eps**2) / (p.mu_2 - mu)
         gloc = p.g_loc(mu, P, self.dbar, self.rho_s)
         # scaled by 1/(g + g_ref): same roots, linear in g where g << g_ref, O(1) rows where g >> g_ref
-        Rg = (p.A**2 * self.dbar**2 * self.laplacian(g) - K * (g - gloc)) / (g + self.g_ref)
+        Ng = p.A**2 * self.dbar**2 * self.laplacian(g) - K * (g - gloc)
+        if self.transient is not None:
+            t0, dt, g_old = self.transient
+            Ng = Ng - t0 * (g - g_old) / dt
+        Rg = Ng / (g + self.g_ref)
         return np.concatenate([Rw.ravel(), Rg.ravel()])
 
     # -- Jacobian by colour groups (5-point stencil: colour = (i + 2 j) mod 5)
@@ -804,6 +811,10 @@ class AxisymmetricNGF:
             if kind == "dirichlet" and not (side == "inner" and self.grid.faces[0][0] == 0):
                 ld[sl] -= area
         fa = a / (vol * Gs)
+        if self.transient is not None:
+            t0, dt_, g_old = self.transient
+            N = N - t0 * (g - g_old) / dt_
+            ss[0] -= t0 / dt_ * dg / Gs
         ss[0] += fa * ld * dg - (t * dmu_ds + K * dg) / Gs - N * dg / Gs**2
         ss[1][:-1] += fa[:-1] * lr * dg[1:]
         ss[2][1:] += fa[1:] * lr * dg[:-1]
@@ -1267,6 +1278,106 @@ def annular(
     eta = phys.P[0] / (res.fluidity[0] + phys.g_floor)
     res.info["torque_inner"] = float(np.sum(phys.w_in * eta * (Omega - w[0])))
     return res
+
+
+def annular_transient(
+    R_i: float,
+    R_o: float,
+    H: float,
+    Omega: float,
+    d: float | None = None,
+    *,
+    t_out: ArrayLike,
+    dt: float,
+    dt_growth: float = 1.0,
+    dt_max: float | None = None,
+    g0: ArrayLike | float | None = None,
+    nr: int = 40,
+    nz: int = 40,
+    tol: float = 1e-8,
+    **kwargs: Any,
+) -> FlowResult:
+    """Time-dependent NGF in the annular cell: quasi-static momentum balance, dynamic fluidity
+
+    .. math::
+
+        t_0\\,\\partial_t g = A^2 \\bar d^2 \\nabla^2 g - K(\\mu)(g - g_{\\rm loc}),\\qquad
+        t_0 = \\bar d\\sqrt{\\rho_s/P},
+
+    (the linear form whose steady state :func:`annular` solves), backward Euler in time; each step
+    is the steady solver's Newton (same residual and analytic Jacobian, plus the
+    :math:`-t_0 (g - g^{n})/\\Delta t` term) warm-started from the previous step. The inner wall
+    turns at ``Omega`` from ``t = 0`` (spin-up): ``g0`` is the initial fluidity (scalar or
+    ``(nr, nz)``; default ``1e-3`` of the steady maximum, a nearly rigid bed), omega follows from
+    the momentum balance. ``dt`` grows by ``dt_growth`` per step up to ``dt_max``. ``kwargs`` go to
+    :func:`annular` (``params``, ``c``, ``G``, ``rho_s``, ``bottom``, ...).
+
+    Returns coords ``r``, ``z``, ``t`` and fields ``omega``, ``velocity``, ``fluidity``
+    ``(n_t, nr, nz)``, ``steady_velocity`` / ``steady_fluidity`` ``(nr, nz)``; ``info`` has
+    ``torque_inner`` ``(n_t,)`` (per radian), ``steps``, ``newton_iterations``, ``steady`` (the
+    steady :class:`FlowResult`).
+    """
+    check_positive("dt", dt)
+    t_out = np.asarray(t_out, dtype=float)
+    if t_out.ndim != 1 or np.any(np.diff(t_out) < 0) or t_out[0] < 0:
+        raise ParameterError("t_out", t_out, "output times must be non-negative and increasing")
+    steady = annular(R_i, R_o, H, Omega, d, nr=nr, nz=nz, **kwargs)
+    phys: AxisymmetricNGF = steady.info["physics"]
+    n = nr * nz
+    g = (
+        np.full((nr, nz), 1e-3 * float(steady.fluidity.max()))
+        if g0 is None
+        else np.broadcast_to(np.asarray(g0, float), (nr, nz)).copy()
+    )
+    check_positive("g0", g)
+    M, b = phys.omega_system(g)
+    x = np.concatenate([spla.spsolve(M.tocsc(), b), np.log(g.ravel())])
+    t0 = phys.dbar * np.sqrt(phys.rho_s / phys.P)
+
+    def torque(xx):
+        w = xx[:n].reshape(nr, nz)
+        eta = phys.P[0] / (np.exp(xx[n:]).reshape(nr, nz)[0] + phys.g_floor)
+        return float(np.sum(phys.w_in * eta * (Omega - w[0])))
+
+    out = np.empty((t_out.size, 2 * n))
+    tq = np.empty(t_out.size)
+    t, steps, its = 0.0, 0, 0
+    try:
+        for k, tk in enumerate(t_out):
+            while t < tk - 1e-12 * max(1.0, tk):
+                h = min(dt, tk - t)
+                phys.transient = (t0, h, np.exp(x[n:]).reshape(nr, nz))
+                x, inf = phys.solve(x, Omega, tol=tol)
+                its += inf["iterations"]
+                t += h
+                steps += 1
+                if h == dt:
+                    dt = min(dt * dt_growth, dt_max or np.inf)
+            out[k] = x
+            tq[k] = torque(x)
+    finally:
+        phys.transient = None
+    w = out[:, :n].reshape(-1, nr, nz)
+    r, z = phys.grid.centres
+    return FlowResult(
+        coords={"r": r, "z": z, "t": t_out},
+        fields={
+            "omega": (w, "1/s", "angular velocity omega(t, r, z)"),
+            "velocity": (phys.rc[None] * w, "m/s", "azimuthal velocity v_theta(t, r, z)"),
+            "fluidity": (np.exp(out[:, n:]).reshape(-1, nr, nz), "1/s", "fluidity g(t, r, z)"),
+            "steady_velocity": (steady.velocity, "m/s", "steady azimuthal velocity"),
+            "steady_fluidity": (steady.fluidity, "1/s", "steady fluidity"),
+        },
+        units={"t": "s"},
+        info={
+            "geometry": "annular_transient",
+            "torque_inner": tq,
+            "torque_inner_steady": steady.info["torque_inner"],
+            "steps": steps,
+            "newton_iterations": its,
+            "steady": steady,
+        },
+    )
 
 
 def split_bottom(

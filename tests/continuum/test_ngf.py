@@ -189,3 +189,61 @@ def test_analytic_jacobian_matches_central_differences():
         fd = (phys.residual(x + v) - phys.residual(x - v)) / 2
         an = J @ v
         assert np.all(np.abs(fd - an) <= 1e-6 * (np.abs(fd) + 1e-3 * np.abs(an).max()))
+
+
+def _spin_up():
+    # R_i = 10 d, R_o = 16 d, H = 10 d, R_i Omega / sqrt(G d) = 1; the bed starts nearly rigid
+    # (g0 = 1e-3 of the steady maximum) and the inner wall turns from t = 0
+    return ngf.annular_transient(
+        10.0, 16.0, 10.0, 0.1, 1.0, nr=12, nz=20, G=1.0, rho_s=1.0,
+        t_out=[0.0, 1.0, 10.0, 100.0, 1e3, 1e4], dt=0.2, dt_growth=1.3, dt_max=1e3,
+    )  # fmt: skip
+
+
+def test_transient_annular_relaxes_to_steady_annular():
+    """Backward-Euler fluidity dynamics relax to the steady solution of ``annular`` (velocity to
+    1e-6 of R_i Omega, fluidity rtol 1e-5, torque rtol 1e-6 at t = 1e4 sqrt(d/g))."""
+    r = _spin_up()
+    v, vs = r.velocity[-1], r.steady_velocity
+    assert np.abs(v - vs).max() <= 1e-6 * 10.0 * 0.1
+    assert_allclose(r.fluidity[-1], r.steady_fluidity, rtol=1e-5)
+    assert_allclose(r.info["torque_inner"][-1], r.info["torque_inner_steady"], rtol=1e-6)
+    # still far from it early on
+    assert np.abs(r.velocity[1] - vs).max() > 1e-2 * 10.0 * 0.1
+
+
+def test_transient_annular_spin_up_signs():
+    """Spin-up: the bed turns with the wall (0 <= omega <= Omega), the inner fluidity rises from
+    its nearly rigid start, and the torque on the inner cylinder stays positive and falls
+    monotonically to its steady value as the bed fluidises."""
+    r = _spin_up()
+    Om = 0.1
+    assert r.omega.min() >= -1e-9 * Om and r.omega.max() <= Om * (1 + 1e-9)
+    assert np.all(r.velocity[1:, :, :].mean(axis=(1, 2)) > 0)
+    gi = r.fluidity[:, 0, :].mean(axis=1)
+    assert gi[1] > 100 * gi[0]
+    tq = r.info["torque_inner"]
+    assert np.all(tq > 0)
+    assert np.all(np.diff(tq) <= 1e-9 * tq[0])
+    assert tq[0] > 10 * tq[-1]
+
+
+def test_transient_term_in_analytic_jacobian():
+    r = ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, nr=12, nz=20, G=1.0, rho_s=1.0, tol=1e-4)
+    phys, x = r.info["physics"], r.info["state"].copy()
+    n = x.size // 2
+    rng = np.random.default_rng(5)
+    x[n:] += 0.1 * rng.standard_normal(n)
+    t0 = phys.dbar * np.sqrt(phys.rho_s / phys.P)
+    phys.transient = (t0, 0.3, 0.5 * r.fluidity)
+    try:
+        J = phys.jacobian_analytic(x)
+        for _ in range(3):
+            v = rng.standard_normal(2 * n)
+            v[:n] *= 1e-6 * np.abs(x[:n]) + 1e-30
+            v[n:] *= 1e-6
+            fd = (phys.residual(x + v) - phys.residual(x - v)) / 2
+            an = J @ v
+            assert np.all(np.abs(fd - an) <= 1e-6 * (np.abs(fd) + 1e-3 * np.abs(an).max()))
+    finally:
+        phys.transient = None

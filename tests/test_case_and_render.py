@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from dumpio import frames  # noqa: F401  (keeps the helper importable from this folder)
 
 from segflow.case import CaseError, case_to_dict, derive, load_case
 from segflow.cli import main as cli_main

@@ -1203,6 +1203,13 @@ def _nested_solve(phys, grid, Omega, *, x0, tol, nr, nz, c, reference, coarse):
     return phys.solve_robust(x0, Omega, tol=tol)
 
 
+def _inner_torque(phys: AxisymmetricNGF, omega: FloatArray, fluidity: FloatArray,
+                  Omega: float) -> float:
+    """Torque on the inner cylinder per radian: sum over its wall faces of r^2 tau_r_theta dz."""
+    eta = phys.P[0] / (fluidity[0] + phys.g_floor)
+    return float(np.sum(phys.w_in * eta * (Omega - omega[0])))
+
+
 def annular(
     R_i: float,
     R_o: float,
@@ -1273,10 +1280,7 @@ def annular(
         ),
     )
     res = _axisym_result(phys, x, info, "annular")
-    # torque on the inner cylinder per radian: sum over wall faces of r^2 tau_r_theta dz
-    w = res.omega
-    eta = phys.P[0] / (res.fluidity[0] + phys.g_floor)
-    res.info["torque_inner"] = float(np.sum(phys.w_in * eta * (Omega - w[0])))
+    res.info["torque_inner"] = _inner_torque(phys, res.omega, res.fluidity, Omega)
     return res
 
 
@@ -1334,11 +1338,6 @@ def annular_transient(
     x = np.concatenate([spla.spsolve(M.tocsc(), b), np.log(g.ravel())])
     t0 = phys.dbar * np.sqrt(phys.rho_s / phys.P)
 
-    def torque(xx):
-        w = xx[:n].reshape(nr, nz)
-        eta = phys.P[0] / (np.exp(xx[n:]).reshape(nr, nz)[0] + phys.g_floor)
-        return float(np.sum(phys.w_in * eta * (Omega - w[0])))
-
     out = np.empty((t_out.size, 2 * n))
     tq = np.empty(t_out.size)
     t, steps, its = 0.0, 0, 0
@@ -1354,7 +1353,8 @@ def annular_transient(
                 if h == dt:
                     dt = min(dt * dt_growth, dt_max or np.inf)
             out[k] = x
-            tq[k] = torque(x)
+            tq[k] = _inner_torque(phys, x[:n].reshape(nr, nz), np.exp(x[n:]).reshape(nr, nz),
+                                  Omega)
     finally:
         phys.transient = None
     w = out[:, :n].reshape(-1, nr, nz)

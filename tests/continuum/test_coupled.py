@@ -56,6 +56,15 @@ def test_coupled_inclined_plane_large_rise_and_anti_plane_mode():
     assert np.max(np.abs(out[True] - out[False])) > 1e-3
 
 
+def _conserved_and_bounded(res, grid):
+    """Volume-weighted mass conserved to 1e-12 at every output; final c in [0, 1]."""
+    m = res.c.reshape(res.c.shape[0], -1) @ grid.volumes
+    assert_allclose(m, m[0], rtol=1e-12)
+    c = res.c[-1]
+    assert c.min() >= -1e-12 and c.max() <= 1 + 1e-12
+    return c
+
+
 @pytest.mark.slow
 def test_coupled_annular_large_grains_top_inner_corner():
     law = C.GeneralizedFlux(C_sr=0.1, d_large=1.2, d_small=0.8, rho_s=1.0)
@@ -75,11 +84,7 @@ def test_coupled_annular_large_grains_top_inner_corner():
         G=1.0,
         rho_s=1.0,
     )
-    g = C.AxisymmetricGrid(r=(20, 40), z=(0, 30), nr=nr, nz=nz)
-    m = r.c.reshape(3, -1) @ g.volumes
-    assert_allclose(m, m[0], rtol=1e-12)
-    c = r.c[-1]
-    assert c.min() >= -1e-12 and c.max() <= 1 + 1e-12
+    c = _conserved_and_bounded(r, C.AxisymmetricGrid(r=(20, 40), z=(0, 30), nr=nr, nz=nz))
     top_inner = c[:4, -4:].mean()
     assert top_inner > 0.95
     assert top_inner > c[:4, :4].mean() + 0.5  # versus bottom at the inner wall
@@ -105,10 +110,7 @@ def test_coupled_split_bottom_large_to_top_and_band():
         G=1.0,
         rho_s=1.0,
     )
-    g = C.AxisymmetricGrid(r=(0, 40), z=(0, 12), nr=nr, nz=nz)
-    m = r.c.reshape(3, -1) @ g.volumes
-    assert_allclose(m, m[0], rtol=1e-12)
-    c = r.c[-1]
+    c = _conserved_and_bounded(r, C.AxisymmetricGrid(r=(0, 40), z=(0, 12), nr=nr, nz=nz))
     gd = r.extra["shear_rate"][0]
     top = gd[:, -1]
     band = top > 0.3 * top.max()  # columns of the surface shear band

@@ -29,7 +29,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 #: Random close packing of monodisperse spheres (Scott & Kilgour 1969; ~0.64) and of
@@ -46,18 +45,23 @@ class CaseError(ValueError):
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True)
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 Fraction = Annotated[float, Field(ge=0.0, le=1.0)]
 Positive = Annotated[float, Field(gt=0.0)]
+#: A time [time units]: 1e-15 .. 1e9 covers femtoseconds (SI) to any reduced-unit run.
+Time = Annotated[float, Field(gt=0.0, le=1e9)]
+NonNegTime = Annotated[float, Field(ge=0.0, le=1e9)]
 
 
 # --------------------------------------------------------------------------- grains
 class Grains(_Model):
     """Bidisperse grains: a small and a large class, each with a uniform size spread."""
 
-    d_small: Positive = Field(description="small grain diameter [length]")
+    d_small: Annotated[float, Field(ge=1e-7, le=1e3)] = Field(
+        description="small grain diameter [length], 1e-7 .. 1e3 (0.1 um in SI to any reduced unit)"
+    )
     size_ratio: Annotated[float, Field(ge=1.0, le=10.0)] = Field(
         description="d_large / d_small [1]; 1 gives equal sizes (two labelled species)"
     )
@@ -69,7 +73,9 @@ class Grains(_Model):
     volume_fractions: dict[Literal["small", "large"], Fraction] = Field(
         description="species volume fractions of the solid (must sum to 1) [1]"
     )
-    density: Positive = Field(description="intrinsic grain density [mass / length^3]")
+    density: Annotated[float, Field(ge=1e-6, le=1e6)] = Field(
+        description="intrinsic grain density [mass / length^3], 1e-6 .. 1e6"
+    )
 
     @model_validator(mode="after")
     def _fractions_sum_to_one(self) -> Grains:
@@ -115,7 +121,10 @@ class LinearContact(_Dissipation):
     """
 
     model: Literal["linear"]
-    kn: Positive = Field(description="normal spring stiffness [force / length]")
+    kn: Annotated[float, Field(ge=1e-6, le=1e15)] = Field(
+        description="normal spring stiffness [force / length], 1e-6 .. 1e15; also checked "
+        "against the expected pressure (kn / (P d), see segflow.case.load_case)"
+    )
     pair_style: Literal["auto", "gran/hooke/history", "granular"] = Field(
         default="auto",
         description="LAMMPS implementation: 'gran/hooke/history' is ~1.8x faster but its "
@@ -133,7 +142,9 @@ class HertzContact(_Dissipation):
     """Hertz-Mindlin contact from material constants (LAMMPS ``hertz/material`` + ``mindlin``)."""
 
     model: Literal["hertz"]
-    youngs_modulus: Positive = Field(description="Young's modulus E [pressure]")
+    youngs_modulus: Annotated[float, Field(ge=1e-3, le=1e13)] = Field(
+        description="Young's modulus E [pressure], 1e-3 .. 1e13 (diamond is ~1.2e12 Pa)"
+    )
     poisson_ratio: Annotated[float, Field(gt=-1.0, lt=0.5)] = Field(
         description="Poisson's ratio nu [1]"
     )
@@ -200,12 +211,15 @@ class ShearCell(_Model):
     box_d: Annotated[float, Field(ge=4.0, le=200.0)] = Field(
         description="side of the cubic periodic box [d_small]"
     )
-    solid_fraction: Annotated[float, Field(gt=0.0)] = Field(
+    solid_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
         description="solid volume fraction Phi [1]; at most random close packing (0.64)"
     )
-    shear_rate: Positive = Field(description="imposed shear rate gamma_dot [1/time]")
-    buoyancy: Annotated[float, Field(ge=0.0)] = Field(
-        description="buoyancy parameter b: relative acceleration b_r - b_f = 2 b [length/time^2]"
+    shear_rate: Annotated[float, Field(gt=0.0, le=1e6)] = Field(
+        description="imposed shear rate gamma_dot [1/time], 0 .. 1e6"
+    )
+    buoyancy: Annotated[float, Field(ge=0.0, le=1e8)] = Field(
+        description="buoyancy parameter b: relative acceleration b_r - b_f = 2 b "
+        "[length/time^2], 0 .. 1e8"
     )
     rising: Literal["large", "small"] = Field(
         default="large", description="which species the buoyancy force pushes up (+z)"
@@ -267,28 +281,30 @@ Cell = Annotated[ChuteCell | ShearCell | AnnularCell, Field(discriminator="kind"
 class Run(_Model):
     """Time integration. Durations are physical times; step counts are derived."""
 
-    timestep: Positive | None = Field(
+    timestep: Annotated[float, Field(ge=1e-15, le=1e3)] | None = Field(
         default=None,
-        description="timestep [time]; default contact_time / 50; refused above contact_time / 10",
+        description="timestep [time], 1e-15 .. 1e3; default contact_time / 50; refused above "
+        "contact_time / 10 and below contact_time / 1e4",
     )
-    settle_time: Annotated[float, Field(ge=0.0)] = Field(
+    settle_time: NonNegTime = Field(
         default=0.0, description="pouring / settling time before the production run [time]"
     )
-    duration: Positive = Field(description="production run length [time]")
+    duration: Time = Field(description="production run length [time], 0 .. 1e9")
     seed: Annotated[int, Field(ge=1, le=900_000_000)] = Field(
         default=12345, description="random seed (placement, sizes, velocities) [1]"
     )
-    gravity: Positive | None = Field(
-        default=None, description="gravity magnitude [length/time^2]; default 9.81 (si), 1 (lj)"
+    gravity: Annotated[float, Field(ge=1e-6, le=1e4)] | None = Field(
+        default=None,
+        description="gravity magnitude [length/time^2], 1e-6 .. 1e4; default 9.81 (si), 1 (lj)"
     )
-    restart_interval: Annotated[float, Field(ge=0.0)] = Field(
+    restart_interval: NonNegTime = Field(
         default=0.0, description="write a restart file every this much time; 0 disables [time]"
     )
 
 
 class Output(_Model):
-    dump_interval: Positive = Field(description="time between particle and contact dumps [time]")
-    thermo_interval: Positive = Field(description="time between thermo lines [time]")
+    dump_interval: Time = Field(description="time between particle and contact dumps [time]")
+    thermo_interval: Time = Field(description="time between thermo lines [time]")
     contacts: bool = Field(default=True, description="write the contact dump")
 
 
@@ -308,16 +324,82 @@ class Case(_Model):
 
 
 # --------------------------------------------------------------------------- errors
-def _format_validation_error(err: ValidationError, source: str) -> str:
+class CaseWarning(UserWarning):
+    """A valid but doubtful case (e.g. contacts near the soft limit); the run goes ahead."""
+
+
+#: kn / (P d) below this gives overlaps above ~0.1 % of d: the rigid-grain limit the presets
+#: are meant to be in is no longer reached (a warning).
+STIFFNESS_RATIO_WARN = 1e3
+#: kn / (P d) below this means an expected overlap P d / kn above a whole grain diameter: the
+#: contact law cannot hold such a packing (refused).
+STIFFNESS_RATIO_MIN = 1.0
+#: timesteps below this fraction of the contact time are refused (1e4 steps per contact).
+MIN_DT_OVER_TC = 1e-4
+#: at most this many timesteps in all (stages included).
+MAX_STEPS = 10_000_000_000
+
+
+def _user_path(loc: tuple[Any, ...], data: Any) -> str:
+    """The dotted path of an error as the user wrote it (no union tags, no validator names).
+
+    Pydantic puts the discriminator value of a tagged union into the location
+    (``cell.chute.angle_deg``); walking the input drops it (``cell.angle_deg``).
+    """
+    parts: list[str] = []
+    node = data
+    for p in loc:
+        in_map = isinstance(node, Mapping) and p in node
+        in_list = isinstance(node, list | tuple) and isinstance(p, int) and 0 <= p < len(node)
+        if in_map or in_list:
+            parts.append(str(p))
+            node = node[p]
+        elif isinstance(p, str) and "[" in p:
+            continue  # validator names such as 'function-after[...]'
+        elif isinstance(node, Mapping) and p in (node.get("kind"), node.get("model")):
+            continue  # the tag of a discriminated union
+        else:
+            parts.append(str(p))
+            node = None
+    return ".".join(parts) or "(top level)"
+
+
+def _shown(value: Any) -> str:
+    if isinstance(value, bool) or value is None:
+        return json.dumps(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return json.dumps(value if len(value) <= 60 else value[:60] + "...")
+    return f"(a {type(value).__name__})"
+
+
+_BOUND_WORDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="),
+                "less_than": ("lt", "<"), "less_than_equal": ("le", "<=")}
+
+
+def _message(e: Any) -> str:
+    if e["type"] in _BOUND_WORDS:
+        key, op = _BOUND_WORDS[e["type"]]
+        return f"must be {op} {e.get('ctx', {}).get(key, '?'):g}"
+    if e["type"] == "finite_number":
+        return "must be a finite number (no .inf / .nan)"
+    return str(e["msg"])
+
+
+def _format_validation_error(err: ValidationError, source: str, data: Any) -> str:
     lines = [f"invalid case description ({source}):"]
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"] if not (isinstance(p, str) and "[" in p))
-        value = e.get("input")
-        shown = json.dumps(value) if isinstance(value, str | int | float | bool) else "..."
+        loc = _user_path(tuple(e["loc"]), data)
         if e["type"] == "missing":
             lines.append(f"  field '{loc}': missing; it is required")
+        elif e["type"] == "extra_forbidden":
+            lines.append(f"  field '{loc}' = {_shown(e.get('input'))}: unknown key (see the "
+                         "case description table in README.md)")
         else:
-            lines.append(f"  field '{loc}' = {shown}: {e['msg']}")
+            lines.append(f"  field '{loc}' = {_shown(e.get('input'))}: {_message(e)}")
     return "\n".join(lines)
 
 
@@ -327,28 +409,82 @@ def _check(cond: bool, field: str, value: Any, allowed: str) -> None:
 
 
 # --------------------------------------------------------------------------- loading
+def read_case_file(path: str | Path) -> dict[str, Any]:
+    """The raw mapping of a YAML or JSON case file, read safely (:mod:`segflow.safeio`)."""
+    from segflow.safeio import InputError, load_file
+
+    try:
+        data = load_file(path, what="case file")
+    except InputError as err:
+        raise CaseError(f"invalid case description: {err}") from None
+    if not isinstance(data, dict):
+        raise CaseError(f"invalid case description: case file {str(path)!r} must hold a "
+                        f"mapping of keys to values, got {type(data).__name__}")
+    return data
+
+
+def _physics_checks(case: Case, d: dict[str, Any]) -> None:
+    """Refuse absurd and warn about doubtful cases (beyond the per-field bounds)."""
+    import warnings
+
+    stiffness = "contact.kn" if case.contact.model == "linear" else "contact.youngs_modulus"
+    value = getattr(case.contact, stiffness.split(".")[1])
+    forcing = {"shear_cell": "cell.shear_rate", "annular": "run.gravity / cell.wall_froude"
+               }.get(case.cell.kind, "run.gravity")
+    _check(d["dt_over_tc"] >= MIN_DT_OVER_TC, "run.timestep", d["timestep"],
+           f"must be at least {MIN_DT_OVER_TC:g} of the contact time t_c = "
+           f"{d['contact_time']:.4g} (>= {MIN_DT_OVER_TC * d['contact_time']:.4g})")
+    total = d["settle_steps"] * 2 + d["run_steps"]
+    _check(total <= MAX_STEPS, "run.duration", case.run.duration,
+           f"the run needs ~{total:.3g} timesteps of {d['timestep']:.3g}; at most "
+           f"{MAX_STEPS:.0e} allowed (shorten run.duration / run.settle_time or enlarge "
+           "run.timestep)")
+    ratio = d.get("stiffness_ratio")
+    if ratio is None:
+        return
+    _check(ratio >= STIFFNESS_RATIO_MIN, stiffness, value,
+           f"at the expected pressure P = {d['expected_pressure']:.4g} the stiffness ratio "
+           f"kn / (P d) = {ratio:.3g}: grains would overlap by about {1 / ratio:.3g} diameters; "
+           f"need kn / (P d) >= {STIFFNESS_RATIO_MIN:g} (stiffen the contacts or weaken "
+           f"{forcing})")
+    if ratio < STIFFNESS_RATIO_WARN:
+        warnings.warn(
+            f"case {case.name}: stiffness ratio kn / (P d) = {ratio:.3g} is below "
+            f"{STIFFNESS_RATIO_WARN:g}: expected overlaps ~{1 / ratio:.2g} d, outside the "
+            f"rigid-grain limit ({stiffness} = {value:g}, {forcing})",
+            CaseWarning, stacklevel=3)
+
+
 def load_case(source: str | Path | Mapping[str, Any]) -> Case:
     """Validate a case description given as a mapping or a YAML/JSON file path.
 
-    Raises :class:`CaseError` naming each offending field, its value and what is allowed.
-    The physical consistency checks of :func:`derive` (solid fraction, timestep, engine
-    capabilities) are run too, so a case that loads is a case that can be rendered.
+    Raises :class:`CaseError` naming each offending field (its dotted path as written in the
+    file, e.g. ``cell.angle_deg``), its value and what is allowed. Files are read by
+    :func:`read_case_file` (size, alias and nesting limits, YAML 1.2 numbers such as ``2e4``,
+    errors with file and line). The physical consistency checks of :func:`derive` (solid
+    fraction, timestep, engine capabilities) and of the loader (timestep and step-count
+    limits, stiffness ratio ``kn / (P d)``: refused below 1, a :class:`CaseWarning` below
+    1e3) are run too, so a case that loads is a case that can be rendered.
     """
     if isinstance(source, Mapping):
         data, where = dict(source), "mapping"
+    elif isinstance(source, str | Path):
+        data, where = read_case_file(source), str(source)
     else:
-        path = Path(source)
-        if not path.is_file():
-            raise CaseError(f"case file {str(path)!r} does not exist")
-        data = yaml.safe_load(path.read_text())
-        where = str(path)
-        if not isinstance(data, dict):
-            raise CaseError(f"case file {where!r} must hold a mapping, got {type(data).__name__}")
+        raise CaseError(f"invalid case description: expected a mapping or a file path, got "
+                        f"{type(source).__name__}")
     try:
         case = Case.model_validate(data)
     except ValidationError as err:
-        raise CaseError(_format_validation_error(err, where)) from None
-    derive(case)  # physical checks
+        raise CaseError(_format_validation_error(err, where, data)) from None
+    except RecursionError:
+        raise CaseError(f"invalid case description ({where}): nesting too deep") from None
+    try:
+        derived = derive(case)  # physical checks
+    except (OverflowError, ZeroDivisionError) as err:
+        raise CaseError(f"invalid case description ({where}): the derived quantities "
+                        f"overflow ({err}); a value is far outside its physical range") from None
+    _physics_checks(case, derived)
     return case
 
 

@@ -92,9 +92,9 @@ BAD = [
     ({"cell": {"solid_fraction": 0.7}}, "cell.solid_fraction", "0.7"),
     ({"run": {"timestep": 0.01}}, "run.timestep", "0.01"),
     ({"cell": {"kind": "hopper"}}, "cell", "hopper"),
-    ({"contact": {"friction": "0.5"}}, "contact.linear.friction", '"0.5"'),
+    ({"contact": {"friction": "0.5"}}, "contact.friction", '"0.5"'),
     ({"engine": "liggghts"}, "engine", "liggghts"),
-    ({"cell": {"shear_rate": -1.0}}, "cell.shear_cell.shear_rate", "-1.0"),
+    ({"cell": {"shear_rate": -1.0}}, "cell.shear_rate", "-1.0"),
     ({"grains": {"size_ratio": 0.5}}, "grains.size_ratio", "0.5"),
     ({"surprise": 1}, "surprise", "1"),
 ]

@@ -13,7 +13,9 @@ Modules
 * :mod:`postprocess.fields` — :func:`profile_fields`, :func:`annular_fields`,
   :func:`box_fields`, HDF5 output;
 * :mod:`postprocess.measure` — segregation, percolation/drag, diffusivity, mu(I) fits,
-  steady state, contact counts, :func:`write_measurements`.
+  steady state, contact counts, :func:`write_measurements`;
+* :mod:`postprocess.uncertainty` — autocorrelation time, block averaging and block bootstrap,
+  Birge-ratio combination of runs, fits with correlated residuals, significant-digit printing.
 """
 
 from postprocess.fields import (
@@ -48,13 +50,19 @@ from postprocess.reader import (
     iter_frames,
     read_case,
 )
+from postprocess.uncertainty import (
+    combine_runs,
+    fit_correlated,
+    format_value,
+    integrated_autocorr_time,
+)
 
 __all__ = [
     "AnnularFields", "Box", "BoxFields", "CaseData", "Contacts", "DumpFormatError", "Frame",
     "ProfileFields", "Segregation", "Species", "TruncatedFrameWarning", "WallContacts",
-    "annular_fields", "block_average", "box_fields", "contact_counts", "degree_of_segregation",
-    "detect_steady_state", "diffusivity", "fit_mu_I", "fit_mu_I_affine", "global_stress",
+    "annular_fields", "block_average", "box_fields", "combine_runs", "contact_counts",
+    "degree_of_segregation", "detect_steady_state", "diffusivity", "fit_correlated", "fit_mu_I",
+    "fit_mu_I_affine", "format_value", "global_stress", "integrated_autocorr_time",
     "iter_dump_blocks", "iter_frames", "kinetic_energy", "percolation_and_drag",
-    "profile_fields", "read_case", "rheology_points",
-    "steady_state", "write_measurements",
+    "profile_fields", "read_case", "rheology_points", "steady_state", "write_measurements",
 ]

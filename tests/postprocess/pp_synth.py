@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import lfilter
 
 from postprocess.frame import Box, CaseData, Contacts, Frame, Species
 
@@ -49,3 +50,10 @@ def lammps_env() -> dict[str, str] | None:
     env = dict(os.environ)
     env["LD_LIBRARY_PATH"] = f"{VENV / 'lib'}:{env.get('LD_LIBRARY_PATH', '')}"
     return env
+
+
+def ar1(rng: np.random.Generator, phi: float, n: int, mu: float = 1.0) -> np.ndarray:
+    """Stationary AR(1) ``x_{t+1} = phi x_t + eps`` around ``mu``: ``tau_int = (1+phi)/(1-phi)``."""
+    burn = int(20 / (1 - phi)) + 10
+    e = rng.normal(0.0, 1.0, n + burn)
+    return mu + lfilter([1.0], [1.0, -phi], e)[burn:]

@@ -4,16 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.signal import lfilter
+from pp_synth import ar1
 
 from postprocess import uncertainty as u
-
-
-def ar1(rng: np.random.Generator, phi: float, n: int, mu: float = 1.0) -> np.ndarray:
-    """Stationary AR(1) ``x_{t+1} = phi x_t + eps`` around ``mu``: ``tau_int = (1+phi)/(1-phi)``."""
-    burn = int(20 / (1 - phi)) + 10
-    e = rng.normal(0.0, 1.0, n + burn)
-    return mu + lfilter([1.0], [1.0, -phi], e)[burn:]
 
 
 @pytest.mark.parametrize("phi", [0.0, 0.5, 0.9])

@@ -141,16 +141,16 @@ def coupled_axisymmetric(
                 d_small=ds,
                 x0=state["x0"],
             )
-            state["x0"] = res.info["state"]
-            phys = res.info["physics"]
-            D = phys.strain_rate_tensor(res.omega)
+            state["x0"] = res.state
+            cell = res.cell
+            D = cell.strain_rate_tensor(res.omega)
             nD = np.sqrt(np.einsum("mij,mij->m", D, D))
             N = D / np.where(nD > 0, nD, 1.0)[:, None, None]
             state["flow"] = FlowFields(
                 gamma_dot=res.shear_rate.ravel(), pressure=res.pressure.ravel(), N=N, axes3d=(0, 2)
             )
             state["res"] = res
-            state["grid"] = phys.grid
+            state["grid"] = cell.grid
         state["k"] += 1
         return state["flow"]
 

@@ -1,6 +1,7 @@
 """Nonlocal granular fluidity (NGF) constitutive functions.
 
-Kamrin & Koval (PRL 2012), Henann & Kamrin (PNAS 2013), in the seed 000 form with :math:`\\mu_2`:
+Kamrin & Koval (PRL 2012), Henann & Kamrin (PNAS 2013), in the form of the poster "A three-dimensional continuum model for
+coupled size segregation and flow in bidisperse granular mixtures", with :math:`\\mu_2`:
 
 .. math::
 
@@ -40,8 +41,22 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class NGFParams:
-    """NGF material parameters (dimensionless), defaults from seed 000 (Singh, Liu & Henann):
-    :math:`\\mu_s=0.37`, :math:`\\mu_2=0.95`, :math:`I_0=0.58`, :math:`A=0.43` (frictional spheres)."""
+    """Nonlocal rheology: the local :math:`\\mu(I)` law with :math:`\\mu_2` and a cooperativity
+    length, immutable. This class is the form used by the poster "A three-dimensional continuum
+    model for coupled size segregation and flow in bidisperse granular mixtures" (Singh, Liu &
+    Henann), defaults :math:`\\mu_s=0.37`, :math:`\\mu_2=0.95`, :math:`I_0=0.58`, :math:`A=0.43`
+    (frictional spheres), with
+
+    .. math:: \\xi(\\mu) = A\\bar d\\,\\sqrt{\\frac{\\mu_2-\\mu}{(\\mu_2-\\mu_s)|\\mu-\\mu_s|}}.
+
+    A new cooperativity law is one subclass that overrides :meth:`k` and :meth:`dk`, the factor in
+
+    .. math:: K(\\mu) = \\frac{A^2\\bar d^2}{\\xi^2} = k(\\mu)\\,|\\mu-\\mu_s|
+              \\qquad(\\text{here } k = (\\mu_2-\\mu_s)/(\\mu_2-\\mu));
+
+    the solvers (and their analytic Jacobians) only use :meth:`K`, :meth:`dK`, :meth:`g_loc` and
+    :meth:`dg_loc`, so nothing else changes (see :class:`KamrinKoval2012`).
+    """
 
     mu_s: float = 0.37
     mu_2: float = 0.95
@@ -58,11 +73,50 @@ class NGFParams:
         if not (np.isfinite(self.A) and self.A >= 0):
             raise ParameterError("A", self.A, "nonlocal amplitude must be finite and >= 0")
 
-    def K(self, mu: ArrayLike) -> FloatArray:
+    # -- the cooperativity law (override these two in a subclass)
+    def k(self, mu: ArrayLike) -> FloatArray:
+        """:math:`k(\\mu) = K(\\mu)/|\\mu-\\mu_s|` (dimensionless)."""
         mu = np.asarray(mu, dtype=float)
-        return (self.mu_2 - self.mu_s) * np.abs(mu - self.mu_s) / (self.mu_2 - mu)
+        return (self.mu_2 - self.mu_s) / (self.mu_2 - mu)
+
+    def dk(self, mu: ArrayLike) -> FloatArray:
+        """:math:`dk/d\\mu`."""
+        mu = np.asarray(mu, dtype=float)
+        return (self.mu_2 - self.mu_s) / (self.mu_2 - mu) ** 2
+
+    # -- derived (shared by every law)
+    def K(self, mu: ArrayLike, kink_eps: float = 0.0) -> FloatArray:
+        """:math:`K = k(\\mu)\\sqrt{(\\mu-\\mu_s)^2+\\epsilon^2}` (``kink_eps`` = :math:`\\epsilon`
+        smooths the kink at :math:`\\mu_s`; 0 gives :math:`k|\\mu-\\mu_s|`)."""
+        mu = np.asarray(mu, dtype=float)
+        dm = mu - self.mu_s
+        return self.k(mu) * np.sqrt(dm * dm + kink_eps**2)
+
+    def dK(self, mu: ArrayLike, kink_eps: float = 0.0) -> FloatArray:
+        """:math:`dK/d\\mu` of :meth:`K` (one-sided 0 for the kink term at :math:`\\mu_s` when
+        ``kink_eps = 0``)."""
+        mu = np.asarray(mu, dtype=float)
+        dm = mu - self.mu_s
+        sq = np.sqrt(dm * dm + kink_eps**2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sgn = np.where(sq > 0, dm / sq, 0.0)
+        return self.dk(mu) * sq + self.k(mu) * sgn
+
+    def K_signed(self, mu: ArrayLike) -> FloatArray:
+        """:math:`k(\\mu)(\\mu-\\mu_s)`, the linear coefficient of the dynamic form."""
+        mu = np.asarray(mu, dtype=float)
+        return self.k(mu) * (mu - self.mu_s)
+
+    def dynamic_Q(self, mu: ArrayLike, P: ArrayLike, d: ArrayLike, rho_s: float = 1.0) -> FloatArray:
+        """Quadratic coefficient of the dynamic form, :math:`Q = k(\\mu)(\\mu-\\mu_s)/g_{\\rm loc}
+        = k(\\mu)\\,\\mu(\\mu_2-\\mu)\\,\\bar d\\sqrt{\\rho_s/P}/I_0`."""
+        mu = np.asarray(mu, dtype=float)
+        P = np.asarray(P, dtype=float)
+        return self.k(mu) * mu * (self.mu_2 - mu) / self.I_0 * np.sqrt(rho_s / P) * d
 
     def g_loc(self, mu: ArrayLike, P: ArrayLike, d: ArrayLike, rho_s: float = 1.0) -> FloatArray:
+        """Local fluidity :math:`I_0\\sqrt{P/(\\rho_s\\bar d^2)}(\\mu-\\mu_s)/(\\mu(\\mu_2-\\mu))`
+        for :math:`\\mu>\\mu_s`, 0 otherwise."""
         mu = np.asarray(mu, dtype=float)
         P = np.asarray(P, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -75,15 +129,21 @@ class NGFParams:
             )
         return np.where(mu > self.mu_s, val, 0.0)
 
-    def xi(self, mu: ArrayLike, d: ArrayLike) -> FloatArray:
-        """Cooperativity length :math:`\\xi(\\mu)` (diverges at :math:`\\mu_s`)."""
+    def dg_loc(self, mu: ArrayLike, P: ArrayLike, d: ArrayLike, rho_s: float = 1.0) -> FloatArray:
+        """:math:`\\partial g_{\\rm loc}/\\partial\\mu` (0 for :math:`\\mu\\le\\mu_s`)."""
         mu = np.asarray(mu, dtype=float)
+        P = np.asarray(P, dtype=float)
+        Cl = self.I_0 * np.sqrt(np.maximum(P, 0.0) / rho_s) / d
+        dm = mu - self.mu_s
+        den = self.mu_2 - mu
+        with np.errstate(divide="ignore", invalid="ignore"):
+            val = Cl * (mu * den - dm * (self.mu_2 - 2 * mu)) / (mu * den) ** 2
+        return np.where(mu > self.mu_s, val, 0.0)
+
+    def xi(self, mu: ArrayLike, d: ArrayLike) -> FloatArray:
+        """Cooperativity length :math:`\\xi(\\mu)=A\\bar d/\\sqrt{K(\\mu)}` (diverges at :math:`\\mu_s`)."""
         with np.errstate(divide="ignore"):
-            return (
-                self.A
-                * d
-                * np.sqrt((self.mu_2 - mu) / ((self.mu_2 - self.mu_s) * np.abs(mu - self.mu_s)))
-            )
+            return self.A * np.asarray(d, dtype=float) / np.sqrt(self.K(mu))
 
     def check_mu(self, mu: ArrayLike, what: str = "mu") -> None:
         m = float(np.max(mu))
@@ -105,5 +165,21 @@ class NGFParams:
             )
 
 
-#: the seed 000 parameter set (immutable), used as the default of every NGF solver
+@dataclass(frozen=True)
+class KamrinKoval2012(NGFParams):
+    """The cooperativity length of Kamrin & Koval (PRL 2012), :math:`\\xi = A\\bar d/\\sqrt{|\\mu-\\mu_s|}`
+    (:math:`K = |\\mu-\\mu_s|`, :math:`k = 1`), with the same local law. It is longer than the
+    :class:`NGFParams` form by the factor :math:`\\sqrt{(\\mu_2-\\mu_s)/(\\mu_2-\\mu)}`."""
+
+    def k(self, mu: ArrayLike) -> FloatArray:
+        return np.ones_like(np.asarray(mu, dtype=float))
+
+    def dk(self, mu: ArrayLike) -> FloatArray:
+        return np.zeros_like(np.asarray(mu, dtype=float))
+
+
+#: rheology base type accepted by every NGF solver
+Rheology = NGFParams
+
+#: the default parameter set (immutable), used as the default of every NGF solver
 DEFAULT_PARAMS = NGFParams()

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
 from continuum import ConvergenceError, ParameterError, exact, ngf
+from continuum.ngf_solver import NewtonSolver
 from continuum.rheology import NGFParams
 
 TH = np.deg2rad(26.0)
@@ -102,9 +104,10 @@ def test_annular_grid_convergence_and_signs():
 
 def test_convergence_failure_reports_residuals():
     g = ngf.AxisymmetricGrid(r=(20, 40), z=(0, 30), nr=30, nz=40)
-    phys = ngf._axisym_setup(
+    cell = ngf._axisym_cell(
         g,
         30,
+        0.05,
         params=NGFParams(),
         c=None,
         d=1.0,
@@ -113,12 +116,12 @@ def test_convergence_failure_reports_residuals():
         G=1.0,
         rho_s=1.0,
         phi=0.6,
-        omega_bc={"inner": np.full(40, 0.05), "outer": np.zeros(40), "bottom": None},
+        walls={"inner": np.full(40, 0.05), "outer": np.zeros(40), "bottom": None},
         g_bc={},
     )
-    phys.g_floor, phys.g_ref, phys.s_min = 5e-12, 5e-5, np.log(5e-62)
+    assert_allclose([cell.g_floor, cell.g_ref], [5e-12, 5e-5], rtol=1e-12)
     with pytest.raises(ConvergenceError, match="residual history") as exc:
-        phys.solve(phys.initial_guess(0.05), 0.05, tol=1e-12, max_iter=2)
+        NewtonSolver(tol=1e-12, max_iter=2).newton(cell, cell.initial_guess())
     assert len(exc.value.residuals) == 2
 
 
@@ -155,12 +158,55 @@ def test_transient_fluidity_relaxes_to_steady_and_stops_below_h_stop():
     assert np.all(np.diff(top) < 0) and top[-1] < 0.02 * top[0]
 
 
+def fd_jacobian(cell, x, R0, transient=None):
+    """Reference Jacobian by forward differences, colour-grouped (5-point stencil: colour =
+    (i + 2 j) mod 5), step 1e-7 max(|x|, typ) with typ = omega scale / 1 for ln g. It is badly
+    wrong in near-rigid cells, where a step of 1e-7 Omega exceeds the local gradient, so it is a
+    check of the analytic Jacobian where both are accurate, not a solver."""
+    nr, nz = cell.shape
+    n = nr * nz
+    typ = np.concatenate([np.full(n, cell.omega_scale), np.ones(n)])
+    I, Jx = np.meshgrid(np.arange(nr), np.arange(nz), indexing="ij")
+    colour = ((I + 2 * Jx) % 5).ravel()
+    hstep = 1e-7 * np.maximum(np.abs(x), typ)
+    dR = {}
+    for vb in range(2):
+        for col in range(5):
+            e = np.zeros(2 * n)
+            sel = np.flatnonzero(colour == col) + vb * n
+            e[sel] = hstep[sel]
+            dR[vb, col] = cell.residual(x + e, transient) - R0
+    rows, cols, vals = [], [], []
+    idx = np.arange(n).reshape(nr, nz)
+    for di, dj in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)):
+        i0, i1 = max(0, -di), nr - max(0, di)
+        j0, j1 = max(0, -dj), nz - max(0, dj)
+        rc = idx[i0:i1, j0:j1].ravel()
+        nb = idx[i0 + di : i1 + di, j0 + dj : j1 + dj].ravel()
+        for vb in range(2):
+            colnb = colour[nb]
+            for rb in range(2):
+                v = np.empty(rc.size)
+                for col in range(5):
+                    m = colnb == col
+                    v[m] = dR[vb, col][rb * n + rc[m]]
+                rows.append(rb * n + rc)
+                cols.append(vb * n + nb)
+                vals.append(v / hstep[vb * n + nb])
+    return sp.csc_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n, 2 * n)
+    )
+
+
 def test_annular_fast_path_matches_reference_solver():
-    """Analytic Jacobian + minimum-degree LU (default) against the original finite-difference
-    Jacobian solver, both converged far below the default tolerance (40 x 40, seed 000 case)."""
+    """Analytic Jacobian + minimum-degree LU (default) against Newton with the finite-difference
+    reference Jacobian and SuperLU, both converged far below the default tolerance (40 x 40,
+    case of "A three-dimensional continuum model for coupled size segregation ...")."""
     kw = {"G": 1.0, "rho_s": 1.0, "nr": 40, "nz": 40, "tol": 1e-10}
     fast = ngf.annular(20, 40, 30, 1 / 20, 1.0, **kw)
-    ref = ngf.annular(20, 40, 30, 1 / 20, 1.0, _reference=True, **kw)
+    ref = ngf.annular(
+        20, 40, 30, 1 / 20, 1.0, solver=NewtonSolver(jacobian=fd_jacobian, nest_min=60), **kw
+    )
     assert "fallback" not in fast.info and "fallback" not in ref.info
     assert fast.info["residuals"][-1] < 1e-10 and ref.info["residuals"][-1] < 1e-10
     assert_allclose(fast.info["torque_inner"], ref.info["torque_inner"], rtol=1e-6)
@@ -172,13 +218,13 @@ def test_annular_fast_path_matches_reference_solver():
 
 def test_analytic_jacobian_matches_central_differences():
     r = ngf.annular(20, 40, 30, 1 / 20, 1.0, nr=24, nz=27, G=1.0, rho_s=1.0, tol=1e-4, _check=False)
-    phys, x = r.info["physics"], r.info["state"].copy()
+    phys, x = r.cell, r.state.x.copy()
     n = x.size // 2
     rng = np.random.default_rng(3)
     x[:n] *= 1 + 1e-3 * rng.standard_normal(n)  # off the solution, all terms active
     x[n:] += 0.1 * rng.standard_normal(n)
-    J = phys.jacobian_analytic(x)
-    Ji, rmax = phys.jacobian_analytic(x, interleaved=True, row_max=True)
+    J = phys.jacobian(x)
+    Ji, rmax = phys.jacobian(x, interleaved=True, row_max=True)
     p = np.stack([np.arange(n), np.arange(n) + n], axis=1).ravel()
     assert abs(Ji - J[p][:, p]).max() == 0
     assert_allclose(rmax, abs(Ji).max(axis=1).toarray().ravel(), rtol=0)
@@ -230,20 +276,17 @@ def test_transient_annular_spin_up_signs():
 
 def test_transient_term_in_analytic_jacobian():
     r = ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, nr=12, nz=20, G=1.0, rho_s=1.0, tol=1e-4)
-    phys, x = r.info["physics"], r.info["state"].copy()
+    phys, x = r.cell, r.state.x.copy()
     n = x.size // 2
     rng = np.random.default_rng(5)
     x[n:] += 0.1 * rng.standard_normal(n)
     t0 = phys.dbar * np.sqrt(phys.rho_s / phys.P)
-    phys.transient = (t0, 0.3, 0.5 * r.fluidity)
-    try:
-        J = phys.jacobian_analytic(x)
-        for _ in range(3):
-            v = rng.standard_normal(2 * n)
-            v[:n] *= 1e-6 * np.abs(x[:n]) + 1e-30
-            v[n:] *= 1e-6
-            fd = (phys.residual(x + v) - phys.residual(x - v)) / 2
-            an = J @ v
-            assert np.all(np.abs(fd - an) <= 1e-6 * (np.abs(fd) + 1e-3 * np.abs(an).max()))
-    finally:
-        phys.transient = None
+    tr = (t0, 0.3, 0.5 * r.fluidity)
+    J = phys.jacobian(x, tr)
+    for _ in range(3):
+        v = rng.standard_normal(2 * n)
+        v[:n] *= 1e-6 * np.abs(x[:n]) + 1e-30
+        v[n:] *= 1e-6
+        fd = (phys.residual(x + v, tr) - phys.residual(x - v, tr)) / 2
+        an = J @ v
+        assert np.all(np.abs(fd - an) <= 1e-6 * (np.abs(fd) + 1e-3 * np.abs(an).max()))

@@ -11,7 +11,9 @@ A file explains itself:
   ``description``; coordinate datasets additionally have ``axis``.
 
 Files are written atomically: to a temporary file in the same folder, flushed, fsynced, then
-renamed over the final name, so no half-written file is ever left under the final name.
+renamed over the final name, so no half-written file is ever left under the final name. They
+get the permissions of any file the user creates (``0666`` less the umask), not ``mkstemp``'s
+private ``0600``.
 """
 
 from __future__ import annotations
@@ -42,12 +44,20 @@ class Dataset:
     description: str
 
 
+def _umask() -> int:
+    """The process umask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
     final = Path(path)
     final.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
+    os.fchmod(fd, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
     os.close(fd)
     tmp_path = Path(tmp)
     try:

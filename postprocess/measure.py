@@ -200,7 +200,7 @@ def _buoyancy(case: CaseData) -> dict[int, float]:
 def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
                          frames_iter: Iterable[Frame] | None = None,
                          case: CaseData | None = None, frames: slice | None = None,
-                         n_blocks: int = 5) -> dict[str, float]:
+                         n_blocks: int | None = 5, steady: bool = False) -> dict[str, Any]:
     """Percolation velocity and drag coefficient kappa of the seed 001 shear cell.
 
     ``w_p`` is the slope of the mean depth-wise displacement of the rising grains
@@ -213,7 +213,17 @@ def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
     computed per block of frames; ``*_err`` are block standard errors.
     Also returned: ``B = b_r / (d_bar gdot^2)`` (eq. 3.2), ``w_p_scaled = w_p / (d_bar
     gdot)``, ``p``, ``phi``, ``flux_balance = phi_r w_p + phi_f w_pf`` (≈ 0, seed 001 § 2).
+
+    ``steady=True``: the box shear stress ``sigma_fg`` per frame is tested for a steady state
+    (:func:`postprocess.steady.steady_window`) and only the frames from its start are used;
+    the result then carries ``steady_state`` (the :class:`~postprocess.steady.SteadyState`
+    as a mapping) and ``t_start``. ``n_blocks=None`` chooses the blocks from the measured
+    correlation times: blocks of ``4 tau_int`` frames of the rising grains' displacement
+    increments and of the pressure (at least 2 blocks, at most ``n_frames // 2``).
     """
+    from postprocess.steady import steady_window
+    from postprocess.uncertainty import integrated_autocorr_time
+
     case, stream = _case_and_frames(case_dir, frames_iter, case, frames, contacts=True)
     rising = [k for k, s in enumerate(case.flowing) if s.rising]
     if len(rising) != 1:
@@ -227,7 +237,7 @@ def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
                          "imposed shear rate")
     b_r = _buoyancy(case)[r]
     g, f = case.depth_axis, case.flow_axis
-    t, zr, zf, press = [], [], [], []
+    t, zr, zf, press, shear = [], [], [], [], []
     z0: np.ndarray | None = None
     dbar = rho_star = phi = phi_r = None
     for fr in stream:
@@ -244,10 +254,27 @@ def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
         com = np.sum(fr.mass[flow] * dz[flow]) / np.sum(fr.mass[flow])
         zr.append(float(np.mean(dz[fr.species == r]) - com))
         zf.append(float(np.mean(dz[flow & (fr.species != r)]) - com))
-        press.append(_pressure(global_stress(fr, flow_axis=f, gradient_axis=g), case.dimension))
+        sig = global_stress(fr, flow_axis=f, gradient_axis=g)
+        press.append(_pressure(sig, case.dimension))
+        shear.append(float(sig[f, g]))
         t.append(fr.time)
-    n = len(t)
     ta, zra, zfa, pa = map(np.asarray, (t, zr, zf, press))
+    n_all = ta.size
+    st = None
+    i0 = 0
+    if steady:
+        st = steady_window(ta, np.asarray(shear), observable="shear_stress")
+        i0 = st.index_start
+        ta, zra, zfa, pa = ta[i0:], zra[i0:], zfa[i0:], pa[i0:]
+    n = ta.size
+    if n_blocks is None:
+        if n < 4:
+            raise ValueError(f"percolation_and_drag: {n} frames in the window; need >= 4")
+        inc = np.diff(zra) / np.diff(ta)
+        tau = max(integrated_autocorr_time(inc) if inc.size >= 4 else 1.0,
+                  integrated_autocorr_time(pa))
+        blen = max(2, int(np.ceil(4.0 * tau)))
+        n_blocks = int(min(max(2, n // blen), n // 2))
     blocks = _blocks(n, n_blocks)
     w, wf, pb = [], [], []
     for sl in blocks:
@@ -261,6 +288,9 @@ def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
     out = {"gdot": float(gdot), "b_r": b_r, "d_bar": dbar, "rho_star": rho_star, "phi": phi,
            "phi_rising": phi_r, "B": b_r / (dbar * gdot**2), "n_frames": n,
            "n_blocks": int(n_blocks)}
+    if st is not None:
+        out |= {"t_start": float(ta[0]), "first_frame": int(i0), "n_frames_run": int(n_all),
+                "steady_state": st.to_dict()}
     for name, vals in (("w_p", w), ("w_p_falling", wf), ("p", pb), ("I", ib), ("kappa", kb)):
         out[name], out[f"{name}_err"] = block_average(vals, n_blocks)
     out["w_p_scaled"] = out["w_p"] / (dbar * gdot)
@@ -564,7 +594,26 @@ _MEAS_UNITS: dict[str, tuple[str, str]] = {
     "depth": ("length", "unwrapped depth coordinate"), "ke": ("energy", "kinetic energy"),
     "n_frames": ("1", "frames used"), "n_blocks": ("1", "blocks for the uncertainty"),
     "steady_index": ("1", "first steady frame index (-1: none)"),
+    "t_start": ("time", "start of the steady window"),
+    "first_frame": ("1", "first frame of the steady window"),
+    "n_frames_run": ("1", "frames of the whole run"),
 }
+
+
+_OBSERVABLE_UNITS = {"shear_stress": "stress", "p": "stress", "ke": "energy", "alpha": "1"}
+
+
+def _steady_datasets(st: Mapping[str, Any], u: Mapping[str, str]) -> dict[str, Any]:
+    """A :class:`~postprocess.steady.SteadyState` mapping as datasets with units."""
+    from segflow.h5io import Dataset
+
+    obs = u.get(_OBSERVABLE_UNITS.get(str(st.get("observable")), "1"), "1")
+    unit = {"t_start": u["time"], "t_end": u["time"], "mean": obs, "mean_err": obs,
+            "drift": obs, "slope": f"{obs} {u['time']}^-1",
+            "slope_err": f"{obs} {u['time']}^-1", "tau": "frames"}
+    return {k: Dataset(np.bytes_(str(v).encode()) if isinstance(v, str) else np.asarray(v),
+                       unit.get(k, "1"), f"steady-state detection (postprocess.steady): {k}")
+            for k, v in st.items()}
 
 
 def write_measurements(path: str | Path, results: Mapping[str, Any], provenance: Mapping[str, Any],
@@ -586,6 +635,8 @@ def write_measurements(path: str | Path, results: Mapping[str, Any], provenance:
         for key, val in items.items():
             if isinstance(val, Dataset):
                 out[key] = val
+            elif key == "steady_state" and isinstance(val, Mapping):
+                out[key] = _steady_datasets(val, u)
             elif isinstance(val, Mapping):
                 out[key] = conv(val, f"{where}{key}/")
             else:

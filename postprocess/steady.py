@@ -42,7 +42,8 @@ from numpy.typing import ArrayLike
 
 from postprocess.uncertainty import block_average, fit_correlated, format_value
 
-__all__ = ["VERDICTS", "SteadyState", "detect_steady", "mser_truncation", "read_thermo"]
+__all__ = ["VERDICTS", "SteadyState", "detect_steady", "mser_truncation", "read_thermo",
+           "steady_window"]
 
 #: the verdicts :func:`detect_steady` returns
 VERDICTS = ("steady", "not steady", "accelerating")
@@ -178,6 +179,34 @@ def detect_steady(t: ArrayLike, y: ArrayLike, *, observable: str = "", n_sigma: 
     return SteadyState(observable, verdict, float(ta[i0]), int(i0), float(ta[-1]), int(yw.size),
                        ba.mean, ba.err, float(slope), float(slope_err), float(slope * span),
                        float(tau), float(n_ind), text)
+
+
+def steady_window(t: ArrayLike, y: ArrayLike, *, observable: str = "",
+                  **kwargs: Any) -> SteadyState:
+    """:func:`detect_steady` that never refuses a short run: with fewer samples than it needs
+    (``5 batch``) the whole run is the window and the verdict is ``not steady`` with the
+    reason in ``criterion``; the mean and error are still given when there are >= 4 samples.
+    Non-finite samples are dropped first (a truncated run's last frame)."""
+    ta = np.asarray(t, dtype=float).ravel()
+    ya = np.asarray(y, dtype=float).ravel()
+    if ta.shape != ya.shape:
+        raise ValueError(f"steady_window: t has {ta.size} samples but the series {ya.size}")
+    ok = np.isfinite(ta) & np.isfinite(ya)
+    ta, ya = ta[ok], ya[ok]
+    need = 5 * int(kwargs.get("batch", 5))
+    if ta.size >= need:
+        return detect_steady(ta, ya, observable=observable, **kwargs)
+    if ta.size == 0:
+        raise ValueError(f"steady_window: no finite samples of {observable or 'the series'}")
+    mean, err, tau = (float(np.mean(ya)), float("nan"), float("nan"))
+    if ya.size >= 4:
+        ba = block_average(ya)
+        mean, err, tau = ba.mean, ba.err, ba.tau
+    return SteadyState(observable, "not steady", float(ta[0]), 0, float(ta[-1]), int(ta.size),
+                       mean, err, float("nan"), float("nan"), float("nan"), tau,
+                       float(ta.size / tau) if tau == tau else float("nan"),
+                       f"{ta.size} samples: too few to test for a steady state (need {need}); "
+                       "the whole run is used")
 
 
 def _slope(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:

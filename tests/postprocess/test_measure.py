@@ -68,6 +68,31 @@ def test_random_walk_gives_imposed_drift_and_diffusivity(rng):
     assert P["B"] == pytest.approx(0.02 / (1.0 * 0.25), rel=1e-12)
 
 
+def test_drag_on_the_steady_window_with_automatic_blocks(tmp_path, rng):
+    """A shear-stress transient (v_x correlated with v_z, decaying over 10 frames) in the first
+    frames: the window starts after it, w_p is unchanged, the blocks follow tau_int."""
+    w = 0.05
+    case, frames = _random_walk(rng, n=2000, t_frames=200, w=w)
+    for k, fr in enumerate(frames):
+        fr.v[:, 0] += 5.0 * np.exp(-k / 10.0) * fr.v[:, 2]
+    P = pp.percolation_and_drag(case=case, frames_iter=frames, n_blocks=None, steady=True)
+    st = P["steady_state"]
+    assert st["verdict"] == "steady" and st["observable"] == "shear_stress"
+    # the transient's stress 5 e^{-k/10} rho kT falls below its frame noise near k ~ 40
+    assert 15 <= P["first_frame"] <= 70
+    assert P["t_start"] == pytest.approx(frames[P["first_frame"]].time)
+    assert P["n_frames"] == 200 - P["first_frame"] and P["n_frames_run"] == 200
+    # uncorrelated increments: tau ~ 1 -> blocks of 4 frames
+    assert P["n_blocks"] == pytest.approx(P["n_frames"] // 4, abs=P["n_frames"] // 8)
+    assert abs(P["w_p"] - w) < 4 * P["w_p_err"]
+    path = pp.write_measurements(tmp_path / "m.h5", {"drag": P}, provenance(stage="fields"))
+    with h5py.File(path) as fh:
+        g = fh["drag/steady_state"]
+        assert g["verdict"][()].decode() == "steady"
+        assert g["t_start"].attrs["units"] == "tau"
+        assert g["mean"].attrs["units"] == "m_lj sigma^-1 tau^-2"
+
+
 def test_diffusivity_lag_validation(rng):
     case, frames = _random_walk(rng, n=50, t_frames=20)
     with pytest.raises(ValueError, match="max_lag"):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pp_synth import ar1
 
-from postprocess.steady import detect_steady, mser_truncation, read_thermo
+from postprocess.steady import detect_steady, mser_truncation, read_thermo, steady_window
 
 N = 2000
 T = np.arange(N) * 0.1                     # 200 time units, dt = 0.1
@@ -105,3 +105,14 @@ def test_read_thermo_keeps_the_last_row_of_a_resumed_step(tmp_path):
     assert t.tolist() == [0.0, 0.1, 0.2] and ke.tolist() == [1.0, 2.5, 3.0]
     with pytest.raises(KeyError, match="column 'flow' not in the header"):
         read_thermo(tmp_path, "flow")
+
+
+def test_steady_window_flags_a_short_run_instead_of_refusing_it():
+    rng = np.random.default_rng(127)
+    y = ar1(rng, 0.0, 16, mu=2.0)
+    r = steady_window(np.arange(16.0), y, observable="shear_stress")
+    assert r.verdict == "not steady" and "too few to test" in r.criterion
+    assert (r.t_start, r.n_window) == (0.0, 16)
+    assert r.mean == pytest.approx(y.mean()) and r.mean_err > 0
+    long = steady_window(T, ar1(rng, 0.8, N))
+    assert long.steady

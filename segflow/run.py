@@ -663,9 +663,12 @@ def _supervise(proc: subprocess.Popen[Any], case: Case, work: Path, watch: Therm
     while True:
         sig.check()
         try:
-            return proc.wait(timeout=min(progress_interval, 0.5))
+            rc = proc.wait(timeout=min(progress_interval, 0.5))
         except subprocess.TimeoutExpired:
             pass
+        else:
+            sig.check()  # an engine that died of the forwarded signal is an interruption
+            return rc
         sig.check()
         watch.poll()
         now = time.perf_counter()

@@ -1,0 +1,220 @@
+"""Fault injection with real processes: signals, changed cases, concurrent runs, bad restarts.
+
+Every test runs the real driver and LAMMPS on a tiny shear cell (5 d box, ~130 grains, a few
+seconds of engine time) that writes a checkpoint every 0.2 time units.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from dumpio import frames
+
+from segflow.case import CaseWarning, load_case
+from segflow.lock import LOCK, STATE, LockError, group_members
+from segflow.presets import preset
+from segflow.run import RunRefused, run_case, thermo_table, verify_checkpoint
+
+pytestmark = pytest.mark.dem
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _spec(**run):
+    spec = preset("shear-seed001-reduced", cell={"box_d": 5.0},
+                  run={"settle_time": 0.2, "duration": 1.2, "restart_interval": 0.2, **run},
+                  output={"dump_interval": 0.1, "thermo_interval": 0.01})
+    return spec
+
+
+def _load(spec):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CaseWarning)
+        return load_case(spec)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The uninterrupted run of the tiny case."""
+    return run_case(_load(_spec()), tmp_path_factory.mktemp("ref") / "reference")
+
+
+def _cli(*args, **kw):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-m", "segflow.cli", *map(str, args)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+
+def _wait_for(cond, proc, limit=120.0):
+    deadline = time.time() + limit
+    while not cond():
+        assert proc.poll() is None, f"the run ended early: {proc.communicate()}"
+        assert time.time() < deadline, "timed out waiting"
+        time.sleep(0.05)
+
+
+def _engine_pgid(work):
+    try:
+        return json.loads((work / LOCK).read_text()).get("engine_pgid")
+    except (OSError, ValueError):
+        return None
+
+
+def _steps(folder):
+    return [f["step"] for f in frames(folder / "particles.dump")]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signal_stops_engine_leaves_resumable_folder_and_resume_matches(sig, tmp_path,
+                                                                       reference):
+    spec = _spec()
+    (tmp_path / "case.yaml").write_text(yaml.safe_dump(spec))
+    folder, work = tmp_path / "run", tmp_path / "run.running"
+    proc = _cli("run", tmp_path / "case.yaml", "-o", folder, "--progress-interval", "0.2")
+    _wait_for(lambda: (work / "restart.a").exists() and (work / "restart.b").exists()
+              and _engine_pgid(work), proc)
+    pgid = _engine_pgid(work)
+    assert group_members(pgid), "the engine should be running"
+    proc.send_signal(sig)  # to the driver only, like `kill PID` or Ctrl-C in its terminal
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig
+    # one clean line, no traceback, no KeyboardInterrupt
+    lines = [ln for ln in err.splitlines()
+             if not ln.startswith(("[segflow]", "segflow: warning:"))]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("segflow: run of") and signal.Signals(sig).name in lines[0]
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err
+    # no engine process left (checked by its process group id and pid)
+    assert group_members(pgid) == []
+    with pytest.raises(ProcessLookupError):
+        os.kill(pgid, 0)
+    state = json.loads((work / STATE).read_text())
+    assert state["state"] == "interrupted" and state["signal"] == signal.Signals(sig).name
+    assert not (work / LOCK).exists() and not folder.exists()
+    kept = {n: (work / n).read_bytes() for n in ("restart.a", "restart.b")}
+
+    # a plain rerun refuses (and deletes nothing); a changed case is refused naming the fields
+    rerun = _cli("run", tmp_path / "case.yaml", "-o", folder)
+    _, err = rerun.communicate(timeout=60)
+    assert rerun.returncode == 2 and "--resume" in err and "Traceback" not in err
+    changed = _spec(seed=77)
+    changed["cell"]["shear_rate"] = 0.8
+    (tmp_path / "changed.yaml").write_text(yaml.safe_dump(changed))
+    other = _cli("run", tmp_path / "changed.yaml", "-o", folder, "--resume")
+    _, err = other.communicate(timeout=60)
+    assert other.returncode == 2 and "Traceback" not in err
+    assert "cell.shear_rate: 1.0 -> 0.8" in err and "run.seed: 1001 -> 77" in err, err
+    assert "--restart-fresh" in err
+    assert {n: (work / n).read_bytes() for n in kept} == kept
+
+    # --resume continues to the uninterrupted run's frames, each once
+    res = _cli("run", tmp_path / "case.yaml", "-o", folder, "--resume")
+    _, err = res.communicate(timeout=180)
+    assert res.returncode == 0, err
+    info = json.loads((folder / "run.json").read_text())["run"]["resumed_from"]
+    assert info is not None and info["step"] > 0
+    assert _steps(folder) == _steps(reference)
+    th, th_ref = thermo_table(folder), thermo_table(reference)
+    assert np.array_equal(th["step"], th_ref["step"])
+    header = (folder / "thermo.tsv").read_text().splitlines()[0]
+    assert (folder / "thermo.tsv").read_text().count(header) == 1  # no second header row
+
+
+def test_second_run_on_a_folder_is_refused_and_a_dead_drivers_lock_is_stale(tmp_path):
+    spec = _spec(duration=3.0)
+    (tmp_path / "case.yaml").write_text(yaml.safe_dump(spec))
+    folder, work = tmp_path / "run", tmp_path / "run.running"
+    first = _cli("run", tmp_path / "case.yaml", "-o", folder)
+    _wait_for(lambda: _engine_pgid(work) and (work / "restart.a").exists(), first)
+    pgid = _engine_pgid(work)
+    listing = sorted(p.name for p in work.iterdir())
+    with pytest.raises(LockError, match=rf"in use by another segflow run \(pid {first.pid}"):
+        run_case(_load(spec), folder, resume=True)
+    second = _cli("run", tmp_path / "case.yaml", "-o", folder, "--restart-fresh")
+    _, err = second.communicate(timeout=60)
+    assert second.returncode == 2 and "in use by another segflow run" in err
+    assert first.poll() is None and set(listing) <= {p.name for p in work.iterdir()}
+    # the driver dies without a chance to forward anything: the engine follows it (parent
+    # death signal), and the lock it leaves is stale
+    first.send_signal(signal.SIGKILL)
+    first.communicate(timeout=30)
+    deadline = time.time() + 20
+    while group_members(pgid) and time.time() < deadline:
+        time.sleep(0.05)
+    assert group_members(pgid) == []
+    assert (work / LOCK).exists()
+    done = run_case(_load(spec), folder, resume=True)
+    assert json.loads((done / "run.json").read_text())["run"]["resumed_from"] is not None
+
+
+def test_garbled_newest_restart_is_skipped_for_the_older_in_bounded_time(tmp_path, reference):
+    # a finished run renamed back to .running is what a kill just before the rename leaves
+    spec = _spec()
+    done = run_case(_load(spec), tmp_path / "c")
+    work = tmp_path / "c.running"
+    done.rename(work)
+    steps = {n: verify_checkpoint(work / n, 30)[0] for n in ("restart.a", "restart.b")}
+    newest = max(steps, key=steps.get)
+    older = min(steps, key=steps.get)
+    src = (work / newest).read_bytes()
+    # overwrite 64 bytes of the atom section: some positions make read_restart loop forever
+    # (the failure of the issue), others crash or are caught; find one that hangs
+    hang = None
+    for frac in (0.26, 0.40, 0.65, 0.75, 0.55, 0.33):
+        pos = int(frac * len(src))
+        garbled = src[:pos] + b"\x7f" * 64 + src[pos + 64:]
+        (work / newest).write_bytes(garbled)
+        t0 = time.perf_counter()
+        step, why = verify_checkpoint(work / newest, 2.0)
+        assert time.perf_counter() - t0 < 6.0
+        if step is None and "did not finish" in why:
+            hang = pos
+            break
+    assert hang is not None, "no garbling made read_restart hang"
+    t0 = time.perf_counter()
+    resumed = run_case(_load(spec), tmp_path / "c", resume=True, verify_timeout=3.0)
+    wall = time.perf_counter() - t0
+    info = json.loads((resumed / "run.json").read_text())["run"]
+    assert info["resumed_from"] == {"file": older, "step": steps[older]}
+    assert wall < 3.0 + 60.0  # one timeout plus the rest of the tiny run, not forever
+    assert _steps(resumed) == _steps(reference)
+
+
+def test_overwrite_only_replaces_case_folders(tmp_path, monkeypatch):
+    spec = _load(_spec(duration=0.1, restart_interval=0.0))
+    thesis = tmp_path / "thesis"
+    thesis.mkdir()
+    (thesis / "thesis.tex").write_text("\\chapter{Results}\n")
+    with pytest.raises(RunRefused, match="not a segflow case folder"):
+        run_case(spec, thesis, overwrite=True)
+    assert (thesis / "thesis.tex").read_text() == "\\chapter{Results}\n"
+    assert not (tmp_path / "thesis.running").exists()
+    monkeypatch.chdir(tmp_path)
+    for bad in (".", "..", str(tmp_path)):
+        with pytest.raises(RunRefused, match="current directory"):
+            run_case(spec, bad, overwrite=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["thesis"]
+
+
+def test_files_are_written_with_the_users_umask(tmp_path):
+    from segflow.h5io import write_text_atomic
+
+    old = os.umask(0o022)
+    try:
+        write_text_atomic(tmp_path / "a.txt", "x")
+        os.umask(0o027)
+        write_text_atomic(tmp_path / "b.txt", "x")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o644
+    assert (tmp_path / "b.txt").stat().st_mode & 0o777 == 0o640

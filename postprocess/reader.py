@@ -15,7 +15,9 @@ Masses: ``m = rho * pi * d^3 / 6`` for every dimension (LAMMPS gives 2D granular
 sphere mass by default). When the dump has a ``mass`` column it must agree (rtol 1e-3).
 
 Bad input raises :class:`DumpFormatError` naming the file; a truncated *last* frame is reported
-with a :class:`TruncatedFrameWarning` and skipped.
+with a :class:`TruncatedFrameWarning` and skipped. NaN or inf in a frame is an error naming the
+frame and the atom; a contact dump that ends before the particle dump is an error (the fields
+and measurements of a case must cover the same frames).
 """
 
 from __future__ import annotations
@@ -192,7 +194,27 @@ def iter_dump_blocks(
                 raise DumpFormatError(
                     f"{path}: frame {k} (step {step}): data shape {data.shape}, expected "
                     f"({n}, {len(columns)}) from the header {columns}")
+            _check_finite(path, k, step, columns, data)
             yield step, bounds, flags, columns, data
+
+
+def _check_finite(path: Path, k: int, step: int, columns: list[str], data: np.ndarray) -> None:
+    """NaN or inf anywhere in a frame is an error naming the frame, the atom and the column."""
+    ok = np.isfinite(data)
+    if ok.all():
+        return
+    row, col = (int(i) for i in np.argwhere(~ok)[0])
+    if "id" in columns:
+        who = f"atom id {data[row, columns.index('id')]:.0f}"
+    elif "id1" in columns and "id2" in columns:
+        who = (f"contact of atoms {data[row, columns.index('id1')]:.0f} and "
+               f"{data[row, columns.index('id2')]:.0f}")
+    else:
+        who = f"entry {row}"
+    raise DumpFormatError(
+        f"{path}: frame {k} (step {step}): {who} has {columns[col]} = {data[row, col]} "
+        f"({int((~ok).any(axis=1).sum())} of {data.shape[0]} rows not finite); the run blew "
+        "up or the dump is corrupt")
 
 
 def _truncated(path: Path, k: int, what: str, fh: Any) -> None:
@@ -387,10 +409,11 @@ def iter_frames(
             continue
         frame = _frame_from_block(case, ppath, tstep, bounds, flags, columns, data)
         if cblocks is not None:
-            if cblock is None:
-                warnings.warn(f"{case.contacts_path}: no contact frame for step {tstep}; "
-                              "stream ends here", TruncatedFrameWarning, stacklevel=2)
-                return
+            if cblock is None:  # fields and measurements must see the same frames
+                raise DumpFormatError(
+                    f"{case.contacts_path}: ends before step {tstep} (frame {k}) of {ppath}: "
+                    "the contact dump is cut short, so contact stresses would cover fewer "
+                    "frames than the particles; rerun the case or pass contacts=False")
             cstep, _, _, ccols, cdata = cblock
             if cstep != tstep:
                 raise DumpFormatError(f"{case.contacts_path}: frame {k} is step {cstep}, but "

@@ -421,13 +421,21 @@ def planar_shear(
     bc_base: BC = "neumann",
     bc_top: BC = "neumann",
     form: str = "linear",
+    slip_base: float = 0.0,
+    slip_top: float = 0.0,
 ) -> FlowResult:
     """Steady planar shear between a fixed base (``z=0``) and a plate at ``z=H`` moving at ``V``
     under normal stress ``P0``; optional gravity ``G`` normal to the plates.
 
     The shear stress :math:`\\tau` is uniform; :math:`\\mu(z)=\\tau/P(z)` with
     :math:`P = P_0 + \\phi\\rho_s G(H-z)`, and :math:`\\tau` is found (Brent) such that
-    :math:`\\int_0^H \\mu g\\,dz = V`. Returns the fields of :func:`inclined_plane` plus ``tau`` in
+
+    .. math:: \\ell_b\\dot\\gamma(0) + \\int_0^H \\mu g\\,dz + \\ell_t\\dot\\gamma(H) = V,
+
+    with Navier slip lengths ``slip_base`` :math:`\\ell_b` and ``slip_top`` :math:`\\ell_t`
+    (length, >= 0; the material slips past a wall by :math:`\\ell\\dot\\gamma_{\\rm wall}`, the
+    wall shear rate extrapolated linearly from the first two cells). Returns the fields of
+    :func:`inclined_plane` plus ``tau``, ``slip_velocity_base`` and ``slip_velocity_top`` in
     ``info``.
     """
     check_positive("H", H)
@@ -442,11 +450,19 @@ def planar_shear(
     params.check_resolution(hz, float(db.min()), "n")
     P = P0 + phi * rho_s * G * (H - z)
     bl, bh = _parse_bc("bc_base", bc_base), _parse_bc("bc_top", bc_top)
+    check_positive("slip_base", slip_base, strict=False)
+    check_positive("slip_top", slip_top, strict=False)
+
+    def wall_rates(gd: FloatArray) -> tuple[float, float]:
+        if gd.size < 2:
+            return float(gd[0]), float(gd[-1])
+        return float(1.5 * gd[0] - 0.5 * gd[1]), float(1.5 * gd[-1] - 0.5 * gd[-2])
 
     def wall_velocity(tau: float) -> float:
         mu = tau / P
         g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form)
-        return float(np.sum(mu * g) * hz)
+        gb, gt = wall_rates(mu * g)
+        return float(np.sum(mu * g) * hz) + slip_base * gb + slip_top * gt
 
     lo = params.mu_s * P.min() * 0.5
     hi = params.mu_2 * P.min() * (1 - 1e-9)
@@ -459,7 +475,8 @@ def planar_shear(
     mu = tau / P
     g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form)
     gd = mu * g
-    vf = np.concatenate([[0.0], np.cumsum(gd * hz)])
+    gb, gt = wall_rates(gd)
+    vf = slip_base * gb + np.concatenate([[0.0], np.cumsum(gd * hz)])
     return FlowResult(
         coords={"z": z},
         fields={
@@ -472,7 +489,13 @@ def planar_shear(
             "mu": (mu, "1", "stress ratio"),
             "dbar": (db, "m", "mean grain diameter"),
         },
-        info={"geometry": "planar_shear", "tau": float(tau), "form": form},
+        info={
+            "geometry": "planar_shear",
+            "tau": float(tau),
+            "form": form,
+            "slip_velocity_base": float(slip_base * gb),
+            "slip_velocity_top": float(slip_top * gt),
+        },
     )
 
 
@@ -623,11 +646,15 @@ def _nested_solve(cell, solver: NewtonSolver, *, x0, nr, nz, c, coarse):
     return solver.solve(cell, x0)
 
 
+#: default width of the regularised wall-junction band, in mean grain diameters
+CORNER_BAND_D = 2.0
+
+
 def _corner_band(band: float | None, d, d_large, d_small, c) -> float:
-    """Width of the regularised junction band: default one (mean) grain diameter."""
+    """Width of the regularised junction band: default ``CORNER_BAND_D`` mean grain diameters."""
     if band is None:
         db = _mean_diameter(c, d, d_large, d_small, np.shape(c) if np.ndim(c) else (1,))
-        return float(np.mean(db))
+        return CORNER_BAND_D * float(np.mean(db))
     check_positive("corner_band", band, strict=False)
     return float(band)
 
@@ -668,18 +695,22 @@ def annular(
 
     **The wall junction.** Where a turning wall meets a wall at rest (the inner cylinder and a
     ``"fixed"`` bottom, or the outer cylinder and a ``"rotating"`` bottom), a sharp corner is a
-    velocity discontinuity: the strain rate diverges there, :math:`\\mu` climbs towards
-    :math:`\\mu_2` in the corner cell as the grid is refined and torque and velocity do not
-    converge (torque -1.4 % to -2.8 % per doubling, 40^2 to 160^2; velocity order 0.65). The
-    DEM cell has a gap of about one grain between the cylinder and the bottom, across which the
-    grains are dragged partly. We model that gap as a regularised slip band: within
-    ``corner_band`` (default: one mean grain diameter) of the junction the bottom's angular
-    velocity goes from the wall's value to its own along a C^1 ramp
-    :math:`(1+\\cos(\\pi x))/2` (:func:`continuum.ngf_cell.corner_ramp`). The problem is then
-    regular and converges at second order in torque and velocity (see the tests and
-    ``benchmarks/bench_continuum.py``), and the Newton iteration needs no fallback. A graded mesh
-    would instead converge (slowly) to the sharp-corner limit, which the DEM does not have.
-    ``corner_band=0`` restores the sharp corner.
+    velocity discontinuity: the strain rate diverges there and torque and velocity do not
+    converge (inner torque -1.4 % to -2.8 % per doubling, 40^2 to 160^2; velocity order 0.65).
+    The DEM cell has no such corner: there is a gap of about one grain between the turning
+    cylinder and the bottom, and the grains at the junction touch both, so the boundary
+    velocity changes over the gap and the grain beside it. We model that as a regularised slip
+    band: within ``corner_band`` (default ``CORNER_BAND_D = 2`` mean grain diameters) of the
+    junction the bottom's angular velocity goes from the wall's value to its own along the C^1
+    ramp :math:`(1+\\cos(\\pi x))/2` (:func:`continuum.ngf_cell.corner_ramp`). The continuum
+    problem is then regular: inner torque and velocity converge at first to second order from
+    40^2 (torque order 1.2 to 1.4, mean velocity error order 1.8 to 2.0, largest velocity
+    error -- at the junction -- order 0.9 to 1.2; ``benchmarks/bench_continuum.py`` measures 40^2
+    to 320^2), Newton needs no fallback and the torques balance to round-off. A band of one
+    grain is regular too, but its asymptotic range starts only at cells below 1/8 of the band
+    (torque orders 0.66, 1.04 between 80^2, 160^2, 320^2); a graded mesh would converge (slowly)
+    to the sharp-corner limit, which the DEM does not have. ``corner_band=0`` restores the sharp
+    corner.
 
     ``slip_length`` (length; one value for every wall or ``{"inner": ..., "outer": ...,
     "bottom": ...}``) is a Navier slip length at the walls (:class:`~continuum.ngf_cell.Wall`;
@@ -852,7 +883,7 @@ def split_bottom(
     ``r > R_s`` turn at ``Omega``, the central disc ``r < R_s`` is fixed; free surface on top,
     ``r = 0`` is the axis. The split is a velocity jump like the corner of :func:`annular` and
     gets the same regularised band: the bottom's angular velocity rises from 0 to ``Omega``
-    along the C^1 ramp over ``corner_band`` (default one mean grain diameter) centred on
+    along the C^1 ramp over ``corner_band`` (default two mean grain diameters) centred on
     ``R_s`` (0: a sharp split). Other arguments and the result as in :func:`annular`
     (``torques`` has ``"outer"`` and ``"bottom"``).
     """

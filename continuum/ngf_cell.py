@@ -280,7 +280,8 @@ class AxisymmetricCell:
         p = self.rheology
         K = p.K(mu, self.kink_eps)
         gloc = p.g_loc(mu, P, self.dbar, self.rho_s)
-        # scaled by 1/(g + g_ref): same roots, linear in g where g << g_ref, O(1) rows where g >> g_ref
+        # scaled by 1/(g + g_ref): same roots, linear in g where g << g_ref, O(1) rows where
+        # g >> g_ref
         Ng = p.A**2 * self.dbar**2 * self.laplacian(g) - K * (g - gloc)
         if transient is not None:
             t0, dt, g_old = transient
@@ -477,10 +478,22 @@ class AxisymmetricCell:
             diag[sl_[side]] -= cc
             b[sl_[side]] -= cc * wall.omega
         rows = np.concatenate(
-            [idx.ravel(), idx[:-1].ravel(), idx[1:].ravel(), idx[:, :-1].ravel(), idx[:, 1:].ravel()]
+            [
+                idx.ravel(),
+                idx[:-1].ravel(),
+                idx[1:].ravel(),
+                idx[:, :-1].ravel(),
+                idx[:, 1:].ravel(),
+            ]
         )
         cols = np.concatenate(
-            [idx.ravel(), idx[1:].ravel(), idx[:-1].ravel(), idx[:, 1:].ravel(), idx[:, :-1].ravel()]
+            [
+                idx.ravel(),
+                idx[1:].ravel(),
+                idx[:-1].ravel(),
+                idx[:, 1:].ravel(),
+                idx[:, :-1].ravel(),
+            ]
         )
         vals = np.concatenate([diag.ravel(), cr.ravel(), cr.ravel(), cz.ravel(), cz.ravel()])
         return sp.csr_matrix((vals, (rows, cols)), shape=(n, n)), b.ravel()

@@ -169,7 +169,9 @@ class NewtonSolver:
             try:
                 dx = _solve_interleaved(J, -R) if self.jacobian is None else spla.spsolve(J, -R)
             except RuntimeError as exc:  # singular factor
-                raise ConvergenceError(f"NGF Newton (linear solve failed: {exc})", hist, tol) from exc
+                raise ConvergenceError(
+                    f"NGF Newton (linear solve failed: {exc})", hist, tol
+                ) from exc
             if not np.all(np.isfinite(dx)):
                 raise ConvergenceError("NGF Newton (non-finite update)", hist, tol)
             big = float(np.max(np.abs(dx[n:])))
@@ -278,7 +280,7 @@ class NewtonSolver:
             x = self.project(cell, x)
             R = cell.residual(x, transient)
             n = R.size // 2
-            J, rmax = cell.jacobian(x, transient, interleaved=True, row_max=True)
+            _J, rmax = cell.jacobian(x, transient, interleaved=True, row_max=True)
             scale = 1.0 / np.maximum(rmax.reshape(n, 2).T.ravel(), 1e-300)
             info["residual_projected"] = float(np.max(np.abs(scale * R)))
         return x, info

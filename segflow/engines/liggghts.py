@@ -85,7 +85,7 @@ def env() -> dict[str, str]:
 @lru_cache(maxsize=1)
 def version() -> str:
     """The version line, e.g. ``LIGGGHTS-PUBLIC 3.8.0``."""
-    out = subprocess.run([str(binary()), "-h"], capture_output=True, text=True, env=env(),
+    out = subprocess.run([str(binary()), "-log", "none", "-h"], capture_output=True, text=True, env=env(),
                          timeout=60, check=False, stdin=subprocess.DEVNULL)
     m = re.search(r"LIGGGHTS \(Version ([^,]+)", out.stdout)
     if m is None:
@@ -301,3 +301,44 @@ def convert_particles(path: Path, walls: dict[str, tuple[str, float]]) -> int:
             frames += 1
     os.replace(tmp, path)
     return frames
+
+
+# --------------------------------------------------------------------------- rendering
+#: atom types of every segflow data file: small, large, base / outer wall grains, inner wall
+N_TYPES = 4
+
+
+def template_context(case: Any, base: dict[str, Any]) -> dict[str, Any]:
+    """The LIGGGHTS template context from the engine-independent one (``base``)."""
+    ctx = dict(base)
+    ctx["contact"] = contact_context(case.contact)
+    ctx["n_types"] = N_TYPES
+    if case.cell.kind == "annular":
+        ctx["wall_speed_backstop"] = float(base["omega"]) * float(base["inner_backstop"])
+    return ctx
+
+
+def template_name(case: Any) -> str:
+    return f"liggghts/{case.cell.kind}.liggghts.j2"
+
+
+def walls(case: Any, base: dict[str, Any]) -> dict[str, tuple[str, float]]:
+    """The primitive walls of a rendered case and their geometry (for the dump conversion)."""
+    if case.cell.kind == "annular":
+        return {"inner": ("zcylinder", float(base["inner_backstop"])),
+                "outer": ("zcylinder", float(base["outer_backstop"])),
+                "bottom": ("zplane", 0.0)}
+    if case.cell.kind == "chute" and base.get("floor_wall"):
+        return {"bottom": ("zplane", 0.0)}
+    return {}
+
+
+def finish_outputs(folder: Path, case: Any, base: dict[str, Any]) -> None:
+    """Bring a finished LIGGGHTS folder to the case-folder contract (dumps as on LAMMPS)."""
+    folder = Path(folder)
+    if (folder / "particles.dump").exists():
+        convert_particles(folder / "particles.dump", walls(case, base))
+    native = folder / "contacts.liggghts.dump"
+    if native.exists():
+        convert_contacts(native, folder / "contacts.dump")
+        native.unlink()

@@ -85,8 +85,9 @@ def env() -> dict[str, str]:
 @lru_cache(maxsize=1)
 def version() -> str:
     """The version line, e.g. ``LIGGGHTS-PUBLIC 3.8.0``."""
-    out = subprocess.run([str(binary()), "-log", "none", "-h"], capture_output=True, text=True, env=env(),
-                         timeout=60, check=False, stdin=subprocess.DEVNULL)
+    out = subprocess.run([str(binary()), "-log", "none", "-h"], capture_output=True,
+                         text=True, env=env(), timeout=60, check=False,
+                         stdin=subprocess.DEVNULL)
     m = re.search(r"LIGGGHTS \(Version ([^,]+)", out.stdout)
     if m is None:
         raise LiggghtsError(f"could not start LIGGGHTS ({binary()}): {out.stderr[-500:]}")

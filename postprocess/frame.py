@@ -247,12 +247,19 @@ class Frame:
 
 @dataclass
 class CaseData:
-    """What :func:`postprocess.read_case` finds in a case folder."""
+    """What :func:`postprocess.read_case` finds in a case folder.
+
+    ``kind`` and ``dimension`` name the cell (``chute``/2, ``shear_cell``/3, ...: the one
+    vocabulary of :mod:`segflow.cells`); ``geometry`` is the cell's typed geometry record
+    (:class:`segflow.cells.Geometry` subclass, lengths in case units); ``description`` the
+    validated case description as a plain mapping; ``buoyancy_acceleration`` the shear
+    cell's applied buoyancy per species name. Prefer these to digging into ``raw``.
+    """
 
     path: Path
     raw: dict[str, Any]
     species: list[Species]
-    cell: str
+    kind: str
     dimension: int
     units: str
     timestep: float
@@ -264,6 +271,9 @@ class CaseData:
     particles_path: Path
     contacts_path: Path | None
     thermo_path: Path | None
+    geometry: Any = None
+    description: dict[str, Any] = field(default_factory=dict)
+    buoyancy_acceleration: dict[str, float] | None = None
 
     @property
     def flowing(self) -> list[Species]:
@@ -305,7 +315,7 @@ class CaseData:
         species: list[Species],
         *,
         dimension: int = 3,
-        cell: str = "synthetic",
+        kind: str = "synthetic",
         units: str = "lj",
         timestep: float = 1.0,
         shear_rate: float | None = None,
@@ -317,8 +327,11 @@ class CaseData:
         """A case description without files, for synthetic frame streams (tests, notebooks)."""
         raw = dict(raw or {})
         raw.setdefault("species", [vars(s) for s in species])
+        buoy = raw.get("derived", {}).get("buoyancy_acceleration")
         return cls(
-            path=Path("<synthetic>"), raw=raw, species=list(species), cell=cell,
+            path=Path("<synthetic>"), raw=raw, species=list(species), kind=kind,
+            description=dict(raw.get("case", {})),
+            buoyancy_acceleration=buoy if isinstance(buoy, dict) else None,
             dimension=dimension, units=units, timestep=timestep,
             gravity=np.asarray(gravity, dtype=float), shear_rate=shear_rate,
             flow_axis=flow_axis, depth_axis=depth_axis, engine={"name": "synthetic"},

@@ -172,8 +172,10 @@ def _pressure(sig: np.ndarray, dim: int) -> float:
 
 def _buoyancy(case: CaseData) -> dict[int, float]:
     """Buoyancy acceleration of each flowing species (index -> value) from case.json."""
-    src = case.raw.get("derived", {}).get("buoyancy_acceleration",
-                                          case.raw.get("buoyancy_acceleration"))
+    src = case.buoyancy_acceleration
+    if src is None:
+        src = case.raw.get("derived", {}).get("buoyancy_acceleration",
+                                              case.raw.get("buoyancy_acceleration"))
     where = f"{case.path / 'case.json'}"
     if src is None:
         raise KeyError(f"{where}: no derived.buoyancy_acceleration (needed for the drag)")

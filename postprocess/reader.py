@@ -73,11 +73,16 @@ class TruncatedFrameWarning(UserWarning):
 def read_case(case_dir: str | Path) -> CaseData:
     """Read ``case.json`` of a DEM case folder.
 
-    Returns a :class:`~postprocess.frame.CaseData` with the species table, cell, dimension,
-    units, timestep, gravity, shear rate, flow/depth axes and the dump paths.
+    Returns a :class:`~postprocess.frame.CaseData` with the species table, the cell's kind,
+    dimension and typed geometry record, units, timestep, gravity, shear rate, flow/depth
+    axes, the shear cell's buoyancy accelerations and the dump paths. Reads the layout of
+    older segflow versions too (``"cell": "chute2d"``; no buoyancy accelerations, which are
+    then computed from the species table as the engine script did).
     Raises ``FileNotFoundError`` / :class:`DumpFormatError` naming the file when something
     the contract requires is missing.
     """
+    from segflow.cells import CellFacts, cell_type
+
     case_dir = Path(case_dir)
     path = case_dir / "case.json"
     if not path.is_file():
@@ -102,22 +107,59 @@ def read_case(case_dir: str | Path) -> CaseData:
     dim = int(raw["dimension"])
     if dim not in (2, 3):
         raise DumpFormatError(f"{path}: dimension={dim}; allowed 2 or 3")
+    try:
+        facts = CellFacts.from_case_json(raw)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise DumpFormatError(f"{path}: cell facts unreadable ({exc})") from exc
+    derived = raw.get("derived", {})
+    geometry = None
+    if "geometry" in derived:
+        try:
+            geometry = cell_type(facts.kind).geometry_type.from_json(derived["geometry"])
+        except (KeyError, TypeError) as exc:
+            raise DumpFormatError(f"{path}: derived.geometry unreadable for cell kind "
+                                  f"{facts.kind!r} ({exc})") from exc
     particles = case_dir / "particles.dump"
     contacts = case_dir / "contacts.dump"
     thermo = case_dir / "thermo.csv"
     gdot = raw.get("shear_rate")
     return CaseData(
-        path=case_dir, raw=raw, species=species, cell=str(raw.get("cell", "unknown")),
+        path=case_dir, raw=raw, species=species, kind=facts.kind,
         dimension=dim, units=str(raw.get("units", "lj")), timestep=float(raw["timestep"]),
-        gravity=np.asarray(raw.get("gravity", [0.0, 0.0, 0.0]), dtype=float),
+        gravity=np.asarray(facts.gravity, dtype=float),
         shear_rate=None if gdot is None else float(gdot),
-        flow_axis=axis_index(raw.get("flow_axis", "x"), name=f"{path}: flow_axis"),
-        depth_axis=axis_index(raw.get("depth_axis", "z"), name=f"{path}: depth_axis"),
+        flow_axis=axis_index(facts.flow_axis, name=f"{path}: flow_axis"),
+        depth_axis=axis_index(facts.depth_axis, name=f"{path}: depth_axis"),
         engine=dict(raw.get("engine", {})),
         particles_path=particles,
         contacts_path=contacts if contacts.is_file() else None,
         thermo_path=thermo if thermo.is_file() else None,
+        geometry=geometry,
+        description=dict(raw.get("case", {})),
+        buoyancy_acceleration=_buoyancy_acceleration(raw, facts.kind),
     )
+
+
+def _buoyancy_acceleration(raw: dict[str, Any], kind: str) -> dict[str, float] | None:
+    """The shear cell's applied buoyancy per species; older folders lack it: recompute it."""
+    if kind != "shear_cell":
+        return None
+    got = raw.get("derived", {}).get("buoyancy_acceleration")
+    if isinstance(got, dict):
+        return {str(k): float(v) for k, v in got.items()}
+    from segflow.cells import Buoyancy
+
+    try:
+        rows = {s["name"]: s for s in raw["species"] if not s.get("frozen")}
+        mass = {k: s["count"] * s["density"] * s["diameter"] ** 3 for k, s in rows.items()}
+        rising = next(k for k, s in rows.items() if s.get("rising"))
+        falling = next(k for k in rows if k != rising)
+        b = float(raw["case"]["cell"]["buoyancy"])
+    except (KeyError, StopIteration, TypeError):
+        return None
+    total = mass[rising] + mass[falling]
+    return Buoyancy.from_masses(b, rising, mass[rising] / total, mass[rising],
+                                mass[falling]).acceleration
 
 
 # --------------------------------------------------------------------------- raw dump blocks
@@ -235,7 +277,7 @@ def _box(bounds: np.ndarray, flags: str, case: CaseData, path: Path) -> Box:
     box = Box.from_lammps_bounds(bounds, triclinic=triclinic,
                                  periodic=periodic,  # type: ignore[arg-type]
                                  dimension=case.dimension)
-    if case.shear_rate and case.cell in ("shear_cell", "lees_edwards"):
+    if case.shear_rate and case.kind == "shear_cell":
         g = case.depth_axis
         box.image_velocity[g, case.flow_axis] = case.shear_rate * box.lengths[g]
     return box

@@ -26,33 +26,35 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
-#: Random close packing of monodisperse spheres (Scott & Kilgour 1969; ~0.64) and of
-#: monodisperse disks (~0.82-0.84, Berryman 1983). Solid fractions above these are refused.
-RCP_3D = 0.64
-RCP_2D = 0.84
+from segflow.cells import (
+    RCP_2D,
+    RCP_3D,
+    AnnularCell,
+    CellSection,
+    CellType,
+    ChuteCell,
+    Geometry,
+    ShearCell,
+    Stage,
+    for_case,
+)
+from segflow.schema import CaseError, Fraction, NonNegTime, Time
+from segflow.schema import Model as _Model
+from segflow.schema import check as _check
+
+__all__ = [
+    "RCP_2D", "RCP_3D", "AnnularCell", "Case", "CaseError", "ChuteCell", "Derived",
+    "ShearCell", "case_to_dict", "derive", "load_case",
+]
 
 #: Largest timestep allowed, as a fraction of the binary contact time.
 MAX_DT_OVER_TC = 0.1
-
-
-class CaseError(ValueError):
-    """An invalid case description. The message names field, value and what is allowed."""
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-Fraction = Annotated[float, Field(ge=0.0, le=1.0)]
-Positive = Annotated[float, Field(gt=0.0)]
-#: A time [time units]: 1e-15 .. 1e9 covers femtoseconds (SI) to any reduced-unit run.
-Time = Annotated[float, Field(gt=0.0, le=1e9)]
-NonNegTime = Annotated[float, Field(ge=0.0, le=1e9)]
 
 
 # --------------------------------------------------------------------------- grains
@@ -154,127 +156,8 @@ Contact = Annotated[LinearContact | HertzContact, Field(discriminator="model")]
 
 
 # --------------------------------------------------------------------------- cells
-class ChuteCell(_Model):
-    """Periodic chute on a rough base of frozen grains, with tilted gravity and a free surface.
-
-    3D: x downslope, y cross-slope, z normal to the base. 2D (``dimension: 2``, disks): x
-    downslope, y normal to the base. The bed is poured under (untilted) gravity, then gravity
-    is tilted to ``angle_deg``.
-    """
-
-    kind: Literal["chute"]
-    dimension: Literal[2, 3] = 3
-    length_d: Annotated[float, Field(ge=4.0, le=1000.0)] = Field(
-        description="periodic length along the slope [d_small]"
-    )
-    width_d: Annotated[float, Field(ge=4.0, le=1000.0)] | None = Field(
-        default=None, description="periodic cross-slope width [d_small]; 3D only"
-    )
-    height_d: Annotated[float, Field(ge=2.0, le=1000.0)] = Field(
-        description="settled bed height above the base [d_small]"
-    )
-    angle_deg: Annotated[float, Field(ge=0.0, lt=60.0)] = Field(description="slope angle [deg]")
-    packing: Annotated[float, Field(gt=0.2, le=0.84)] = Field(
-        default=0.6,
-        description="solid fraction of the settled bed used to count grains [1] "
-        "(3D: about 0.6; 2D disks: about 0.8)",
-    )
-    initial: Literal["layered", "mixed"] = Field(
-        default="layered", description="'layered': large grains poured below small; 'mixed'"
-    )
-    base_diameter_d: Annotated[float, Field(ge=0.5, le=5.0)] = Field(
-        default=1.0, description="diameter of the frozen base grains [d_small]"
-    )
-    pour_fraction: Annotated[float, Field(ge=0.05, le=0.45)] = Field(
-        default=0.25, description="solid fraction of the loose random deposit before pouring [1]"
-    )
-
-    @model_validator(mode="after")
-    def _width_matches_dimension(self) -> ChuteCell:
-        if self.dimension == 3 and self.width_d is None:
-            raise ValueError("width_d is required for a 3D chute (dimension: 3)")
-        if self.dimension == 2 and self.width_d is not None:
-            raise ValueError(f"width_d = {self.width_d} must be absent for a 2D chute")
-        return self
-
-
-class ShearCell(_Model):
-    """Gravity-free Lees-Edwards uniform shear with opposing 'buoyancy' forces (seed 001).
-
-    Flow along x, velocity gradient along z (shear in the x-z plane), buoyancy along z.
-    The rising species gets ``b_r = +2 b (1 - phi_r)``, the falling one
-    ``b_f = -2 b (1 - phi_f)`` (seed 001, section 2), applied from the realised species masses
-    so that the net force is zero exactly.
-    """
-
-    kind: Literal["shear_cell"]
-    box_d: Annotated[float, Field(ge=4.0, le=200.0)] = Field(
-        description="side of the cubic periodic box [d_small]"
-    )
-    solid_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
-        description="solid volume fraction Phi [1]; at most random close packing (0.64)"
-    )
-    shear_rate: Annotated[float, Field(gt=0.0, le=1e6)] = Field(
-        description="imposed shear rate gamma_dot [1/time], 0 .. 1e6"
-    )
-    buoyancy: Annotated[float, Field(ge=0.0, le=1e8)] = Field(
-        description="buoyancy parameter b: relative acceleration b_r - b_f = 2 b "
-        "[length/time^2], 0 .. 1e8"
-    )
-    rising: Literal["large", "small"] = Field(
-        default="large", description="which species the buoyancy force pushes up (+z)"
-    )
-    box_tilt_flip: bool = Field(
-        default=True, description="let LAMMPS flip the box when the tilt exceeds half the box"
-    )
-
-
-class AnnularCell(_Model):
-    """Cylindrical Couette cell with gravity: rotating inner wall, fixed outer wall, free top."""
-
-    kind: Literal["annular"]
-    inner_radius_d: Annotated[float, Field(ge=2.0, le=500.0)] = Field(
-        description="inner wall radius R_i [d_small]"
-    )
-    outer_radius_d: Annotated[float, Field(ge=3.0, le=1000.0)] = Field(
-        description="outer wall radius R_o [d_small]"
-    )
-    height_d: Annotated[float, Field(ge=2.0, le=500.0)] = Field(
-        description="settled fill height [d_small]"
-    )
-    wall_froude: Annotated[float, Field(gt=0.0, le=20.0)] = Field(
-        default=1.0,
-        description="inner-wall speed R_i Omega / sqrt(g d_small) [1] (seed 000: 1)",
-    )
-    bottom: Literal["rough", "flat"] = Field(
-        default="rough", description="'rough': frozen grains on a flat floor; 'flat': floor only"
-    )
-    walls: Literal["rough", "flat"] = Field(
-        default="rough",
-        description="'rough': a layer of wall grains centred on each cylinder (the inner layer "
-        "turns with the wall) in front of a flat backstop; 'flat': frictional flat cylinders",
-    )
-    packing: Annotated[float, Field(gt=0.2, le=0.7)] = Field(
-        default=0.6, description="solid fraction of the settled bed used to count grains [1]"
-    )
-    pour_fraction: Annotated[float, Field(ge=0.05, le=0.45)] = Field(
-        default=0.25, description="solid fraction of the loose random deposit [1]"
-    )
-    initial: Literal["layered", "mixed"] = Field(
-        default="mixed", description="'layered': large grains below small; 'mixed'"
-    )
-
-    @model_validator(mode="after")
-    def _radii_ordered(self) -> AnnularCell:
-        if self.outer_radius_d <= self.inner_radius_d + 2.0:
-            raise ValueError(
-                f"outer_radius_d = {self.outer_radius_d} must exceed inner_radius_d = "
-                f"{self.inner_radius_d} by more than 2 small diameters"
-            )
-        return self
-
-
-Cell = Annotated[ChuteCell | ShearCell | AnnularCell, Field(discriminator="kind")]
+#: The cell sections live with their cells (segflow.cells); the union discriminates on kind.
+Cell = CellSection
 
 
 # --------------------------------------------------------------------------- run & output
@@ -403,11 +286,6 @@ def _format_validation_error(err: ValidationError, source: str, data: Any) -> st
     return "\n".join(lines)
 
 
-def _check(cond: bool, field: str, value: Any, allowed: str) -> None:
-    if not cond:
-        raise CaseError(f"invalid case description: field '{field}' = {value!r}: {allowed}")
-
-
 # --------------------------------------------------------------------------- loading
 def read_case_file(path: str | Path) -> dict[str, Any]:
     """The raw mapping of a YAML or JSON case file, read safely (:mod:`segflow.safeio`)."""
@@ -434,7 +312,7 @@ def _physics_checks(case: Case, d: dict[str, Any]) -> None:
     _check(d["dt_over_tc"] >= MIN_DT_OVER_TC, "run.timestep", d["timestep"],
            f"must be at least {MIN_DT_OVER_TC:g} of the contact time t_c = "
            f"{d['contact_time']:.4g} (>= {MIN_DT_OVER_TC * d['contact_time']:.4g})")
-    total = d["settle_steps"] * 2 + d["run_steps"]
+    total = d["total_steps"]  # all stages, as the cell counts them
     _check(total <= MAX_STEPS, "run.duration", case.run.duration,
            f"the run needs ~{total:.3g} timesteps of {d['timestep']:.3g}; at most "
            f"{MAX_STEPS:.0e} allowed (shorten run.duration / run.settle_time or enlarge "
@@ -553,20 +431,103 @@ def _restitution_linear_fast(kn: float, m_eff: float, gamma_n: float) -> float:
     return math.exp(-beta * math.pi / w)
 
 
-def derive(case: Case) -> dict[str, Any]:
+@dataclass(frozen=True)
+class Derived:
+    """Quantities derived from a case (see :func:`derive`); JSON through :meth:`to_json`.
+
+    ``derived["key"]`` reads the JSON form, for callers written against the older dict.
+    """
+
+    cell: CellType = field(repr=False)
+    dimension: int
+    #: gravity magnitude acting in the cell (0 in the gravity-free shear cell)
+    gravity: float
+    n_small: int
+    n_large: int
+    contact_time: float
+    timestep: float
+    settle_steps: int
+    run_steps: int
+    dump_every: int
+    thermo_every: int
+    restart_every: int
+    #: the engine script's stages and their step counts, in order
+    stages: tuple[Stage, ...]
+    expected_pressure: float
+    stiffness_ratio: float | None
+    contact: dict[str, Any]
+    geometry: Geometry
+    species: tuple[dict[str, Any], ...]
+    #: cell-specific derived facts (e.g. the shear cell's buoyancy accelerations)
+    extra: dict[str, Any]
+
+    @property
+    def n_flowing(self) -> int:
+        return self.n_small + self.n_large
+
+    @property
+    def dt_over_tc(self) -> float:
+        return self.timestep / self.contact_time
+
+    @property
+    def total_steps(self) -> int:
+        """Steps of all stages together (what the driver's progress counts)."""
+        return sum(s.steps for s in self.stages)
+
+    def stage_steps(self, name: str) -> int:
+        for s in self.stages:
+            if s.name == name:
+                return s.steps
+        raise KeyError(f"no stage {name!r}; stages: {[s.name for s in self.stages]}")
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "kind": self.cell.kind,
+            "dimension": self.dimension,
+            "gravity": self.gravity,
+            "n_small": self.n_small,
+            "n_large": self.n_large,
+            "n_flowing": self.n_flowing,
+            "contact_time": self.contact_time,
+            "timestep": self.timestep,
+            "dt_over_tc": self.dt_over_tc,
+            "settle_steps": self.settle_steps,
+            "run_steps": self.run_steps,
+            "dump_every": self.dump_every,
+            "thermo_every": self.thermo_every,
+            "restart_every": self.restart_every,
+            "stages": [{"name": s.name, "steps": s.steps} for s in self.stages],
+            "total_steps": self.total_steps,
+            "expected_pressure": self.expected_pressure,
+            "stiffness_ratio": self.stiffness_ratio,
+            "contact": json.loads(json.dumps(self.contact)),
+            "geometry": self.geometry.to_json(),
+            "species": [dict(sp) for sp in self.species],
+            **json.loads(json.dumps(self.extra)),
+        }
+
+    def __getitem__(self, key: str) -> Any:
+        return self.to_json()[key]
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self.to_json().get(key, default)
+
+
+def derive(case: Case) -> Derived:
     """Quantities derived from the case, with the physical consistency checks.
 
-    Returns a JSON-able dict: gravity, particle counts, species table (type ids, diameters,
-    masses, buoyancy), contact time and ``dt / t_c``, step counts, the expected base pressure
-    and stiffness ratio ``kn / (P d)``, and the geometry in length units.
-    Raises :class:`CaseError` for physically impossible or unsupported cases.
+    Returns a :class:`Derived` record: gravity, particle counts, species table (type ids,
+    diameters, masses, buoyancy), contact time and ``dt / t_c``, the stages and their step
+    counts, the expected base pressure and stiffness ratio ``kn / (P d)``, and the cell's
+    geometry record. Raises :class:`CaseError` for physically impossible or unsupported cases.
     """
     g = case.grains
+    cell_type = for_case(case)
     cell = case.cell
-    dim = cell.dimension if isinstance(cell, ChuteCell) else 3
+    dim = cell_type.dimension(cell)
     ds, dl = g.d_small, g.d_large
     gravity = case.run.gravity or (9.81 if case.units == "si" else 1.0)
-    gravity_vec = 0.0 if isinstance(cell, ShearCell) else gravity
+    gravity_in_cell = gravity if cell_type.has_gravity else 0.0
 
     if case.engine == "liggghts":
         _check(
@@ -583,58 +544,10 @@ def derive(case: Case) -> dict[str, Any]:
     fl, fs = g.volume_fractions["large"], g.volume_fractions["small"]
     vs = _grain_measure(ds, g.spread, dim)
     vl = _grain_measure(dl, g.spread, dim)
-    geometry: dict[str, float] = {}
-    if isinstance(cell, ChuteCell):
-        L = cell.length_d * ds
-        H = cell.height_d * ds
-        if dim == 3:
-            W = (cell.width_d or 0.0) * ds
-            bed = L * W * H
-        else:
-            W = 0.0
-            bed = L * H
-        _check(cell.packing <= (RCP_3D if dim == 3 else RCP_2D), "cell.packing", cell.packing,
-               f"must not exceed random close packing ({RCP_3D if dim == 3 else RCP_2D})")
-        solid = cell.packing * bed
-        expected_pressure = g.density * cell.packing * gravity * H * math.cos(
-            math.radians(cell.angle_deg))
-        geometry = {"length": L, "width": W, "height": H,
-                    "base_diameter": cell.base_diameter_d * ds}
-        # The jittered base lattice (spacing 1.1 d_b, jitter 0.049 d_b) leaves holes that pass
-        # spheres below 0.7 d_b (3D, square hole at worst jitter) or disks below 0.2 d_b (2D).
-        # A flat floor under the base catches grains only where they could fall through; it
-        # costs ~20 % of the step time otherwise (fix wall/gran loops over every grain).
-        hole = (0.7 if dim == 3 else 0.2) * geometry["base_diameter"]
-        geometry["floor_wall"] = ds * (1.0 - g.spread) <= hole
-        char_velocity = math.sqrt(gravity * ds)
-    elif isinstance(cell, ShearCell):
-        _check(cell.solid_fraction <= RCP_3D, "cell.solid_fraction", cell.solid_fraction,
-               f"must not exceed random close packing of spheres ({RCP_3D})")
-        Lb = cell.box_d * ds
-        _check(cell.box_d * ds >= 4.0 * dl, "cell.box_d", cell.box_d,
-               f"the box must be at least 4 large diameters wide (>= {4 * g.size_ratio:g})")
-        solid = cell.solid_fraction * Lb**3
-        geometry = {"box": Lb}
-        # Inertial-number estimate from seed 001 eq. (3.6): Phi_c - Phi ~ 0.4 I (mu = 0.5);
-        # only used for the stiffness ratio estimate below.
-        I_est = max((0.587 - cell.solid_fraction) / 0.4, 0.01)
-        d_mean = fs * ds + fl * dl
-        expected_pressure = g.density * (cell.shear_rate * d_mean / I_est) ** 2
-        char_velocity = cell.shear_rate * ds
-    else:
-        Ri, Ro, H = cell.inner_radius_d * ds, cell.outer_radius_d * ds, cell.height_d * ds
-        solid = cell.packing * math.pi * (Ro**2 - Ri**2) * H
-        expected_pressure = g.density * cell.packing * gravity * H
-        omega = cell.wall_froude * math.sqrt(gravity * ds) / Ri
-        geometry = {"inner_radius": Ri, "outer_radius": Ro, "height": H, "omega": omega,
-                    "wall_speed": omega * Ri,
-                    "wall_grain_diameter": ds if cell.walls == "rough" else 0.0}
-        if cell.walls == "rough":  # the wall grains' front faces bound the flowing annulus
-            solid = cell.packing * math.pi * ((Ro - 0.5 * ds) ** 2 - (Ri + 0.5 * ds) ** 2) * H
-        char_velocity = max(omega * Ri, math.sqrt(gravity * ds))
-
-    n_large = round(fl * solid / vl)
-    n_small = round(fs * solid / vs)
+    geometry = cell_type.geometry(case, gravity)
+    bulk = cell_type.bulk(case, geometry, gravity)
+    n_large = round(fl * bulk.solid / vl)
+    n_small = round(fs * bulk.solid / vs)
     _check(n_large + n_small >= 2, "cell", cell.kind,
            "the cell holds fewer than 2 grains; enlarge it")
     _check(n_large + n_small <= 5_000_000, "cell", cell.kind,
@@ -672,7 +585,7 @@ def derive(case: Case) -> dict[str, Any]:
     else:
         R_eff = 0.25 * ds * (1 - g.spread)
         t_c = _hertz_contact_time(c.youngs_modulus, c.poisson_ratio, R_eff, m_eff_ss,
-                                  char_velocity)
+                                  bulk.char_velocity)
         E_star = c.youngs_modulus / (2.0 * (1.0 - c.poisson_ratio**2))
         # effective normal stiffness at the expected overlap: k ~ E* d (Hertz scaling)
         kn_eff = E_star * ds
@@ -691,49 +604,34 @@ def derive(case: Case) -> dict[str, Any]:
     thermo_every = max(steps(case.output.thermo_interval), 1)
     _check(dump_every <= run_steps, "output.dump_interval", case.output.dump_interval,
            f"must not exceed run.duration = {case.run.duration}")
+    settle_steps = steps(case.run.settle_time)
 
     species = [
         {"type": 1, "name": "small", "diameter": ds, "spread": g.spread, "density": g.density,
-         "frozen": False, "count": n_small},
+         "frozen": False, "count": n_small, **cell_type.flowing_species_extra(case, "small")},
         {"type": 2, "name": "large", "diameter": dl, "spread": g.spread, "density": g.density,
-         "frozen": False, "count": n_large},
+         "frozen": False, "count": n_large, **cell_type.flowing_species_extra(case, "large")},
+        *cell_type.frozen_species(case, geometry),
     ]
-    derived: dict[str, Any] = {
-        "dimension": dim,
-        "gravity": gravity_vec,
-        "n_small": n_small,
-        "n_large": n_large,
-        "n_flowing": n_small + n_large,
-        "contact_time": t_c,
-        "timestep": dt,
-        "dt_over_tc": dt / t_c,
-        "settle_steps": steps(case.run.settle_time),
-        "run_steps": run_steps,
-        "dump_every": dump_every,
-        "thermo_every": thermo_every,
-        "restart_every": steps(case.run.restart_interval) if case.run.restart_interval else 0,
-        "expected_pressure": expected_pressure,
-        "stiffness_ratio": kn_eff / (expected_pressure * ds) if expected_pressure > 0 else None,
-        "contact": contact,
-        "geometry": geometry,
-        "species": species,
-    }
-    if isinstance(cell, ShearCell):
-        rising = cell.rising
-        falling = "small" if rising == "large" else "large"
-        phi_r = g.volume_fractions[rising]
-        derived["rising_fraction"] = phi_r
-        derived["buoyancy_nominal"] = {rising: 2 * cell.buoyancy * (1 - phi_r),
-                                       falling: -2 * cell.buoyancy * phi_r}
-        for sp in species:
-            sp["rising"] = sp["name"] == rising
-        derived["shear_rate"] = cell.shear_rate
-    if not isinstance(cell, ShearCell):
-        species.append({"type": 3, "name": "base", "frozen": True, "density": g.density,
-                        "diameter": geometry.get("base_diameter", ds), "spread": 0.0,
-                        "count": None})
-    if isinstance(cell, AnnularCell) and cell.walls == "rough":
-        # grains glued to the turning inner wall: not integrated, moved rigidly by the engine
-        species.append({"type": 4, "name": "inner_wall", "frozen": True, "density": g.density,
-                        "diameter": ds, "spread": 0.0, "count": None})
-    return derived
+    p = bulk.expected_pressure
+    return Derived(
+        cell=cell_type,
+        dimension=dim,
+        gravity=gravity_in_cell,
+        n_small=n_small,
+        n_large=n_large,
+        contact_time=t_c,
+        timestep=dt,
+        settle_steps=settle_steps,
+        run_steps=run_steps,
+        dump_every=dump_every,
+        thermo_every=thermo_every,
+        restart_every=steps(case.run.restart_interval) if case.run.restart_interval else 0,
+        stages=cell_type.stages(settle_steps, run_steps),
+        expected_pressure=p,
+        stiffness_ratio=kn_eff / (p * ds) if p > 0 else None,
+        contact=contact,
+        geometry=geometry,
+        species=tuple(species),
+        extra=cell_type.extra(case, n_small, n_large),
+    )

@@ -121,7 +121,8 @@ def _dispatch(args: argparse.Namespace) -> int:
         for w in caught:
             print(f"segflow: warning: {w.message}", file=sys.stderr)
         if args.command == "validate":
-            print(json.dumps({"case": case_to_dict(case), "derived": derive(case)}, indent=2))
+            print(json.dumps({"case": case_to_dict(case), "derived": derive(case).to_json()},
+                             indent=2))
             return 0
         if args.command == "render":
             paths = render_case(case, args.out)

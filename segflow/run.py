@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from segflow import __version__
-from segflow.case import Case, case_to_dict, derive
+from segflow.case import Case, Derived, case_to_dict, derive
 from segflow.engine import (
     LAUNCHERS,
     EngineError,
@@ -59,11 +59,9 @@ from segflow.watchdog import Limits, ThermoWatch, WatchdogTrip
 ProgressFn = Callable[[dict[str, Any]], None]
 
 
-def _total_steps(derived: dict[str, Any], case: Case) -> int:
-    extra = derived["settle_steps"]
-    if case.cell.kind == "shear_cell":
-        extra = derived["settle_steps"] + max(derived["settle_steps"] // 2, 1)
-    return extra + derived["run_steps"]
+def _total_steps(derived: Derived, case: Case) -> int:
+    """Steps of all stages of the script (the cell owns its stages and their counts)."""
+    return derived.total_steps
 
 
 def _read_progress(thermo: Path) -> tuple[int, int] | None:

@@ -12,7 +12,7 @@ rule fields:
     conda:
         "../envs/segflow.yaml"
     params:
-        role=case_role,
+        cell=case_cell,
         settings=config["postprocess"],
     script:
         "../scripts/coarse_grain.py"

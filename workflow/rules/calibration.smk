@@ -1,9 +1,9 @@
 rule calibrate:
     """kappa and the D_z law from the shear sweep; S_r from the chute; mu(I) from both."""
     input:
-        shear=expand("results/measurements/{case}.json", case=ids("shear")),
-        shear_fields=expand("results/fields/{case}.h5", case=ids("shear")),
-        chute_fields=expand("results/fields/{case}.h5", case=ids("chute", "chute2d")),
+        shear=expand("results/measurements/{case}.json", case=ids("shear_cell")),
+        shear_fields=expand("results/fields/{case}.h5", case=ids("shear_cell")),
+        chute_fields=expand("results/fields/{case}.h5", case=ids("chute")),
     output:
         "results/calibration/calibration.yaml",
     log:
@@ -13,7 +13,7 @@ rule calibrate:
     conda:
         "../envs/segflow.yaml"
     params:
-        chute_ids=ids("chute", "chute2d"),
+        chute_ids=ids("chute"),
         calibration_chute=config["calibration_chute"],
         paper=config["paper"],
         selected=config["parameters"],

@@ -12,10 +12,11 @@ from snakemake.exceptions import WorkflowError
 from snakemake.utils import Paramspace, validate
 
 from segflow.case import CaseError, case_to_dict, derive, load_case
+from segflow.cells import CELLS
 from segflow.presets import PRESETS, merge, preset
 
 SCHEMA = workflow.source_path("../schemas/config.schema.yaml")
-ROLES = ("shear", "chute", "chute2d", "annular")
+KINDS = tuple(CELLS)  # cell kinds: "chute", "shear_cell", "annular", ...
 
 
 def _where(path):
@@ -75,15 +76,6 @@ def _sweep_table(sid, spec):
     return df[wanted]
 
 
-def _role(case):
-    kind = case.cell.kind
-    if kind == "shear_cell":
-        return "shear"
-    if kind == "annular":
-        return "annular"
-    return "chute" if case.cell.dimension == 3 else "chute2d"
-
-
 def _base(cid, spec):
     """The preset of a case or sweep merged with its overrides."""
     if spec["preset"] not in PRESETS:
@@ -102,17 +94,17 @@ def _add_case(table, cid, spec, data, sweep=None):
     d = derive(case)
     table[cid] = {
         "case": case_to_dict(case),
-        "role": _role(case),
+        "kind": d.cell.kind,
+        "dimension": d.dimension,
         "sweep": sweep,
         "description": spec.get("description", ""),
-        "n_flowing": d["n_flowing"],
-        "steps": d["run_steps"]
-        + d["settle_steps"] * (1.5 if case.cell.kind == "shear_cell" else 1),
+        "n_flowing": d.n_flowing,
+        "steps": d.total_steps,  # all stages, as the cell counts them
     }
 
 
 def build_cases(cfg):
-    """Case id -> {case (validated dict), role, sweep, description, n_flowing, steps}."""
+    """Case id -> {case (validated dict), kind, dimension, sweep, description, n_flowing, steps}."""
     table = {}
     for cid, spec in cfg["cases"].items():
         _add_case(table, cid, spec, _base(cid, spec))
@@ -131,20 +123,24 @@ def build_cases(cfg):
     if not table:
         raise WorkflowError("invalid campaign configuration: no cases and no sweeps")
     cal = cfg["calibration_chute"]
-    if not any(r["role"] == "shear" for r in table.values()):
+    if not any(r["kind"] == "shear_cell" for r in table.values()):
         raise WorkflowError(
             "invalid campaign configuration: the calibration needs at least one shear-cell case"
         )
-    if cal not in table or table[cal]["role"] not in ("chute", "chute2d"):
+    if cal not in table or table[cal]["kind"] != "chute":
         raise WorkflowError(
             f"config key 'calibration_chute' = {cal!r}: must name a chute case; chute cases: "
-            f"{[c for c, r in table.items() if r['role'] in ('chute', 'chute2d')]}"
+            f"{[c for c, r in table.items() if r['kind'] == 'chute']}"
         )
     return table
 
 
-def ids(*roles):
-    return [cid for cid, rec in CASES.items() if rec["role"] in roles]
+def ids(*kinds):
+    """Case ids of the given cell kinds (all dimensions)."""
+    unknown = set(kinds) - set(KINDS)
+    if unknown:
+        raise WorkflowError(f"unknown cell kind(s) {sorted(unknown)}; allowed: {list(KINDS)}")
+    return [cid for cid, rec in CASES.items() if rec["kind"] in kinds]
 
 
 # ----------------------------------------------------------------------- job sizing
@@ -176,8 +172,10 @@ def case_dict(wildcards):
     return json.dumps(CASES[wildcards.case]["case"], sort_keys=True)
 
 
-def case_role(wildcards):
-    return CASES[wildcards.case]["role"]
+def case_cell(wildcards):
+    """The case's cell kind and dimension, e.g. {"kind": "chute", "dimension": 2}."""
+    rec = CASES[wildcards.case]
+    return {"kind": rec["kind"], "dimension": rec["dimension"]}
 
 
 def plot_inputs(wildcards):
@@ -186,7 +184,7 @@ def plot_inputs(wildcards):
         "fields": f"results/fields/{case}.h5",
         "measurements": f"results/measurements/{case}.json",
     }
-    if CASES[case]["role"] != "shear":
+    if CASES[case]["kind"] != "shear_cell":
         inp["continuum"] = f"results/continuum/{case}.h5"
         inp["comparison"] = f"results/comparison/{case}.json"
     return inp

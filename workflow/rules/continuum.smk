@@ -13,7 +13,7 @@ rule continuum:
     conda:
         "../envs/segflow.yaml"
     params:
-        role=case_role,
+        cell=case_cell,
         selected=config["parameters"],
         steps=config["continuum"]["steps"],
     script:
@@ -34,7 +34,7 @@ rule compare:
     conda:
         "../envs/segflow.yaml"
     params:
-        role=case_role,
+        cell=case_cell,
     script:
         "../scripts/compare.py"
 
@@ -43,7 +43,7 @@ rule comparison_table:
     """One row a compared case (in-process)."""
     input:
         expand(
-            "results/comparison/{case}.json", case=ids("chute", "chute2d", "annular")
+            "results/comparison/{case}.json", case=ids("chute", "annular")
         ),
     output:
         report(

@@ -17,7 +17,7 @@ rule plots:
     conda:
         "../envs/segflow.yaml"
     params:
-        role=case_role,
+        cell=case_cell,
         dpi=config["report"]["dpi"],
         sample_times=config["continuum"]["sample_times"],
     script:
@@ -65,7 +65,7 @@ rule report_html:
         "../envs/segflow.yaml"
     params:
         cases={
-            cid: {k: rec[k] for k in ("role", "description", "case", "sweep")}
+            cid: {k: rec[k] for k in ("kind", "dimension", "description", "case", "sweep")}
             for cid, rec in CASES.items()
         },
         campaign=config["campaign"],

@@ -11,12 +11,11 @@ from segflow.provenance import provenance, to_json
 
 sys.stderr = open(snakemake.log[0], "w")
 case_dir = snakemake.input[0]
-role = snakemake.params.role
 st = snakemake.params.settings
 case = pp.read_case(case_dir)
-prov = provenance(case=case.raw.get("case"), engine=case.engine, stage="fields",
+prov = provenance(case=case.description, engine=case.engine, stage="fields",
                   inputs={"case_dir": case_dir, "settings": st})
-out = {"role": role, "case_dir": case_dir}
+out = {"kind": case.kind, "dimension": case.dimension, "case_dir": case_dir}
 
 
 def bed_extent(axis):
@@ -28,35 +27,23 @@ def bed_extent(axis):
     return float(coarse.edges[inside[0]]), float(coarse.edges[inside[-1] + 1])
 
 
-if role in ("chute", "chute2d", "shear"):
+if case.kind in ("chute", "shear_cell"):
     edges = None
-    if role != "shear":
+    if case.kind != "shear_cell":
         lo, hi = bed_extent(case.depth_axis)
         edges = np.linspace(lo, hi, st["nbins"] + 1)
     f = pp.profile_fields(case, nbins=None if edges is not None else st["nbins"],
                           bin_edges=edges, kernel=st["kernel"], window=st["window"])
     f.to_hdf5(snakemake.output.fields, prov)
 else:
-    g = case.raw["derived"]["geometry"]
+    g = case.geometry
     lo, hi = bed_extent(2)
     f = pp.annular_fields(case, nr=st["annular_nr"], nz=st["annular_nz"], window=st["window"],
-                          r_range=(g["inner_radius"], g["outer_radius"]), z_range=(lo, hi),
+                          r_range=(g.inner_radius, g.outer_radius), z_range=(lo, hi),
                           kernel=st["kernel"])
     f.to_hdf5(snakemake.output.fields, prov)
 
-if role == "shear":
-    derived = case.raw["derived"]
-    if "buoyancy_acceleration" not in derived:
-        # segflow writes derived.buoyancy_nominal; postprocess reads buoyancy_acceleration.
-        # The template applies b_r = 2 b m_f / (m_r + m_f): realised from the species masses.
-        sp = {s["name"]: s for s in case.raw["species"] if not s.get("frozen")}
-        m = {k: s["count"] * s["density"] * s["diameter"] ** 3 for k, s in sp.items()}
-        b = case.raw["case"]["cell"]["buoyancy"]
-        r = next(k for k, s in sp.items() if s.get("rising"))
-        fl = next(k for k in sp if k != r)
-        derived["buoyancy_acceleration"] = {r: 2 * b * m[fl] / (m[r] + m[fl]),
-                                            fl: -2 * b * m[r] / (m[r] + m[fl])}
-        print("note: derived.buoyancy_acceleration computed from species masses", file=sys.stderr)
+if case.kind == "shear_cell":
     drag = pp.percolation_and_drag(case, n_blocks=st["shear_blocks"])
     diff = pp.diffusivity(case, n_blocks=st["shear_blocks"])
     out["drag"] = {k: v for k, v in drag.items()}
@@ -64,7 +51,7 @@ if role == "shear":
     out["diffusivity"]["msd_z"] = diff.get("msd_z")
     out["diffusivity"]["lag_times"] = diff["lag_times"]
 else:
-    seg = pp.degree_of_segregation(case, axis=case.depth_axis if role != "annular" else 2)
+    seg = pp.degree_of_segregation(case, axis=case.depth_axis if case.kind == "chute" else 2)
     idx = None
     try:
         idx = pp.steady_state(seg.t, seg.alpha)

@@ -27,7 +27,7 @@ h = float(z[-1] - z[0] + (z[1] - z[0]))
 later = slice(1, None)
 rms_c = float(np.sqrt(np.mean((cc[later] - c_dem[later]) ** 2)))
 rms_c0 = float(np.sqrt(np.mean((c_dem[0][None] - c_dem[later]) ** 2)))  # "no segregation" model
-if snakemake.params.role == "annular":
+if snakemake.params.cell["kind"] == "annular":
     zz = np.broadcast_to(z, c_dem.shape[1:])
     w_dem, w_con = c_dem * phi, cc * phi
     com_dem = (w_dem * zz).sum((1, 2)) / w_dem.sum((1, 2))

@@ -18,7 +18,7 @@ from segflow.h5io import read_provenance, write_text_atomic  # noqa: E402
 sys.stderr = open(snakemake.log[0], "w")
 out = Path(snakemake.output[0])
 out.mkdir(parents=True, exist_ok=True)
-role = snakemake.params.role
+cell = snakemake.params.cell  # {"kind": ..., "dimension": ...}
 dpi = snakemake.params.dpi
 inp = snakemake.input
 index = []
@@ -43,7 +43,7 @@ def save(fig, name, title, caption, sources):
 f = _model.read_fields(inp.fields)
 meas = json.loads(Path(inp.measurements).read_text())
 t = f["t"]
-if role in ("chute", "chute2d"):
+if cell["kind"] == "chute":
     import h5py
 
     with h5py.File(inp.continuum) as fh:
@@ -85,7 +85,7 @@ if role in ("chute", "chute2d"):
     ax[1].legend(fontsize=8)
     save(fig, "alpha", "Degree of segregation", "alpha(t) of the DEM; large-grain centre of mass, DEM vs continuum.",
          [inp.fields, inp.continuum])
-    if role == "chute2d" and "intrinsic_q_over_p" in f:
+    if cell["dimension"] == 2 and "intrinsic_q_over_p" in f:
         fig, ax = plt.subplots(figsize=(4.6, 3.6))
         half = slice(t.size // 2, None)
         for s, name in enumerate(("small", "large")):
@@ -94,7 +94,7 @@ if role in ("chute", "chute2d"):
         ax.legend(fontsize=8)
         save(fig, "partial_stress", "Partial-stress ratios",
              "Intrinsic q/p of each phase against the local large fraction (steady half).", [inp.fields])
-elif role == "annular":
+elif cell["kind"] == "annular":
     import h5py
 
     with h5py.File(inp.continuum) as fh:

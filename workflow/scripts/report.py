@@ -47,7 +47,7 @@ cal_rows = [[k, f"{fmt(c[k])} ± {fmt(c.get(k + '_err', float('nan')))}",
                               "mu_2": "mu_I", "I_0": "mu_I"}.get(k, k), "")] for k in keys]
 lines = Path(snakemake.input.comparison).read_text().strip().splitlines()
 cmp_rows = [ln.split("\t") for ln in lines[1:]]
-nav = "".join(f'<li><a href="#case-{esc(cid)}">{esc(cid)}</a> ({esc(rec["role"])})</li>'
+nav = "".join(f'<li><a href="#case-{esc(cid)}">{esc(cid)}</a> ({esc(rec["kind"])}, {rec["dimension"]}D)</li>'
               for cid, rec in P.cases.items())
 pages = []
 for cid, folder in zip(P.cases, snakemake.input.plots):
@@ -55,7 +55,7 @@ for cid, folder in zip(P.cases, snakemake.input.plots):
     desc = yaml.safe_dump(rec["case"], sort_keys=False)
     pages.append(
         f'<section class="case" id="case-{esc(cid)}"><h2>Case {esc(cid)}</h2>'
-        f"<p>{esc(rec['description'] or '')} <i>role: {esc(rec['role'])}"
+        f"<p>{esc(rec['description'] or '')} <i>cell: {esc(rec['kind'])} ({rec['dimension']}D)"
         f"{', sweep ' + esc(rec['sweep']) if rec['sweep'] else ''}</i></p>"
         f"<details><summary>case description</summary><pre>{esc(desc)}</pre></details>"
         f"{figures(folder)}</section>")

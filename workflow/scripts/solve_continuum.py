@@ -7,7 +7,6 @@ steady axisymmetric NGF flow (continuum.ngf.annular) between the wall grains' fa
 the turning inner wall, a fixed rough (or stress-free flat) bottom.
 """
 
-import json
 import sys
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import yaml
 sys.path.append(str(Path(snakemake.scriptdir)))
 import _model  # noqa: E402
 
+import postprocess as pp  # noqa: E402
 from continuum import ParameterError  # noqa: E402
 from continuum.ngf import NGFParams, annular, inclined_plane  # noqa: E402
 from scipy.interpolate import RegularGridInterpolator  # noqa: E402
@@ -27,14 +27,14 @@ sys.stderr = open(snakemake.log[0], "w")
 cal = yaml.safe_load(Path(snakemake.input.calibration).read_text())
 which = snakemake.params.selected
 par = cal[which]
-cj = json.loads((Path(snakemake.input.dem) / "case.json").read_text())
-case = cj["case"]
+dem = pp.read_case(snakemake.input.dem)
+case = dem.description
 f = _model.read_fields(snakemake.input.fields)
 t_out = f["t"] - f["t"][0]
 data = {"t": Dataset(t_out, "time", "time since the first DEM window")}
 info = {}
 
-if snakemake.params.role in ("chute", "chute2d"):
+if dem.kind == "chute":
     z = f["z"]
     gd, inertial, dbar = _model.flow_profiles(f)
     S, D = _model.coefficients(gd, inertial, dbar, par)
@@ -52,8 +52,7 @@ if snakemake.params.role in ("chute", "chute2d"):
     try:
         ngf = NGFParams(mu_s=par["mu_s"], mu_2=par["mu_2"], I_0=par["I_0"], A=par["A"])
         n = max(50, int(np.ceil(h / (0.4 * par["A"] * d_mean))))
-        flow = inclined_plane(h, theta, d_mean, params=ngf, n=n, G=float(cj["gravity"] if
-                              np.isscalar(cj.get("gravity")) else np.linalg.norm(cj["gravity"])),
+        flow = inclined_plane(h, theta, d_mean, params=ngf, n=n, G=float(np.linalg.norm(dem.gravity)),
                               rho_s=case["grains"]["density"], phi=phi)
         zf = flow.coords["z"] + f["edges"][0]
         v = np.interp(z, zf, flow.fields["velocity"][0])
@@ -81,14 +80,14 @@ else:
              "z": Dataset(z, "length", "vertical bin centres"),
              "c": Dataset(c_all, "1", "large-grain concentration (n_t, n_r, n_z), column model"),
              "shear_rate": Dataset(gd, "1/time", "r d(omega)/dr from the DEM")}
-    geom = cj["derived"]["geometry"]
-    face = 0.5 * geom.get("wall_grain_diameter", 0.0)
-    G = float(np.linalg.norm(cj["gravity"]))
+    geom = dem.geometry
+    face = 0.5 * geom.wall_grain_diameter
+    G = float(np.linalg.norm(dem.gravity))
     d_mean = float(np.nanmean(dbar))
     try:
         ngf = NGFParams(mu_s=par["mu_s"], mu_2=par["mu_2"], I_0=par["I_0"], A=par["A"])
-        R_i, R_o = geom["inner_radius"] + face, geom["outer_radius"] - face
-        flow = annular(R_i, R_o, geom["height"], geom["omega"], d_mean, params=ngf,
+        R_i, R_o = geom.inner_radius + face, geom.outer_radius - face
+        flow = annular(R_i, R_o, geom.height, geom.omega, d_mean, params=ngf,
                        nr=40, nz=40, G=G, rho_s=case["grains"]["density"],
                        phi=float(case["cell"].get("packing", 0.6)),  # bulk, not wall-smoothed
                        bottom="fixed" if case["cell"].get("bottom", "rough") == "rough"
@@ -97,7 +96,7 @@ else:
         interp = RegularGridInterpolator((flow.coords["r"], flow.coords["z"]), om,
                                          bounds_error=False, fill_value=None)
         rr, zz = np.meshgrid(r, z, indexing="ij")
-        inside = (rr >= R_i) & (rr <= R_o) & (zz <= geom["height"])
+        inside = (rr >= R_i) & (rr <= R_o) & (zz <= geom.height)
         omega_ngf = np.where(inside, interp(np.stack([rr, zz], axis=-1)), np.nan)
         info["ngf"] = "ok"
     except (ParameterError, ValueError, RuntimeError) as err:
@@ -105,12 +104,12 @@ else:
         omega_ngf = np.full((r.size, z.size), np.nan)
         info["ngf"] = f"failed: {err}"
     data["omega"] = Dataset(omega_ngf, "1/time", "steady NGF angular velocity at the DEM bins")
-    data["wall_speed"] = Dataset(geom["wall_speed"], "length/time", "inner wall speed R_i Omega")
+    data["wall_speed"] = Dataset(geom.wall_speed, "length/time", "inner wall speed R_i Omega")
 for k, v in data.items():  # units in words -> the case's unit system is recorded in attrs
     data[k] = v
 write_h5(snakemake.output[0], data, kind="continuum",
          provenance=provenance(case=case, stage="continuum",
                                inputs={"fields": snakemake.input.fields, "parameters": which,
                                        "values": par}),
-         attrs={"parameters": which, "units_system": cj.get("units", "lj"), "info": info})
+         attrs={"parameters": which, "units_system": dem.units, "info": info})
 print(f"continuum {snakemake.wildcards.case}: {which} parameters, {info}", file=sys.stderr)

@@ -1,0 +1,257 @@
+"""The protocol every cell kind follows, and the typed records it produces.
+
+A cell kind is one module in :mod:`segflow.cells` holding one :class:`CellType` subclass. It
+owns:
+
+* its section of the case description (:attr:`CellType.model`, a pydantic model whose
+  ``kind`` literal names the cell);
+* its derived geometry, a frozen dataclass (:meth:`CellType.geometry`), and the bulk numbers
+  the generic derivation needs from it (:meth:`CellType.bulk`: volume of solid to place,
+  expected pressure, characteristic speed);
+* its frozen species (rough bases, wall grains) and any cell-specific derived facts;
+* its stages and their step counts (:meth:`CellType.stages`; the driver and the campaign
+  helpers sum them, nothing else counts steps);
+* its initial grains (:meth:`CellType.initial_grains`), template and template context;
+* the facts it writes to ``case.json`` (:class:`CellFacts`: kind, dimension, flow and depth
+  axes, gravity vector).
+
+The **kind** (``chute``, ``shear_cell``, ``annular``, ``split_bottom``) together with the
+**dimension** (2 or 3) is the one vocabulary for "which cell" everywhere: case descriptions,
+``case.json``, the campaign's case table and the workflow scripts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from segflow.schema import Model
+
+if TYPE_CHECKING:
+    from segflow.case import Case, Derived
+
+#: Random close packing of monodisperse spheres (Scott & Kilgour 1969; ~0.64) and of
+#: monodisperse disks (~0.82-0.84, Berryman 1983). Solid fractions above these are refused.
+RCP_3D = 0.64
+RCP_2D = 0.84
+
+#: case.json of older segflow versions named the 2D chute "chute2d" (kind + dimension now)
+LEGACY_KINDS = {"chute2d": ("chute", 2), "lees_edwards": ("shear_cell", 3)}
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage of a cell's engine script (pour, compress, shear, production, ...)."""
+
+    name: str
+    steps: int
+
+
+@dataclass(frozen=True)
+class Bulk:
+    """What the generic derivation needs from a cell's geometry."""
+
+    #: volume (3D) or area (2D) of solid to place, in length^dimension
+    solid: float
+    #: pressure at the base (gravity cells) or the expected shear-cell pressure
+    expected_pressure: float
+    #: speed that sets the Hertz contact time estimate
+    char_velocity: float
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Base of the cells' derived-geometry records (lengths in case units)."""
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> Geometry:
+        """The record back from ``case.json``'s ``derived.geometry`` (unknown keys ignored)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
+
+
+@dataclass(frozen=True)
+class CellFacts:
+    """What ``case.json`` says about the cell: read back by :func:`postprocess.read_case`."""
+
+    kind: str
+    dimension: int
+    flow_axis: str
+    depth_axis: str
+    gravity: tuple[float, float, float]
+
+    @property
+    def label(self) -> str:
+        """Human-readable name, e.g. ``chute (2D)``."""
+        return f"{self.kind} ({self.dimension}D)"
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.kind, "dimension": self.dimension, "flow_axis": self.flow_axis,
+                "depth_axis": self.depth_axis, "gravity": list(self.gravity)}
+
+    @classmethod
+    def from_case_json(cls, raw: dict[str, Any]) -> CellFacts:
+        """The facts of a ``case.json``; reads the older flat layout (``"cell": "chute2d"``)."""
+        cell = raw.get("cell", "unknown")
+        if isinstance(cell, dict):
+            return cls(kind=str(cell["kind"]), dimension=int(cell["dimension"]),
+                       flow_axis=str(cell.get("flow_axis", "x")),
+                       depth_axis=str(cell.get("depth_axis", "z")),
+                       gravity=_vec3(cell.get("gravity", raw.get("gravity"))))
+        kind, dim = LEGACY_KINDS.get(str(cell), (str(cell), int(raw.get("dimension", 3))))
+        return cls(kind=kind, dimension=int(raw.get("dimension", dim)),
+                   flow_axis=str(raw.get("flow_axis", "x")),
+                   depth_axis=str(raw.get("depth_axis", "z")),
+                   gravity=_vec3(raw.get("gravity")))
+
+
+def _vec3(value: Any) -> tuple[float, float, float]:
+    if value is None:
+        return (0.0, 0.0, 0.0)
+    v = [float(x) for x in value]
+    if len(v) != 3:
+        raise ValueError(f"gravity = {value!r}: expected 3 components")
+    return (v[0], v[1], v[2])
+
+
+@dataclass
+class InitialGrains:
+    """Positions, diameters and types of the initial grains, and the simulation box."""
+
+    pos: np.ndarray
+    diam: np.ndarray
+    type: np.ndarray
+    box: dict[str, Any]
+
+
+def tilted_gravity(gmag: float, angle_deg: float, dimension: int) -> tuple[float, float, float]:
+    """Gravity of a slope inclined by ``angle_deg``: x downslope, the last axis normal."""
+    th = math.radians(angle_deg)
+    if dimension == 3:
+        return (gmag * math.sin(th), 0.0, -gmag * math.cos(th))
+    return (gmag * math.sin(th), -gmag * math.cos(th), 0.0)
+
+
+class CellType:
+    """A cell kind. Subclasses set the class attributes and implement the hooks."""
+
+    #: the ``kind`` literal of the case section
+    kind: ClassVar[str]
+    #: the pydantic model of the case section
+    model: ClassVar[type[Model]]
+    #: the geometry record type (for reading ``case.json`` back)
+    geometry_type: ClassVar[type[Geometry]]
+    #: template name under ``templates/<engine>/`` (without ``.lmp.j2``)
+    template: ClassVar[str]
+    #: whether gravity acts (False: the gravity-free shear cell)
+    has_gravity: ClassVar[bool] = True
+    #: the README's one-line description
+    summary: ClassVar[str] = ""
+
+    # ---- description
+    def dimension(self, cell: Any) -> int:
+        return 3
+
+    # ---- derivation
+    def geometry(self, case: Case, gravity: float) -> Geometry:
+        raise NotImplementedError
+
+    def bulk(self, case: Case, geom: Geometry, gravity: float) -> Bulk:
+        raise NotImplementedError
+
+    def frozen_species(self, case: Case, geom: Geometry) -> list[dict[str, Any]]:
+        """Species rows of grains that are not integrated (bases, wall grains)."""
+        return []
+
+    def flowing_species_extra(self, case: Case, name: str) -> dict[str, Any]:
+        """Extra columns of a flowing species row (e.g. which species rises)."""
+        return {}
+
+    def extra(self, case: Case, n_small: int, n_large: int) -> dict[str, Any]:
+        """Cell-specific derived facts (JSON-able), merged into ``derived``."""
+        return {}
+
+    def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
+        """The stages of the engine script and their step counts, in order."""
+        return (Stage("settle", settle_steps), Stage("production", run_steps))
+
+    # ---- rendering
+    def initial_grains(self, case: Case, derived: Derived,
+                       rng: np.random.Generator) -> InitialGrains:
+        raise NotImplementedError
+
+    def context(self, case: Case, derived: Derived, box: dict[str, Any]) -> dict[str, Any]:
+        """The cell's part of the template context (validated numbers and fixed names)."""
+        return {}
+
+    def gravity_vector(self, case: Case, gmag: float) -> tuple[float, float, float]:
+        return (0.0, 0.0, -gmag) if self.has_gravity else (0.0, 0.0, 0.0)
+
+    def facts(self, case: Case, derived: Derived) -> CellFacts:
+        dim = self.dimension(case.cell)
+        return CellFacts(kind=self.kind, dimension=dim, flow_axis="x",
+                         depth_axis="y" if dim == 2 else "z",
+                         gravity=self.gravity_vector(case, derived.gravity))
+
+
+# --------------------------------------------------------------------------- shared pieces
+def class_diameters(case: Case, rng: np.random.Generator, n_small: int, n_large: int
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The diameters of the small and the large grains: the first draws of the case seed."""
+    from segflow.packing import draw_diameters
+
+    g = case.grains
+    return (draw_diameters(rng, g.d_small, g.spread, n_small),
+            draw_diameters(rng, g.d_large, g.spread, n_large))
+
+
+def max_diameter(case: Case) -> float:
+    g = case.grains
+    return max(g.d_large * (1 + g.spread), g.d_small * (1 + g.spread))
+
+
+def poured_bed(case: Case, rng: np.random.Generator, d_small: np.ndarray, d_large: np.ndarray,
+               footprint: Any, *, d_base: float, rough: bool, dim: int
+               ) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray], float]:
+    """A rough base (optional) and a loose deposit above it, as lists of parts.
+
+    Returns ``(positions, diameters, types, z_top)``: the base is a jittered monolayer of
+    frozen grains (type 3), the deposit large (type 2) and small (type 1) grains arranged as
+    the cell's ``initial`` says (``layered``: large below small), poured at the cell's
+    ``pour_fraction``; ``z_top`` is the deposit top plus two largest diameters.
+    """
+    from segflow.packing import base_layer, pour_deposit
+
+    cell = case.cell
+    parts_pos, parts_d, parts_t = [], [], []
+    z0 = 0.0
+    if rough:
+        base_pos = base_layer(rng, footprint, d_base, dim=dim)
+        parts_pos.append(base_pos)
+        parts_d.append(np.full(len(base_pos), d_base))
+        parts_t.append(np.full(len(base_pos), 3))
+        z0 = float(base_pos[:, -1].max()) + 0.5 * d_base
+    classes = [d_large, d_small]  # layered: large below small
+    pos, lab, top = pour_deposit(rng, classes, footprint, z0=z0,
+                                 pour_fraction=cell.pour_fraction,
+                                 arrangement=cell.initial, dim=dim)
+    diam = np.empty(len(lab))
+    diam[lab == 0] = d_large[: int(np.sum(lab == 0))]
+    diam[lab == 1] = d_small[: int(np.sum(lab == 1))]
+    parts_pos.append(pos)
+    parts_d.append(diam)
+    parts_t.append(np.where(lab == 0, 2, 1))
+    return parts_pos, parts_d, parts_t, top + 2.0 * max_diameter(case)
+
+
+def base_species(case: Case, diameter: float) -> dict[str, Any]:
+    """The species row of a rough base of frozen grains (type 3)."""
+    return {"type": 3, "name": "base", "frozen": True, "density": case.grains.density,
+            "diameter": diameter, "spread": 0.0, "count": None}

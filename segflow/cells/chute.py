@@ -1,0 +1,167 @@
+"""Periodic chute on a rough base of frozen grains, with tilted gravity and a free surface."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Annotated, Any, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from segflow.cells.base import (
+    RCP_2D,
+    RCP_3D,
+    Bulk,
+    CellType,
+    Geometry,
+    InitialGrains,
+    Stage,
+    base_species,
+    class_diameters,
+    poured_bed,
+    tilted_gravity,
+)
+from segflow.schema import Model, check
+
+if TYPE_CHECKING:
+    from segflow.case import Case, Derived
+
+
+class ChuteCell(Model):
+    """Periodic chute on a rough base of frozen grains, with tilted gravity and a free surface.
+
+    3D: x downslope, y cross-slope, z normal to the base. 2D (``dimension: 2``, disks): x
+    downslope, y normal to the base. The bed is poured under (untilted) gravity, then gravity
+    is tilted to ``angle_deg``.
+    """
+
+    kind: Literal["chute"]
+    dimension: Literal[2, 3] = 3
+    length_d: Annotated[float, Field(ge=4.0, le=1000.0)] = Field(
+        description="periodic length along the slope [d_small]"
+    )
+    width_d: Annotated[float, Field(ge=4.0, le=1000.0)] | None = Field(
+        default=None, description="periodic cross-slope width [d_small]; 3D only"
+    )
+    height_d: Annotated[float, Field(ge=2.0, le=1000.0)] = Field(
+        description="settled bed height above the base [d_small]"
+    )
+    angle_deg: Annotated[float, Field(ge=0.0, lt=60.0)] = Field(description="slope angle [deg]")
+    packing: Annotated[float, Field(gt=0.2, le=0.84)] = Field(
+        default=0.6,
+        description="solid fraction of the settled bed used to count grains [1] "
+        "(3D: about 0.6; 2D disks: about 0.8)",
+    )
+    initial: Literal["layered", "mixed"] = Field(
+        default="layered", description="'layered': large grains poured below small; 'mixed'"
+    )
+    base_diameter_d: Annotated[float, Field(ge=0.5, le=5.0)] = Field(
+        default=1.0, description="diameter of the frozen base grains [d_small]"
+    )
+    pour_fraction: Annotated[float, Field(ge=0.05, le=0.45)] = Field(
+        default=0.25, description="solid fraction of the loose random deposit before pouring [1]"
+    )
+
+    @model_validator(mode="after")
+    def _width_matches_dimension(self) -> ChuteCell:
+        if self.dimension == 3 and self.width_d is None:
+            raise ValueError("width_d is required for a 3D chute (dimension: 3)")
+        if self.dimension == 2 and self.width_d is not None:
+            raise ValueError(f"width_d = {self.width_d} must be absent for a 2D chute")
+        return self
+
+
+@dataclass(frozen=True)
+class ChuteGeometry(Geometry):
+    length: float
+    width: float  # 0 in 2D
+    height: float
+    base_diameter: float
+    #: a flat floor under the base, where grains could fall through the base's holes
+    floor_wall: bool
+
+
+class Chute(CellType):
+    kind = "chute"
+    model = ChuteCell
+    geometry_type = ChuteGeometry
+    template = "chute"
+    summary = ("periodic chute on a rough frozen base, gravity tilted to the slope angle; "
+               "3D spheres or 2D disks")
+
+    def dimension(self, cell: Any) -> int:
+        return int(cell.dimension)
+
+    def geometry(self, case: Case, gravity: float) -> ChuteGeometry:
+        cell, ds = case.cell, case.grains.d_small
+        dim = cell.dimension
+        rcp = RCP_3D if dim == 3 else RCP_2D
+        check(cell.packing <= rcp, "cell.packing", cell.packing,
+              f"must not exceed random close packing ({rcp})")
+        d_base = cell.base_diameter_d * ds
+        # The jittered base lattice (spacing 1.1 d_b, jitter 0.049 d_b) leaves holes that pass
+        # spheres below 0.7 d_b (3D, square hole at worst jitter) or disks below 0.2 d_b (2D).
+        # A flat floor under the base catches grains only where they could fall through; it
+        # costs ~20 % of the step time otherwise (fix wall/gran loops over every grain).
+        hole = (0.7 if dim == 3 else 0.2) * d_base
+        return ChuteGeometry(
+            length=cell.length_d * ds,
+            width=(cell.width_d or 0.0) * ds if dim == 3 else 0.0,
+            height=cell.height_d * ds, base_diameter=d_base,
+            floor_wall=ds * (1.0 - case.grains.spread) <= hole)
+
+    def bulk(self, case: Case, geom: Geometry, gravity: float) -> Bulk:
+        assert isinstance(geom, ChuteGeometry)
+        cell = case.cell
+        bed = geom.length * geom.height * (geom.width if cell.dimension == 3 else 1.0)
+        p = case.grains.density * cell.packing * gravity * geom.height * math.cos(
+            math.radians(cell.angle_deg))
+        return Bulk(solid=cell.packing * bed, expected_pressure=p,
+                    char_velocity=math.sqrt(gravity * case.grains.d_small))
+
+    def frozen_species(self, case: Case, geom: Geometry) -> list[dict[str, Any]]:
+        assert isinstance(geom, ChuteGeometry)
+        return [base_species(case, geom.base_diameter)]
+
+    def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
+        return (Stage("pour", settle_steps), Stage("production", run_steps))
+
+    def initial_grains(self, case: Case, derived: Derived,
+                       rng: np.random.Generator) -> InitialGrains:
+        from segflow.packing import Footprint
+
+        geom = derived.geometry
+        assert isinstance(geom, ChuteGeometry)
+        dim = case.cell.dimension
+        d_small, d_large = class_diameters(case, rng, derived.n_small, derived.n_large)
+        horiz_hi = (geom.length, geom.width) if dim == 3 else (geom.length,)
+        fp = Footprint(lo=(0.0,) * (dim - 1), hi=horiz_hi, periodic=True)
+        parts_pos, parts_d, parts_t, ztop = poured_bed(
+            case, rng, d_small, d_large, fp, d_base=geom.base_diameter, rough=True, dim=dim)
+        pos = np.vstack(parts_pos)
+        if dim == 2:
+            pos = np.column_stack([pos, np.zeros(len(pos))])
+        hi = [geom.length, geom.width, ztop] if dim == 3 else [geom.length, ztop, 0.5]
+        lo = [0.0, 0.0, 0.0] if dim == 3 else [0.0, 0.0, -0.5]
+        return InitialGrains(pos=pos, diam=np.concatenate(parts_d),
+                             type=np.concatenate(parts_t),
+                             box={"lo": lo, "hi": hi, "tilt": None})
+
+    def gravity_vector(self, case: Case, gmag: float) -> tuple[float, float, float]:
+        return tilted_gravity(gmag, case.cell.angle_deg, case.cell.dimension)
+
+    def context(self, case: Case, derived: Derived, box: dict[str, Any]) -> dict[str, Any]:
+        cell = case.cell
+        geom = derived.geometry
+        assert isinstance(geom, ChuteGeometry)
+        th = math.radians(cell.angle_deg)
+        if cell.dimension == 3:
+            slope = f"{math.sin(th)!r} 0.0 {-math.cos(th)!r}"
+        else:
+            slope = f"{math.sin(th)!r} {-math.cos(th)!r} 0.0"
+        return {"dimension": cell.dimension, "angle_deg": cell.angle_deg,
+                "floor_wall": geom.floor_wall, "slope_vector": slope}
+
+
+CELL = Chute()

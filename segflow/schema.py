@@ -1,0 +1,34 @@
+"""The base of every section of a case description, and the validation error.
+
+Kept apart from :mod:`segflow.case` so that each cell module (:mod:`segflow.cells`) can
+define its own section without importing the whole case model.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class CaseError(ValueError):
+    """An invalid case description. The message names field, value and what is allowed."""
+
+
+class Model(BaseModel):
+    """Strict, closed, immutable: unknown keys, type coercions, inf and nan are refused."""
+
+    model_config = ConfigDict(strict=True, extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+Fraction = Annotated[float, Field(ge=0.0, le=1.0)]
+Positive = Annotated[float, Field(gt=0.0)]
+#: A time [time units]: 1e-15 .. 1e9 covers femtoseconds (SI) to any reduced-unit run.
+Time = Annotated[float, Field(gt=0.0, le=1e9)]
+NonNegTime = Annotated[float, Field(ge=0.0, le=1e9)]
+
+
+def check(cond: bool, field: str, value: Any, allowed: str) -> None:
+    """Raise :class:`CaseError` naming ``field``, its ``value`` and what is ``allowed``."""
+    if not cond:
+        raise CaseError(f"invalid case description: field '{field}' = {value!r}: {allowed}")

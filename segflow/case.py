@@ -529,16 +529,13 @@ def derive(case: Case) -> Derived:
     gravity = case.run.gravity or (9.81 if case.units == "si" else 1.0)
     gravity_in_cell = gravity if cell_type.has_gravity else 0.0
 
-    if case.engine == "liggghts":
-        _check(
-            not isinstance(cell, ShearCell), "engine", case.engine,
-            "the LIGGGHTS 3.8.0 build gives triclinic boxes no ghost atoms, so Lees-Edwards "
-            "shear is impossible; use engine 'lammps' for cell kind 'shear_cell'",
-        )
-        _check(
-            False, "engine", case.engine,
-            "LIGGGHTS templates are not part of this release; allowed: 'lammps'",
-        )
+    # ---- the engine must run this cell and contact law correctly (its capabilities)
+    from segflow.engines import ENGINES, RUNNABLE, check_engine
+
+    check_engine(ENGINES[case.engine], case)
+    _check(case.engine in RUNNABLE, "engine", case.engine,
+           f"the run driver starts only {', '.join(RUNNABLE)} so far; allowed: "
+           f"{', '.join(RUNNABLE)}")
 
     # ---- particle counts from volume fractions
     fl, fs = g.volume_fractions["large"], g.volume_fractions["small"]

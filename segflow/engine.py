@@ -1,135 +1,25 @@
-"""Where the engines are, and how to start them without the user exporting anything.
+"""Compatibility shim: the LAMMPS engine lives in :mod:`segflow.engines.lammps`.
 
-The PyPI ``lammps`` wheel's ``liblammps.so`` needs ``libmpi.so.12`` from the ``mpich`` wheel,
-which lives in ``<venv>/lib``, outside the library's ``$ORIGIN`` RPATH.
-:func:`ensure_lammps_importable` preloads it globally so ``import lammps`` works;
-:func:`engine_env` gives subprocesses an ``LD_LIBRARY_PATH`` that finds it.
+Older code imports ``engine_command``, ``engine_env``, ``lammps_binary``, ``lammps_version``,
+``EngineError`` ... from here; they are the LAMMPS module's.
 """
 
 from __future__ import annotations
 
-import ctypes
-import os
-import re
-import shutil
-import subprocess
-import sys
-from functools import lru_cache
-from pathlib import Path
-
-
-class EngineError(RuntimeError):
-    """An engine is missing, failed to start, or failed during a run."""
-
-
-@lru_cache(maxsize=1)
-def mpi_lib_dir() -> Path | None:
-    """The folder holding ``libmpi.so.12`` of the mpich wheel (``<prefix>/lib``)."""
-    for base in (Path(sys.prefix), Path(sys.base_prefix)):
-        cand = base / "lib" / "libmpi.so.12"
-        if cand.exists():
-            return cand.parent
-    return None
-
-
-def ensure_lammps_importable() -> None:
-    """Preload ``libmpi.so.12`` (RTLD_GLOBAL) so that ``import lammps`` resolves it."""
-    lib = mpi_lib_dir()
-    if lib is not None:
-        ctypes.CDLL(str(lib / "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
-
-
-def engine_env() -> dict[str, str]:
-    """Environment for engine subprocesses: ``LD_LIBRARY_PATH`` includes the MPI library."""
-    env = dict(os.environ)
-    lib = mpi_lib_dir()
-    if lib is not None:
-        parts = [p for p in env.get("LD_LIBRARY_PATH", "").split(":") if p]
-        if str(lib) not in parts:
-            env["LD_LIBRARY_PATH"] = ":".join([str(lib), *parts])
-    env.setdefault("OMP_NUM_THREADS", "1")
-    return env
-
-
-@lru_cache(maxsize=1)
-def lammps_binary() -> Path:
-    """The bare ``lmp`` executable shipped inside the ``lammps`` wheel."""
-    import importlib.util
-
-    spec = importlib.util.find_spec("lammps")
-    if spec is None or not spec.submodule_search_locations:
-        raise EngineError("the 'lammps' Python package is not installed (pip install lammps)")
-    exe = Path(next(iter(spec.submodule_search_locations))) / "lmp"
-    if not exe.exists():
-        found = shutil.which("lmp")
-        if found is None:
-            raise EngineError(f"no LAMMPS executable at {exe} nor on PATH")
-        exe = Path(found)
-    return exe
-
-
-@lru_cache(maxsize=1)
-def mpirun_binary() -> Path:
-    """``mpirun`` from the mpich wheel (the venv's bin), else from PATH."""
-    cand = Path(sys.prefix) / "bin" / "mpirun"
-    if cand.exists():
-        return cand
-    found = shutil.which("mpirun")
-    if found is None:
-        raise EngineError("mpirun not found: install the 'mpich' wheel")
-    return Path(found)
-
-
-@lru_cache(maxsize=1)
-def lammps_version() -> str:
-    """The version line of the LAMMPS executable, e.g. ``22 Jul 2025 - Update 4``."""
-    out = subprocess.run([str(lammps_binary()), "-h"], capture_output=True, text=True,
-                         env=engine_env(), timeout=60, check=False)
-    m = re.search(r"Large-scale Atomic/Molecular Massively Parallel Simulator - (.+)",
-                  out.stdout)
-    if out.returncode != 0 or m is None:
-        raise EngineError(f"could not start LAMMPS ({lammps_binary()}): {out.stderr[-500:]}")
-    return m.group(1).strip()
-
-
-#: MPI launchers a run may use: the mpich wheel's mpirun (local), srun (SLURM), mpiexec
-LAUNCHERS = ("mpirun", "srun", "mpiexec")
-
-
-def engine_command(nprocs: int, script: str = "in.segflow", launcher: str = "mpirun"
-                   ) -> list[str]:
-    """Command line running ``script`` with the bare LAMMPS binary on ``nprocs`` MPI ranks.
-
-    ``launcher``: ``mpirun`` (the mpich wheel's, found next to this Python), ``srun`` (inside a
-    SLURM allocation) or ``mpiexec`` (from PATH). One rank runs the binary directly.
-    """
-    if nprocs < 1:
-        raise EngineError(f"nprocs = {nprocs}: must be at least 1")
-    if launcher not in LAUNCHERS:
-        raise EngineError(f"launcher = {launcher!r}: allowed {', '.join(LAUNCHERS)}")
-    base = [str(lammps_binary()), "-in", script, "-log", "log.lammps", "-screen", "none",
-            "-nocite"]
-    if nprocs == 1:
-        return base
-    exe = str(mpirun_binary()) if launcher == "mpirun" else launcher
-    return [exe, "-n", str(nprocs), *base]
-
-
-_PTH_NAME = "segflow_mpi_preload.pth"
-_PTH_LINE = (
-    "import ctypes, os, sys; _p = os.path.join(sys.prefix, 'lib', 'libmpi.so.12'); "
-    "os.path.exists(_p) and ctypes.CDLL(_p, mode=ctypes.RTLD_GLOBAL)\n"
+from segflow.engines.lammps import (
+    LAUNCHERS,
+    EngineError,
+    engine_command,
+    engine_env,
+    ensure_lammps_importable,
+    install_preload_pth,
+    lammps_binary,
+    lammps_version,
+    mpi_lib_dir,
+    mpirun_binary,
 )
 
-
-def install_preload_pth() -> Path:
-    """Install a ``.pth`` file that preloads ``libmpi.so.12`` at interpreter start-up.
-
-    With it, a plain ``import lammps`` works in this environment without anyone exporting
-    ``LD_LIBRARY_PATH``. The file only acts when the library exists in ``sys.prefix/lib``.
-    """
-    import sysconfig
-
-    target = Path(sysconfig.get_paths()["purelib"]) / _PTH_NAME
-    target.write_text(_PTH_LINE)
-    return target
+__all__ = [
+    "LAUNCHERS", "EngineError", "engine_command", "engine_env", "ensure_lammps_importable",
+    "install_preload_pth", "lammps_binary", "lammps_version", "mpi_lib_dir", "mpirun_binary",
+]

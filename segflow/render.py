@@ -170,8 +170,11 @@ def render_script(case: Case, derived: Derived | None = None,
     derived = derived if derived is not None else derive(case)
     if box_info is None:
         box_info = initial_grains(case, derived).box
-    ctx = template_context(case, derived, box_info, restart_file)
-    return render_template(f"lammps/{derived.cell.template}.lmp.j2", ctx)
+    from segflow.engines import engine_for
+
+    engine = engine_for(case)
+    ctx = engine.template_context(case, template_context(case, derived, box_info, restart_file))
+    return render_template(engine.template_name(case), ctx)
 
 
 def render_template(name: str, context: dict[str, Any]) -> str:

@@ -1,0 +1,202 @@
+"""LAMMPS (the PyPI ``lammps`` wheel) as a segflow engine: discovery, command line, capabilities.
+
+The PyPI ``lammps`` wheel's ``liblammps.so`` needs ``libmpi.so.12`` from the ``mpich`` wheel,
+which lives in ``<venv>/lib``, outside the library's ``$ORIGIN`` RPATH.
+:func:`ensure_lammps_importable` preloads it globally so ``import lammps`` works;
+:func:`engine_env` gives subprocesses an ``LD_LIBRARY_PATH`` that finds it.
+
+Capabilities: every segflow cell (the Lees-Edwards shear cell included: LAMMPS's triclinic
+boxes carry ghost atoms with the shear velocity offset) and both contact laws (linear
+spring-dashpot, Hertz-Mindlin from material constants). Its outputs are written in the
+case-folder contract directly by the templates, so :func:`finish_outputs` has nothing to do.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import re
+import shutil
+import subprocess
+import sys
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+from segflow.cells import CELLS as ALL_CELLS
+
+NAME = "lammps"
+
+#: how to install the engine when it is missing
+INSTALL_HINT = "pip install lammps mpich (the PyPI wheels; 'make setup' installs them)"
+
+#: contact laws it runs
+CONTACT_MODELS = ("linear", "hertz")
+
+
+class EngineError(RuntimeError):
+    """An engine is missing, failed to start, or failed during a run."""
+
+
+#: cell kinds it runs correctly: every segflow cell
+CELLS: tuple[str, ...] = tuple(ALL_CELLS)
+
+
+@lru_cache(maxsize=1)
+def mpi_lib_dir() -> Path | None:
+    """The folder holding ``libmpi.so.12`` of the mpich wheel (``<prefix>/lib``)."""
+    for base in (Path(sys.prefix), Path(sys.base_prefix)):
+        cand = base / "lib" / "libmpi.so.12"
+        if cand.exists():
+            return cand.parent
+    return None
+
+
+def ensure_lammps_importable() -> None:
+    """Preload ``libmpi.so.12`` (RTLD_GLOBAL) so that ``import lammps`` resolves it."""
+    lib = mpi_lib_dir()
+    if lib is not None:
+        ctypes.CDLL(str(lib / "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
+
+
+def engine_env() -> dict[str, str]:
+    """Environment for engine subprocesses: ``LD_LIBRARY_PATH`` includes the MPI library."""
+    env = dict(os.environ)
+    lib = mpi_lib_dir()
+    if lib is not None:
+        parts = [p for p in env.get("LD_LIBRARY_PATH", "").split(":") if p]
+        if str(lib) not in parts:
+            env["LD_LIBRARY_PATH"] = ":".join([str(lib), *parts])
+    env.setdefault("OMP_NUM_THREADS", "1")
+    return env
+
+
+@lru_cache(maxsize=1)
+def lammps_binary() -> Path:
+    """The bare ``lmp`` executable shipped inside the ``lammps`` wheel."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("lammps")
+    if spec is None or not spec.submodule_search_locations:
+        raise EngineError("the 'lammps' Python package is not installed (pip install lammps)")
+    exe = Path(next(iter(spec.submodule_search_locations))) / "lmp"
+    if not exe.exists():
+        found = shutil.which("lmp")
+        if found is None:
+            raise EngineError(f"no LAMMPS executable at {exe} nor on PATH")
+        exe = Path(found)
+    return exe
+
+
+@lru_cache(maxsize=1)
+def mpirun_binary() -> Path:
+    """``mpirun`` from the mpich wheel (the venv's bin), else from PATH."""
+    cand = Path(sys.prefix) / "bin" / "mpirun"
+    if cand.exists():
+        return cand
+    found = shutil.which("mpirun")
+    if found is None:
+        raise EngineError("mpirun not found: install the 'mpich' wheel")
+    return Path(found)
+
+
+@lru_cache(maxsize=1)
+def lammps_version() -> str:
+    """The version line of the LAMMPS executable, e.g. ``22 Jul 2025 - Update 4``."""
+    out = subprocess.run([str(lammps_binary()), "-h"], capture_output=True, text=True,
+                         env=engine_env(), timeout=60, check=False)
+    m = re.search(r"Large-scale Atomic/Molecular Massively Parallel Simulator - (.+)",
+                  out.stdout)
+    if out.returncode != 0 or m is None:
+        raise EngineError(f"could not start LAMMPS ({lammps_binary()}): {out.stderr[-500:]}")
+    return m.group(1).strip()
+
+
+#: MPI launchers a run may use: the mpich wheel's mpirun (local), srun (SLURM), mpiexec
+LAUNCHERS = ("mpirun", "srun", "mpiexec")
+
+
+def engine_command(nprocs: int, script: str = "in.segflow", launcher: str = "mpirun"
+                   ) -> list[str]:
+    """Command line running ``script`` with the bare LAMMPS binary on ``nprocs`` MPI ranks.
+
+    ``launcher``: ``mpirun`` (the mpich wheel's, found next to this Python), ``srun`` (inside a
+    SLURM allocation) or ``mpiexec`` (from PATH). One rank runs the binary directly.
+    """
+    if nprocs < 1:
+        raise EngineError(f"nprocs = {nprocs}: must be at least 1")
+    if launcher not in LAUNCHERS:
+        raise EngineError(f"launcher = {launcher!r}: allowed {', '.join(LAUNCHERS)}")
+    base = [str(lammps_binary()), "-in", script, "-log", "log.lammps", "-screen", "none",
+            "-nocite"]
+    if nprocs == 1:
+        return base
+    exe = str(mpirun_binary()) if launcher == "mpirun" else launcher
+    return [exe, "-n", str(nprocs), *base]
+
+
+_PTH_NAME = "segflow_mpi_preload.pth"
+_PTH_LINE = (
+    "import ctypes, os, sys; _p = os.path.join(sys.prefix, 'lib', 'libmpi.so.12'); "
+    "os.path.exists(_p) and ctypes.CDLL(_p, mode=ctypes.RTLD_GLOBAL)\n"
+)
+
+
+def install_preload_pth() -> Path:
+    """Install a ``.pth`` file that preloads ``libmpi.so.12`` at interpreter start-up.
+
+    With it, a plain ``import lammps`` works in this environment without anyone exporting
+    ``LD_LIBRARY_PATH``. The file only acts when the library exists in ``sys.prefix/lib``.
+    """
+    import sysconfig
+
+    target = Path(sysconfig.get_paths()["purelib"]) / _PTH_NAME
+    target.write_text(_PTH_LINE)
+    return target
+
+
+# --------------------------------------------------------------------------- the protocol
+def available() -> bool:
+    """Whether the LAMMPS executable can be found."""
+    try:
+        lammps_binary()
+    except EngineError:
+        return False
+    return True
+
+
+binary = lammps_binary
+env = engine_env
+version = lammps_version
+command = engine_command
+
+
+def refusal(case: Any) -> tuple[str, str, Any, str] | None:
+    """LAMMPS runs every segflow cell and contact law; ``None`` unless the table says not."""
+    from segflow.engines.base import generic_refusal
+
+    return generic_refusal(sys.modules[__name__], case)
+
+
+def template_name(case: Any) -> str:
+    return f"lammps/{ALL_CELLS[case.cell.kind].template}.lmp.j2"
+
+
+def template_context(case: Any, base: dict[str, Any]) -> dict[str, Any]:
+    """The LAMMPS templates take the engine-independent context as it is."""
+    return base
+
+
+def finish_outputs(folder: Path, case: Any, base: dict[str, Any]) -> None:
+    """Nothing to convert: the LAMMPS templates write the case-folder contract directly."""
+
+
+def log_errors(folder: Path, n: int = 25) -> str:
+    """The ``ERROR`` lines and the tail of a run's ``log.lammps`` (or its stdout)."""
+    for name in ("log.lammps", "engine.stdout"):
+        p = Path(folder) / name
+        if p.exists():
+            lines = p.read_text(errors="replace").splitlines()
+            errs = [ln for ln in lines if "ERROR" in ln]
+            return "\n".join((errs[-3:] if errs else []) + lines[-n:])
+    return "(no log written)"

@@ -259,8 +259,10 @@ def _shown(value: Any) -> str:
     return f"(a {type(value).__name__})"
 
 
-_BOUND_WORDS = {"greater_than": ("gt", ">"), "greater_than_equal": ("ge", ">="),
-                "less_than": ("lt", "<"), "less_than_equal": ("le", "<=")}
+_BOUND_WORDS = {"greater_than": ("gt", "greater than"),
+                "greater_than_equal": ("ge", "greater than or equal to"),
+                "less_than": ("lt", "less than"),
+                "less_than_equal": ("le", "less than or equal to")}
 
 
 def _message(e: Any) -> str:

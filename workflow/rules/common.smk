@@ -5,12 +5,13 @@ import math
 import re
 from pathlib import Path
 
-import jsonschema
 import pandas as pd
 import yaml
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import Paramspace, validate
 
+from segflow.campaign import ConfigError, read_sweep_table, sweep_rows
+from segflow.campaign import check_config as campaign_check
 from segflow.case import CaseError, case_to_dict, derive, load_case
 from segflow.cells import CELLS
 from segflow.presets import PRESETS, merge, preset
@@ -24,18 +25,16 @@ def _where(path):
 
 
 def check_config(cfg):
-    """Raise WorkflowError naming each offending key and the reason (before any job)."""
+    """Raise WorkflowError naming each offending key and the reason (before any job).
+
+    segflow.campaign.check_config: alias-bomb size limit, NaN/inf anywhere, the JSON schema.
+    """
     with open(SCHEMA) as fh:
         schema = yaml.safe_load(fh)
-    errors = sorted(
-        jsonschema.Draft202012Validator(schema).iter_errors(cfg),
-        key=lambda e: list(map(str, e.absolute_path)),
-    )
-    if errors:
-        lines = [
-            f"  config key '{_where(e.absolute_path)}': {e.message}" for e in errors
-        ]
-        raise WorkflowError("invalid campaign configuration:\n" + "\n".join(lines))
+    try:
+        campaign_check(cfg, schema)
+    except ConfigError as err:
+        raise WorkflowError(str(err)) from None
     validate(cfg, SCHEMA, set_default=True)
 
 
@@ -59,9 +58,17 @@ def _sweep_table(sid, spec):
             path = Path(workflow.basedir) / path  # tables shipped with the workflow
         if not path.is_file():
             raise WorkflowError(f"{where}.table: file {str(path)!r} does not exist")
-        df = pd.read_csv(path, sep="\t")
+        try:  # decoded and checked safely: UTF-8, finite numbers, no duplicate rows
+            header, rows = read_sweep_table(path, f"{where}.table")
+        except ConfigError as err:
+            raise WorkflowError(str(err)) from None
+        df = pd.DataFrame(rows, columns=header)
     else:
-        df = pd.DataFrame(spec["rows"])
+        try:
+            rows = sweep_rows(spec["rows"], f"{where}.rows")
+        except ConfigError as err:
+            raise WorkflowError(str(err)) from None
+        df = pd.DataFrame(rows)
     wanted = list(spec["columns"])
     missing = [c for c in wanted if c not in df.columns]
     extra = [c for c in df.columns if c not in wanted]
@@ -92,6 +99,13 @@ def _add_case(table, cid, spec, data, sweep=None):
     except CaseError as err:
         raise WorkflowError(f"case '{cid}' (preset {spec['preset']}): {err}") from None
     d = derive(case)
+    same = case_to_dict(case)
+    for other_id, other in table.items():
+        if {**other["case"], "name": same["name"]} == same:
+            raise WorkflowError(
+                f"case '{cid}' is the same case as '{other_id}' (duplicate row or case); "
+                "remove one"
+            )
     table[cid] = {
         "case": case_to_dict(case),
         "kind": d.cell.kind,

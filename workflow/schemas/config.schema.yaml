@@ -3,7 +3,9 @@ title: segflow campaign configuration
 description: >
   One campaign: single cases and case sweeps (tables, one row a case) built from segflow presets
   with nested overrides, how the DEM runs are launched, post-processing, calibration, continuum
-  comparison and report settings. Every key has a description, units and a default.
+  comparison and report settings. Every key has a description, units and a default. Every
+  number must be finite (NaN and inf are refused by segflow.campaign.check_config, since a
+  schema bound cannot see NaN) and lies within the stated physical bounds.
 type: object
 additionalProperties: false
 $defs:
@@ -126,24 +128,28 @@ properties:
       atoms_per_task:
         type: integer
         minimum: 100
+        maximum: 10000000
         description: grains per MPI task used to size a DEM job (tasks = ceil(n_flowing / atoms_per_task))
         units: grains
         default: 5000
       atom_steps_per_second:
         type: number
         exclusiveMinimum: 0
+        maximum: 1.0e+12
         description: throughput of one rank, for the runtime request (runtime = steps * grains / (rate * tasks) * safety)
         units: grain-steps / s
         default: 2000000.0
       runtime_safety:
         type: number
         minimum: 1
+        maximum: 1000
         description: factor on the estimated DEM runtime for the scheduler request
         units: "1"
         default: 3.0
       mem_mb_per_kgrain:
         type: number
         exclusiveMinimum: 0
+        maximum: 1.0e+6
         description: memory request per thousand grains (plus 500 MB)
         units: MB
         default: 20.0
@@ -164,6 +170,7 @@ properties:
       window:
         type: integer
         minimum: 1
+        maximum: 100000
         description: frames averaged into one profile window
         units: frames
         default: 2
@@ -183,18 +190,21 @@ properties:
       annular_nr:
         type: integer
         minimum: 2
+        maximum: 1000
         description: radial bins of the annular (r, z) fields
         units: bins
         default: 6
       annular_nz:
         type: integer
         minimum: 2
+        maximum: 1000
         description: vertical bins of the annular (r, z) fields
         units: bins
         default: 8
       shear_blocks:
         type: integer
         minimum: 2
+        maximum: 1000
         description: blocks for the shear-cell uncertainties (percolation, diffusivity)
         units: blocks
         default: 4
@@ -233,15 +243,15 @@ properties:
     units: "-"
     default: {}
     properties:
-      kappa: {type: number, description: "drag coefficient kappa (seed 001 eq. 3.9)", units: "1", default: 0.17}
-      kappa_err: {type: number, minimum: 0, description: uncertainty of kappa, units: "1", default: 0.03}
-      D_a: {type: number, description: "D_z/(d^2 gdot) = D_a I^-0.25 + D_b I^2 (seed 001 eq. 3.18)", units: "1", default: 0.0275}
-      D_b: {type: number, description: second coefficient of the D_z law, units: "1", default: 0.0275}
-      S_r: {type: number, description: "segregation rate S = S_r d gdot (large grains up); not in the seeds: order of C_s ln(d_l/d_s) with C_s ~ 0.26 (Schlick et al. 2015), check before quoting", units: "1", default: 0.1}
-      mu_s: {type: number, description: "static friction of mu(I) (seed 000)", units: "1", default: 0.37}
-      mu_2: {type: number, description: limiting friction of mu(I), units: "1", default: 0.95}
-      I_0: {type: number, description: inertial-number scale of mu(I), units: "1", default: 0.58}
-      A: {type: number, description: NGF nonlocal amplitude, units: "1", default: 0.43}
+      kappa: {type: number, exclusiveMinimum: 0, maximum: 100, description: "drag coefficient kappa (Bancroft & Johnson 2021, eq. 3.9), in (0, 100]", units: "1", default: 0.17}
+      kappa_err: {type: number, minimum: 0, maximum: 100, description: "uncertainty of kappa, in [0, 100]", units: "1", default: 0.03}
+      D_a: {type: number, minimum: 0, maximum: 100, description: "D_z/(d^2 gdot) = D_a I^-0.25 + D_b I^2 (Bancroft & Johnson 2021, eq. 3.18), in [0, 100]", units: "1", default: 0.0275}
+      D_b: {type: number, minimum: 0, maximum: 100, description: "second coefficient of the D_z law, in [0, 100]", units: "1", default: 0.0275}
+      S_r: {type: number, exclusiveMinimum: 0, maximum: 100, description: "segregation rate S = S_r d gdot (large grains up), in (0, 100]; not in the source papers: order of C_s ln(d_l/d_s) with C_s ~ 0.26 (Schlick et al. 2015), check before quoting", units: "1", default: 0.1}
+      mu_s: {type: number, minimum: 0, maximum: 10, description: "static friction of mu(I) (the three-dimensional continuum model poster: coupled size segregation and flow), in [0, 10]", units: "1", default: 0.37}
+      mu_2: {type: number, minimum: 0, maximum: 10, description: "limiting friction of mu(I), in [0, 10]", units: "1", default: 0.95}
+      I_0: {type: number, exclusiveMinimum: 0, maximum: 100, description: "inertial-number scale of mu(I), in (0, 100]", units: "1", default: 0.58}
+      A: {type: number, exclusiveMinimum: 0, maximum: 100, description: "NGF nonlocal amplitude, in (0, 100]", units: "1", default: 0.43}
   report:
     type: object
     additionalProperties: false

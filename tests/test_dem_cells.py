@@ -110,7 +110,23 @@ def test_shear_cell_linear_profile_zero_net_force_and_percolation(shear):
     r = fr[0]["type"] == rising_type
     spread = dz.std() / np.sqrt(r.sum())
     assert dz[r].mean() - dz[~r].mean() > 5 * spread
-    # equal volumes: phi_r w_r + phi_f w_f = 0 (seed 001, section 3) to 1e-6
+    # the script applies the derived buoyancy, which is 2 b M_f / M and -2 b M_r / M of the
+    # dumped masses (Bancroft & Johnson 2021, section 2): to 1e-12 against the derived
+    # numbers, to 1e-9 against the masses (the dump prints 10 significant digits)
+    acc = meta["derived"]["buoyancy_acceleration"]
+    log = (shear / "log.lammps").read_text()
+    printed = [ln.split() for ln in log.splitlines() if ln.startswith("segflow buoyancy")]
+    assert printed, "no buoyancy line in the log"
+    b_r, b_f = float(printed[-1][3]), float(printed[-1][5])
+    rising_name = "large" if rising_type == 2 else "small"
+    falling_name = "small" if rising_type == 2 else "large"
+    assert b_r == pytest.approx(acc[rising_name], rel=1e-12)
+    assert b_f == pytest.approx(acc[falling_name], rel=1e-12)
+    m = fr[0]["mass"]
+    b = meta["case"]["cell"]["buoyancy"]
+    assert b_r == pytest.approx(2 * b * m[~r].sum() / m.sum(), rel=1e-9)
+    assert b_f == pytest.approx(-2 * b * m[r].sum() / m.sum(), rel=1e-9)
+    # equal volumes: phi_r w_r + phi_f w_f = 0 (Bancroft & Johnson 2021, section 3) to 1e-6
     vol = fr[0]["radius"] ** 3
     assert abs((vol * dz).sum()) < 1e-6 * (vol * np.abs(dz)).sum()
 

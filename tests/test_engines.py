@@ -21,7 +21,7 @@ def test_every_engine_module_follows_the_protocol(name):
     mod = ENGINES[name]
     missing = [a for a in PROTOCOL if not hasattr(mod, a)]
     assert not missing, f"engine {name} lacks {missing}"
-    assert mod.NAME == name
+    assert name == mod.NAME
     assert set(mod.CELLS) <= set(CELLS)
 
 
@@ -72,6 +72,7 @@ def test_engine_capabilities_gate_unknown_cells():
     field, reason, value, alternative = generic_refusal(fake, case)
     assert (field, value) == ("cell.kind", "annular")
     assert "runs chute" in reason
+    assert "another engine" in alternative
 
 
 def test_lammps_discovery_and_command_line():

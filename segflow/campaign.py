@@ -137,6 +137,9 @@ def _cell(text: str) -> Any:
     t = text.strip()
     if t == "":
         return None
+    word = t.lower().lstrip("+-").lstrip(".")
+    if word in ("inf", "infinity", "nan"):  # pandas and YAML read these as numbers: refuse them
+        return float(("-" if t.startswith("-") else "") + word)
     try:
         value = loads_yaml(t, "cell") if t[0] in "+-.0123456789" else t
     except InputError:

@@ -29,6 +29,7 @@ sweeps:
 
 mpi:
   launcher: srun
+  launcher_args: ["--mpi=pmi2"]   # the mpich wheel needs PMI-2 under srun
   max_tasks: 64
   atoms_per_task: 2000
 

@@ -17,9 +17,11 @@ from segflow.engines.lammps import (
     lammps_version,
     mpi_lib_dir,
     mpirun_binary,
+    split_launcher,
 )
 
 __all__ = [
     "LAUNCHERS", "EngineError", "engine_command", "engine_env", "ensure_lammps_importable",
     "install_preload_pth", "lammps_binary", "lammps_version", "mpi_lib_dir", "mpirun_binary",
+    "split_launcher",
 ]

@@ -49,9 +49,11 @@ from segflow.engine import (
     engine_env,
     lammps_binary,
     lammps_version,
+    split_launcher,
 )
 from segflow.h5io import write_text_atomic
 from segflow.lock import LOCK, RunLock, read_state, stop_group, write_state
+from segflow.parallel import LayoutGuard, ParallelLayoutError
 from segflow.provenance import provenance, to_json
 from segflow.render import render_case, render_script
 from segflow.watchdog import Limits, ThermoWatch, WatchdogTrip
@@ -122,8 +124,11 @@ def check_run_args(nprocs: Any, launcher: Any, timeout: Any = None,
     """Refuse bad driver arguments (before anything is written)."""
     if isinstance(nprocs, bool) or not isinstance(nprocs, int) or not 1 <= nprocs <= 100_000:
         raise RunRefused(f"nprocs = {nprocs!r}: must be an integer from 1 to 100000")
-    if launcher not in LAUNCHERS:
-        raise RunRefused(f"launcher = {launcher!r}: allowed {', '.join(LAUNCHERS)}")
+    try:
+        split_launcher(launcher)  # a name from LAUNCHERS, then options (e.g. --mpi=pmi2)
+    except EngineError:
+        raise RunRefused(f"launcher = {launcher!r}: allowed {', '.join(LAUNCHERS)}, "
+                         "optionally followed by options such as --mpi=pmi2") from None
     for name, value, lo, hi in (("timeout", timeout, 0.0, 1e8),
                                 ("progress_interval", progress_interval, 0.01, 1e6),
                                 ("verify_timeout", verify_timeout, 0.1, 1e5)):
@@ -573,6 +578,7 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
     write_state(work, "running", base, driver_pid=os.getpid(),
                 resumed_from=None if checkpoint is None else list(checkpoint))
     watch = ThermoWatch(work / "thermo.tsv", limits)
+    guard = LayoutGuard(work, nprocs, launcher=launcher)  # the ranks/threads LAMMPS really got
     t0 = time.perf_counter()
     with open(work / "engine.stdout", "w") as out:
         proc = subprocess.Popen(cmd, cwd=work, env=engine_env(), stdout=out,
@@ -582,7 +588,12 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
         lock.set_engine(proc.pid)
         try:
             rc = _supervise(proc, case, work, watch, sig, progress, progress_interval,
-                            timeout, grace, t0, total, step_offset)
+                            timeout, grace, t0, total, step_offset, guard)
+        except ParallelLayoutError as err:
+            _stop_engine(proc, grace)
+            write_state(work, "failed", base, failure={"what": "parallel layout",
+                                                       "message": str(err)})
+            raise
         except _Stop:
             _stop_engine(proc, grace)
             raise
@@ -599,6 +610,11 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
         watch.poll()
     except WatchdogTrip as trip:
         _fail(work, base, trip.detail)
+    try:  # a wrong layout explains a failure better than the log's tail
+        guard.final(rc)
+    except ParallelLayoutError as err:
+        write_state(work, "failed", base, failure={"what": "parallel layout", "message": str(err)})
+        raise
     if rc != 0:
         tail = _log_tail(work)
         what = "lost atoms" if "Lost atoms" in tail else "engine error"
@@ -654,7 +670,7 @@ def _fail(work: Path, base: dict[str, Any], detail: dict[str, Any]) -> None:
 def _supervise(proc: subprocess.Popen[Any], case: Case, work: Path, watch: ThermoWatch,
                sig: _Signals, progress: ProgressFn | None, progress_interval: float,
                timeout: float | None, grace: float, t0: float, total: int,
-               step_offset: int) -> int:
+               step_offset: int, guard: LayoutGuard) -> int:
     last_report = t0
     stage_steps = 0
     last_step = -1
@@ -669,6 +685,7 @@ def _supervise(proc: subprocess.Popen[Any], case: Case, work: Path, watch: Therm
             return rc
         sig.check()
         watch.poll()
+        guard.poll()
         now = time.perf_counter()
         if timeout is not None and now - t0 > timeout:
             _stop_engine(proc, grace)

@@ -59,15 +59,27 @@ def ensure_lammps_importable() -> None:
         ctypes.CDLL(str(lib / "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
 
 
-def engine_env() -> dict[str, str]:
-    """Environment for engine subprocesses: ``LD_LIBRARY_PATH`` includes the MPI library."""
-    env = dict(os.environ)
+def engine_env(omp_threads: int = 1) -> dict[str, str]:
+    """Environment for engine subprocesses: ``LD_LIBRARY_PATH`` includes the MPI library.
+
+    ``OMP_NUM_THREADS`` is set to ``omp_threads`` (1 unless a run asks for OpenMP threads),
+    not inherited: Snakemake exports the job's thread count, which would give every MPI rank
+    that many threads on cores already taken by the other ranks.
+
+    Inherited process-manager variables (``PMI_*``, ``PMIX_*``) are removed: inside a SLURM job
+    step (``srun -n1 ...`` around a 1-rank job) they name a PMI socket of the parent process
+    that the engine does not inherit, and MPICH's ``MPI_Init`` fails ("PMI_Init returned -1").
+    A 1-rank engine then starts as an MPI singleton; a launcher gives its ranks their own.
+    """
+    if isinstance(omp_threads, bool) or not isinstance(omp_threads, int) or omp_threads < 1:
+        raise EngineError(f"omp_threads = {omp_threads!r}: must be an integer >= 1")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PMI_", "PMIX_"))}
     lib = mpi_lib_dir()
     if lib is not None:
         parts = [p for p in env.get("LD_LIBRARY_PATH", "").split(":") if p]
         if str(lib) not in parts:
             env["LD_LIBRARY_PATH"] = ":".join([str(lib), *parts])
-    env.setdefault("OMP_NUM_THREADS", "1")
+    env["OMP_NUM_THREADS"] = str(omp_threads)
     return env
 
 
@@ -114,6 +126,22 @@ def lammps_version() -> str:
 
 #: MPI launchers a run may use: the mpich wheel's mpirun (local), srun (SLURM), mpiexec
 LAUNCHERS = ("mpirun", "srun", "mpiexec")
+#: one launcher option: ``-x``, ``--name`` or ``--name=value`` (no spaces, quotes or shell
+#: characters; the command is run without a shell, so this only keeps it readable)
+_LAUNCHER_ARG = re.compile(r"--?[A-Za-z][A-Za-z0-9_-]*(=[A-Za-z0-9_.,:/+-]+)?")
+
+
+def split_launcher(launcher: str) -> tuple[str, list[str]]:
+    """``"srun --mpi=pmi2"`` -> ``("srun", ["--mpi=pmi2"])``, with both parts validated."""
+    parts = str(launcher).split()
+    if not parts or parts[0] not in LAUNCHERS:
+        raise EngineError(f"launcher = {launcher!r}: must start with one of "
+                          f"{', '.join(LAUNCHERS)}")
+    for arg in parts[1:]:
+        if not _LAUNCHER_ARG.fullmatch(arg):
+            raise EngineError(f"launcher argument {arg!r} (in {launcher!r}): allowed are "
+                              "options like -x, --name or --name=value")
+    return parts[0], parts[1:]
 
 
 def engine_command(nprocs: int, script: str = "in.segflow", launcher: str = "mpirun"
@@ -121,18 +149,18 @@ def engine_command(nprocs: int, script: str = "in.segflow", launcher: str = "mpi
     """Command line running ``script`` with the bare LAMMPS binary on ``nprocs`` MPI ranks.
 
     ``launcher``: ``mpirun`` (the mpich wheel's, found next to this Python), ``srun`` (inside a
-    SLURM allocation) or ``mpiexec`` (from PATH). One rank runs the binary directly.
+    SLURM allocation) or ``mpiexec`` (from PATH), optionally followed by launcher options,
+    e.g. ``"srun --mpi=pmi2"``. One rank runs the binary directly, without a launcher.
     """
     if nprocs < 1:
         raise EngineError(f"nprocs = {nprocs}: must be at least 1")
-    if launcher not in LAUNCHERS:
-        raise EngineError(f"launcher = {launcher!r}: allowed {', '.join(LAUNCHERS)}")
+    name, args = split_launcher(launcher)
     base = [str(lammps_binary()), "-in", script, "-log", "log.lammps", "-screen", "none",
             "-nocite"]
     if nprocs == 1:
         return base
-    exe = str(mpirun_binary()) if launcher == "mpirun" else launcher
-    return [exe, "-n", str(nprocs), *base]
+    exe = str(mpirun_binary()) if name == "mpirun" else name
+    return [exe, *args, "-n", str(nprocs), *base]
 
 
 _PTH_NAME = "segflow_mpi_preload.pth"

@@ -48,27 +48,60 @@ def test_dry_run_resolves_every_rule(tmp_path, cfg):
     assert "shear" in cfg_d["sweeps"]
 
 
+def _jobs(stdout):
+    """(rule, resources) of every job of a dry run's output."""
+    found = re.findall(r"^(?:local)?rule (\w+):\n(?:    .*\n)*?    resources: (.*)$", stdout,
+                       re.MULTILINE)
+    return [(rule, dict(kv.split("=", 1) for kv in res.split(", "))) for rule, res in found]
+
+
 def test_paper_cases_request_mpi_tasks_runtime_and_memory(tmp_path):
-    """DEM jobs of the paper presets are sized from the case: several tasks, long runtimes."""
-    proc = snakemake(tmp_path, "--configfile", ROOT / "config/paper.yaml", "-n", "--cores", "64",
-                     "--set-resources", "dem:mpi=srun")
+    """DEM jobs of the paper presets are sized from the case: several tasks, long runtimes;
+    only multi-rank DEM jobs are MPI jobs, started by the campaign's launcher."""
+    proc = snakemake(tmp_path, "--configfile", ROOT / "config/paper.yaml", "-n", "--cores", "64")
     assert proc.returncode == 0, proc.stderr[-3000:]
-    res = re.findall(r"resources: (.*)", proc.stdout)
-    dem = [r for r in res if "tasks=" in r]
-    assert dem, proc.stdout[-3000:]
-    tasks = [int(re.search(r"tasks=(\d+)", r).group(1)) for r in dem]
-    runtime = [int(re.search(r"runtime=(\d+)", r).group(1)) for r in dem]
+    jobs = _jobs(proc.stdout)
+    dem = [r for rule, r in jobs if rule == "dem"]
+    assert len(dem) == n_cases(ROOT / "config/paper.yaml"), proc.stdout[-3000:]
+    tasks = [int(r["tasks"]) for r in dem]
+    runtime = [int(r["runtime"]) for r in dem]
     assert max(tasks) > 1 and min(tasks) >= 1
     assert max(runtime) > 60  # paper-scale runs take hours, not the 60 min default
-    assert all("mpi=srun" in r for r in dem)
+    for r, n in zip(dem, tasks, strict=True):
+        assert r.get("mpi") == ("srun --mpi=pmi2" if n > 1 else None), r
+        assert int(r["mem_mb"]) >= 600 + 80 * n  # the job's own Snakemake processes + LAMMPS ranks
+    assert not [r for rule, r in jobs if rule != "dem" and "mpi" in r]
+
+
+def test_cli_config_values_are_coerced_to_the_schema_types(tmp_path):
+    # Snakemake reads nested --config values as strings ('8'); the schema wants integers
+    tiny = ROOT / "tests/workflow/tiny.yaml"
+    proc = snakemake(tmp_path, "--configfile", tiny, "-n", "--config",
+                     "mpi={max_tasks: 3, atoms_per_task: 100, runtime_safety: 2.5}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    tasks = {int(r["tasks"]) for rule, r in _jobs(proc.stdout) if rule == "dem"}
+    assert max(tasks) == 3 and min(tasks) >= 2  # ceil(n / 100) capped at 3
+    proc = snakemake(tmp_path, "--configfile", tiny, "-n", "--config", "mpi={max_tasks: x8}")
+    assert proc.returncode != 0
+    text = proc.stdout + proc.stderr
+    assert "mpi.max_tasks" in text and "'x8' is not of type 'integer'" in text, text[-2000:]
 
 
 def test_slurm_profile_dry_run(tmp_path):
     pytest.importorskip("snakemake_executor_plugin_slurm")
+    proc = snakemake(tmp_path, "--configfile", ROOT / "config/config.yaml", "-n",
+                     "--workflow-profile", ROOT / "profiles/slurm")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    jobs = _jobs(proc.stdout)
+    assert {rule for rule, _ in jobs} >= {"dem", "fields", "continuum"}
+    # the default campaign's DEM jobs are 1-rank: no job is an MPI job for the scheduler
+    assert not [r for _, r in jobs if "mpi" in r]
     proc = snakemake(tmp_path, "--configfile", ROOT / "config/paper.yaml", "-n",
                      "--workflow-profile", ROOT / "profiles/slurm")
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert "mpi=srun" in proc.stdout
+    dem = [r for rule, r in _jobs(proc.stdout) if rule == "dem"]
+    assert any(r.get("mpi") == "srun --mpi=pmi2" for r in dem)
+    assert all(("mpi" in r) == (int(r["tasks"]) > 1) for r in dem)
 
 
 def write_bad(tmp_path, mutate):

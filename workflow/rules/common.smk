@@ -176,8 +176,10 @@ def dem_runtime(wildcards):
 
 
 def dem_mem_mb(wildcards):
-    n = CASES[wildcards.case]["n_flowing"]
-    return int(500 + config["mpi"]["mem_mb_per_kgrain"] * n / 1000)
+    """MB: the job's own overhead + per rank + per thousand grains."""
+    n, m = CASES[wildcards.case]["n_flowing"], config["mpi"]
+    per_task = m["mem_mb_per_task"] * dem_tasks(wildcards)
+    return int(m["job_overhead_mb"] + per_task + m["mem_mb_per_kgrain"] * n / 1000)
 
 
 # ----------------------------------------------------------------------- lookups

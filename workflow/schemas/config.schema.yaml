@@ -114,10 +114,18 @@ properties:
     properties:
       launcher:
         type: string
-        enum: [mpirun, srun]
-        description: MPI launcher for DEM jobs with more than one task (profiles/slurm sets srun)
+        enum: [mpirun, srun, mpiexec]
+        description: MPI launcher for DEM jobs with more than one task (mpirun is the mpich wheel's; profiles/slurm sets srun); a 1-task job runs LAMMPS without a launcher and is no MPI job for the scheduler
         units: "-"
         default: mpirun
+      launcher_args:
+        type: array
+        items:
+          type: string
+          pattern: "^--?[A-Za-z][A-Za-z0-9_-]*(=[A-Za-z0-9_.,:/+-]+)?$"
+        description: options placed after the launcher, e.g. [--mpi=pmi2] for srun (the mpich wheel needs PMI-2; SLURM's default MpiDefault=none starts independent serial copies, which the driver refuses)
+        units: "-"
+        default: []
       max_tasks:
         type: integer
         minimum: 1
@@ -150,9 +158,23 @@ properties:
         type: number
         exclusiveMinimum: 0
         maximum: 1.0e+6
-        description: memory request per thousand grains (plus 500 MB)
+        description: memory request per thousand grains (on top of job_overhead_mb and mem_mb_per_task)
         units: MB
         default: 20.0
+      job_overhead_mb:
+        type: integer
+        minimum: 0
+        maximum: 1000000
+        description: memory of the job itself, requested on top of LAMMPS's (a SLURM batch step runs two nested Snakemake processes, ~400 MB measured)
+        units: MB
+        default: 600
+      mem_mb_per_task:
+        type: integer
+        minimum: 0
+        maximum: 1000000
+        description: memory of one LAMMPS rank before its grains (binary, MPI buffers; ~40 MB measured)
+        units: MB
+        default: 80
   postprocess:
     type: object
     additionalProperties: false

@@ -1,7 +1,8 @@
 """Run one DEM case (glue over segflow.run.run_case).
 
-LAMMPS starts on ``{resources.tasks}`` ranks through ``{resources.mpi}`` (mpirun locally, srun on
-SLURM). run_case runs in ``results/dem/<case>.running`` and renames it only on success, so a
+LAMMPS starts on ``{resources.tasks}`` ranks through ``{resources.mpi}`` (mpirun locally,
+``srun --mpi=pmi2`` on SLURM); a 1-rank job has no ``mpi`` resource and runs LAMMPS directly.
+run_case runs in ``results/dem/<case>.running`` and renames it only on success, so a
 failed job leaves no output; a job killed at its time limit is resumed from its newest restart
 checkpoint when the scheduler (or the user) runs it again (``resume=True``).
 """
@@ -15,5 +16,5 @@ with open(snakemake.log[0], "w") as log:
     sys.stderr = log
     case = load_case(snakemake.input[0])
     run_case(case, snakemake.output[0], nprocs=int(snakemake.resources.tasks),
-             launcher=snakemake.resources.mpi, overwrite=True, resume=True,
+             launcher=snakemake.resources.get("mpi", "mpirun"), overwrite=True, resume=True,
              progress=print_progress(log))

@@ -1,0 +1,59 @@
+# Values given with --config (or a profile's `config:`) reach the workflow as strings inside
+# mappings: `--config mpi='{max_tasks: 8}'` gives {'max_tasks': '8'} (Snakemake reads nested
+# values with YAML's BaseLoader). Convert such strings to the type the schema asks for, only
+# for keys that came from the command line, before the schema check (common.smk).
+
+import re as _re
+
+import yaml as _yaml
+
+_INT = _re.compile(r"[-+]?\d+")
+_FLOAT = _re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?|[-+]?(inf|nan)", _re.I)
+
+
+def _schema_node(schema, node):
+    """``node`` with its ``$ref`` (``#/...``) followed."""
+    while isinstance(node, dict) and node.get("$ref", "").startswith("#/"):
+        target = schema
+        for part in node["$ref"][2:].split("/"):
+            target = target[part]
+        node = target
+    return node
+
+
+def _coerce_value(value, node):
+    types = node.get("type", [])
+    types = [types] if isinstance(types, str) else types
+    if isinstance(value, str):
+        if "integer" in types and _INT.fullmatch(value):
+            return int(value)
+        if "number" in types and _FLOAT.fullmatch(value):
+            return float(value)
+        if "boolean" in types and value.lower() in ("true", "false"):
+            return value.lower() == "true"
+    if isinstance(value, list) and isinstance(node.get("items"), dict):
+        return [_coerce_value(v, _schema_node(_CLI_SCHEMA, node["items"])) for v in value]
+    return value
+
+
+def coerce_cli_config(cfg, given, schema, node=None):
+    """Coerce, in ``cfg``, the string leaves at the paths of ``given`` (the --config tree)."""
+    node = _schema_node(schema, schema if node is None else node)
+    for key, value in given.items():
+        if key not in cfg or not isinstance(node, dict):
+            continue
+        sub = node.get("properties", {}).get(key)
+        if sub is None and isinstance(node.get("additionalProperties"), dict):
+            sub = node["additionalProperties"]
+        if sub is None:
+            continue
+        sub = _schema_node(schema, sub)
+        if isinstance(value, dict) and isinstance(cfg[key], dict):
+            coerce_cli_config(cfg[key], value, schema, sub)
+        else:
+            cfg[key] = _coerce_value(cfg[key], sub)
+
+
+with open(workflow.source_path("../schemas/config.schema.yaml")) as _fh:
+    _CLI_SCHEMA = _yaml.safe_load(_fh)
+coerce_cli_config(config, workflow.config_settings.overwrite_config or {}, _CLI_SCHEMA)

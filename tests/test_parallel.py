@@ -11,6 +11,7 @@ import pytest
 
 from segflow.case import load_case
 from segflow.engine import EngineError, engine_command, engine_env, lammps_binary, split_launcher
+from segflow.lock import read_state
 from segflow.parallel import ParallelLayoutError, check_layout, layout_problem, read_layout
 from segflow.presets import preset
 from segflow.run import run_case
@@ -76,6 +77,10 @@ def test_launcher_options_are_validated_and_placed_before_the_rank_count():
 
 def test_engine_threads_are_forced_not_inherited(monkeypatch):
     monkeypatch.setenv("OMP_NUM_THREADS", "2")  # what Snakemake exports for a 2-thread job
+    monkeypatch.setenv("PMI_FD", "7")  # a job step's PMI socket, not inherited by the engine
+    monkeypatch.setenv("PMI_RANK", "0")
+    monkeypatch.setenv("PMIX_RANK", "0")
+    assert not [k for k in engine_env() if k.startswith(("PMI_", "PMIX_"))]
     assert engine_env()["OMP_NUM_THREADS"] == "1"
     assert engine_env(omp_threads=3)["OMP_NUM_THREADS"] == "3"
     for bad in (0, -1, 1.5, "2", True):
@@ -87,6 +92,11 @@ def test_engine_threads_are_forced_not_inherited(monkeypatch):
 def test_two_rank_run_passes_the_check_and_inherited_threads_do_not_leak(tmp_path,
                                                                          monkeypatch):
     monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    monkeypatch.setenv("PMI_FD", "250")  # a closed descriptor, as in a 1-task SLURM step
+    monkeypatch.setenv("PMI_RANK", "0")
+    monkeypatch.setenv("PMI_SIZE", "1")
+    one = run_case(_tiny_shear(), tmp_path / "np1", nprocs=1)
+    assert set(check_layout(one / "log.lammps", 1).ranks) == {1}
     out = run_case(_tiny_shear(), tmp_path / "np2", nprocs=2)
     lay = check_layout(out / "log.lammps", 2)
     assert set(lay.ranks) == {2} and len(lay.grids) >= 1
@@ -134,3 +144,5 @@ def test_independent_serial_copies_fail_and_nothing_is_marked_done(tmp_path, mon
     work = tmp_path / "bad.running"
     assert not (work / "run.json").exists()
     assert not (work / "restart.a").exists() and not (work / "restart.b").exists()
+    state = read_state(work)
+    assert state["state"] == "failed" and state["failure"]["what"] == "parallel layout"

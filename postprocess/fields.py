@@ -25,9 +25,15 @@ gradient axis, ``D`` dimension):
   its symmetric (flow, depth) block give ``p_s = (l1 + l2)/2``, ``q_s = (l1 - l2)/2`` and
   ``q_s / p_s`` (seed 004 eq. 2).
 
-Time averaging: extensive sums (mass, momentum, ``sum m v v``, contact stress) are averaged
-over the frames of a window first; velocities and the kinetic stress follow from the averaged
-sums, so the kinetic stress is the fluctuation about the *window-mean* local velocity.
+Time averaging: extensive sums (mass, momentum, kinetic and contact stress) are averaged over
+the frames of a window first; velocities follow from the averaged sums. The kinetic stress of
+each frame is that of the fluctuations about the frame's coarse-grained velocity at each
+grain's position (:mod:`postprocess.coarse`), so neither the mean shear across the kernel
+nor the change of the mean flow within a window counts as agitation.
+
+Walls: grid ends that are walls use the mirror kernel (``walls=`` of each function,
+:mod:`postprocess.coarse`), so wall-bounded grids conserve mass and keep the bulk ``phi`` up
+to the wall.
 """
 
 from __future__ import annotations
@@ -51,7 +57,7 @@ __all__ = ["AnnularFields", "BoxFields", "ProfileFields", "annular_fields", "box
 SPECIES_KEYS = ("phi_species", "concentration", "velocity_species", "stress_partial",
                 "stress_partial_kinetic", "stress_partial_contact", "stress_partial_wall",
                 "stress_intrinsic", "intrinsic_pressure", "intrinsic_q", "intrinsic_q_over_p")
-_EXT = ("mass", "volume", "number", "vol_diam", "momentum", "second", "contact")
+_EXT = ("mass", "volume", "number", "vol_diam", "momentum", "kinetic", "contact")
 
 
 def unit_table(units: str, dimension: int) -> dict[str, str]:
@@ -151,12 +157,9 @@ def derive(ext: dict[str, np.ndarray], *, dim: int, f: int, g: int) -> dict[str,
     mom = mom_s.sum(0)
     vel = _safe_div(mom, rho[..., None])
     vel_s = _safe_div(mom_s, mass_s[..., None])
-    v0 = np.nan_to_num(vel)
-    second_s = ext["second"]
-    # partial kinetic stress about the mixture velocity: M2_s - p_s V - V p_s + rho_s V V
-    kin_s = (second_s - mom_s[..., :, None] * v0[None, ..., None, :]
-             - v0[None, ..., :, None] * mom_s[..., None, :]
-             + mass_s[..., None, None] * (v0[..., :, None] * v0[..., None, :])[None])
+    # partial kinetic stress: fluctuations about the mixture velocity at each grain, deposited
+    # per frame (postprocess.coarse), so the partials add up to the total
+    kin_s = ext["kinetic"]
     contact = ext["contact"]                           # (S, S+1, ..., 3, 3)
     con_s = contact[:, :nsp].sum(1)
     wall_s = contact[:, nsp]
@@ -199,7 +202,8 @@ _PROFILE_META: dict[str, tuple[str, str]] = {
     "velocity": ("velocity", "mass-weighted mean velocity p/rho (window, bin, xyz)"),
     "velocity_species": ("velocity", "per-species velocity p_s/rho_s (species, window, bin, xyz)"),
     "shear_rate": ("rate", "dV_flow/d(depth) of the coarse-grained velocity"),
-    "stress_kinetic": ("stress", "kinetic stress sum m v'v' phi, compressive positive"),
+    "stress_kinetic": ("stress", "kinetic stress sum m v'v' phi, v' = v - V(x_i) the "
+                                 "fluctuation about the local velocity at the grain"),
     "stress_contact": ("stress", "contact stress with the branch line integral"),
     "stress_wall": ("stress", "boundary stress of contacts with frozen grains and walls"),
     "stress_total": ("stress", "kinetic + contact + wall stress"),
@@ -288,6 +292,7 @@ def profile_fields(
     width: float | None = None,
     frames: slice | None = None,
     window: int = 1,
+    walls: tuple[bool, bool] | None = None,
 ) -> ProfileFields:
     """Coarse-grained depth profiles, averaged over windows of ``window`` frames.
 
@@ -307,6 +312,15 @@ def profile_fields(
     frames, window
         Frame slice of the dump, and the number of consecutive frames per time window
         (a trailing incomplete window is dropped).
+    walls
+        ``(lower, upper)``: which ends of a non-periodic grid are walls. At a wall the mirror
+        kernel folds the kernel's part beyond it back into the grid (Weinhart, Thornton,
+        Luding & Bokhove 2012, "From discrete particles to continuum fields near a
+        boundary"), so mass is conserved and a uniform packing keeps its bulk phi up to the
+        wall; put the wall end where the wall is (a flat wall's face, a rough base's mean
+        top). At an open end (a grid that cuts through the bed, a free surface) the kernel's
+        part beyond it is lost. Default: an end is a wall when it lies on a non-periodic face
+        of the box.
     """
     if case_dir is not None:
         case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
@@ -329,7 +343,7 @@ def profile_fields(
     jump = None
     for fr in stream:
         if grid is None:
-            grid = make_axis(fr.box, ax, nbins=nbins, bin_edges=bin_edges)
+            grid = make_axis(fr.box, ax, nbins=nbins, bin_edges=bin_edges, walls=walls)
             dep = ProfileDeposit(grid, ax, kern, nsp)
         assert dep is not None
         sums.add(dep.compute(fr), fr.time)
@@ -360,7 +374,8 @@ def profile_fields(
                                    / np.sqrt(data["pressure"] / rho_p))
     settings = {"axis": "xyz"[ax], "kernel": kern.name, "width": kern.width,
                 "cutoff": kern.cutoff, "window": window, "frames": [start, stop, step],
-                "n_bins": grid.n, "periodic": grid.period is not None}
+                "n_bins": grid.n, "periodic": grid.period is not None,
+                "walls": list(grid.walls)}
     return ProfileFields(case=case, axis=ax, kernel=kern, edges=grid.edges, window=window,
                          data=data, t=np.asarray(times), settings=settings)
 
@@ -458,18 +473,27 @@ def annular_fields(
     frames: slice | None = None,
     window: int = 1,
     n_quad: int = 3,
+    walls: dict[str, tuple[bool, bool]] | None = None,
 ) -> AnnularFields:
     """Axisymmetric (r, z) fields of an annular cell (rotation axis along z).
 
     The kernel is the product ``psi(r - r_i) psi(z - z_i)`` of 1D kernels in the radial and
     vertical coordinates, integrated over each annular cell, divided by the cell volume
-    ``pi (r_1^2 - r_0^2) (z_1 - z_0)``; mass is conserved to round-off. The contact
+    ``pi (r_1^2 - r_0^2) (z_1 - z_0)``; with walls at the grid ends (the default, below) mass
+    is conserved to round-off. The contact
     branch line integral uses ``n_quad`` Gauss-Legendre points on each half-contact arm
     (the integral of the contact stress over the grid stays exact). Vectors and tensors are
     rotated into the local cylindrical basis of each grain / quadrature point.
     ``center`` defaults to the middle of the box in x-y; ``r_range`` to
     ``(0, min(Lx, Ly)/2)``; ``z_range`` to the box. Wall contacts (``*_fx``... columns) enter
     the boundary term.
+
+    ``walls = {"r": (inner, outer), "z": (bottom, top)}`` marks the grid ends that are walls,
+    where the kernel is mirrored back into the grid (:func:`profile_fields`); default: both
+    radial ends (``r_range`` should be the walls' faces; ``r = 0`` is always a mirror) and the
+    z ends that lie on the box faces. The radial mirror is exact for mass; for a uniform
+    packing at a curved wall of radius ``R`` it leaves a relative bias of about
+    ``w^2 / (2 R dr)`` in the wall cell (``w`` the kernel width, ``dr`` the cell width).
     """
     if case_dir is not None:
         case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
@@ -495,9 +519,16 @@ def annular_fields(
             r0, r1 = r_range if r_range is not None else (0.0, 0.5 * min(box.lengths[:2]))
             if r0 < 0 or r1 <= r0:
                 raise ValueError(f"r_range={r_range!r}: need 0 <= r0 < r1")
-            raxis = Axis(edges=np.linspace(r0, r1, int(nr) + 1))
+            wall = dict(walls or {})
+            unknown = sorted(set(wall) - {"r", "z"})
+            if unknown:
+                raise ValueError(f"walls: unknown keys {unknown}; allowed 'r', 'z'")
+            rw = tuple(wall.get("r", (True, True)))
+            raxis = Axis(edges=np.linspace(r0, r1, int(nr) + 1),
+                         walls=(bool(rw[0]) or r0 == 0.0, bool(rw[1])))
             zr = z_range if z_range is not None else (box.lo[2], box.hi[2])
-            zaxis = make_axis(box, 2, nbins=nz, lo=zr[0], hi=zr[1], name="z_range")
+            zaxis = make_axis(box, 2, nbins=nz, lo=zr[0], hi=zr[1], name="z_range",
+                              walls=wall.get("z"))
             dep = AnnularDeposit(raxis, zaxis, kern, nsp, ctr, n_quad=n_quad)
         sums.add(dep.compute(fr), fr.time)
         if sums.n == window:
@@ -516,7 +547,8 @@ def annular_fields(
     mom_inertia = np.stack([e["inertia"].sum(0) for e in out])
     data["omega"] = _safe_div(ang, mom_inertia)
     settings = {"kernel": kern.name, "width": kern.width, "window": window, "nr": int(nr),
-                "nz": int(nz), "center": list(map(float, ctr)), "n_quad": int(n_quad)}
+                "nz": int(nz), "center": list(map(float, ctr)), "n_quad": int(n_quad),
+                "walls": {"r": list(raxis.walls), "z": list(zaxis.walls)}}
     return AnnularFields(case, raxis.edges, zaxis.edges, np.asarray(times), data, settings)
 
 
@@ -552,13 +584,15 @@ def box_fields(
     frames: slice | None = None,
     window: int = 1,
     n_quad: int = 3,
+    walls: tuple[tuple[bool, bool], tuple[bool, bool], tuple[bool, bool]] | None = None,
 ) -> BoxFields:
     """Cartesian 3D fields on ``nbins`` uniform cells spanning an orthogonal box.
 
     Product kernel of 1D kernels in x, y, z (exact cell integrals; periodic axes wrap),
     branch line integral by ``n_quad`` Gauss-Legendre points per half-contact arm.
     Tilted (Lees-Edwards) boxes are refused: their fields are uniform along the flow and
-    :func:`profile_fields` handles them exactly.
+    :func:`profile_fields` handles them exactly. ``walls`` gives ``(lower, upper)`` flags per
+    axis (mirror kernel, see :func:`profile_fields`); default: the non-periodic box faces.
     """
     if case_dir is not None:
         case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
@@ -581,7 +615,8 @@ def box_fields(
                              f"{fr.box.tilt.tolist()}); use profile_fields for Lees-Edwards "
                              "cells")
         if dep is None:
-            axes = [make_axis(fr.box, d, nbins=int(n), name=f"nbins[{d}]")
+            axes = [make_axis(fr.box, d, nbins=int(n), name=f"nbins[{d}]",
+                              walls=None if walls is None else walls[d])
                     for d, n in enumerate(nbins)]
             vol = np.einsum("i,j,k->ijk", *(a.widths for a in axes))
             dep = GridDeposit(axes, kern, nsp, lambda x: (x, None), vol, n_quad=n_quad)
@@ -599,5 +634,6 @@ def box_fields(
     data["c_large"] = data["concentration"][case.large]
     data["c_small"] = data["concentration"][case.small]
     settings = {"kernel": kern.name, "width": kern.width, "window": window,
-                "nbins": [int(n) for n in nbins], "n_quad": int(n_quad)}
+                "nbins": [int(n) for n in nbins], "n_quad": int(n_quad),
+                "walls": [list(a.walls) for a in axes]}
     return BoxFields(case, [a.edges for a in axes], np.asarray(times), data, settings)

@@ -13,7 +13,9 @@ Goldhirsch 2010 / Weinhart et al. 2012) they are exactly
            = \\frac{G(e_1 - z + a) - G(e_1 - z) - G(e_0 - z + a) + G(e_0 - z)}{a}.
 
 Weights therefore sum to one over any grid that covers the support: mass (and the
-integral of the contact stress) is conserved to round-off.
+integral of the contact stress) is conserved to round-off. A grid bounded by a wall does not
+cover it; there :func:`postprocess.coarse.band_dense` folds the part beyond the wall back
+(mirror kernel), which restores the sum.
 
 Kernels (width ``w``):
 

@@ -27,20 +27,26 @@ def bed_extent(axis):
     return float(coarse.edges[inside[0]]), float(coarse.edges[inside[-1] + 1])
 
 
+# the rough base (segflow.packing.base_layer: centres in [d/2, d]) has its mean top at 1.25 d:
+# the wall of the flowing grains, where the grid starts and the kernel is mirrored
+g = case.geometry
+d_base = getattr(g, "base_diameter", case.description["grains"]["d_small"])
 if case.kind in ("chute", "shear_cell"):
-    edges = None
+    edges = walls = None
     if case.kind != "shear_cell":
         lo, hi = bed_extent(case.depth_axis)
-        edges = np.linspace(lo, hi, st["nbins"] + 1)
+        edges, walls = np.linspace(1.25 * d_base, hi, st["nbins"] + 1), (True, False)
     f = pp.profile_fields(case, nbins=None if edges is not None else st["nbins"],
-                          bin_edges=edges, kernel=st["kernel"], window=st["window"])
+                          bin_edges=edges, kernel=st["kernel"], window=st["window"], walls=walls)
     f.to_hdf5(snakemake.output.fields, prov)
 else:
-    g = case.geometry
     lo, hi = bed_extent(2)
+    face = 0.5 * g.wall_grain_diameter   # the wall grains' front faces (0 for flat walls)
+    bottom = 1.25 * d_base if case.description["cell"].get("bottom", "rough") == "rough" else 0.0
     f = pp.annular_fields(case, nr=st["annular_nr"], nz=st["annular_nz"], window=st["window"],
-                          r_range=(g.inner_radius, g.outer_radius), z_range=(lo, hi),
-                          kernel=st["kernel"])
+                          r_range=(g.inner_radius + face, g.outer_radius - face),
+                          z_range=(bottom, hi), kernel=st["kernel"],
+                          walls={"r": (True, True), "z": (True, False)})
     f.to_hdf5(snakemake.output.fields, prov)
 
 if case.kind == "shear_cell":

@@ -1,4 +1,12 @@
-"""Result containers: arrays with coordinates and units, saved in the segflow HDF5 layout."""
+"""Result containers: arrays with coordinates and units, saved in the segflow HDF5 layout.
+
+Files (layout version 2): the coordinates (``z``, ``x``, ``r``, ``t``) are root datasets and
+netCDF-4 dimension scales, attached to every array with those axes, so
+``xarray.open_dataset(path, engine="h5netcdf")`` gives named coordinates with ``units``
+(one vocabulary with the post-processing files, :func:`segflow.h5io.unit_table`; words such
+as ``"length"`` are written in the unit system given by ``units_system``). Layout version 1
+kept the coordinates in a ``coords`` group without scales.
+"""
 
 from __future__ import annotations
 
@@ -45,21 +53,23 @@ class SegregationResult:
     def z(self) -> FloatArray:
         return self.coords["z"]
 
-    def to_hdf5(self, path: str | os.PathLike[str], provenance: dict[str, Any]) -> Path:
-        """Write ``coords/*``, ``t`` and ``c`` (+ extra fields) with units to ``path``."""
-        coords = {
-            k: Dataset(v, self.units.get(k, "m"), f"cell-centre coordinate {k}")
-            for k, v in self.coords.items()
-        }
-        data: dict[str, Any] = {
-            "coords": coords,
-            "t": Dataset(self.t, self.units.get("t", "s"), "output times"),
-            "c": Dataset(self.c, "1", "large-grain concentration, shape (n_t, *grid)"),
-        }
+    def to_hdf5(self, path: str | os.PathLike[str], provenance: dict[str, Any], *,
+                units_system: str | None = None) -> Path:
+        """Write the coordinates, ``t`` and ``c`` (+ extra fields) with units and dimension
+        scales to ``path`` (see the module docstring)."""
+        coords = dict(self.coords)
+        coords.setdefault("t", self.t)
+        data = _coordinate_datasets(coords, self.units, {"t": "output times"})
+        space = tuple(k for k in self.coords if k != "t")
+        c = np.asarray(self.c)
+        cdims = ("t", *space) if c.ndim == 1 + len(space) else ("t", "species", *space)
+        data["c"] = Dataset(c, "1", "large-grain concentration, shape (n_t, *grid)",
+                            dims=cdims)
         for k, (arr, unit, desc) in self.extra.items():
-            data[k] = Dataset(arr, unit, desc)
+            data[k] = Dataset(arr, unit, desc, dims=_infer_dims(arr, coords))
         attrs = {"solver": "continuum.segregation", **dict(self.meta.items())}
-        return write_h5(path, data, kind="continuum", provenance=provenance, attrs=attrs)
+        return write_h5(path, data, kind="continuum", provenance=provenance, attrs=attrs,
+                        units_system=units_system)
 
 
 @dataclass
@@ -83,21 +93,47 @@ class FlowResult:
             return c[name]
         raise AttributeError(name)
 
-    def to_hdf5(self, path: str | os.PathLike[str], provenance: dict[str, Any]) -> Path:
-        coords = {
-            k: Dataset(v, self.units.get(k, "m"), f"cell-centre coordinate {k}")
-            for k, v in self.coords.items()
-        }
-        data: dict[str, Any] = {"coords": coords}
+    def to_hdf5(self, path: str | os.PathLike[str], provenance: dict[str, Any], *,
+                units_system: str | None = None) -> Path:
+        """Write the coordinates and fields with units and dimension scales (module
+        docstring)."""
+        data = _coordinate_datasets(self.coords, self.units, {"t": "output times"})
         for k, (arr, unit, desc) in self.fields.items():
-            data[k] = Dataset(arr, unit, desc)
+            data[k] = Dataset(arr, unit, desc, dims=_infer_dims(arr, self.coords))
         return write_h5(
             path,
             data,
             kind="continuum",
             provenance=provenance,
+            units_system=units_system,
             attrs={
                 "solver": "continuum.ngf",
                 **{k: v for k, v in self.info.items() if isinstance(v, str | int | float)},
             },
         )
+
+
+def _coordinate_datasets(coords: dict[str, Any], units: dict[str, str],
+                         desc: dict[str, str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in coords.items():
+        unit = units.get(k, "s" if k == "t" else "m")
+        out[k] = Dataset(np.asarray(v), unit, desc.get(k, f"cell-centre coordinate {k}"),
+                         dims=(k,))
+    return out
+
+
+def _infer_dims(arr: Any, coords: dict[str, Any]) -> tuple[str, ...] | None:
+    """Dimension names of a field: the grid's coordinates in order, with ``t`` leading
+    when the array has a time axis; ``None`` (no scales) when the shape fits neither."""
+    shape = np.shape(arr)
+    space = [k for k in coords if k != "t"]
+    options = [space, list(coords)]
+    if "t" in coords:
+        options.insert(0, ["t", *space])
+    for names in options:
+        if len(names) == len(shape) and all(
+            np.size(coords[k]) == n for k, n in zip(names, shape, strict=True)
+        ):
+            return tuple(names)
+    return None

@@ -25,6 +25,7 @@ from postprocess.fields import (
     annular_fields,
     box_fields,
     profile_fields,
+    read_fields,
 )
 from postprocess.frame import Box, CaseData, Contacts, Frame, Species, WallContacts
 from postprocess.measure import (
@@ -64,5 +65,6 @@ __all__ = [
     "degree_of_segregation", "detect_steady_state", "diffusivity", "fit_correlated", "fit_mu_I",
     "fit_mu_I_affine", "format_value", "global_stress", "integrated_autocorr_time",
     "iter_dump_blocks", "iter_frames", "kinetic_energy", "percolation_and_drag",
-    "profile_fields", "read_case", "rheology_points", "steady_state", "write_measurements",
+    "profile_fields", "read_case", "read_fields", "rheology_points", "steady_state",
+    "write_measurements",
 ]

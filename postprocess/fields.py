@@ -50,9 +50,10 @@ from postprocess.frame import CaseData, Frame, axis_index
 from postprocess.grid import AnnularDeposit, GridDeposit
 from postprocess.kernels import Kernel, make_kernel
 from postprocess.reader import iter_frames, read_case
+from segflow.h5io import unit_table
 
 __all__ = ["AnnularFields", "BoxFields", "ProfileFields", "annular_fields", "box_fields",
-           "profile_fields", "unit_table"]
+           "profile_fields", "read_fields", "unit_table"]
 
 SPECIES_KEYS = ("phi_species", "concentration", "velocity_species", "stress_partial",
                 "stress_partial_kinetic", "stress_partial_contact", "stress_partial_wall",
@@ -60,19 +61,52 @@ SPECIES_KEYS = ("phi_species", "concentration", "velocity_species", "stress_part
 _EXT = ("mass", "volume", "number", "vol_diam", "momentum", "kinetic", "contact")
 
 
-def unit_table(units: str, dimension: int) -> dict[str, str]:
-    """Unit strings for the case's unit system (``"si"`` or ``"lj"``)."""
-    if units == "si":
-        L, T, M = "m", "s", "kg"
-    else:
-        L, T, M = "sigma", "tau", "m_lj"
-    vol = f"{L}^{dimension}"
+def _dims(arr: np.ndarray, space: tuple[str, ...], species: bool) -> tuple[str, ...]:
+    """netCDF dimension names of a field array: ``([species,] t, *space, [component |
+    row, column])``."""
+    lead = ("species", "t") if species else ("t",)
+    extra = arr.ndim - len(lead) - len(space)
+    tail = {0: (), 1: ("component",), 2: ("row", "column")}.get(extra)
+    if tail is None:
+        raise ValueError(f"field of shape {arr.shape} does not fit dims {lead + space}")
+    return lead + space + tail
+
+
+def _label_coords(components: list[str], species: list[str]) -> dict[str, Any]:
+    from segflow.h5io import Dataset
+
+    comp = np.array(components)
     return {
-        "length": L, "time": T, "velocity": f"{L} {T}^-1", "rate": f"{T}^-1",
-        "density": f"{M} {L}^-{dimension}", "stress": f"{M} {L}^{2 - dimension} {T}^-2",
-        "number_density": f"{L}^-{dimension}", "1": "1", "diffusivity": f"{L}^2 {T}^-1",
-        "acceleration": f"{L} {T}^-2", "volume": vol, "mass": M, "force": f"{M} {L} {T}^-2",
+        "component": Dataset(comp, "1", "vector component", dims=("component",)),
+        "row": Dataset(comp, "1", "tensor row", dims=("row",)),
+        "column": Dataset(comp, "1", "tensor column", dims=("column",)),
+        "species": Dataset(np.array(species), "1", "flowing species", dims=("species",)),
     }
+
+
+def read_fields(path: str | Path, names: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+    """The datasets of a field file's ``fields`` group, plus ``"depth"``: the profile axis.
+
+    Profiles name their coordinate after the axis it runs along (``z``; ``y`` in 2D, where
+    files written before the layout's version 2 called it ``z``); ``"depth"`` is that
+    coordinate in either case, so old and new files read alike.
+    """
+    import h5py
+
+    with h5py.File(path, "r") as fh:
+        grp = fh["fields"]
+        keys = list(grp) if names is None else [k for k in names if k in grp]
+        out = {k: grp[k][()] for k in keys if isinstance(grp[k], h5py.Dataset)}
+        axis = grp.attrs.get("depth_axis")
+        if axis is None:
+            import json
+
+            settings = json.loads(fh.attrs.get("settings", "{}"))
+            axis = settings.get("axis")
+        if axis is not None and "edges" in grp and "r" not in grp:
+            name = axis if axis in grp else "z"
+            out["depth"] = grp[name][()]
+    return out
 
 
 def _check_width(case: CaseData, width: float | None) -> float:
@@ -262,22 +296,32 @@ class ProfileFields:
         return sorted(self._data)
 
     def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
-        """Write all fields (units and descriptions as attributes) atomically."""
+        """Write all fields (units, descriptions, dimension scales) atomically.
+
+        The profile coordinate is named after its axis (``z``; ``y`` for a 2D chute), also
+        recorded as the group attribute ``depth_axis``; :func:`read_fields` reads it (and
+        files of layout version 1, where it was always called ``z``) as ``"depth"``.
+        """
         from segflow.h5io import Dataset, write_h5
 
-        u = unit_table(self.case.units, self.case.dimension)
+        dim = self.case.dimension
+        u = unit_table(self.case.units, dim)
         axis_name = "xyz"[self.axis]
         ds: dict[str, Any] = {
-            "z": Dataset(self.z, u["length"], f"bin centres along the {axis_name} axis"),
-            "edges": Dataset(self.edges, u["length"], "bin edges"),
-            "t": Dataset(self.t, u["time"], "mean time of each window"),
+            axis_name: Dataset(self.z, u["length"], f"bin centres along the {axis_name} axis",
+                               dims=(axis_name,)),
+            "edges": Dataset(self.edges, u["length"], "bin edges", dims=("edges",)),
+            "t": Dataset(self.t, u["time"], "mean time of each window", dims=("t",)),
+            **_label_coords(list("xyz"), self.species),
         }
         for name, arr in self._data.items():
             unit, desc = _PROFILE_META.get(name, ("1", name))
-            ds[name] = Dataset(arr, u.get(unit, unit), desc)
-        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance, attrs={
-            "species": self.species, "settings": self.settings, "case_dir": str(self.case.path),
-        })
+            ds[name] = Dataset(arr, u.get(unit, unit), desc,
+                               dims=_dims(arr, (axis_name,), name in SPECIES_KEYS))
+        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
+                        units_system=self.case.units, dimension=dim, attrs={
+                            "species": self.species, "settings": self.settings,
+                            "case_dir": str(self.case.path), "depth_axis": axis_name})
 
 
 def profile_fields(
@@ -415,18 +459,46 @@ class _GridFields:
     def _describe(self, name: str, unit: str, desc: str) -> tuple[str, str]:
         return unit, desc
 
-    def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
-        from segflow.h5io import Dataset, write_h5
+    def _components(self) -> list[str]:
+        return list("xyz")
+
+    def _edges(self) -> list[np.ndarray]:
+        raise NotImplementedError
+
+    def to_hdf5(self, path: str | Path, provenance: dict[str, Any], *,
+                xdmf: bool = True) -> Path:
+        """Write all fields (units, descriptions, dimension scales) atomically, and beside
+        the file an XDMF description (``.xmf``, :func:`segflow.h5io.write_xdmf`) of the cell
+        fields on the grid of ``mesh_nodes`` (the cell corners' Cartesian coordinates, for
+        the (r, z) grid ``(r, z)`` pairs), which ParaView opens."""
+        from segflow.h5io import Dataset, write_h5, write_xdmf
 
         u = unit_table(self.case.units, self.case.dimension)
-        ds: dict[str, Any] = {name: Dataset(c, u["length"], desc)
-                              for name, (c, desc) in self._coordinates().items()}
-        ds["t"] = Dataset(self.t, u["time"], "mean time of each window")
+        coords = self._coordinates()
+        space = tuple(coords)
+        ds: dict[str, Any] = {name: Dataset(c, u["length"], desc, dims=(name,))
+                              for name, (c, desc) in coords.items()}
+        for name, e in zip(space, self._edges(), strict=True):
+            ds[f"{name}_edges"] = Dataset(e, u["length"], f"cell edges along {name}",
+                                          dims=(f"{name}_edges",))
+        nodes = np.stack(np.meshgrid(*self._edges(), indexing="ij"), axis=-1)
+        ds["mesh_nodes"] = Dataset(nodes, u["length"], "cell corner coordinates "
+                                   f"({', '.join(space)}) of the XDMF mesh",
+                                   dims=(*(f"{n}_edges" for n in space), "mesh_axis"))
+        ds["mesh_axis"] = Dataset(np.array(space), "1", "coordinate of mesh_nodes",
+                                  dims=("mesh_axis",))
+        ds["t"] = Dataset(self.t, u["time"], "mean time of each window", dims=("t",))
+        ds.update(_label_coords(self._components(), [s.name for s in self.case.flowing]))
         for name, arr in self._data.items():
             unit, desc = self._describe(name, *_PROFILE_META.get(name, ("1", name)))
-            ds[name] = Dataset(arr, u.get(unit, unit), desc)
-        return write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
-                        attrs={"settings": self.settings})
+            ds[name] = Dataset(arr, u.get(unit, unit), desc,
+                               dims=_dims(arr, space, name in SPECIES_KEYS))
+        out = write_h5(path, {"fields": ds}, kind="fields", provenance=provenance,
+                       units_system=self.case.units, dimension=self.case.dimension,
+                       attrs={"settings": self.settings})
+        if xdmf:
+            write_xdmf(out, group="fields")
+        return out
 
 
 # --------------------------------------------------------------------------- annular (r, z)
@@ -452,9 +524,16 @@ class AnnularFields(_GridFields):
     def _coordinates(self) -> dict[str, tuple[np.ndarray, str]]:
         return {"r": (self.r, "radial bin centres"), "z": (self.z, "vertical bin centres")}
 
+    def _edges(self) -> list[np.ndarray]:
+        return [self.r_edges, self.z_edges]
+
+    def _components(self) -> list[str]:
+        return ["r", "theta", "z"]
+
     def _describe(self, name: str, unit: str, desc: str) -> tuple[str, str]:
         if name == "omega":
             unit, desc = "rate", "angular velocity sum m r v_theta / sum m r^2"
+            return unit, desc
         return unit, desc + " (cylindrical basis r, theta, z)"
 
 
@@ -571,6 +650,9 @@ class BoxFields(_GridFields):
     def _coordinates(self) -> dict[str, tuple[np.ndarray, str]]:
         return {name: (c, f"bin centres along {name}")
                 for name, c in (("x", self.x), ("y", self.y), ("z", self.z))}
+
+    def _edges(self) -> list[np.ndarray]:
+        return list(self.edges)
 
 
 def box_fields(

@@ -224,4 +224,4 @@ def test_hdf5_round_trip(tmp_path):
     with h5py.File(p) as fh:
         assert fh.attrs["kind"] == "continuum"
         assert_allclose(fh["c"][...], r.c)
-        assert fh["coords/z"].attrs["units"] == "m"
+        assert fh["z"].attrs["units"] == "m"

@@ -307,7 +307,7 @@ def test_profile_hdf5_is_self_describing(tmp_path):
                      "inertial_number", "stress_partial", "intrinsic_q_over_p"):
             assert "units" in g[name].attrs and "description" in g[name].attrs
         assert g["phi"].shape == (1, 10)
-        assert g["stress_total"].attrs["units"] == "m_lj sigma^-1 tau^-2"
+        assert g["stress_total"].attrs["units"] == "m_lj sigma-1 tau-2"
         np.testing.assert_allclose(g["velocity"][...], F.velocity)
     assert [p.name for p in tmp_path.iterdir()] == ["fields.h5"]     # no temporary left
 

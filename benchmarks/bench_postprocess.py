@@ -10,7 +10,12 @@ written as LAMMPS text dumps (the data contract's columns), then:
 * the same deposition written as a naive per-particle / per-contact Python loop (run on a
   subset and scaled linearly — its cost is linear in the number of items — after checking
   that it gives the same numbers as the vectorised code on that subset);
-* peak memory of the coarse-graining of one frame (tracemalloc).
+* peak memory of the coarse-graining of one frame (tracemalloc);
+* boundary-corrected coarse-graining (mirror kernel at walls, kinetic stress about the local
+  velocity at each grain: two passes over the grains) against the coarse-graining before it
+  (truncated kernel, kinetic stress from one pass of ``sum m v v``; kept below as
+  ``legacy_profile``), per frame, on the same frame made wall-bounded (walls at both z
+  faces) and on the Lees-Edwards frame; and the (r, z) grid with and without walls.
 
 Wall times depend on what else runs on the machine; CPU times (``process_time``) and the
 1-minute load average are reported too.
@@ -39,7 +44,15 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 import postprocess as pp
-from postprocess.coarse import ProfileDeposit, band, half_contacts, make_axis
+from postprocess.coarse import (
+    _SYM,
+    Axis,
+    ProfileDeposit,
+    _deposit,
+    band,
+    half_contacts,
+    make_axis,
+)
 from postprocess.fields import derive
 from postprocess.kernels import Kernel
 
@@ -97,12 +110,71 @@ def build_case(folder: Path, n_frames: int = 2, seed: int = 7) -> None:
             np.savetxt(fc, cd, fmt="%d %d" + " %g" * 9)
 
 
-def coarse_grain(frame: pp.Frame, case: pp.CaseData) -> dict[str, np.ndarray]:
-    axis = make_axis(frame.box, 2, nbins=N_BINS)
+def coarse_grain(frame: pp.Frame, case: pp.CaseData, walls=None) -> dict[str, np.ndarray]:
+    axis = make_axis(frame.box, 2, nbins=N_BINS, walls=walls)
     dep = ProfileDeposit(axis, 2, Kernel("gaussian", WIDTH), len(case.flowing)).compute(frame)
     ext = {k: getattr(dep, k) for k in ("mass", "volume", "number", "vol_diam", "momentum",
-                                        "second", "contact")}
+                                        "kinetic", "contact")}
     return derive(ext, dim=3, f=0, g=2)
+
+
+def legacy_profile(frame: pp.Frame, case: pp.CaseData) -> dict[str, np.ndarray]:
+    """The depth-profile coarse-graining as it was before the boundary correction: kernel
+    truncated at the grid ends, kinetic stress ``sum m v v phi - rho V V`` from one pass."""
+    box, nsp = frame.box, len(case.flowing)
+    e = make_axis(box, 2, nbins=N_BINS).edges
+    ax = Axis(edges=e, period=box.lengths[2] if box.periodic[2] else None)
+    kern, nb = Kernel("gaussian", WIDTH), ax.n
+    norm = 1.0 / (box.cross_section(2) * ax.widths)
+    flow = np.flatnonzero(frame.species >= 0)
+    sp, m, v = frame.species[flow], frame.mass[flow], frame.v[flow]
+    vol = frame.volume[flow]
+    cols = [m, vol, np.ones_like(m), vol * 2 * frame.radius[flow]]
+    cols += [m * v[:, a] for a in range(3)] + [m * v[:, a] * v[:, b] for a, b in _SYM]
+    dv = box.image_velocity[2]
+    le = bool(np.any(dv != 0))
+    dep, p1 = _deposit(ax, kern, frame.x[flow, 2], None, sp * nb, np.column_stack(cols),
+                       nsp * nb, np.column_stack([m, m[:, None] * v]) if le else None)
+    dep = dep.reshape(nsp, nb, -1) * norm[None, :, None]
+    mom, sec = dep[..., 4:7], dep[..., 7:].copy()
+    if le:
+        p1 = p1.reshape(nsp, nb, 4) * norm[None, :, None]
+        mom = mom + p1[..., :1] * dv
+        for n_c, (a, b) in enumerate(_SYM):
+            sec[..., n_c] += dv[b] * p1[..., 1 + a] + dv[a] * p1[..., 1 + b]
+    rho = dep[..., 0]
+    V = np.nan_to_num(mom.sum(0) / rho.sum(0)[:, None])
+    kin = np.empty((nsp, nb, 3, 3))
+    for n_c, (a, b) in enumerate(_SYM):
+        kin[..., a, b] = kin[..., b, a] = (sec[..., n_c] - mom[..., a] * V[:, b]
+                                           - V[:, a] * mom[..., b] + rho * V[:, a] * V[:, b])
+    hc = half_contacts(frame, nsp)
+    group = hc.species * (nsp + 1) + hc.partner
+    fa = (hc.force[:, :, None] * hc.arm[:, None, :]).reshape(-1, 9)
+    con, _ = _deposit(ax, kern, hc.center[:, 2], hc.arm[:, 2], group * nb, fa,
+                      nsp * (nsp + 1) * nb)
+    ext = {"mass": rho, "volume": dep[..., 1], "number": dep[..., 2],
+           "vol_diam": dep[..., 3], "momentum": mom, "kinetic": kin,
+           "contact": con.reshape(nsp, nsp + 1, nb, 3, 3) * norm[None, None, :, None, None]}
+    return derive(ext, dim=3, f=0, g=2)
+
+
+def walled(frame: pp.Frame) -> pp.Frame:
+    """The frame in an orthogonal box with flat walls at both z faces (no z periodicity)."""
+    box = pp.Box(lo=frame.box.lo.copy(), lengths=frame.box.lengths.copy(),
+                 periodic=(True, True, False))
+    return pp.Frame(step=frame.step, time=frame.time, box=box, ids=frame.ids,
+                    types=frame.types, species=frame.species, radius=frame.radius,
+                    mass=frame.mass, x=box.wrap(frame.x), xu=frame.xu, v=frame.v,
+                    contacts=frame.contacts)
+
+
+def timed(fn, *args, reps: int = 5, **kw) -> float:
+    fn(*args, **kw)                                  # warm-up
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        fn(*args, **kw)
+    return (time.perf_counter() - t0) / reps
 
 
 def naive_deposit(frame: pp.Frame, n_part: int, n_half: int) -> dict[str, np.ndarray]:
@@ -169,6 +241,22 @@ def naive_deposit(frame: pp.Frame, n_part: int, n_half: int) -> dict[str, np.nda
     del L
     return {"mass": mass * norm, "momentum": mom * norm, "second": sec * norm,
             "contact": con * norm}
+
+
+def annular_frame(rng: np.random.Generator, n: int = 20_000) -> pp.Frame:
+    """20,000 grains between cylinders r = 6 and 18, 12 high, turning (no contacts)."""
+    r = np.sqrt(rng.uniform(6.5**2, 17.5**2, n))
+    th = rng.uniform(0, 2 * np.pi, n)
+    x = np.c_[20 + r * np.cos(th), 20 + r * np.sin(th), rng.uniform(0.5, 11.5, n)]
+    v = np.c_[-0.1 * (x[:, 1] - 20), 0.1 * (x[:, 0] - 20), np.zeros(n)]
+    v += rng.normal(0, 0.05, v.shape)
+    types = rng.integers(1, 3, n)
+    radius = np.where(types == 1, 0.5, 0.75)
+    box = pp.Box(lo=np.zeros(3), lengths=np.array([40.0, 40.0, 12.0]),
+                 periodic=(False, False, False))
+    return pp.Frame(step=0, time=0.0, box=box, ids=np.arange(1, n + 1), types=types,
+                    species=types - 1, radius=radius, mass=4 / 3 * np.pi * radius**3, x=x,
+                    xu=x, v=v)
 
 
 def main() -> None:
@@ -247,7 +335,7 @@ def main() -> None:
         ref = ProfileDeposit(axis, 2, Kernel("gaussian", WIDTH), 2).compute(sub)
         err = max(float(np.max(np.abs(naive[k] - getattr(ref, k))))
                   / max(float(np.max(np.abs(getattr(ref, k)))), 1e-300)
-                  for k in ("mass", "momentum", "second"))
+                  for k in ("mass", "momentum"))
         # contact part: the first n_half half contacts through the vectorised band()
         it, b, _, w = band(axis, Kernel("gaussian", WIDTH), hc.center[:n_half, 2],
                            hc.arm[:n_half, 2])
@@ -264,6 +352,36 @@ def main() -> None:
                 "naive_fraction": frac, "naive_vs_vectorised_max_rel_diff": err,
                 "speedup_vs_naive_loop": t_naive / t_cg,
                 "speedup_vs_naive_loop_cpu": c_naive / c_cg}
+        # ---- boundary-corrected coarse-graining against the one before it (same frames)
+        fw = walled(fr)
+        new_le, old_le = timed(coarse_grain, fr, case), timed(legacy_profile, fr, case)
+        new_w = timed(coarse_grain, fw, case, walls=(True, True))
+        old_w = timed(legacy_profile, fw, case)
+        ref_w = legacy_profile(fw, case)
+        got_w = coarse_grain(fw, case, walls=(True, True))
+        got_le = coarse_grain(fr, case)
+        ref_le = legacy_profile(fr, case)
+        out |= {"cg_walls_s_per_frame": new_w, "cg_walls_legacy_s_per_frame": old_w,
+                "cg_walls_ratio_to_legacy": new_w / old_w,
+                "cg_lees_edwards_s_per_frame": new_le, "cg_lees_edwards_legacy_s_per_frame":
+                old_le, "cg_lees_edwards_ratio_to_legacy": new_le / old_le,
+                # what changed: mass captured at the walls, kinetic stress of the mean shear
+                "walls_mass_captured": float(np.sum(got_w["density"]) / np.sum(
+                    fw.mass) * fw.box.cross_section(2) * fw.box.lengths[2] / N_BINS),
+                "walls_mass_captured_legacy": float(np.sum(ref_w["density"]) / np.sum(
+                    fw.mass) * fw.box.cross_section(2) * fw.box.lengths[2] / N_BINS),
+                "kinetic_xx_ratio_legacy_to_new": float(
+                    np.mean(ref_le["stress_kinetic"][:, 0, 0])
+                    / np.mean(got_le["stress_kinetic"][:, 0, 0]))}
+        ann = annular_frame(np.random.default_rng(3))
+        kw = {"nr": 10, "nz": 10, "r_range": (6.0, 18.0), "z_range": (0.0, 12.0)}
+        acase = pp.CaseData.synthetic([pp.Species(1, "small", 1.0, 1.0),
+                                       pp.Species(2, "large", 1.5, 1.0)])
+        t_aw = timed(pp.annular_fields, case=acase, frames_iter=[ann], reps=3, **kw)
+        t_ao = timed(pp.annular_fields, case=acase, frames_iter=[ann], reps=3,
+                     walls={"r": (False, False), "z": (False, False)}, **kw)
+        out |= {"annular_walls_s_per_frame": t_aw, "annular_open_s_per_frame": t_ao,
+                "annular_walls_ratio_to_open": t_aw / t_ao}
         out["load_average_1min"] = os.getloadavg()[0]
     for k, v in out.items():
         print(f"{k:40s} {v:.4g}" if isinstance(v, float) else f"{k:40s} {v}")

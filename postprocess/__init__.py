@@ -39,6 +39,7 @@ from postprocess.measure import (
     fit_mu_I_affine,
     global_stress,
     kinetic_energy,
+    measurement_units,
     percolation_and_drag,
     rheology_points,
     steady_state,
@@ -64,7 +65,8 @@ __all__ = [
     "annular_fields", "block_average", "box_fields", "combine_runs", "contact_counts",
     "degree_of_segregation", "detect_steady_state", "diffusivity", "fit_correlated", "fit_mu_I",
     "fit_mu_I_affine", "format_value", "global_stress", "integrated_autocorr_time",
-    "iter_dump_blocks", "iter_frames", "kinetic_energy", "percolation_and_drag",
+    "iter_dump_blocks", "iter_frames", "kinetic_energy", "measurement_units",
+    "percolation_and_drag",
     "profile_fields", "read_case", "read_fields", "rheology_points", "steady_state",
     "write_measurements",
 ]

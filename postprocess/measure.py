@@ -611,8 +611,8 @@ def _steady_datasets(st: Mapping[str, Any], u: Mapping[str, str]) -> dict[str, A
 
     obs = u.get(_OBSERVABLE_UNITS.get(str(st.get("observable")), "1"), "1")
     unit = {"t_start": u["time"], "t_end": u["time"], "mean": obs, "mean_err": obs,
-            "drift": obs, "slope": f"{obs} {u['time']}^-1",
-            "slope_err": f"{obs} {u['time']}^-1", "tau": "frames"}
+            "drift": obs, "slope": f"{obs} {u['time']}-1",
+            "slope_err": f"{obs} {u['time']}-1", "tau": "frames"}
     return {k: Dataset(np.bytes_(str(v).encode()) if isinstance(v, str) else np.asarray(v),
                        unit.get(k, "1"), f"steady-state detection (postprocess.steady): {k}")
             for k, v in st.items()}
@@ -629,8 +629,6 @@ def write_measurements(path: str | Path, results: Mapping[str, Any], provenance:
     from segflow.h5io import Dataset, write_h5
 
     u = dict(unit_table(units, dimension))
-    u["area"] = f"{u['length']}^2"
-    u["energy"] = f"{u['mass']} {u['length']}^2 {u['time']}^-2"
 
     def conv(items: Mapping[str, Any], where: str) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -653,3 +651,24 @@ def write_measurements(path: str | Path, results: Mapping[str, Any], provenance:
         return out
 
     return write_h5(path, conv(results, ""), kind="measurements", provenance=provenance)
+
+
+def measurement_units(results: Mapping[str, Any], *, units: str = "lj",
+                      dimension: int = 3) -> dict[str, Any]:
+    """The unit strings of a (nested) measurement mapping, in the same shape: every key of
+    the measurement vocabulary (``w_p``, ``kappa``, ``D_y``, ``alpha``... and ``*_err``)
+    gets its unit (:func:`segflow.h5io.unit_table`); other keys are left out. For the
+    ``units`` block of the measurement JSON."""
+    u = unit_table(units, dimension)
+    out: dict[str, Any] = {}
+    for key, val in results.items():
+        if isinstance(val, Mapping):
+            sub = measurement_units(val, units=units, dimension=dimension)
+            if sub:
+                out[key] = sub
+            continue
+        base = key[:-4] if key.endswith("_err") else key
+        if base in _MEAS_UNITS:
+            word = _MEAS_UNITS[base][0]
+            out[key] = u.get(word, word)
+    return out

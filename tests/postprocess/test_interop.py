@@ -165,3 +165,16 @@ def test_continuum_files_open_in_xarray_in_the_same_vocabulary(tmp_path):
         assert ds["p"].attrs["units"] == "m_lj sigma-1 tau-2"
     with pytest.raises(ValueError, match="units_system='cgs'"):
         write_h5(tmp_path / "bad.h5", {}, kind="x", provenance={}, units_system="cgs")
+
+
+def test_measurement_units_follow_the_vocabulary():
+    res = {"drag": {"w_p": 0.1, "w_p_err": 0.01, "kappa": 0.2, "I": 0.05, "p": 3.0},
+           "diffusivity": {"D_z": 1e-3, "lag_times": [1, 2]},
+           "segregation": {"t": [0, 1], "alpha": [0, 0.5], "z_com_large": [1, 2]},
+           "role": "shear", "provenance": {"stage": "fields"}}
+    u = pp.measurement_units(res, units="si", dimension=3)
+    assert u == {"drag": {"w_p": "m s-1", "w_p_err": "m s-1", "kappa": "1", "I": "1",
+                          "p": "kg m-1 s-2"},
+                 "diffusivity": {"D_z": "m2 s-1", "lag_times": "s"},
+                 "segregation": {"t": "s", "alpha": "1", "z_com_large": "m"}}
+    assert pp.measurement_units({"p": 1.0}, units="lj", dimension=2) == {"p": "m_lj tau-2"}

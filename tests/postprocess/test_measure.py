@@ -90,7 +90,7 @@ def test_drag_on_the_steady_window_with_automatic_blocks(tmp_path, rng):
         g = fh["drag/steady_state"]
         assert g["verdict"][()].decode() == "steady"
         assert g["t_start"].attrs["units"] == "tau"
-        assert g["mean"].attrs["units"] == "m_lj sigma^-1 tau^-2"
+        assert g["mean"].attrs["units"] == "m_lj sigma-1 tau-2"
 
 
 def test_diffusivity_lag_validation(rng):
@@ -185,7 +185,7 @@ def test_write_measurements(tmp_path, rng):
         assert fh.attrs["kind"] == "measurements"
         g = fh["drag"]
         assert g["kappa"][()] == pytest.approx(res["kappa"])
-        assert g["w_p"].attrs["units"] == "sigma tau^-1"
+        assert g["w_p"].attrs["units"] == "sigma tau-1"
         assert "standard error" in g["w_p_err"].attrs["description"]
     with pytest.raises(TypeError, match="mystery"):
         pp.write_measurements(tmp_path / "x.h5", {"mystery": 1.0}, provenance())

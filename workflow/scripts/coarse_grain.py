@@ -66,6 +66,7 @@ else:
     out["segregation"] = {"t": seg.t, "alpha": seg.alpha, "z_com_large": seg.z_com_large,
                           "z_com_small": seg.z_com_small,
                           "steady_index": -1 if idx is None else int(idx)}
+out["units"] = pp.measurement_units(out, units=case.units, dimension=case.dimension)
 out["provenance"] = prov
 write_text_atomic(snakemake.output.measurements, to_json(out))
 print(json.dumps({k: v for k, v in out.items() if k in ("drag",)}, default=str)[:2000],

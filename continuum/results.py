@@ -98,8 +98,17 @@ class FlowResult:
         """Write the coordinates and fields with units and dimension scales (module
         docstring)."""
         data = _coordinate_datasets(self.coords, self.units, {"t": "output times"})
+        # face coordinates (e.g. ``z_faces``) are coordinates of the face-centred fields
+        faces = {k: np.asarray(arr) for k, (arr, _, _) in self.fields.items()
+                 if k.endswith("_faces") and k[:-6] in self.coords and np.ndim(arr) == 1}
         for k, (arr, unit, desc) in self.fields.items():
-            data[k] = Dataset(arr, unit, desc, dims=_infer_dims(arr, self.coords))
+            if k in faces:
+                data[k] = Dataset(arr, unit, desc, dims=(k,))
+                continue
+            dims = _infer_dims(arr, self.coords)
+            if dims is None and np.ndim(arr) == 1:
+                dims = next(((f,) for f, c in faces.items() if c.size == np.size(arr)), None)
+            data[k] = Dataset(arr, unit, desc, dims=dims)
         return write_h5(
             path,
             data,

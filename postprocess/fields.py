@@ -97,12 +97,11 @@ def read_fields(path: str | Path, names: Iterable[str] | None = None) -> dict[st
         grp = fh["fields"]
         keys = list(grp) if names is None else [k for k in names if k in grp]
         out = {k: grp[k][()] for k in keys if isinstance(grp[k], h5py.Dataset)}
-        axis = grp.attrs.get("depth_axis")
+        axis = fh.attrs.get("depth_axis")
         if axis is None:
             import json
 
-            settings = json.loads(fh.attrs.get("settings", "{}"))
-            axis = settings.get("axis")
+            axis = json.loads(fh.attrs.get("settings", "{}")).get("axis")
         if axis is not None and "edges" in grp and "r" not in grp:
             name = axis if axis in grp else "z"
             out["depth"] = grp[name][()]

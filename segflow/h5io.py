@@ -4,7 +4,8 @@ A file explains itself:
 
 * root attribute ``provenance``: JSON from :func:`segflow.provenance.provenance` (case
   description, engine and its version, software versions, inputs);
-* root attribute ``segflow_layout``: the layout version (``"1"``);
+* root attribute ``segflow_layout``: the layout version (``"2"``; version 1 had no dimension
+  scales, ``^``-style unit strings and, in 2D profiles, the depth axis ``y`` stored as ``z``);
 * root attribute ``kind``: what the file holds (``"fields"``, ``"measurements"``,
   ``"continuum"``, ``"calibration"``...);
 * every dataset has attributes ``units`` (a CF / UDUNITS-style string from one vocabulary,
@@ -35,7 +36,7 @@ import numpy as np
 
 from segflow.provenance import to_json
 
-LAYOUT_VERSION = "1"
+LAYOUT_VERSION = "2"   # 2: dimension scales, CF-style units, coordinates named by axis
 
 
 @dataclass(frozen=True)

@@ -7,17 +7,17 @@ Model (seed 002 eq. 10 with the seed 001 diffusivity law):
 with gdot, I, d_bar the time-mean DEM profiles of the case.
 """
 
-import h5py
 import numpy as np
 
 import continuum
+import postprocess
 
 
 def read_fields(path, names=None):
-    with h5py.File(path, "r") as fh:
-        grp = fh["fields"]
-        keys = names or list(grp)
-        return {k: grp[k][()] for k in keys if k in grp}
+    out = postprocess.read_fields(path, names)
+    if "depth" in out:  # profiles: the depth coordinate is named z in 3D, y in 2D
+        out.setdefault("z", out["depth"])
+    return out
 
 
 def fill_nan(a):

@@ -8,6 +8,7 @@ import xml.etree.ElementTree as ET
 import h5py
 import numpy as np
 import pytest
+import xarray as xr  # the [test] extras: xarray + h5netcdf
 from pp_synth import make_case, make_frame
 
 import continuum as C
@@ -16,8 +17,6 @@ from postprocess.frame import Box, Species
 from segflow.h5io import Dataset, unit_table, write_h5
 from segflow.provenance import provenance
 
-xr = pytest.importorskip("xarray")
-pytest.importorskip("h5netcdf")
 
 
 def _frame(rng, n=2000, dimension=3, L=(6.0, 6.0, 8.0)):

@@ -18,7 +18,6 @@ from segflow.h5io import Dataset, unit_table, write_h5
 from segflow.provenance import provenance
 
 
-
 def _frame(rng, n=2000, dimension=3, L=(6.0, 6.0, 8.0)):
     case = make_case([Species(1, "small", 0.5, 1.0), Species(2, "large", 0.75, 1.0)],
                      dimension=dimension, depth_axis=2 if dimension == 3 else 1, units="si")

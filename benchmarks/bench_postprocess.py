@@ -49,7 +49,9 @@ from postprocess.coarse import (
     Axis,
     ProfileDeposit,
     _deposit,
+    _matrix,
     band,
+    band_dense,
     half_contacts,
     make_axis,
 )
@@ -133,15 +135,27 @@ def legacy_profile(frame: pp.Frame, case: pp.CaseData) -> dict[str, np.ndarray]:
     cols += [m * v[:, a] for a in range(3)] + [m * v[:, a] * v[:, b] for a, b in _SYM]
     dv = box.image_velocity[2]
     le = bool(np.any(dv != 0))
-    dep, p1 = _deposit(ax, kern, frame.x[flow, 2], None, sp * nb, np.column_stack(cols),
-                       nsp * nb, np.column_stack([m, m[:, None] * v]) if le else None)
+    vals, mv = np.column_stack(cols), np.column_stack([m, m[:, None] * v])
+    size = nsp * nb
+    dep, p1, p2 = np.zeros((size, vals.shape[1])), np.zeros((size, 4)), np.zeros(size)
+    xk = frame.x[flow, 2]
+    for start in range(0, xk.size, 8192):           # one pass, as _deposit did
+        sl = slice(start, start + 8192)
+        b, img, w = band_dense(ax, kern, xk[sl])
+        rows = (sp[sl] * nb)[:, None] + b
+        dep += _matrix(rows, w, size) @ vals[sl]
+        if le and np.any(img):
+            p1 += _matrix(rows, w * img, size) @ mv[sl]
+            p2 += _matrix(rows, w * img * img, size) @ m[sl]
     dep = dep.reshape(nsp, nb, -1) * norm[None, :, None]
     mom, sec = dep[..., 4:7], dep[..., 7:].copy()
     if le:
         p1 = p1.reshape(nsp, nb, 4) * norm[None, :, None]
+        p2 = p2.reshape(nsp, nb) * norm[None, :]
         mom = mom + p1[..., :1] * dv
         for n_c, (a, b) in enumerate(_SYM):
-            sec[..., n_c] += dv[b] * p1[..., 1 + a] + dv[a] * p1[..., 1 + b]
+            sec[..., n_c] += (dv[b] * p1[..., 1 + a] + dv[a] * p1[..., 1 + b]
+                              + dv[a] * dv[b] * p2)
     rho = dep[..., 0]
     V = np.nan_to_num(mom.sum(0) / rho.sum(0)[:, None])
     kin = np.empty((nsp, nb, 3, 3))
@@ -170,11 +184,12 @@ def walled(frame: pp.Frame) -> pp.Frame:
 
 
 def timed(fn, *args, reps: int = 5, **kw) -> float:
+    """CPU seconds per call (``process_time``: robust to other load on the machine)."""
     fn(*args, **kw)                                  # warm-up
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(reps):
         fn(*args, **kw)
-    return (time.perf_counter() - t0) / reps
+    return (time.process_time() - t0) / reps
 
 
 def naive_deposit(frame: pp.Frame, n_part: int, n_half: int) -> dict[str, np.ndarray]:
@@ -361,9 +376,10 @@ def main() -> None:
         got_w = coarse_grain(fw, case, walls=(True, True))
         got_le = coarse_grain(fr, case)
         ref_le = legacy_profile(fr, case)
-        out |= {"cg_walls_s_per_frame": new_w, "cg_walls_legacy_s_per_frame": old_w,
+        out |= {"cg_walls_cpu_s_per_frame": new_w, "cg_walls_legacy_cpu_s_per_frame": old_w,
                 "cg_walls_ratio_to_legacy": new_w / old_w,
-                "cg_lees_edwards_s_per_frame": new_le, "cg_lees_edwards_legacy_s_per_frame":
+                "cg_lees_edwards_cpu_s_per_frame": new_le,
+                "cg_lees_edwards_legacy_cpu_s_per_frame":
                 old_le, "cg_lees_edwards_ratio_to_legacy": new_le / old_le,
                 # what changed: mass captured at the walls, kinetic stress of the mean shear
                 "walls_mass_captured": float(np.sum(got_w["density"]) / np.sum(
@@ -380,7 +396,7 @@ def main() -> None:
         t_aw = timed(pp.annular_fields, case=acase, frames_iter=[ann], reps=3, **kw)
         t_ao = timed(pp.annular_fields, case=acase, frames_iter=[ann], reps=3,
                      walls={"r": (False, False), "z": (False, False)}, **kw)
-        out |= {"annular_walls_s_per_frame": t_aw, "annular_open_s_per_frame": t_ao,
+        out |= {"annular_walls_cpu_s_per_frame": t_aw, "annular_open_cpu_s_per_frame": t_ao,
                 "annular_walls_ratio_to_open": t_aw / t_ao}
         out["load_average_1min"] = os.getloadavg()[0]
     for k, v in out.items():

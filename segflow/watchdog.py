@@ -11,10 +11,14 @@ LAMMPS runs and once more after it ended, and stops the run when
   deposit height ``H_0`` (the poured deposit is ``packing / pour_fraction`` times the bed
   height), plus the kinetic energy at the wall or shear velocity scale ``v`` (``R_i Omega``,
   ``gamma_dot L``), plus the buoyancy work ``b L`` across the cell;
-* the largest overlap exceeds ``OVERLAP_LIMIT`` of the small diameter. The table's ``dmin`` is
-  the smallest centre distance over all contacts (``compute pair/local dist`` reduced by
-  ``min``), so ``(d_min - dmin) / d_s`` with ``d_min`` the smallest grain diameter present is a
-  lower bound on the largest overlap: the watchdog never overestimates it.
+* the largest overlap exceeds ``OVERLAP_LIMIT`` of the small diameter (``OVERLAP_LIMIT_RIGID_WALLS``
+  in an annular cell with rough walls turning rigidly). The table's ``dmin`` is
+  the smallest centre distance over the contacts between flowing grains (``compute pair/local
+  dist`` on types 1 and 2, reduced by ``min``), so ``(d_min - dmin) / d_s`` with ``d_min`` the
+  smallest flowing grain diameter is a lower bound on the largest overlap: the watchdog never
+  overestimates it. Contacts with wall and base grains are left out: those grains move
+  rigidly (``fix move``) or not at all, and a grain caught between a turning wall grain and
+  its neighbours can overlap it by ~0.1 d in a sound run (the reduced annular preset does).
 
 The likely cause comes from the case: overlaps from the first contact times of the first
 stage point at the insertion, ``dt / t_c`` above 0.05 at the timestep, a stiffness ratio
@@ -30,7 +34,13 @@ from pathlib import Path
 from typing import Any
 
 KE_FACTOR = 100.0
+#: largest overlap allowed, in small diameters: single impacts of the presets' pours overlap
+#: ~0.02-0.045 d (v sqrt(m_eff / kn)), the fast compression of a 5 d test shear cell 0.055 d
 OVERLAP_LIMIT = 0.10
+#: ... and where rough walls turn rigidly (annular cell, ``walls: rough``): a grain pinched
+#: between a kinematically driven wall grain and its neighbours reaches 0.088 d in the reduced
+#: preset within 10 time units of shear (sampled at the thermo cadence)
+OVERLAP_LIMIT_RIGID_WALLS = 0.20
 
 
 class WatchdogTrip(RuntimeError):
@@ -57,7 +67,7 @@ class Limits:
     def from_case(cls, case: Any, derived: dict[str, Any]) -> Limits:
         g = float(derived.get("gravity") or 0.0)
         geo = derived.get("geometry", {})
-        sp = derived["species"]
+        sp = [s for s in derived["species"] if not s.get("frozen")] or derived["species"]
         d_max = max(s["diameter"] * (1 + s.get("spread", 0.0)) for s in sp)
         d_min = min(s["diameter"] * (1 - s.get("spread", 0.0)) for s in sp)
         density = case.grains.density
@@ -84,7 +94,9 @@ class Limits:
             energy = m_l * (g * (deposit + H) + v**2)
             forcing = f"gravity {g:g}" + (f", wall speed {v:g}" if v else "")
         tc_steps = derived["contact_time"] / derived["timestep"]
-        return cls(ke_per_grain=KE_FACTOR * max(energy, 1e-300), overlap=OVERLAP_LIMIT,
+        rigid = cell.kind == "annular" and getattr(cell, "walls", "flat") == "rough"
+        return cls(ke_per_grain=KE_FACTOR * max(energy, 1e-300),
+                   overlap=OVERLAP_LIMIT_RIGID_WALLS if rigid else OVERLAP_LIMIT,
                    d_min=d_min, d_small=ds, n_flowing=int(derived["n_flowing"]),
                    dt_over_tc=derived["dt_over_tc"], stiffness_ratio=ratio, forcing=forcing,
                    first_stage_steps=int(20 * tc_steps))

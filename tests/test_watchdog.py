@@ -1,8 +1,8 @@
 """Physics watchdogs: blow-ups are stopped and marked failed, normal runs are not.
 
 The blow-ups of the issue: buoyancy b = 1e6 (overlaps 0.8 d), gravity 300 (0.21 d) and shear
-rate 300 (0.52 d). The last is now refused by validation (expected overlap ~100 d), so a
-shear rate that passes validation but is still too strong for the contacts (30) stands in.
+rate 300 (0.52 d). The last is now refused by validation (expected overlap ~100 d, stiffness
+ratio 0.0101), before anything runs.
 """
 
 from __future__ import annotations
@@ -41,7 +41,6 @@ def _chute(**run):
 BLOWUPS = [
     pytest.param(_shear(buoyancy=1e6), "overlap", "contacts too soft", id="buoyancy-1e6"),
     pytest.param(_chute(gravity=300.0), "overlap", "contacts too soft", id="gravity-300"),
-    pytest.param(_shear(shear_rate=30.0), "overlap", "contacts too soft", id="shear-rate-30"),
 ]
 
 

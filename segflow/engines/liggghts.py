@@ -197,8 +197,10 @@ def contact_context(contact: Any) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- outputs
-#: columns of compute pair/gran/local "id pos force_normal force_tangential"
-_LOCAL_COLUMNS = ("id1", "id2", "periodic", "x1", "y1", "z1", "x2", "y2", "z2",
+#: columns of compute pair/gran/local with "pos id force_normal force_tangential": LIGGGHTS
+#: writes them in this fixed order whatever the keyword order (compute_pair_gran_local.cpp);
+#: the positions are wrapped into the box
+_LOCAL_COLUMNS = ("x1", "y1", "z1", "x2", "y2", "z2", "id1", "id2", "periodic",
                   "fnx", "fny", "fnz", "ftx", "fty", "ftz")
 CONTACT_COLUMNS = ("id1", "id2", "fnx", "fny", "fnz", "ftx", "fty", "ftz", "bx", "by", "bz")
 
@@ -242,10 +244,10 @@ def convert_contacts(src: Path, dst: Path) -> int:
             fout.write("ITEM: ENTRIES " + " ".join(CONTACT_COLUMNS) + "\n")
             if rows:
                 a = np.loadtxt(rows, ndmin=2)
-                b = a[:, 3:6] - a[:, 6:9]
+                b = a[:, 0:3] - a[:, 3:6]
                 shift = np.round(b / np.where(length > 0, length, 1.0))
                 b = b - np.where(periodic, shift, 0.0) * length
-                out = np.column_stack([a[:, 0:2], a[:, 9:15], b])
+                out = np.column_stack([a[:, 6:8], a[:, 9:15], b])
                 for r in out:
                     fout.write(f"{int(r[0])} {int(r[1])} " +
                                " ".join(f"{v:.10g}" for v in r[2:]) + "\n")
@@ -343,3 +345,58 @@ def finish_outputs(folder: Path, case: Any, base: dict[str, Any]) -> None:
     if native.exists():
         convert_contacts(native, folder / "contacts.dump")
         native.unlink()
+
+
+def render_script(case: Any, derived: Any = None, box: dict[str, Any] | None = None) -> str:
+    """The LIGGGHTS script of a case (no files written)."""
+    from segflow import render
+    from segflow.case import derive
+
+    derived = derived if derived is not None else derive(case)
+    if box is None:
+        box = _grains(case, derived)["box"]
+    base = render.template_context(case, derived, box)
+    return render.render_template(template_name(case), template_context(case, base))
+
+
+def _grains(case: Any, derived: Any) -> dict[str, Any]:
+    from segflow import render
+
+    if hasattr(render, "initial_grains"):
+        g = render.initial_grains(case, derived)
+        return {"box": g.box, "obj": g}
+    g = render._initial_grains(case, derived)
+    return {"box": g["box"], "obj": g}
+
+
+def base_context(case: Any, derived: Any = None) -> dict[str, Any]:
+    """The engine-independent template context of a case (walls, speeds, step counts)."""
+    from segflow import render
+    from segflow.case import derive
+
+    derived = derived if derived is not None else derive(case)
+    return render.template_context(case, derived, _grains(case, derived)["box"])
+
+
+def run_folder(folder: str | Path, nprocs: int = 1, timeout: float | None = None) -> float:
+    """Run the rendered ``in.segflow`` of ``folder`` with LIGGGHTS; return the wall time [s].
+
+    Raises :class:`LiggghtsError` with the log's error lines when LIGGGHTS fails. The outputs
+    are then brought to the case-folder contract by :func:`finish_outputs`.
+    """
+    import time
+
+    folder = Path(folder)
+    cmd = command(nprocs)
+    t0 = time.perf_counter()
+    with open(folder / "engine.stdout", "w") as out:
+        proc = subprocess.run(cmd, cwd=folder, env=env(), stdout=out, stderr=subprocess.STDOUT,
+                              stdin=subprocess.DEVNULL, timeout=timeout, check=False)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        log = (folder / "log.lammps")
+        text = log.read_text(errors="replace") if log.exists() else ""
+        errors = [ln for ln in text.splitlines() if "ERROR" in ln]
+        raise LiggghtsError(f"LIGGGHTS failed in {folder} (exit code {proc.returncode}): "
+                            + ("; ".join(errors[-3:]) or text[-800:]))
+    return wall

@@ -440,6 +440,36 @@ def _clear(work: Path) -> None:
 
 
 # --------------------------------------------------------------------------- the run
+_ENGINE_NAMES = {"lammps": "LAMMPS", "liggghts": "LIGGGHTS"}
+
+
+def _engine_version(case: Case) -> str:
+    if case.engine == "liggghts":
+        from segflow.engines import liggghts
+
+        try:
+            return liggghts.version()
+        except liggghts.LiggghtsError as exc:
+            raise EngineError(str(exc)) from None
+    return lammps_version()
+
+
+def _engine_command(case: Case, nprocs: int, script: str, launcher: str) -> list[str]:
+    if case.engine == "liggghts":
+        from segflow.engines import liggghts
+
+        return liggghts.command(nprocs, script, launcher)
+    return engine_command(nprocs, script, launcher)
+
+
+def _engine_env(case: Case) -> dict[str, str]:
+    if case.engine == "liggghts":
+        from segflow.engines import liggghts
+
+        return liggghts.env()
+    return engine_env()
+
+
 def run_case(
     case: Case,
     folder: str | Path,
@@ -486,7 +516,7 @@ def run_case(
         raise RunRefused("resume and restart_fresh exclude each other")
     derived = derive(case)  # validation before anything is written or started
     work = final.with_name(final.name + ".running")
-    version = lammps_version()
+    version = _engine_version(case)
     fp = fingerprint(case, version)
     limits = Limits.from_case(case, derived)
     with _Signals() as sig:
@@ -574,14 +604,14 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
         with open(work / "resumed.log", "a") as fh:
             fh.write(f"resumed from {name} at step {step}\n")
     step_offset = checkpoint[1] if checkpoint is not None else 0
-    cmd = engine_command(nprocs, script, launcher)
+    cmd = _engine_command(case, nprocs, script, launcher)
     write_state(work, "running", base, driver_pid=os.getpid(),
                 resumed_from=None if checkpoint is None else list(checkpoint))
     watch = ThermoWatch(work / "thermo.tsv", limits)
     guard = LayoutGuard(work, nprocs, launcher=launcher)  # the ranks/threads LAMMPS really got
     t0 = time.perf_counter()
     with open(work / "engine.stdout", "w") as out:
-        proc = subprocess.Popen(cmd, cwd=work, env=engine_env(), stdout=out,
+        proc = subprocess.Popen(cmd, cwd=work, env=_engine_env(case), stdout=out,
                                 stderr=subprocess.STDOUT, start_new_session=True,
                                 preexec_fn=_die_with_parent)
         sig.pgid = proc.pid
@@ -621,12 +651,17 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
         detail = {"what": what, "exit_code": rc, "log_tail": tail.splitlines()[-5:]}
         write_state(work, "failed", base, failure=detail)
         raise EngineError(
-            f"LAMMPS failed on case {case.name} (exit code {rc}) in {work}:\n{tail}"
+            f"{_ENGINE_NAMES[case.engine]} failed on case {case.name} (exit code {rc}) in "
+            f"{work}:\n{tail}"
         )
     _dedupe_thermo_header(work / "thermo.tsv")
+    if case.engine == "liggghts":  # LIGGGHTS dumps -> the case-folder contract
+        from segflow.engines import liggghts
+
+        liggghts.finish_outputs(work, case, liggghts.base_context(case, derived))
     record = provenance(
         json.loads((work / "case.json").read_text())["case"],
-        engine={"name": "lammps", "version": version, "command": cmd, "nprocs": nprocs},
+        engine={"name": case.engine, "version": version, "command": cmd, "nprocs": nprocs},
         stage="dem",
     )
     record["run"] = {"wall_s": wall, "total_steps": total,
@@ -641,7 +676,7 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
     write_text_atomic(work / "run.json", to_json(record))
     # record the engine in case.json for the post-processing
     cj = json.loads((work / "case.json").read_text())
-    cj["engine"] = {"name": "lammps", "version": version}
+    cj["engine"] = {"name": case.engine, "version": version}
     write_text_atomic(work / "case.json", json.dumps(cj, indent=2))
     write_state(work, "finished", base)
     if final.exists():

@@ -14,8 +14,8 @@ from segflow.engines.base import Engine, check_engine, generic_refusal
 #: engine name -> module; a new engine is one more module here
 ENGINES: dict[str, Any] = {lammps.NAME: lammps, liggghts.NAME: liggghts}
 
-#: engines the run driver can start today (the others render and validate only)
-RUNNABLE = ("lammps",)
+#: engines the run driver can start (the others would render and validate only)
+RUNNABLE = ("lammps", "liggghts")
 
 
 def engine_for(case: Any) -> Any:

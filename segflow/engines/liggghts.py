@@ -173,6 +173,10 @@ def refusal(case: Any) -> tuple[str, str, Any, str] | None:
     if contact.restitution <= MIN_RESTITUTION:
         return ("contact.restitution", f"LIGGGHTS requires {MIN_RESTITUTION} < e <= 1",
                 contact.restitution, "use a larger restitution or engine 'lammps'")
+    if case.run.restart_interval > 0:
+        return ("run.restart_interval", "checkpoints and resumes are built on LAMMPS restart "
+                "files (read back through the LAMMPS library)", case.run.restart_interval,
+                "set run.restart_interval to 0 or use engine 'lammps'")
     ratio = tangential_damping_ratio(contact.poisson_ratio)
     td = contact.tangential_damping
     if td != 0.0 and abs(td - ratio) > DAMPING_RTOL * ratio:

@@ -52,12 +52,15 @@ class LiggghtsError(RuntimeError):
 # --------------------------------------------------------------------------- discovery
 @lru_cache(maxsize=1)
 def binary() -> Path:
-    """The ``liggghts`` executable (``$SEGFLOW_LIGGGHTS``, PATH, then ``/usr/bin``)."""
-    for cand in (os.environ.get("SEGFLOW_LIGGGHTS"), shutil.which("liggghts"),
-                 "/usr/bin/liggghts"):
+    """The ``liggghts`` executable: ``$SEGFLOW_LIGGGHTS`` if set, else PATH, else ``/usr/bin``."""
+    chosen = os.environ.get("SEGFLOW_LIGGGHTS")
+    cands = [chosen] if chosen else [shutil.which("liggghts"), "/usr/bin/liggghts"]
+    for cand in cands:
         if cand and Path(cand).is_file() and os.access(cand, os.X_OK):
             return Path(cand)
-    raise LiggghtsError(f"the LIGGGHTS executable 'liggghts' was not found; {INSTALL_HINT}")
+    where = f"SEGFLOW_LIGGGHTS = {chosen!r} is not an executable" if chosen else \
+        "the LIGGGHTS executable 'liggghts' is not on PATH nor in /usr/bin"
+    raise LiggghtsError(f"{where}; {INSTALL_HINT}")
 
 
 def available() -> bool:

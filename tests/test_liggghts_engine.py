@@ -1,0 +1,136 @@
+"""LIGGGHTS as an engine: discovery, command line, validation refusals, rendered scripts."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import postprocess
+from segflow.case import CaseError, load_case
+from segflow.engines import liggghts
+from segflow.presets import preset
+from segflow.render import render_script
+from segflow.run import run_case
+
+needs_liggghts = pytest.mark.skipif(not liggghts.available(),
+                                    reason="LIGGGHTS missing: " + liggghts.INSTALL_HINT)
+TD = liggghts.tangential_damping_ratio(0.45)
+
+
+def _chute(**over: object) -> dict:
+    base = {"engine": "liggghts", "contact": {"tangential_damping": 0.0}}
+    spec = preset("chute-seed003-reduced", **base)
+    for key, value in over.items():
+        if isinstance(value, dict):
+            spec[key] = {**spec[key], **value}
+        else:
+            spec[key] = value
+    return spec
+
+
+@pytest.mark.parametrize(("over", "field", "words"), [
+    ({"contact": {"youngs_modulus": 1.0e6}}, "contact.youngs_modulus",
+     ["5e+06 Pa", "engine 'lammps'"]),
+    ({"contact": {"restitution": 0.05}}, "contact.restitution", ["0.05 < e <= 1"]),
+    ({"contact": {"tangential_damping": 0.5}}, "contact.tangential_damping",
+     [f"{TD:.6g}", "sqrt(2(1-nu)/(2-nu))"]),
+    ({"run": {"restart_interval": 0.5}}, "run.restart_interval", ["LAMMPS restart"]),
+])
+def test_engine_limits_refused_in_validation(over: dict, field: str, words: list[str]) -> None:
+    with pytest.raises(CaseError) as err:
+        load_case(_chute(**over))
+    msg = str(err.value)
+    assert f"field '{field}'" in msg and "engine 'liggghts' cannot run it" in msg, msg
+    for w in words:
+        assert w in msg, msg
+
+
+def test_cells_and_contact_laws_liggghts_cannot_run() -> None:
+    cases = {
+        "cell.kind": preset("shear-seed001-reduced", engine="liggghts"),
+        "cell.dimension": preset("chute2d-seed004-reduced", engine="liggghts"),
+        "contact.model": preset("chute-seed000-reduced", engine="liggghts"),
+    }
+    reasons = {"cell.kind": "triclinic boxes no ghost atoms", "cell.dimension": "discs",
+               "contact.model": "per unit effective mass"}
+    for field, spec in cases.items():
+        with pytest.raises(CaseError) as err:
+            load_case(spec)
+        msg = str(err.value)
+        assert f"field '{field}'" in msg and reasons[field] in msg, msg
+        assert "use engine 'lammps'" in msg or "engine 'lammps'" in msg, msg
+    # the same cases are fine on LAMMPS, and the limits accept their boundary values
+    for spec in cases.values():
+        load_case({**spec, "engine": "lammps"})
+    load_case(_chute(contact={"youngs_modulus": 5.0e6, "tangential_damping": TD}))
+
+
+def test_missing_binary_says_how_to_install(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("SEGFLOW_LIGGGHTS", "/nonexistent/liggghts")
+    liggghts.binary.cache_clear()
+    try:
+        with pytest.raises(liggghts.LiggghtsError, match="apt-get install liggghts"):
+            liggghts.binary()
+        assert not liggghts.available()
+    finally:
+        liggghts.binary.cache_clear()
+
+
+@needs_liggghts
+def test_version_and_command_line() -> None:
+    assert re.fullmatch(r"LIGGGHTS-PUBLIC \d+\.\d+\.\d+", liggghts.version())
+    one = liggghts.command(1)
+    assert one[0] == str(liggghts.binary()) and one[1:3] == ["-in", "in.segflow"]
+    two = liggghts.command(2)
+    assert two[:3] == [str(liggghts.mpirun()), "-n", "2"] and "openmpi" in two[0]
+    for bad in (0, 1.5, "2"):
+        with pytest.raises(liggghts.LiggghtsError, match="nprocs"):
+            liggghts.command(bad)  # type: ignore[arg-type]
+    with pytest.raises(liggghts.LiggghtsError, match="launcher"):
+        liggghts.command(2, launcher="sh -c")
+
+
+def test_rendered_script_holds_only_mapped_numbers() -> None:
+    case = load_case(_chute(contact={"tangential_damping": TD}))
+    script = render_script(case)
+    assert "shell" not in script and "pair_style      gran model hertz tangential history\n" \
+        in script
+    vals = {m.group(1): m.group(2).split() for m in re.finditer(
+        r"property/global (\w+) peratomtype(?:pair 4)? ([^\n]+)", script)}
+    assert vals["youngsModulus"] == ["5000000.0"] * 4
+    assert vals["poissonsRatio"] == ["0.45"] * 4
+    assert vals["coefficientRestitution"] == ["0.4"] * 16
+    assert vals["coefficientFriction"] == ["0.4"] * 16
+    off = render_script(load_case(_chute()))
+    assert "tangential_damping off" in off and "tangential_damping off" not in script
+
+
+@needs_liggghts
+def test_two_ranks_through_the_driver(tmp_path: Path) -> None:
+    """run_case on 2 Open MPI ranks: every grain kept, contacts unique, forces balanced."""
+    case = load_case(_chute(run={"settle_time": 0.15, "duration": 0.05},
+                            output={"dump_interval": 0.05, "thermo_interval": 0.01}))
+    folder = run_case(case, tmp_path / "chute", nprocs=2)
+    run = (folder / "run.json").read_text()
+    assert '"liggghts"' in run and "LIGGGHTS-PUBLIC 3.8.0" in run
+    frames = list(postprocess.iter_frames(folder))
+    assert len(frames) == 2
+    fr = frames[-1]
+    assert fr.n == 294 and np.all(np.isfinite(fr.v))
+    c = fr.contacts
+    assert len(c) > 100
+    key = np.minimum(fr.ids[c.i], fr.ids[c.j]) * 10**6 + np.maximum(fr.ids[c.i], fr.ids[c.j])
+    assert np.unique(key).size == key.size
+    # the converted dump: branch vectors shorter than the radii sum (overlap), normal force
+    # along the branch vector and repulsive in nearly all contacts, tangential force normal to it
+    gap = np.linalg.norm(c.b, axis=1) - (fr.radius[c.i] + fr.radius[c.j])
+    assert np.all(gap < 1e-9)
+    cos = np.einsum("ij,ij->i", c.fn, c.b) / (np.linalg.norm(c.fn, axis=1)
+                                              * np.linalg.norm(c.b, axis=1) + 1e-300)
+    assert np.mean(cos > 0.999) > 0.9
+    tn = np.einsum("ij,ij->i", c.ft, c.b)
+    assert np.all(np.abs(tn) <= 1e-6 * np.linalg.norm(c.ft, axis=1)
+                  * np.linalg.norm(c.b, axis=1) + 1e-18)

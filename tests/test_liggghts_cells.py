@@ -2,8 +2,9 @@
 
 * Chute: both engines start from one settled packing (``tests/data/liggghts/
   chute_settled.data``, poured on LAMMPS by ``make_chute_settled.py``) tilted to 28 deg, where
-  this 8 d deep bed flows steadily (at 25 deg it sits near arrest: after two independent pours
-  one run crept at 0.03 m/s, the other flowed at 0.3 m/s). Seeded repeats perturb the grain
+  this 8 d deep bed flows steadily (at 25 deg it sits near arrest: after each engine poured
+  its own bed, chaotically different, the LAMMPS one crept at 0.03 m/s and the LIGGGHTS one
+  flowed at 0.3 m/s). Seeded repeats perturb the grain
   velocities (1 % of sqrt(g d), the same numbers for both engines); the steady mean velocity,
   the bulk solid fraction and the velocity profile must agree within 3 standard errors of the
   run-to-run scatter measured on each engine. From one state the engines stay together until

@@ -182,7 +182,7 @@ def test_bed_at_rest_same_contact_forces(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------- annular cell
-ANNULAR_SETTLE, ANNULAR_RUN, ANNULAR_FROM = 0.25, 0.6, 0.2  # s; average from 0.2 s of turning
+ANNULAR_SETTLE, ANNULAR_RUN, ANNULAR_FROM = 0.25, 0.6, 0.2  # s; average after 0.2 s of turning
 
 
 def annular_case(engine: str, seed: int = 5000) -> object:
@@ -202,12 +202,18 @@ def annular_case(engine: str, seed: int = 5000) -> object:
 
 
 def annular_profile(folder: Path) -> np.ndarray:
-    """Time-averaged v_theta / (R_i Omega) in 1 d wide rings from the inner wall grains."""
+    """Time-averaged v_theta / (R_i Omega) in 1 d wide rings between the wall-grain layers.
+
+    ``(n_rings,)``: rings from the inner wall grains' front face (R_i + d/2) outwards, up to
+    the outer wall grains' face (3 rings in the 4 d wide test cell).
+    """
     case = json.loads((folder / "case.json").read_text())
     geom = case["derived"]["geometry"]
-    ri, speed, d = geom["inner_radius"], geom["wall_speed"], 0.005
-    edges = ri + 0.5 * d + d * np.arange(7)
-    sums, counts = np.zeros(6), np.zeros(6)
+    ri, ro, speed = geom["inner_radius"], geom["outer_radius"], geom["wall_speed"]
+    d = case["case"]["grains"]["d_small"]
+    n = int((ro - ri - d) // d + 1e-9)
+    edges = ri + 0.5 * d + d * np.arange(n + 1)
+    sums, counts = np.zeros(n), np.zeros(n)
     for fr in postprocess.iter_frames(folder, contacts=False):
         if fr.step * case["timestep"] < ANNULAR_FROM - 1e-9:
             continue
@@ -216,7 +222,37 @@ def annular_profile(folder: Path) -> np.ndarray:
         r = np.hypot(x, y)
         vt = (x * fr.v[flow, 1] - y * fr.v[flow, 0]) / r
         k = np.digitize(r, edges) - 1
-        for b in range(6):
+        for b in range(n):
             sums[b] += vt[k == b].sum()
             counts[b] += np.sum(k == b)
-    return sums / np.maximum(counts, 1) / speed
+    assert np.all(counts > 0)
+    return sums / counts / speed
+
+
+def decay_length(profile: np.ndarray) -> float:
+    """e-folding length of v_theta [ring widths]: least squares on ln v over the rings."""
+    slope = np.polyfit(np.arange(len(profile)), np.log(profile), 1)[0]
+    return -1.0 / slope
+
+
+@pytest.mark.slow
+def test_annular_vtheta_decay_same_on_liggghts(tmp_path: Path) -> None:
+    """Measured (2 seeds each): LAMMPS rings 0.307/0.088/0.033 and 0.301/0.083/0.037, LIGGGHTS
+    0.321/0.066/0.022 and 0.274/0.087/0.034 (v_theta / R_i Omega); decay lengths 0.92 d and
+    0.85 d. Tolerance: 0.04 per ring on the seed means (LIGGGHTS's own seeds differ by 0.047
+    in the first ring) and 20 % on the decay length."""
+    jobs = [(eng, s) for s in (5000, 5001) for eng in ("lammps", "liggghts")]
+
+    def one(job: tuple[str, int]) -> tuple[str, np.ndarray]:
+        eng, seed = job
+        folder = run_rendered(annular_case(eng, seed), tmp_path / f"{eng}-{seed}")
+        return eng, annular_profile(folder)
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        res = list(pool.map(one, jobs))
+    lmp = np.mean([p for e, p in res if e == "lammps"], axis=0)
+    lig = np.mean([p for e, p in res if e == "liggghts"], axis=0)
+    for prof in (lmp, lig):  # driven by the wall, decaying into the bulk
+        assert 0.15 < prof[0] < 0.6 and np.all(np.diff(prof) < 0)
+    assert np.all(np.abs(lig - lmp) <= 0.04), (lmp, lig)
+    assert decay_length(lig) == pytest.approx(decay_length(lmp), rel=0.2), (lmp, lig)

@@ -134,3 +134,59 @@ def test_two_ranks_through_the_driver(tmp_path: Path) -> None:
     tn = np.einsum("ij,ij->i", c.ft, c.b)
     assert np.all(np.abs(tn) <= 1e-6 * np.linalg.norm(c.ft, axis=1)
                   * np.linalg.norm(c.b, axis=1) + 1e-18)
+
+
+# --------------------------------------------------------------------------- campaign
+def _campaign(tmp_path: Path, engine: str | None, chute_on_liggghts: bool) -> Path:
+    import yaml
+
+    from tests.workflow.conftest import TINY
+
+    cfg = yaml.safe_load(TINY.read_text())
+    if engine is not None:
+        cfg["engine"] = engine
+    if chute_on_liggghts:
+        cfg["cases"]["chute"] = {
+            "preset": "chute-seed003-reduced", "description": "LIGGGHTS chute",
+            "overrides": {"engine": "liggghts", "contact": {"tangential_damping": 0.0},
+                          "run": {"settle_time": 0.12, "duration": 0.06},
+                          "output": {"dump_interval": 0.03, "thermo_interval": 0.01}}}
+    path = tmp_path / "campaign.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    return path
+
+
+def test_campaign_engine_key_checked_at_start(tmp_path: Path) -> None:
+    from tests.workflow.conftest import snakemake
+
+    bad = snakemake(tmp_path, "--configfile", _campaign(tmp_path, "liggghts", False), "-n")
+    text = bad.stdout + bad.stderr
+    assert bad.returncode != 0 and "Job stats" not in text
+    # the first case it meets: linear contacts (chute, annular) are not mapped onto LIGGGHTS
+    assert "engine 'liggghts' cannot run it" in text and "field 'contact.model'" in text, \
+        text[-2000:]
+    enum = snakemake(tmp_path, "--configfile", _campaign(tmp_path, "abaqus", False), "-n")
+    assert enum.returncode != 0 and "'abaqus' is not one of" in enum.stdout + enum.stderr
+    ok = snakemake(tmp_path, "--configfile", _campaign(tmp_path, None, True), "-n")
+    assert ok.returncode == 0 and "Job stats" in ok.stdout, ok.stderr[-2000:]
+
+
+@needs_liggghts
+@pytest.mark.slow
+def test_liggghts_case_through_the_campaign_rules(tmp_path: Path) -> None:
+    """One LIGGGHTS chute through the real render, DEM and fields rules of the campaign."""
+    import h5py
+
+    from tests.workflow.conftest import snakemake
+
+    cfg = _campaign(tmp_path, None, True)
+    proc = snakemake(tmp_path, "results/fields/chute.h5", "--configfile", cfg, "--cores", "2",
+                     timeout=900)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    run = (tmp_path / "results/dem/chute/run.json").read_text()
+    assert '"name": "liggghts"' in run
+    with h5py.File(tmp_path / "results/fields/chute.h5") as h5:
+        text = " ".join(str(v) for v in h5.attrs.values())
+        assert "liggghts" in text
+        phi = next(h5[k][()] for k in ("phi", "fields/phi") if k in h5)
+        assert np.nanmax(phi) > 0.4  # a packed bed, read from the LIGGGHTS dumps

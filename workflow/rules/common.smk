@@ -83,13 +83,14 @@ def _sweep_table(sid, spec):
     return df[wanted]
 
 
-def _base(cid, spec):
-    """The preset of a case or sweep merged with its overrides."""
+def _base(cid, spec, engine="lammps"):
+    """The preset of a case or sweep on the campaign's engine, merged with its overrides."""
     if spec["preset"] not in PRESETS:
         raise WorkflowError(
             f"case '{cid}': unknown preset {spec['preset']!r}; allowed: {', '.join(sorted(PRESETS))}"
         )
-    return merge(preset(spec["preset"]), spec.get("overrides", {}))
+    data = merge(preset(spec["preset"]), {"engine": engine})
+    return merge(data, spec.get("overrides", {}))
 
 
 def _add_case(table, cid, spec, data, sweep=None):
@@ -121,11 +122,11 @@ def build_cases(cfg):
     """Case id -> {case (validated dict), kind, dimension, sweep, description, n_flowing, steps}."""
     table = {}
     for cid, spec in cfg["cases"].items():
-        _add_case(table, cid, spec, _base(cid, spec))
+        _add_case(table, cid, spec, _base(cid, spec, cfg.get("engine", "lammps")))
     for sid, spec in cfg["sweeps"].items():
         df = _sweep_table(sid, spec)
         space = Paramspace(df, filename_params="*")
-        base = _base(sid, spec)
+        base = _base(sid, spec, cfg.get("engine", "lammps"))
         for pattern, (_, row) in zip(space.instance_patterns, df.iterrows()):
             data = merge(base, {})
             for col, dotted in spec["columns"].items():

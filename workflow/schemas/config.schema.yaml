@@ -82,6 +82,12 @@ properties:
     description: which constitutive parameters the continuum stage uses (the calibration file holds both)
     units: "-"
     default: calibrated
+  engine:
+    type: string
+    enum: [lammps, liggghts]
+    description: DEM engine of every case; a case's overrides may name another ('engine' key). LIGGGHTS runs the 3D chute and the annular cell with Hertz contacts only (README "Engines")
+    units: "-"
+    default: lammps
   calibration_chute:
     type: string
     description: id of the chute case whose concentration history fixes the segregation-rate coefficient S_r

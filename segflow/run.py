@@ -45,10 +45,8 @@ from segflow.case import Case, Derived, case_to_dict, derive
 from segflow.engine import (
     LAUNCHERS,
     EngineError,
-    engine_command,
     engine_env,
     lammps_binary,
-    lammps_version,
     split_launcher,
 )
 from segflow.h5io import write_text_atomic
@@ -443,31 +441,10 @@ def _clear(work: Path) -> None:
 _ENGINE_NAMES = {"lammps": "LAMMPS", "liggghts": "LIGGGHTS"}
 
 
-def _engine_version(case: Case) -> str:
-    if case.engine == "liggghts":
-        from segflow.engines import liggghts
+def _engine(case: Case) -> Any:
+    from segflow.engines import engine_for
 
-        try:
-            return liggghts.version()
-        except liggghts.LiggghtsError as exc:
-            raise EngineError(str(exc)) from None
-    return lammps_version()
-
-
-def _engine_command(case: Case, nprocs: int, script: str, launcher: str) -> list[str]:
-    if case.engine == "liggghts":
-        from segflow.engines import liggghts
-
-        return liggghts.command(nprocs, script, launcher)
-    return engine_command(nprocs, script, launcher)
-
-
-def _engine_env(case: Case) -> dict[str, str]:
-    if case.engine == "liggghts":
-        from segflow.engines import liggghts
-
-        return liggghts.env()
-    return engine_env()
+    return engine_for(case)
 
 
 def run_case(
@@ -516,7 +493,7 @@ def run_case(
         raise RunRefused("resume and restart_fresh exclude each other")
     derived = derive(case)  # validation before anything is written or started
     work = final.with_name(final.name + ".running")
-    version = _engine_version(case)
+    version = _engine(case).version()
     fp = fingerprint(case, version)
     limits = Limits.from_case(case, derived)
     with _Signals() as sig:
@@ -604,14 +581,14 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
         with open(work / "resumed.log", "a") as fh:
             fh.write(f"resumed from {name} at step {step}\n")
     step_offset = checkpoint[1] if checkpoint is not None else 0
-    cmd = _engine_command(case, nprocs, script, launcher)
+    cmd = _engine(case).command(nprocs, script, launcher)
     write_state(work, "running", base, driver_pid=os.getpid(),
                 resumed_from=None if checkpoint is None else list(checkpoint))
     watch = ThermoWatch(work / "thermo.tsv", limits)
     guard = LayoutGuard(work, nprocs, launcher=launcher)  # the ranks/threads LAMMPS really got
     t0 = time.perf_counter()
     with open(work / "engine.stdout", "w") as out:
-        proc = subprocess.Popen(cmd, cwd=work, env=_engine_env(case), stdout=out,
+        proc = subprocess.Popen(cmd, cwd=work, env=_engine(case).env(), stdout=out,
                                 stderr=subprocess.STDOUT, start_new_session=True,
                                 preexec_fn=_die_with_parent)
         sig.pgid = proc.pid
@@ -655,10 +632,12 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
             f"{work}:\n{tail}"
         )
     _dedupe_thermo_header(work / "thermo.tsv")
-    if case.engine == "liggghts":  # LIGGGHTS dumps -> the case-folder contract
-        from segflow.engines import liggghts
+    # the engine's outputs -> the case-folder contract (LIGGGHTS: dump columns, contacts)
+    from segflow.render import initial_grains
+    from segflow.render import template_context as _base_context
 
-        liggghts.finish_outputs(work, case, liggghts.base_context(case, derived))
+    _engine(case).finish_outputs(work, case, _base_context(
+        case, derived, initial_grains(case, derived).box))
     record = provenance(
         json.loads((work / "case.json").read_text())["case"],
         engine={"name": case.engine, "version": version, "command": cmd, "nprocs": nprocs},

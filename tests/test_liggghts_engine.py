@@ -18,6 +18,7 @@ from segflow.run import run_case
 needs_liggghts = pytest.mark.skipif(not liggghts.available(),
                                     reason="LIGGGHTS missing: " + liggghts.INSTALL_HINT)
 TD = liggghts.tangential_damping_ratio(0.45)
+REFUSED = "engine 'liggghts' cannot run this case correctly"
 
 
 def _chute(**over: object) -> dict:
@@ -43,7 +44,7 @@ def test_engine_limits_refused_in_validation(over: dict, field: str, words: list
     with pytest.raises(CaseError) as err:
         load_case(_chute(**over))
     msg = str(err.value)
-    assert f"field '{field}'" in msg and "engine 'liggghts' cannot run it" in msg, msg
+    assert f"field '{field}'" in msg and REFUSED in msg, msg
     for w in words:
         assert w in msg, msg
 
@@ -163,8 +164,7 @@ def test_campaign_engine_key_checked_at_start(tmp_path: Path) -> None:
     text = bad.stdout + bad.stderr
     assert bad.returncode != 0 and "Job stats" not in text
     # the first case it meets: linear contacts (chute, annular) are not mapped onto LIGGGHTS
-    assert "engine 'liggghts' cannot run it" in text and "field 'contact.model'" in text, \
-        text[-2000:]
+    assert REFUSED in text and "field 'contact.model'" in text, text[-2000:]
     enum = snakemake(tmp_path, "--configfile", _campaign(tmp_path, "abaqus", False), "-n")
     assert enum.returncode != 0 and "'abaqus' is not one of" in enum.stdout + enum.stderr
     ok = snakemake(tmp_path, "--configfile", _campaign(tmp_path, None, True), "-n")

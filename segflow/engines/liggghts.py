@@ -29,6 +29,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
+from segflow.engines.lammps import EngineError, split_launcher
+
 NAME = "liggghts"
 
 #: how to install the engine when it is missing
@@ -45,7 +47,7 @@ CONTACT_MODELS = ("hertz",)
 DAMPING_RTOL = 1e-3
 
 
-class LiggghtsError(RuntimeError):
+class LiggghtsError(EngineError):
     """LIGGGHTS is missing or failed to start."""
 
 
@@ -74,8 +76,10 @@ def available() -> bool:
 
 def env() -> dict[str, str]:
     """Environment for LIGGGHTS subprocesses (Open MPI, one OpenMP thread, quiet MCA)."""
-    e = dict(os.environ)
-    e.setdefault("OMP_NUM_THREADS", "1")
+    # one thread a rank (Snakemake exports the job's thread count); no inherited PMI/PMIx
+    # variables, which name a process manager socket the engine does not own (see LAMMPS's)
+    e = {k: v for k, v in os.environ.items() if not k.startswith(("PMI_", "PMIX_"))}
+    e["OMP_NUM_THREADS"] = "1"
     # Debian's Open MPI prints a warning per optional transport it cannot load (ofi, psm)
     e.setdefault("OMPI_MCA_mca_base_component_show_load_errors", "0")
     e.setdefault("OMPI_MCA_btl", "self,vader,tcp")
@@ -108,24 +112,25 @@ def mpirun() -> Path:
                         "the Debian package 'liggghts' (openmpi-bin)")
 
 
-LAUNCHERS = ("mpirun", "srun", "mpiexec")
-
-
 def command(nprocs: int, script: str = "in.segflow", launcher: str = "mpirun") -> list[str]:
     """Command line running ``script`` with LIGGGHTS on ``nprocs`` MPI ranks.
 
-    One rank runs the binary directly; ``mpirun`` is Open MPI's; ``srun`` needs a SLURM
-    allocation whose MPI plugin matches Open MPI (``--mpi=pmix`` there).
+    One rank runs the binary directly; ``mpirun`` is Open MPI's (LIGGGHTS's MPI, not the venv's
+    MPICH); ``srun`` needs a SLURM allocation whose MPI plugin serves Open MPI (e.g.
+    ``"srun --mpi=pmix"``). Launcher options are validated as for LAMMPS
+    (:func:`segflow.engines.lammps.split_launcher`).
     """
-    if not isinstance(nprocs, int) or nprocs < 1:
+    if isinstance(nprocs, bool) or not isinstance(nprocs, int) or nprocs < 1:
         raise LiggghtsError(f"nprocs = {nprocs!r}: must be an integer of at least 1")
-    if launcher not in LAUNCHERS:
-        raise LiggghtsError(f"launcher = {launcher!r}: allowed {', '.join(LAUNCHERS)}")
+    try:
+        name, args = split_launcher(launcher)
+    except EngineError as exc:
+        raise LiggghtsError(str(exc)) from None
     base = [str(binary()), "-in", script, "-log", "log.lammps", "-screen", "none", "-nocite"]
     if nprocs == 1:
         return base
-    exe = str(mpirun()) if launcher == "mpirun" else launcher
-    return [exe, "-n", str(nprocs), *base]
+    exe = str(mpirun()) if name == "mpirun" else name
+    return [exe, *args, "-n", str(nprocs), *base]
 
 
 # --------------------------------------------------------------------------- mapping
@@ -329,7 +334,9 @@ def template_context(case: Any, base: dict[str, Any]) -> dict[str, Any]:
 
 
 def template_name(case: Any) -> str:
-    return f"liggghts/{case.cell.kind}.liggghts.j2"
+    from segflow.cells import CELLS as ALL_CELLS
+
+    return f"liggghts/{ALL_CELLS[case.cell.kind].template}.liggghts.j2"
 
 
 def walls(case: Any, base: dict[str, Any]) -> dict[str, tuple[str, float]]:
@@ -354,35 +361,13 @@ def finish_outputs(folder: Path, case: Any, base: dict[str, Any]) -> None:
         native.unlink()
 
 
-def render_script(case: Any, derived: Any = None, box: dict[str, Any] | None = None) -> str:
-    """The LIGGGHTS script of a case (no files written)."""
-    from segflow import render
-    from segflow.case import derive
-
-    derived = derived if derived is not None else derive(case)
-    if box is None:
-        box = _grains(case, derived)["box"]
-    base = render.template_context(case, derived, box)
-    return render.render_template(template_name(case), template_context(case, base))
-
-
-def _grains(case: Any, derived: Any) -> dict[str, Any]:
-    from segflow import render
-
-    if hasattr(render, "initial_grains"):
-        g = render.initial_grains(case, derived)
-        return {"box": g.box, "obj": g}
-    g = render._initial_grains(case, derived)
-    return {"box": g["box"], "obj": g}
-
-
 def base_context(case: Any, derived: Any = None) -> dict[str, Any]:
     """The engine-independent template context of a case (walls, speeds, step counts)."""
     from segflow import render
     from segflow.case import derive
 
     derived = derived if derived is not None else derive(case)
-    return render.template_context(case, derived, _grains(case, derived)["box"])
+    return render.template_context(case, derived, render.initial_grains(case, derived).box)
 
 
 def run_folder(folder: str | Path, nprocs: int = 1, timeout: float | None = None) -> float:

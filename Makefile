@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.stamp-install
 CORES  ?= 2
 
-.PHONY: setup test campaign bench lint clean
+.PHONY: setup liggghts test campaign bench lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -c "from segflow.engine import install_preload_pth as f; print('preload:', f())"
 	touch $@
 
-setup: $(STAMP)
+setup: $(STAMP) liggghts
+
+# LIGGGHTS 3.8, the second DEM engine (Debian package 'liggghts', Open MPI): installed when
+# missing and apt-get can run as root; otherwise a note (its tests then skip)
+liggghts:
+	@command -v liggghts >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	      --no-install-recommends liggghts >/dev/null; \
+	  else \
+	    echo "note: LIGGGHTS is not installed (sudo apt-get install liggghts); its tests skip"; \
+	  fi; }
 
 test: setup
 	$(BIN)/python -m pytest

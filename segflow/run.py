@@ -239,6 +239,73 @@ def verify_checkpoint(path: Path, timeout: float = 60.0) -> tuple[int | None, st
     return int(m.group(1)), ""
 
 
+SUMS = "checkpoints.json"
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _stat(path: Path) -> tuple[int, int] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_size, st.st_mtime_ns
+
+
+class CheckpointSums:
+    """SHA-256 of each checkpoint once LAMMPS has finished writing it, kept in ``checkpoints.json``.
+
+    LAMMPS alternates ``restart.a`` and ``restart.b``, so a checkpoint is complete once the other
+    one was written after it (and both are when the engine exited cleanly). A checksum is only
+    recorded if the file did not change while it was hashed. At resume, a checkpoint whose size
+    and modification time still match its record must also match its checksum: corruption on
+    disk that ``read_restart`` would accept silently (garbled atom data) is caught.
+    """
+
+    def __init__(self, work: Path) -> None:
+        self.work = work
+        self.path = work / SUMS
+        try:
+            self.sums: dict[str, Any] = json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            self.sums = {}
+
+    def poll(self, finished: bool = False) -> None:
+        names = ("restart.a", "restart.b")
+        stats = {n: _stat(self.work / n) for n in names}
+        changed = False
+        for n, other in (names, names[::-1]):
+            st, st_other = stats[n], stats[other]
+            if st is None or (not finished and (st_other is None or st_other[1] <= st[1])):
+                continue
+            rec = self.sums.get(n)
+            if rec is not None and (rec["size"], rec["mtime_ns"]) == st:
+                continue
+            digest = _sha256(self.work / n)
+            if _stat(self.work / n) != st:
+                continue  # rewritten while hashed: try again at the next poll
+            self.sums[n] = {"size": st[0], "mtime_ns": st[1], "sha256": digest}
+            changed = True
+        if changed:
+            write_text_atomic(self.path, json.dumps(self.sums, indent=2, sort_keys=True))
+
+    def check(self, name: str) -> str:
+        """'' if ``name`` matches its record (or has none that applies), else the reason."""
+        rec = self.sums.get(name)
+        st = _stat(self.work / name)
+        if rec is None or st is None or (rec["size"], rec["mtime_ns"]) != st:
+            return ""
+        if _sha256(self.work / name) != rec["sha256"]:
+            return "its SHA-256 differs from the one recorded when LAMMPS wrote it (corrupted)"
+        return ""
+
+
 def restart_step(path: Path, timeout: float = 60.0) -> int | None:
     """The timestep stored in a LAMMPS restart file, or None if it cannot be read in time."""
     return verify_checkpoint(Path(path), timeout)[0]
@@ -248,15 +315,18 @@ def latest_checkpoint(work: Path, timeout: float = 60.0, notice: Callable[[str],
                       = None, max_step: int | None = None) -> tuple[str, int] | None:
     """The newest readable checkpoint (``restart.a`` / ``restart.b``) of a partial run.
 
-    Each is verified in its own process with a ``timeout``; a bad one is skipped with a
-    notice and the other one used.
+    Each is checked against the checksum recorded when it was written (:class:`CheckpointSums`)
+    and read in its own process with a ``timeout``; a bad one is skipped with a notice and the
+    other one used.
     """
     found = []
+    sums = CheckpointSums(work)
     for name in ("restart.a", "restart.b"):
         p = work / name
         if not p.exists():
             continue
-        step, why = verify_checkpoint(p, timeout)
+        why = sums.check(name)
+        step, why = (None, why) if why else verify_checkpoint(p, timeout)
         if step is not None and max_step is not None and not 0 < step <= max_step:
             step, why = None, f"its step {step} is outside the production run (1..{max_step})"
         if step is None:
@@ -511,6 +581,8 @@ def run_case(
                             progress_interval=progress_interval, timeout=timeout, grace=grace)
         except _Stop as stop:
             name = signal.Signals(stop.signum).name
+            with contextlib.suppress(OSError):
+                CheckpointSums(work).poll()
             ckpts = [n for n in ("restart.a", "restart.b") if (work / n).exists()]
             write_state(work, "interrupted", base, signal=name, checkpoints=ckpts,
                         resume_with="segflow run --resume (or run_case(..., resume=True))")
@@ -638,6 +710,7 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
 
     _engine(case).finish_outputs(work, case, _base_context(
         case, derived, initial_grains(case, derived).box))
+    CheckpointSums(work).poll(finished=True)
     record = provenance(
         json.loads((work / "case.json").read_text())["case"],
         engine={"name": case.engine, "version": version, "command": cmd, "nprocs": nprocs},
@@ -685,6 +758,7 @@ def _supervise(proc: subprocess.Popen[Any], case: Case, work: Path, watch: Therm
                sig: _Signals, progress: ProgressFn | None, progress_interval: float,
                timeout: float | None, grace: float, t0: float, total: int,
                step_offset: int, guard: LayoutGuard) -> int:
+    sums = CheckpointSums(work)
     last_report = t0
     stage_steps = 0
     last_step = -1
@@ -700,6 +774,7 @@ def _supervise(proc: subprocess.Popen[Any], case: Case, work: Path, watch: Therm
         sig.check()
         watch.poll()
         guard.poll()
+        sums.poll()
         now = time.perf_counter()
         if timeout is not None and now - t0 > timeout:
             _stop_engine(proc, grace)

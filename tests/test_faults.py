@@ -74,6 +74,7 @@ def _steps(folder):
     return [f["step"] for f in frames(folder / "particles.dump")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signal_stops_engine_leaves_resumable_folder_and_resume_matches(sig, tmp_path,
                                                                        reference):
@@ -130,6 +131,7 @@ def test_signal_stops_engine_leaves_resumable_folder_and_resume_matches(sig, tmp
     assert (folder / "thermo.tsv").read_text().count(header) == 1  # no second header row
 
 
+@pytest.mark.slow
 def test_second_run_on_a_folder_is_refused_and_a_dead_drivers_lock_is_stale(tmp_path):
     spec = _spec(duration=3.0)
     (tmp_path / "case.yaml").write_text(yaml.safe_dump(spec))
@@ -218,3 +220,30 @@ def test_files_are_written_with_the_users_umask(tmp_path):
         os.umask(old)
     assert (tmp_path / "a.txt").stat().st_mode & 0o777 == 0o644
     assert (tmp_path / "b.txt").stat().st_mode & 0o777 == 0o640
+
+
+def test_silently_corrupted_checkpoint_is_caught_by_its_checksum(tmp_path, reference):
+    spec = _spec()
+    done = run_case(_load(spec), tmp_path / "c")
+    work = tmp_path / "c.running"
+    done.rename(work)
+    sums = json.loads((work / "checkpoints.json").read_text())
+    steps = {n: verify_checkpoint(work / n, 30)[0] for n in ("restart.a", "restart.b")}
+    newest, older = max(steps, key=steps.get), min(steps, key=steps.get)
+    path = work / newest
+    src, st = path.read_bytes(), path.stat()
+    assert sums[newest]["size"] == st.st_size and sums[newest]["mtime_ns"] == st.st_mtime_ns
+    # bit rot: garbled atom data, same size and time stamp; read_restart accepts some of these
+    accepted = None
+    for frac in (0.06, 0.11, 0.21, 0.31, 0.35, 0.45, 0.5):
+        pos = int(frac * len(src))
+        path.write_bytes(src[:pos] + b"\x7f" * 64 + src[pos + 64:])
+        os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+        if verify_checkpoint(path, 3.0)[0] == steps[newest]:
+            accepted = pos
+            break
+    assert accepted is not None, "every garbling was caught by read_restart itself"
+    resumed = run_case(_load(spec), tmp_path / "c", resume=True, verify_timeout=10.0)
+    info = json.loads((resumed / "run.json").read_text())["run"]
+    assert info["resumed_from"] == {"file": older, "step": steps[older]}
+    assert _steps(resumed) == _steps(reference)

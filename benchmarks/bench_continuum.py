@@ -4,7 +4,10 @@ Run:  .venv/bin/python benchmarks/bench_continuum.py [--skip-pypde] [--quick]
 
 1. 1D quadratic-flux segregation to steady state on 400 cells, segflow vs py-pde (same equation,
    same no-flux boundary condition, errors against the exact S-profile, seed 002 eq. 15);
-2. steady NGF annular cell (seed 000 case) on a 100 x 100 (r, z) grid;
+2. steady NGF annular cell (case of "A three-dimensional continuum model for coupled size
+   segregation and flow in bidisperse granular mixtures") on a 100 x 100 (r, z) grid, stress-free
+   and fixed (rough) bottom, and the fixed-bottom grid convergence 40^2 -> 320^2 (inner torque,
+   velocity; regularised junction band of 2 grains);
 3. coupled annular segregation to its steady pattern (steady-state stop criterion);
 4. cost versus grid size (log-log slope) for the 1D segregation, 2D segregation steps and NGF.
 """
@@ -128,6 +131,43 @@ def bench_ngf() -> None:
         f"finest grid (nested from 50 x 50), torque/rad {r.info['torque_inner']:.6g}, "
         f"{r.info.get('fallback') or 'no fallback'}"
     )
+    tf, rf = timed(lambda: seed000_annular(100, 100, bottom="fixed"))
+    print(
+        f"    fixed bottom 100 x 100: {tf:.2f} s ({tf / t:.2f}x the stress-free solve), "
+        f"{rf.info['iterations']} fine-grid Newton iterations, "
+        f"{rf.info.get('fallback') or 'no fallback'}, torque balance {rf.info['torque_balance']:.1e}"
+    )
+
+
+def _restrict(a, k):
+    nr, nz = a.shape
+    return a.reshape(nr // k, k, nz // k, k).mean(axis=(1, 3))
+
+
+def bench_ngf_convergence(quick: bool) -> None:
+    """Fixed-bottom annular cell: inner torque and velocity under refinement (nested grids; the
+    velocity difference is the fine solution restricted onto the coarse cells, over R_i Omega)."""
+    levels = (40, 80, 160) if quick else (40, 80, 160, 320)
+    print("[2b] fixed-bottom annular NGF convergence (junction band 2 d):")
+    print("     n      time    torque/rad       dT     order   |dv|_mean  order   |dv|_max  order")
+    res, prev = {}, None
+    for n in levels:
+        t, r = timed(lambda n=n: seed000_annular(n, n, bottom="fixed"))
+        res[n] = r
+        T = r.info["torque_inner"]
+        line = f"    {n:4d}  {t:7.2f} s  {T:12.6g}"
+        if prev is not None:
+            m = prev
+            dv = np.abs(_restrict(r.velocity, n // m) - res[m].velocity)
+            cur = (abs(T - res[m].info["torque_inner"]), dv.mean(), dv.max())
+            if len(res) > 2:
+                o = [np.log2(a / b) for a, b in zip(last, cur, strict=True)]
+                line += f"  {cur[0]:9.4g}  {o[0]:5.2f}   {cur[1]:9.3g}  {o[1]:5.2f}   {cur[2]:9.3g}  {o[2]:5.2f}"
+            else:
+                line += f"  {cur[0]:9.4g}    -     {cur[1]:9.3g}    -     {cur[2]:9.3g}    -"
+            last = cur
+        print(line + f"   {r.info.get('fallback') or ''}")
+        prev = n
 
 
 def bench_coupled(quick: bool) -> None:
@@ -241,9 +281,15 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--skip-pypde", action="store_true")
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--only", choices=("seg1d", "ngf", "coupled", "scaling"), default=None)
     a = ap.parse_args()
+    if a.only == "ngf":
+        bench_ngf()
+        bench_ngf_convergence(a.quick)
+        return
     bench_seg1d(a.skip_pypde)
     bench_ngf()
+    bench_ngf_convergence(a.quick)
     bench_coupled(a.quick)
     bench_scaling(a.quick)
 

@@ -131,6 +131,23 @@ def _banded_matvec(ab: FloatArray, x: FloatArray) -> FloatArray:
     return y
 
 
+def _cell_mean_pressure(P: FloatArray, P_faces: FloatArray | None) -> FloatArray:
+    """The pressure whose :math:`P^{-1/2}` is the cell average of :math:`P^{-1/2}` for P linear
+    between the faces ``P_faces`` ``(n+1,)`` (``P`` itself if no faces are given)."""
+    if P_faces is None:
+        return P
+    lo, hi = np.asarray(P_faces[:-1], float), np.asarray(P_faces[1:], float)
+    lo, hi = np.maximum(lo, 0.0), np.maximum(hi, 0.0)
+    dp = lo - hi
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = np.where(
+            np.abs(dp) > 1e-9 * np.maximum(lo, hi),
+            2.0 * (np.sqrt(lo) - np.sqrt(hi)) / dp,
+            1.0 / np.sqrt(P),
+        )
+    return 1.0 / m**2
+
+
 def _fluidity_1d(
     mu: FloatArray,
     P: FloatArray,
@@ -144,8 +161,15 @@ def _fluidity_1d(
     g_init: FloatArray | None = None,
     tol: float = 1e-10,
     max_steps: int = 400,
+    P_faces: FloatArray | None = None,
 ) -> tuple[FloatArray, dict[str, Any]]:
-    """Steady fluidity for a given stress-ratio field (1D), linear or dynamic form."""
+    """Steady fluidity for a given stress-ratio field (1D), linear or dynamic form.
+
+    In the dynamic form the coefficient :math:`Q\\propto P^{-1/2}` is singular at a free surface
+    (:math:`P\\to0`); sampled at the top cell's centre its cell integral is wrong by O(1) there,
+    an O(h^{1/2}) error in the flux balance that limited the surface velocity to order 0.5. With
+    ``P_faces`` ``(n+1,)`` the cell average of :math:`P^{-1/2}` is used (exact for P linear in a
+    cell, as the lithostatic pressure is)."""
     n = mu.size
     params.check_mu(mu)
     gloc = params.g_loc(mu, P, dbar, rho_s)
@@ -165,7 +189,7 @@ def _fluidity_1d(
     if form != "dynamic":
         raise ParameterError("form", form, "'linear' or 'dynamic'")
     Kd = params.K_signed(mu)
-    Q = params.dynamic_Q(mu, P, dbar, rho_s)
+    Q = params.dynamic_Q(mu, _cell_mean_pressure(P, P_faces), dbar, rho_s)
     t0 = dbar * np.sqrt(rho_s / P)
     g = np.maximum(gloc, 0.0).copy() if g_init is None else g_init.copy()
     if np.all(g == 0):
@@ -191,7 +215,12 @@ def _fluidity_1d(
             g = g + dg
             if np.max(np.abs(dg)) <= 1e-13 * max(1e-300, np.max(np.abs(g))) + 1e-300:
                 break
-        r = float(np.max(np.abs(resid(g)))) / scale
+        # residual relative to the largest term of each row (the Laplacian's a |L_ii| max g
+        # dominates on fine grids): round-off then stays ~1e-16 of the scale at any n
+        gmax = float(np.max(np.abs(g)))
+        rows = a * np.abs(lap[1]) * gmax + np.abs(Kd) * np.abs(g) + np.abs(Q) * g * g
+        floor = 1e-300 + 1e-30 * scale
+        r = float(np.max(np.abs(resid(g)) / np.maximum(rows, floor))) if gmax > 0 else 0.0
         hist.append(r)
         if r < tol and dtau > 1e6 * float(np.max(t0)):
             return g, {"iterations": len(hist), "residuals": hist}
@@ -278,6 +307,7 @@ def inclined_plane(
         _parse_bc("bc_base", bc_base),
         _parse_bc("bc_surface", bc_surface),
         form,
+        P_faces=phi * rho_s * G * np.cos(theta) * (h - zf),
     )
     gd = mu * g
     vf = np.concatenate([[0.0], np.cumsum(gd * hz)])
@@ -357,7 +387,8 @@ def inclined_plane_transient(
         lin, Q, shift = -params.K(mu), np.zeros(n), params.K(mu) * gloc
     elif form == "dynamic":
         lin = params.K_signed(mu)
-        Q = params.dynamic_Q(mu, P, db, rho_s)
+        Pf = phi * rho_s * G * np.cos(theta) * (h - steady.z_faces)
+        Q = params.dynamic_Q(mu, _cell_mean_pressure(P, Pf), db, rho_s)
         shift = np.zeros(n)
     else:
         raise ParameterError("form", form, "'linear' or 'dynamic'")
@@ -449,6 +480,7 @@ def planar_shear(
     db = _mean_diameter(c, d, d_large, d_small, (n,))
     params.check_resolution(hz, float(db.min()), "n")
     P = P0 + phi * rho_s * G * (H - z)
+    Pf = P0 + phi * rho_s * G * (H - zf)
     bl, bh = _parse_bc("bc_base", bc_base), _parse_bc("bc_top", bc_top)
     check_positive("slip_base", slip_base, strict=False)
     check_positive("slip_top", slip_top, strict=False)
@@ -460,7 +492,7 @@ def planar_shear(
 
     def wall_velocity(tau: float) -> float:
         mu = tau / P
-        g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form)
+        g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form, P_faces=Pf)
         gb, gt = wall_rates(mu * g)
         return float(np.sum(mu * g) * hz) + slip_base * gb + slip_top * gt
 
@@ -473,7 +505,7 @@ def planar_shear(
         )
     tau = brentq(lambda t: wall_velocity(t) - V, lo, hi, xtol=1e-14 * hi, rtol=1e-13, maxiter=200)
     mu = tau / P
-    g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form)
+    g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form, P_faces=Pf)
     gd = mu * g
     gb, gt = wall_rates(gd)
     vf = slip_base * gb + np.concatenate([[0.0], np.cumsum(gd * hz)])

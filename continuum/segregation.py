@@ -378,6 +378,100 @@ def run(
     return t_out, out, info
 
 
+def run_adaptive(
+    pde: SegregationPDE,
+    c0: FloatArray,
+    *,
+    t_out: FloatArray,
+    tol: float,
+    dt0: float | None = None,
+    dt_max: float | None = None,
+    steady_tol: float | None = None,
+    max_steps: int = 200000,
+) -> tuple[FloatArray, FloatArray, dict[str, Any]]:
+    """Variable-step BDF2 with local error control (the controller behind the default time step
+    of :func:`solve_segregation_1d`).
+
+    Local error estimate (Milne's device): the quadratic extrapolation :math:`c^{\\rm p}`
+    through the last three states has a local error :math:`h^3 c^{(3)}` and BDF2 one of
+    :math:`-\\tfrac29 h^3 c^{(3)}` (constant steps), so
+    :math:`e \\approx \\tfrac{2}{11}\\max|c^{n+1}-c^{\\rm p}|`. A step is accepted when
+    :math:`e \\le` ``tol`` :math:`\\cdot h / t_{\\rm end}` (error per unit step, so that the global
+    time error stays near ``tol``) and when it keeps :math:`c` in :math:`[-10^{-10}, 1+10^{-10}]`
+    (BDF2 is not monotone); the next step is :math:`h\\,\\min(2, \\max(0.2, 0.9 (\\ldots)^{1/3}))`.
+    The first two steps (backward Euler, then BDF2) use ``dt0`` (default :math:`10^{-4}
+    t_{\\rm end}`). ``info`` as :func:`run`, plus ``rejected``.
+    """
+    t_out = np.asarray(t_out, dtype=float)
+    if t_out.ndim != 1 or np.any(np.diff(t_out) < 0) or t_out[0] < 0:
+        raise ParameterError("t_out", t_out, "output times must be non-negative and increasing")
+    check_positive("tol", tol)
+    t_end = float(t_out[-1]) if t_out[-1] > 0 else 1.0
+    solver = ImplicitSolver(order=2)
+    c = np.asarray(c0, dtype=float).ravel().copy()
+    out = np.empty((t_out.size, c.size))
+    h = float(dt0 or 1e-4 * t_end)
+    hmax = float(dt_max or t_end / 10)
+    hist_c: list[FloatArray] = []  # previous states (newest last)
+    hist_h: list[float] = []
+    t, steps, rejected = 0.0, 0, 0
+    steady_at = None
+    history: list[tuple[float, float]] = []
+    change = np.nan
+    t_start = _time.perf_counter()
+    mass0 = float(np.sum(pde.cap_vol * c))
+    for k, tk in enumerate(t_out):
+        while t < tk - 1e-12 * max(1.0, abs(tk)) and steady_at is None:
+            if steps + rejected > max_steps:
+                raise ConvergenceError("adaptive BDF2 (step limit)", [h], tol)
+            hs = min(h, tk - t)
+            cp, hp = (hist_c[-1], hist_h[-1]) if hist_c else (None, None)
+            cn = solver.step(pde, c, cp, hs, hp)
+            bounded = cn.min() >= -1e-10 and cn.max() <= 1 + 1e-10
+            fac = 1.0
+            err, allowed = 0.0, 1.0
+            if len(hist_c) >= 2:
+                # quadratic extrapolation through the states at -(h1 + h2), -h1, 0 to hs
+                c1, c2 = hist_c[-1], hist_c[-2]
+                h1, h2 = hist_h[-1], hist_h[-2]
+                a, b, x = -(h1 + h2), -h1, hs
+                w2 = (x - b) * x / ((a - b) * a)
+                w1 = (x - a) * x / ((b - a) * b)
+                w0 = (x - a) * (x - b) / (a * b)
+                pred = w2 * c2 + w1 * c1 + w0 * c
+                err = 2.0 / 11.0 * float(np.max(np.abs(cn - pred)))
+                allowed = tol * hs / t_end
+                fac = 0.9 * (allowed / max(err, 1e-300)) ** (1.0 / 3.0)
+            if (err > allowed or not bounded) and hs > 1e-14 * t_end:
+                rejected += 1
+                h = hs * (0.5 if not bounded else min(0.9, max(0.2, fac)))
+                continue
+            change = float(np.max(np.abs(cn - c))) / hs
+            hist_c = [*hist_c[-1:], c]
+            hist_h = [*hist_h[-1:], hs]
+            c = cn
+            t += hs
+            steps += 1
+            history.append((t, change))
+            if hs == h or fac < 1.0:
+                h = min(hmax, hs * min(2.0, max(0.2, fac)))
+            if steady_tol is not None and change < steady_tol:
+                steady_at = t
+        out[k] = c
+    info = {
+        "steps": steps,
+        "rejected": rejected,
+        "wall_s": _time.perf_counter() - t_start,
+        "steady_at": steady_at,
+        "stopped_by": "t_end" if steady_at is None else "steady_tol",
+        "rate_final": change,
+        "rate_history": np.asarray(history, dtype=float).reshape(-1, 2),
+        "mass_initial": mass0,
+        "mass_final": float(np.sum(pde.cap_vol * c)),
+    }
+    return t_out, out, info
+
+
 # ----------------------------------------------------------------------------------------------
 # drivers
 # ----------------------------------------------------------------------------------------------
@@ -397,6 +491,7 @@ def solve_segregation_1d(
     steady_tol: float | None = None,
     dt_growth: float = 1.0,
     units: str = "m",
+    time_tol: float | None = None,
 ) -> SegregationResult:
     """Time-dependent 1D segregation through the depth with no-flux base and surface.
 
@@ -423,9 +518,18 @@ def solve_segregation_1d(
     flow
         Flow fields for flow-dependent laws.
     dt
-        Time step (default: t_end/400 for implicit; the stability limit for explicit).
+        Time step. Default (implicit): chosen from the error by :func:`run_adaptive`
+        (variable-step BDF2, local error control, ``time_tol``), so that the time error stays
+        below the spatial one; explicit: 0.9 of the stability limit.
     order
-        1: backward Euler (bounded); 2: BDF2 (second order, not guaranteed bounded).
+        With a given ``dt``: 1 backward Euler (bounded); 2 BDF2 (second order, not guaranteed
+        bounded).
+    time_tol
+        Target of the default adaptive step (the global time error comes out near 0.15 of it,
+        max-norm in c); default :math:`10\\,(\\Delta z/H)^2`, so that the time error is about
+        :math:`1.5(\\Delta z/H)^2`, the size of the second-order spatial error (Pe = 60 on 200
+        cells: time error 4e-5 against a spatial error 3e-4, where the former default of
+        ``t_end/400`` backward-Euler steps gave 1.2e-3).
     explicit
         Forward Euler; a ``dt`` beyond the stability limit raises :class:`ParameterError`.
     steady_tol, dt_growth
@@ -450,9 +554,23 @@ def solve_segregation_1d(
         solver = ExplicitSolver()
         if dt is None:
             dt = 0.9 * solver.stable_dt(pde, c0)
+    elif dt is None:
+        H = float(grid.faces[0][-1] - grid.faces[0][0])
+        tol = 10.0 * (grid.dz / H) ** 2 if time_tol is None else time_tol
+        t, c, info = run_adaptive(
+            pde, c0, t_out=times, tol=tol, dt_max=t_end / 10, steady_tol=steady_tol
+        )
+        info["time_tol"] = tol
+        return SegregationResult(
+            coords={"z": grid.z},
+            t=t,
+            c=c,
+            units={"z": units},
+            info=info,
+            meta={"flux": type(flux).__name__, "scheme": scheme, "order": "adaptive BDF2"},
+        )
     else:
         solver = ImplicitSolver(order=order)
-        dt = dt or t_end / 400.0
     t, c, info = run(
         pde,
         c0,
@@ -483,13 +601,20 @@ def solve_polydisperse_1d(
     dt: float | None = None,
     tol: float = 1e-12,
     max_iter: int = 30,
+    scheme: str = "hybrid",
 ) -> SegregationResult:
-    """n-class segregation (seed 002, eq. 18) with backward Euler and Newton.
+    """n-class segregation (Gray 2018; Gray & Ancey 2011 additive form) with backward Euler
+    and Newton.
 
-    Face flux of class :math:`\\nu` with the pair :math:`\\mu`: :math:`S_{\\nu\\mu}\\phi^\\nu_L\\phi^\\mu_R`
-    if :math:`S_{\\nu\\mu}>0` (rising class taken from below), :math:`S_{\\nu\\mu}\\phi^\\nu_R\\phi^\\mu_L`
-    otherwise; this is antisymmetric in :math:`(\\nu,\\mu)` so :math:`\\sum_\\nu F^\\nu=0` exactly,
-    and monotone, so every :math:`\\phi^\\nu` stays in [0, 1].
+    Face flux of class :math:`\\nu` with the pair :math:`\\mu` (``scheme="upwind"``):
+    :math:`S_{\\nu\\mu}\\phi^\\nu_L\\phi^\\mu_R` if :math:`S_{\\nu\\mu}>0` (rising class taken
+    from below), :math:`S_{\\nu\\mu}\\phi^\\nu_R\\phi^\\mu_L` otherwise; this is antisymmetric in
+    :math:`(\\nu,\\mu)` so :math:`\\sum_\\nu F^\\nu=0` exactly, and monotone, so every
+    :math:`\\phi^\\nu` stays in [0, 1], but first order in space. With ``scheme="hybrid"``
+    (default) the faces are central, :math:`S_{\\nu\\mu}\\bar\\phi^\\nu\\bar\\phi^\\mu` with
+    :math:`\\bar\\phi = (\\phi_L+\\phi_R)/2` (second order, still antisymmetric), wherever the cell
+    Péclet number :math:`\\max|S_{\\nu\\mu}|\\,\\Delta z/D \\le 2` (the same switch as the
+    bidisperse scheme), and upwind elsewhere.
     ``phi0`` has shape ``(n, N)``; the result's ``c`` has shape ``(n_t, n, N)``.
     """
     grid = Grid1D.from_centres(np.asarray(z, dtype=float))
@@ -501,10 +626,13 @@ def solve_polydisperse_1d(
     check_concentration("phi0", phi)
     if not np.allclose(phi.sum(axis=0), 1.0, atol=1e-12):
         raise ParameterError(
-            "phi0", "sum over classes != 1", "volume fractions must sum to 1 (seed 002, eq. 2)"
+            "phi0", "sum over classes != 1", "volume fractions must sum to 1 (Gray 2018)"
         )
+    if scheme not in ("hybrid", "upwind"):
+        raise ParameterError("scheme", scheme, "'hybrid' or 'upwind'")
     S = np.asarray(flux.S)
     h = grid.dz
+    central = scheme == "hybrid" and float(np.abs(S).max()) * h <= 2.0 * flux.D
     times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
     dt = dt or t_end / 400.0
     out = np.empty((times.size, n, N))
@@ -515,9 +643,17 @@ def solve_polydisperse_1d(
         F = np.zeros((n, N - 1))
         dL = np.zeros((n, n, N - 1))  # dF_nu / dphi^m_L
         dR = np.zeros((n, n, N - 1))
+        if central:
+            m = 0.5 * (L + R)
+            Sm = np.einsum("ab,bf->af", S, m)  # sum_b S_ab m_b
+            F += m * Sm
+            for a in range(n):
+                dL[a, a] += 0.5 * Sm[a]
+                dL[a] += 0.5 * S[a][:, None] * m[a][None, :]
+            dR += dL
         for a in range(n):
             for b in range(n):
-                s = S[a, b]
+                s = 0.0 if central else S[a, b]
                 if s > 0:
                     F[a] += s * L[a] * R[b]
                     dL[a, a] += s * R[b]

@@ -175,3 +175,40 @@ def test_coupled_annular_stops_at_steady_pattern():
     )
     assert r2.info["stopped_by"] == "t_end" and r2.info["steady_check"] is None
     assert np.abs(r2.c[-1] - c).max() < 1e-6  # the steady pattern is the long-time state
+
+
+@pytest.mark.slow
+def test_coupled_annular_radial_migration_comes_from_C_sr():
+    """Small annulus (R_i = 10 d, R_o = 16 d, H = 10 d), to t = 1e5 sqrt(d/g) (steady after
+    ~1e4). With C_sr = 0.1 the large grains gather at the top near the inner wall: their
+    volume-weighted radial centroid moves inward by > 0.2 d (measured 0.32 d) and the top next to
+    the inner wall holds c > 0.99. With C_sr = 0 they still rise (vertical centroid up by > 2 d)
+    but do not migrate radially: radial centroid within 1e-3 d of the initial one (measured
+    2e-5 d) and the top layer is radially uniform (inner vs outer top within 1e-3)."""
+    nr, nz = 10, 18
+    g = C.AxisymmetricGrid(r=(10, 16), z=(0, 10), nr=nr, nz=nz)
+    V = g.volumes
+    rr = np.repeat(g.centres[0], nz)
+    zz = np.tile(g.centres[1], nr)
+    out = {}
+    for csr in (0.1, 0.0):
+        law = C.GeneralizedFlux(C_sr=csr, d_large=1.2, d_small=0.8, rho_s=1.0)
+        r = coupled.coupled_annular(
+            np.full((nr, nz), 0.5), flux=law, t_end=1e5, t_out=[0.0, 1e4, 1e5], dt=20.0,
+            dt_growth=1.3, dt_max=1e4, R_i=10.0, R_o=16.0, H=10.0, Omega=1 / 10, G=1.0,
+            rho_s=1.0,
+        )  # fmt: skip
+        _conserved_and_bounded(r, g)
+        cen = []
+        for k in range(3):
+            c = r.c[k].ravel()
+            cen.append(((c * V * rr).sum() / (c * V).sum(), (c * V * zz).sum() / (c * V).sum()))
+        out[csr] = (np.array(cen), r.c[-1])
+    cen, c = out[0.1]
+    assert cen[-1, 0] - cen[0, 0] < -0.2
+    assert cen[-1, 1] - cen[0, 1] > 2.0
+    assert c[:2, -3:].mean() > 0.99
+    cen0, c0 = out[0.0]
+    assert np.all(np.abs(cen0[1:, 0] - cen0[0, 0]) < 1e-3)
+    assert cen0[-1, 1] - cen0[0, 1] > 2.0
+    assert abs(c0[:2, -3:].mean() - c0[-2:, -3:].mean()) < 1e-3

@@ -18,6 +18,11 @@ Paper-scale presets reproduce the set-ups of the seeds (``../shared/seeds/README
 * ``annular-seed000``: R_i = 20 d, R_o = 40 d, H = 30 d, R_i Omega / sqrt(g d) = 1, rough
   bottom, d_l/d_s = 1.5, c_l = 0.5 (seed 000 annular shear with gravity).
 
+* ``split-bottom``: the split-bottom cell of Fenistein & van Hecke 2003 as
+  :func:`continuum.ngf.split_bottom` solves it: R = 40 d, R_s = 28 d, H = 14 d
+  (H / R_s = 0.5, where the band has not yet reached the axis), R Omega / sqrt(g d) = 0.5,
+  d_l/d_s = 1.5, c_l = 0.5, the same linear contacts as the annular cell.
+
 Reduced presets (suffix ``-reduced``) keep the physics but shrink cell and run length so that a
 laptop runs them in a minute or less; tests and the default campaign use them.
 """
@@ -80,6 +85,18 @@ PRESETS: dict[str, dict[str, Any]] = {
                 "restart_interval": 50.0},
         "output": {"dump_interval": 0.5, "thermo_interval": 0.5},
     },
+    "split-bottom": {
+        "name": "split-bottom",
+        "units": "lj",
+        "grains": {"d_small": 1.0, "size_ratio": 1.5, "spread": 0.0,
+                   "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
+        "contact": dict(_LJ_LINEAR),
+        "cell": {"kind": "split_bottom", "radius_d": 40.0, "split_radius_d": 28.0,
+                 "height_d": 14.0, "wall_froude": 0.5, "initial": "mixed"},
+        "run": {"settle_time": 30.0, "duration": 1000.0, "seed": 6000,
+                "restart_interval": 100.0},
+        "output": {"dump_interval": 10.0, "thermo_interval": 1.0},
+    },
     "annular-seed000": {
         "name": "annular-seed000",
         "units": "lj",
@@ -121,6 +138,13 @@ _REDUCED: dict[str, dict[str, Any]] = {
         "base": "shear-seed001",
         "cell": {"box_d": 7.0},
         "run": {"settle_time": 10.0, "duration": 30.0, "restart_interval": 0.0},
+        "output": {"dump_interval": 0.5, "thermo_interval": 0.5},
+    },
+    "split-bottom-reduced": {
+        "base": "split-bottom",
+        "contact": {"kn": 5.0e3},
+        "cell": {"radius_d": 11.0, "split_radius_d": 7.5, "height_d": 5.0, "wall_froude": 1.0},
+        "run": {"settle_time": 5.0, "duration": 10.0, "restart_interval": 0.0},
         "output": {"dump_interval": 0.5, "thermo_interval": 0.5},
     },
     "annular-seed000-reduced": {

@@ -11,7 +11,7 @@ from typing import Annotated, Any, Union
 
 from pydantic import Field
 
-from segflow.cells import annular, chute, shear_cell
+from segflow.cells import annular, chute, shear_cell, split_bottom
 from segflow.cells.annular import AnnularCell, AnnularGeometry
 from segflow.cells.base import (
     LEGACY_KINDS,
@@ -26,9 +26,10 @@ from segflow.cells.base import (
 )
 from segflow.cells.chute import ChuteCell, ChuteGeometry
 from segflow.cells.shear_cell import Buoyancy, ShearCell, ShearGeometry
+from segflow.cells.split_bottom import SplitBottomCell, SplitBottomGeometry
 
 #: the cell modules; a new cell is one more module here
-_MODULES = (chute, shear_cell, annular)
+_MODULES = (chute, shear_cell, annular, split_bottom)
 
 #: kind -> cell type, in the order the README lists them
 CELLS: dict[str, CellType] = {m.CELL.kind: m.CELL for m in _MODULES}
@@ -55,5 +56,6 @@ def for_case(case: Any) -> CellType:
 __all__ = [
     "CELLS", "RCP_2D", "RCP_3D", "AnnularCell", "AnnularGeometry", "Bulk", "Buoyancy",
     "CellFacts", "CellSection", "CellType", "ChuteCell", "ChuteGeometry", "Geometry",
-    "InitialGrains", "ShearCell", "ShearGeometry", "Stage", "cell_type", "for_case",
+    "InitialGrains", "ShearCell", "ShearGeometry", "SplitBottomCell", "SplitBottomGeometry",
+    "Stage", "cell_type", "for_case",
 ]

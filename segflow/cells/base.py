@@ -218,22 +218,24 @@ def max_diameter(case: Case) -> float:
 
 
 def poured_bed(case: Case, rng: np.random.Generator, d_small: np.ndarray, d_large: np.ndarray,
-               footprint: Any, *, d_base: float, rough: bool, dim: int
+               footprint: Any, *, d_base: float, rough: bool, dim: int,
+               base: np.ndarray | None = None
                ) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray], float]:
     """A rough base (optional) and a loose deposit above it, as lists of parts.
 
     Returns ``(positions, diameters, types, z_top)``: the base is a jittered monolayer of
     frozen grains (type 3), the deposit large (type 2) and small (type 1) grains arranged as
     the cell's ``initial`` says (``layered``: large below small), poured at the cell's
-    ``pour_fraction``; ``z_top`` is the deposit top plus two largest diameters.
+    ``pour_fraction``; ``z_top`` is the deposit top plus two largest diameters. ``base``:
+    the base grains' centres when the cell lays its own base (``rough`` is then implied).
     """
     from segflow.packing import base_layer, pour_deposit
 
     cell = case.cell
     parts_pos, parts_d, parts_t = [], [], []
     z0 = 0.0
-    if rough:
-        base_pos = base_layer(rng, footprint, d_base, dim=dim)
+    if rough or base is not None:
+        base_pos = base if base is not None else base_layer(rng, footprint, d_base, dim=dim)
         parts_pos.append(base_pos)
         parts_d.append(np.full(len(base_pos), d_base))
         parts_t.append(np.full(len(base_pos), 3))

@@ -18,6 +18,8 @@ from segflow.presets import PRESETS, merge, preset
 
 SCHEMA = workflow.source_path("../schemas/config.schema.yaml")
 KINDS = tuple(CELLS)  # cell kinds: "chute", "shear_cell", "annular", ...
+#: the kinds the campaign's analysis, continuum and plot rules handle
+CAMPAIGN_KINDS = ("chute", "shear_cell", "annular")
 
 
 def _where(path):
@@ -100,6 +102,11 @@ def _add_case(table, cid, spec, data, sweep=None):
     except CaseError as err:
         raise WorkflowError(f"case '{cid}' (preset {spec['preset']}): {err}") from None
     d = derive(case)
+    if d.cell.kind not in CAMPAIGN_KINDS:
+        raise WorkflowError(
+            f"case '{cid}' (preset {spec['preset']}): cell kind {d.cell.kind!r} has no campaign "
+            f"analysis yet (allowed: {', '.join(CAMPAIGN_KINDS)}); run it with 'segflow run'"
+        )
     same = case_to_dict(case)
     for other_id, other in table.items():
         if {**other["case"], "name": same["name"]} == same:

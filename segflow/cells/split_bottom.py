@@ -1,0 +1,195 @@
+"""Split-bottom cell (Fenistein & van Hecke 2003) with gravity, as the continuum solves it.
+
+A cylinder of radius ``R`` filled to depth ``H`` about the z axis: the outer wall and the bottom
+ring ``r > R_s`` turn at ``Omega``, the central disc ``r < R_s`` is fixed; free surface on top
+(:func:`continuum.ngf.split_bottom` solves the same geometry). Rough walls as in the annular
+cell: the bottom is a monolayer of frozen grains on concentric circles (:func:`split_base`),
+split at ``R_s`` into a fixed disc (type 3) and a ring that turns rigidly with the outer
+wall's grains (type 4, ``fix move rotate``), in front of flat backstops (a floor under the
+base, a cylinder behind the wall grains turning with them). The circles keep the gap at the
+split constant as the ring turns: a Cartesian base cut along the split would open holes a
+grain falls into and close them on it. The shear band starts at the split on the bottom and
+widens and moves inward as it rises (Fenistein & van Hecke 2003).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Annotated, Any, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from segflow.cells.annular import inner_wall_species
+from segflow.cells.base import (
+    Bulk,
+    CellType,
+    Geometry,
+    InitialGrains,
+    Stage,
+    base_species,
+    class_diameters,
+    max_diameter,
+    poured_bed,
+)
+from segflow.schema import Model
+
+if TYPE_CHECKING:
+    from segflow.case import Case, Derived
+
+
+class SplitBottomCell(Model):
+    """Split-bottom cell: fixed central disc, turning bottom ring and outer wall, free top."""
+
+    kind: Literal["split_bottom"]
+    radius_d: Annotated[float, Field(ge=4.0, le=500.0)] = Field(
+        description="radius R of the outer cylinder [d_small]"
+    )
+    split_radius_d: Annotated[float, Field(ge=1.0, le=500.0)] = Field(
+        description="radius R_s of the fixed central disc, where the bottom splits [d_small]"
+    )
+    height_d: Annotated[float, Field(ge=2.0, le=500.0)] = Field(
+        description="settled fill height H [d_small]"
+    )
+    wall_froude: Annotated[float, Field(gt=0.0, le=20.0)] = Field(
+        default=0.5, description="outer-wall speed R Omega / sqrt(g d_small) [1]"
+    )
+    packing: Annotated[float, Field(gt=0.2, le=0.7)] = Field(
+        default=0.6, description="solid fraction of the settled bed used to count grains [1]"
+    )
+    pour_fraction: Annotated[float, Field(ge=0.05, le=0.45)] = Field(
+        default=0.25, description="solid fraction of the loose random deposit [1]"
+    )
+    initial: Literal["layered", "mixed"] = Field(
+        default="mixed", description="'layered': large grains below small; 'mixed'"
+    )
+
+    @model_validator(mode="after")
+    def _split_inside(self) -> SplitBottomCell:
+        if self.split_radius_d >= self.radius_d - 2.0:
+            raise ValueError(
+                f"split_radius_d = {self.split_radius_d} must be smaller than radius_d = "
+                f"{self.radius_d} by more than 2 small diameters"
+            )
+        return self
+
+
+@dataclass(frozen=True)
+class SplitBottomGeometry(Geometry):
+    radius: float
+    split_radius: float
+    height: float
+    omega: float
+    #: speed of the outer wall, R Omega
+    wall_speed: float
+    wall_grain_diameter: float
+
+
+def split_base(rng: np.random.Generator, split_radius: float, outer: float, d: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Base grains of diameter ``d`` on concentric circles, split at ``split_radius``.
+
+    Circles every ``1.1 d`` outward and inward from ``split_radius +- 0.55 d`` (so the gap at
+    the split is 0.1 d, whatever the ring's angle), up to ``outer`` (the last centre) and down
+    to the axis (a grain at the centre when the innermost circle would be smaller than ``d``);
+    along each circle grains at equal angles, at least ``1.1 d`` apart, with a random phase;
+    heights jittered in ``[d/2, 3d/4]``. Returns ``(centres (n, 3), turning (n,) bool)``.
+    """
+    radii_out = split_radius + 0.55 * d + 1.1 * d * np.arange(
+        max(int((outer - split_radius - 0.55 * d) // (1.1 * d)) + 1, 0))
+    radii_in = split_radius - 0.55 * d - 1.1 * d * np.arange(
+        max(int((split_radius - 0.55 * d) // (1.1 * d)) + 1, 0))
+    pos, turning = [], []
+    for rho, moving in [(r, False) for r in radii_in] + [(r, True) for r in radii_out]:
+        if rho < 0.55 * d:
+            continue
+        n = int(2.0 * np.pi * rho // (1.1 * d))
+        if n < 3:
+            continue
+        th = rng.uniform(0.0, 2.0 * np.pi) + 2.0 * np.pi * np.arange(n) / n
+        pos.append(np.column_stack([rho * np.cos(th), rho * np.sin(th), np.zeros(n)]))
+        turning.append(np.full(n, moving))
+    inner = min((r for r in radii_in if r >= 0.55 * d), default=split_radius)
+    if inner > 1.6 * d or not len(radii_in):  # close the hole on the axis
+        pos.append(np.zeros((1, 3)))
+        turning.append(np.zeros(1, bool))
+    xyz = np.vstack(pos)
+    xyz[:, 2] = d * (0.5 + 0.25 * rng.uniform(0.0, 1.0, len(xyz)))
+    return xyz, np.concatenate(turning)
+
+
+class SplitBottom(CellType):
+    kind = "split_bottom"
+    model = SplitBottomCell
+    geometry_type = SplitBottomGeometry
+    template = "split_bottom"
+    summary = ("split-bottom cell (Fenistein & van Hecke 2003): fixed central disc, bottom ring "
+               "and outer cylinder turning together, rough walls and bottom, free top")
+
+    def geometry(self, case: Case, gravity: float) -> SplitBottomGeometry:
+        cell, ds = case.cell, case.grains.d_small
+        R = cell.radius_d * ds
+        omega = cell.wall_froude * math.sqrt(gravity * ds) / R
+        return SplitBottomGeometry(radius=R, split_radius=cell.split_radius_d * ds,
+                                   height=cell.height_d * ds, omega=omega, wall_speed=omega * R,
+                                   wall_grain_diameter=ds)
+
+    def bulk(self, case: Case, geom: Geometry, gravity: float) -> Bulk:
+        assert isinstance(geom, SplitBottomGeometry)
+        cell, ds = case.cell, case.grains.d_small
+        # the wall grains' front faces bound the flowing cylinder
+        solid = cell.packing * math.pi * (geom.radius - 0.5 * ds) ** 2 * geom.height
+        return Bulk(solid=solid,
+                    expected_pressure=case.grains.density * cell.packing * gravity * geom.height,
+                    char_velocity=max(geom.wall_speed, math.sqrt(gravity * ds)))
+
+    def frozen_species(self, case: Case, geom: Geometry) -> list[dict[str, Any]]:
+        turning = inner_wall_species(case, case.grains.d_small)
+        turning["name"] = "turning_wall"
+        return [base_species(case, case.grains.d_small), turning]
+
+    def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
+        return (Stage("pour", settle_steps), Stage("production", run_steps))
+
+    def initial_grains(self, case: Case, derived: Derived,
+                       rng: np.random.Generator) -> InitialGrains:
+        from segflow.packing import Footprint, cylinder_layer
+
+        geom = derived.geometry
+        assert isinstance(geom, SplitBottomGeometry)
+        d_small, d_large = class_diameters(case, rng, derived.n_small, derived.n_large)
+        R = geom.radius
+        face = 0.62 * geom.wall_grain_diameter  # wall grains reach 0.6 d into the cell
+
+        def disc(xy: np.ndarray, r: float) -> np.ndarray:
+            return np.hypot(xy[:, 0], xy[:, 1]) < R - face - r
+
+        fp = Footprint(lo=(-R, -R), hi=(R, R), periodic=False, mask=disc)
+        base, turning = split_base(rng, geom.split_radius, R - face - 0.5 * case.grains.d_small,
+                                   case.grains.d_small)
+        parts_pos, parts_d, parts_t, ztop = poured_bed(
+            case, rng, d_small, d_large, fp, d_base=case.grains.d_small, rough=True, dim=3,
+            base=base)
+        parts_t[0] = np.where(turning, 4, 3)
+        dw = geom.wall_grain_diameter
+        layer = cylinder_layer(rng, R, dw, 0.0, ztop)
+        parts_pos.append(layer)
+        parts_d.append(np.full(len(layer), dw))
+        parts_t.append(np.full(len(layer), 4))
+        pad = 2.0 * max_diameter(case) + dw
+        return InitialGrains(pos=np.vstack(parts_pos), diam=np.concatenate(parts_d),
+                             type=np.concatenate(parts_t),
+                             box={"lo": [-R - pad, -R - pad, 0.0], "hi": [R + pad, R + pad, ztop],
+                                  "tilt": None})
+
+    def context(self, case: Case, derived: Derived, box: dict[str, Any]) -> dict[str, Any]:
+        geom = derived.geometry
+        assert isinstance(geom, SplitBottomGeometry)
+        return {"radius": geom.radius, "split_radius": geom.split_radius,
+                "outer_backstop": geom.radius + 0.5 * geom.wall_grain_diameter,
+                "omega": geom.omega, "period": 2.0 * math.pi / geom.omega,
+                "zhi": 4.0 * box["hi"][2]}  # walls far above any bouncing grain
+
+
+CELL = SplitBottom()

@@ -31,7 +31,7 @@ dem = pp.read_case(snakemake.input.dem)
 case = dem.description
 f = _model.read_fields(snakemake.input.fields)
 t_out = f["t"] - f["t"][0]
-data = {"t": Dataset(t_out, "time", "time since the first DEM window")}
+data = {"t": Dataset(t_out, "time", "time since the first DEM window", dims=("t",))}
 info = {}
 
 if dem.kind == "chute":
@@ -40,10 +40,10 @@ if dem.kind == "chute":
     S, D = _model.coefficients(gd, inertial, dbar, par)
     c0 = _model.fill_nan(f["c_large"][0])
     res = _model.solve_1d(z, c0, t_out, S, D, steps=snakemake.params.steps)
-    data |= {"z": Dataset(z, "length", "depth coordinate (bin centres)"),
-             "c": Dataset(res.c, "1", "large-grain concentration (n_t, n_z)"),
-             "S": Dataset(S, "length/time", "segregation rate S(z)"),
-             "D": Dataset(D, "length^2/time", "diffusivity D(z)")}
+    data |= {"z": Dataset(z, "length", "depth coordinate (bin centres)", dims=("z",)),
+             "c": Dataset(res.c, "1", "large-grain concentration (n_t, n_z)", dims=("t", "z")),
+             "S": Dataset(S, "length/time", "segregation rate S(z)", dims=("z",)),
+             "D": Dataset(D, "length^2/time", "diffusivity D(z)", dims=("z",))}
     # steady NGF velocity on the same bed, with the selected mu(I) parameters
     theta = np.radians(case["cell"]["angle_deg"])
     h = float(f["edges"][-1] - f["edges"][0])
@@ -61,7 +61,8 @@ if dem.kind == "chute":
         print(f"NGF inclined plane not solvable with {which} parameters: {err}", file=sys.stderr)
         v = np.full_like(z, np.nan)
         info["ngf"] = f"failed: {err}"
-    data["velocity"] = Dataset(v, "length/time", "steady NGF downslope velocity at the bins")
+    data["velocity"] = Dataset(v, "length/time", "steady NGF downslope velocity at the bins",
+                               dims=("z",))
 else:
     r, z = f["r"], f["z"]
     omega = np.nanmean(f["omega"][1:] if f["t"].size > 1 else f["omega"], axis=0)  # (nr, nz)
@@ -76,10 +77,11 @@ else:
         I_i = np.clip(g_i * d_i / np.sqrt(np.maximum(p_i, 1e-9) / rho), 1e-3, None)
         S, D = _model.coefficients(g_i, I_i, d_i, par)
         c_all[:, i] = _model.solve_1d(z, _model.fill_nan(f["c_large"][0, i]), t_out, S, D, steps=snakemake.params.steps).c
-    data |= {"r": Dataset(r, "length", "radial bin centres"),
-             "z": Dataset(z, "length", "vertical bin centres"),
-             "c": Dataset(c_all, "1", "large-grain concentration (n_t, n_r, n_z), column model"),
-             "shear_rate": Dataset(gd, "1/time", "r d(omega)/dr from the DEM")}
+    data |= {"r": Dataset(r, "length", "radial bin centres", dims=("r",)),
+             "z": Dataset(z, "length", "vertical bin centres", dims=("z",)),
+             "c": Dataset(c_all, "1", "large-grain concentration (n_t, n_r, n_z), column model",
+                          dims=("t", "r", "z")),
+             "shear_rate": Dataset(gd, "1/time", "r d(omega)/dr from the DEM", dims=("r", "z"))}
     geom = dem.geometry
     face = 0.5 * geom.wall_grain_diameter
     G = float(np.linalg.norm(dem.gravity))
@@ -103,10 +105,10 @@ else:
         print(f"NGF annular not solvable with {which} parameters: {err}", file=sys.stderr)
         omega_ngf = np.full((r.size, z.size), np.nan)
         info["ngf"] = f"failed: {err}"
-    data["omega"] = Dataset(omega_ngf, "1/time", "steady NGF angular velocity at the DEM bins")
+    data["omega"] = Dataset(omega_ngf, "1/time", "steady NGF angular velocity at the DEM bins",
+                            dims=("r", "z"))
     data["wall_speed"] = Dataset(geom.wall_speed, "length/time", "inner wall speed R_i Omega")
-for k, v in data.items():  # units in words -> the case's unit system is recorded in attrs
-    data[k] = v
+# units in words ("length/time") are written in the case's unit system (segflow.h5io)
 write_h5(snakemake.output[0], data, kind="continuum",
          provenance=provenance(case=case, stage="continuum",
                                inputs={"fields": snakemake.input.fields, "parameters": which,

@@ -343,15 +343,16 @@ def velocity_at_1d(axis: Axis, rho: np.ndarray, momentum: np.ndarray, first: np.
                    x: np.ndarray, jump: np.ndarray | None = None) -> np.ndarray:
     """The coarse-grained velocity ``V(x)`` at positions ``x (M,)`` of a 1D profile.
 
-    Nodes: every bin with mass, at its mass-weighted mean position ``X_b = sum m x W / sum m
-    W`` with the bin velocity ``V_b = sum m v W / sum m W``; ``V`` is piecewise linear
+    Nodes: every bin with mass (above ``1e-12`` of the largest), at its mass-weighted mean
+    position ``X_b = sum m x W / sum m W`` with the bin velocity ``V_b = sum m v W / sum m
+    W``; ``V`` is piecewise linear
     through the nodes (linear extrapolation beyond the outer nodes; periodic axes continue
     with the image nodes ``X_b +- L`` carrying ``V_b +- jump``, the Lees-Edwards offset).
     Because ``V_b`` and ``X_b`` are averages with the same weights, a velocity field linear
     in ``x`` is reproduced exactly at any positions. ``rho (B,)``, ``momentum (B, 3)``,
     ``first (B,)`` (``sum m x W``); returns ``(M, 3)``.
     """
-    ok = rho > 0
+    ok = rho > 1e-12 * np.max(rho, initial=0.0)     # bins reached by more than round-off
     if not np.any(ok):
         return np.zeros((x.size, 3))
     V = momentum[ok] / rho[ok, None]

@@ -43,8 +43,12 @@ else:
     lo, hi = bed_extent(2)
     face = 0.5 * g.wall_grain_diameter   # the wall grains' front faces (0 for flat walls)
     bottom = 1.25 * d_base if case.description["cell"].get("bottom", "rough") == "rough" else 0.0
+    if hasattr(g, "inner_radius"):      # annular: between the cylinders' wall grains
+        r_range = (g.inner_radius + face, g.outer_radius - face)
+    else:                               # split-bottom: from the axis (a mirror) to the wall
+        r_range = (0.0, g.radius - face)
     f = pp.annular_fields(case, nr=st["annular_nr"], nz=st["annular_nz"], window=st["window"],
-                          r_range=(g.inner_radius + face, g.outer_radius - face),
+                          r_range=r_range,
                           z_range=(bottom, hi), kernel=st["kernel"],
                           walls={"r": (True, True), "z": (True, False)})
     f.to_hdf5(snakemake.output.fields, prov)

@@ -13,8 +13,10 @@ dense state** (a pour is mostly free fall, a different workload: README "Engines
    on LAMMPS; both engines then run ``--steps`` more turning steps from that state.
 
 Rates are atom-steps per second of all atoms (frozen base and wall grains included) from each
-engine's own "Loop time" line of the measured run; each figure is printed with the ratio
-LIGGGHTS / LAMMPS measured in this one process, and the load average at the start.
+engine's own "Loop time" line of the measured run (wall clock), and per CPU second of the
+engine's processes (user + system time of all ranks, start-up included: on a shared machine
+the wall-clock rate measures the load as much as the engine). Each figure is printed with the
+ratio LIGGGHTS / LAMMPS measured in this one process, and the load average at the start.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import resource
 import shutil
 import subprocess
 import tempfile
@@ -67,16 +70,19 @@ def annular_spec() -> dict:
     return spec
 
 
-def run(engine: str, folder: Path, nprocs: int) -> tuple[float, int, int]:
-    """Run ``folder``'s script; (seconds, steps, atoms) of its last run."""
+def run(engine: str, folder: Path, nprocs: int) -> tuple[float, int, int, float]:
+    """Run ``folder``'s script; (seconds, steps, atoms) of its last run and the CPU seconds."""
     mod = liggghts if engine == "liggghts" else lammps
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.run(mod.command(nprocs), cwd=folder, env=mod.env(), capture_output=True,
                           text=True, check=False, stdin=subprocess.DEVNULL)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
     log = (folder / "log.lammps").read_text(errors="replace")
     if proc.returncode != 0:
         raise SystemExit(f"{engine} failed in {folder}:\n{log[-1500:]}")
     sec, _, steps, atoms = LOOP.findall(log)[-1]
-    return float(sec), int(steps), int(atoms)
+    return float(sec), int(steps), int(atoms), cpu
 
 
 def dense_state(work: Path, spec: dict, tile: int | None) -> str:
@@ -98,19 +104,24 @@ def dense_state(work: Path, spec: dict, tile: int | None) -> str:
 def bench(name: str, work: Path, spec: dict, steps: int, tile: int | None) -> None:
     state = dense_state(work / name, spec, tile)
     rates: dict[tuple[str, int], float] = {}
+    per_cpu: dict[tuple[str, int], float] = {}
     for nprocs in (1, 2):
         for engine in ("lammps", "liggghts"):
             case = _case(spec, engine, steps)
             folder = work / name / f"{engine}-{nprocs}"
             render_case(case, folder)
             (folder / "data.init").write_text(state)
-            sec, n_steps, atoms = run(engine, folder, nprocs)
+            sec, n_steps, atoms, cpu = run(engine, folder, nprocs)
             rates[engine, nprocs] = n_steps * atoms / sec
+            per_cpu[engine, nprocs] = n_steps * atoms / cpu
             print(f"{name:8s} {engine:9s} {nprocs} rank(s): {atoms} atoms, {n_steps} steps, "
-                  f"{sec:7.2f} s  {rates[engine, nprocs] / 1e6:6.3f} M atom-steps/s", flush=True)
+                  f"{sec:7.2f} s  {rates[engine, nprocs] / 1e6:6.3f} M atom-steps/s, "
+                  f"{cpu:7.2f} CPU s  {per_cpu[engine, nprocs] / 1e6:6.3f} M atom-steps/CPU-s",
+                  flush=True)
     for nprocs in (1, 2):
         r = rates["liggghts", nprocs] / rates["lammps", nprocs]
-        print(f"{name:8s} {nprocs} rank(s): LIGGGHTS / LAMMPS = {r:.2f}")
+        c = per_cpu["liggghts", nprocs] / per_cpu["lammps", nprocs]
+        print(f"{name:8s} {nprocs} rank(s): LIGGGHTS / LAMMPS = {r:.2f} (wall), {c:.2f} (CPU)")
     for engine in ("lammps", "liggghts"):
         print(f"{name:8s} {engine:9s} 2-rank speed-up {rates[engine, 2] / rates[engine, 1]:.2f}")
 

@@ -172,15 +172,16 @@ def dem_tasks(wildcards):
     return max(1, min(m["max_tasks"], math.ceil(n / m["atoms_per_task"])))
 
 
-def dem_runtime(wildcards):
-    """Minutes: grains * steps / (rate * tasks) * safety, at least 5."""
+def dem_runtime(wildcards, attempt=1):
+    """Minutes: grains * steps / (rate * tasks) * safety, at least mpi.min_runtime, times the
+    attempt (a job killed at its time limit is resubmitted with a longer one and resumes)."""
     rec, m = CASES[wildcards.case], config["mpi"]
     seconds = (
         rec["n_flowing"]
         * rec["steps"]
         / (m["atom_steps_per_second"] * dem_tasks(wildcards))
     )
-    return max(5, math.ceil(seconds * m["runtime_safety"] / 60))
+    return attempt * max(m["min_runtime"], math.ceil(seconds * m["runtime_safety"] / 60))
 
 
 def dem_mem_mb(wildcards):

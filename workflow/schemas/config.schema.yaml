@@ -153,6 +153,13 @@ properties:
         description: throughput of one rank, for the runtime request (runtime = steps * grains / (rate * tasks) * safety)
         units: grain-steps / s
         default: 2000000.0
+      min_runtime:
+        type: integer
+        minimum: 1
+        maximum: 1000000
+        description: shortest DEM time limit requested; attempt n of a job asks n times its limit
+        units: min
+        default: 5
       runtime_safety:
         type: number
         minimum: 1

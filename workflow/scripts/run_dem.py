@@ -8,13 +8,18 @@ checkpoint when the scheduler (or the user) runs it again (``resume=True``).
 """
 
 import sys
+import traceback
 
 from segflow.case import load_case
 from segflow.run import print_progress, run_case
 
 with open(snakemake.log[0], "w") as log:
     sys.stderr = log
-    case = load_case(snakemake.input[0])
-    run_case(case, snakemake.output[0], nprocs=int(snakemake.resources.tasks),
-             launcher=snakemake.resources.get("mpi", "mpirun"), overwrite=True, resume=True,
-             progress=print_progress(log))
+    try:
+        case = load_case(snakemake.input[0])
+        run_case(case, snakemake.output[0], nprocs=int(snakemake.resources.tasks),
+                 launcher=snakemake.resources.get("mpi", "mpirun"), overwrite=True,
+                 resume=True, progress=print_progress(log))
+    except BaseException:  # the reason belongs in the job's log, not a closed stream
+        traceback.print_exc(file=log)
+        raise

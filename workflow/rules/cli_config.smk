@@ -32,7 +32,9 @@ def _coerce_value(value, node):
         if "boolean" in types and value.lower() in ("true", "false"):
             return value.lower() == "true"
     if isinstance(value, list) and isinstance(node.get("items"), dict):
-        return [_coerce_value(v, _schema_node(_CLI_SCHEMA, node["items"])) for v in value]
+        return [
+            _coerce_value(v, _schema_node(_CLI_SCHEMA, node["items"])) for v in value
+        ]
     return value
 
 

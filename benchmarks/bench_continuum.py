@@ -3,7 +3,7 @@
 Run:  .venv/bin/python benchmarks/bench_continuum.py [--skip-pypde] [--quick]
 
 1. 1D quadratic-flux segregation to steady state on 400 cells, segflow vs py-pde (same equation,
-   same no-flux boundary condition, errors against the exact S-profile, seed 002 eq. 15);
+   same no-flux boundary condition, errors against the exact S-profile, Gray 2018 eq. 15);
 2. steady NGF annular cell (case of "A three-dimensional continuum model for coupled size
    segregation and flow in bidisperse granular mixtures") on a 100 x 100 (r, z) grid, stress-free
    and fixed (rough) bottom, and the fixed-bottom grid convergence 40^2 -> 320^2 (inner torque,
@@ -119,23 +119,27 @@ def bench_seg1d(skip_pypde: bool) -> None:
     )
 
 
-def seed000_annular(nr: int, nz: int, **kw):
+def poster_annular(nr: int, nz: int, **kw):
     # R_i = 20 d, R_o = 40 d, H = 30 d, R_i Omega / sqrt(G d) = 1 with d = G = rho_s = 1
     return ngf.annular(20.0, 40.0, 30.0, 1.0 / 20.0, 1.0, nr=nr, nz=nz, G=1.0, rho_s=1.0, **kw)
 
 
 def bench_ngf() -> None:
-    t, r = timed(lambda: seed000_annular(100, 100))
+    t, r = timed(lambda: poster_annular(100, 100))
     print(
         f"[2] NGF annular cell 100 x 100 (r, z): {t:.2f} s, {r.info['iterations']} Newton iterations on the "
         f"finest grid (nested from 50 x 50), torque/rad {r.info['torque_inner']:.6g}, "
         f"{r.info.get('fallback') or 'no fallback'}"
     )
-    tf, rf = timed(lambda: seed000_annular(100, 100, bottom="fixed"))
+    c0 = time.process_time()
+    tf, rf = timed(lambda: poster_annular(100, 100, bottom="fixed"))
+    cpu = time.process_time() - c0  # the process's CPU time: the wall time of an idle core
     print(
-        f"    fixed bottom 100 x 100: {tf:.2f} s ({tf / t:.2f}x the stress-free solve), "
+        f"    fixed bottom 100 x 100: {tf:.2f} s wall, {cpu:.2f} s CPU "
+        f"({tf / t:.2f}x the stress-free solve), "
         f"{rf.info['iterations']} fine-grid Newton iterations, "
-        f"{rf.info.get('fallback') or 'no fallback'}, torque balance {rf.info['torque_balance']:.1e}"
+        f"{rf.info.get('fallback') or 'no fallback'}, "
+        f"torque balance {rf.info['torque_balance']:.1e}"
     )
 
 
@@ -149,22 +153,22 @@ def bench_ngf_convergence(quick: bool) -> None:
     velocity difference is the fine solution restricted onto the coarse cells, over R_i Omega)."""
     levels = (40, 80, 160) if quick else (40, 80, 160, 320)
     print("[2b] fixed-bottom annular NGF convergence (junction band 2 d):")
-    print("     n      time    torque/rad       dT     order   |dv|_mean  order   |dv|_max  order")
-    res, prev = {}, None
+    print("     n      time    torque/rad       dT  order  |dv|_mean order   |dv|_max order")
+    res: dict[int, object] = {}
+    prev, last = None, None
     for n in levels:
-        t, r = timed(lambda n=n: seed000_annular(n, n, bottom="fixed"))
+        t, r = timed(lambda n=n: poster_annular(n, n, bottom="fixed"))
         res[n] = r
         T = r.info["torque_inner"]
         line = f"    {n:4d}  {t:7.2f} s  {T:12.6g}"
         if prev is not None:
-            m = prev
-            dv = np.abs(_restrict(r.velocity, n // m) - res[m].velocity)
-            cur = (abs(T - res[m].info["torque_inner"]), dv.mean(), dv.max())
-            if len(res) > 2:
+            dv = np.abs(_restrict(r.velocity, n // prev) - res[prev].velocity)
+            cur = (abs(T - res[prev].info["torque_inner"]), dv.mean(), dv.max())
+            if last is not None:
                 o = [np.log2(a / b) for a, b in zip(last, cur, strict=True)]
-                line += f"  {cur[0]:9.4g}  {o[0]:5.2f}   {cur[1]:9.3g}  {o[1]:5.2f}   {cur[2]:9.3g}  {o[2]:5.2f}"
             else:
-                line += f"  {cur[0]:9.4g}    -     {cur[1]:9.3g}    -     {cur[2]:9.3g}    -"
+                o = [np.nan] * 3
+            line += "".join(f"  {c:9.4g}  {x:5.2f}" for c, x in zip(cur, o, strict=True))
             last = cur
         print(line + f"   {r.info.get('fallback') or ''}")
         prev = n
@@ -201,7 +205,7 @@ def bench_coupled(quick: bool) -> None:
     m = r.c.reshape(r.c.shape[0], -1) @ g.volumes
     i = r.info
     print(
-        f"[3] coupled annular segregation {nr} x {nz} (seed 000 case, grain units) to its steady "
+        f"[3] coupled annular segregation {nr} x {nz} (annular case of the 3D continuum-model poster, grain units) to its steady "
         f"pattern: {t:.1f} s, {i['steps']} implicit steps, stopped by {i['stopped_by']} at "
         f"t = {i['steady_at'] or r.t[-1]:.3g} sqrt(d/g) (max|dc/dt| * t_scale = "
         f"{i['rate_final_scaled']:.1e} {'<' if i['steady_at'] else '>='} {tol:g}, re-solved flow {i['steady_check'] or float('nan'):.1e}; "
@@ -266,7 +270,7 @@ def bench_scaling(quick: bool) -> None:
     ns, ts, _ti = [], [], []
     grids = (40, 56, 80) if quick else (40, 56, 80, 100, 140, 200)
     for n in grids:
-        t, r = timed(lambda n=n: seed000_annular(n, n))
+        t, r = timed(lambda n=n: poster_annular(n, n))
         ns.append(n * n)
         ts.append(t)
         print(

@@ -5,8 +5,12 @@ Modules
 grids        finite-volume grids (1D depth, 2D (x, z), axisymmetric (r, z))
 fluxes       segregation flux laws (quadratic, cubic, Gajjar-Gray, drag, generalised, polydisperse)
 segregation  conservative implicit FV transport (physics / solver / controller / drivers)
-rheology     NGF parameters and constitutive functions
-ngf          nonlocal granular fluidity flow solvers (inclined plane, planar shear, annular incl. transient spin-up, split-bottom)
+rheology     NGF rheology objects (NGFParams, KamrinKoval2012): local law + cooperativity length
+ngf          nonlocal granular fluidity flow solvers (inclined plane, planar shear, annular incl.
+             transient spin-up, split-bottom)
+ngf_cell     the axisymmetric NGF problem: geometry, walls (slip), residual, analytic Jacobian
+ngf_solver   Newton solver for it (options, fallback, momentum projection, warm-start state)
+slip         slip-length calibration from DEM wall data, wall/bulk velocity comparison
 coupled      flow-segregation coupling drivers
 exact        exact solutions used in the tests
 """

@@ -1,4 +1,5 @@
-"""Coupled segregation and NGF flow (seed 000): the flow sets :math:`\\dot\\gamma`, :math:`P` and
+"""Coupled segregation and NGF flow (the poster "A three-dimensional continuum model for
+coupled size segregation and flow in bidisperse granular mixtures"): the flow sets :math:`\\dot\\gamma`, :math:`P` and
 :math:`\\mathbf D` for the segregation fluxes; the concentration sets :math:`\\bar d` in the rheology.
 
 The flow is quasi-steady (solved to steady state for the current concentration every
@@ -40,7 +41,8 @@ def coupled_inclined_plane(
     phi: float = 0.6,
     anti_plane: bool = False,
 ) -> SegregationResult:
-    """Coupled segregation on an inclined plane (seed 000 validation case: H/d=50, 26 deg,
+    """Coupled segregation on an inclined plane (validation case of the poster "A three-dimensional continuum model
+    for coupled size segregation ...": H/d=50, 26 deg,
     c=0.5, d_l/d_s=1.5). The flow is the NGF inclined-plane solution for the current
     :math:`\\bar d(z)`; ``anti_plane=True`` orients the shear so that the concentration gradient is
     along the vorticity direction (k = 0, the anti-plane mode). ``c0`` ``(n,)`` on uniform cells.
@@ -207,7 +209,7 @@ def coupled_annular(
 ) -> SegregationResult:
     """Coupled annular-cell segregation: c(r, z, t) (see :func:`coupled_axisymmetric`); e.g.
     ``coupled_annular(c0, flux=law, t_end=..., R_i=20, R_o=40, H=30, Omega=1/20, G=1, rho_s=1)``
-    for the seed 000 case in grain units. Large grains gather at the top near the inner wall."""
+    for the poster's annular case in grain units. Large grains gather at the top near the inner wall."""
     return coupled_axisymmetric("annular", c0, flux=flux, t_end=t_end, **kwargs)
 
 

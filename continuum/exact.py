@@ -22,7 +22,7 @@ FloatArray = NDArray[np.float64]
 def s_profile(
     z: ArrayLike, *, S: float, D: float, H: float = 1.0, c_mean: float = 0.5
 ) -> FloatArray:
-    """Steady S-profile (Gray 2018, seed 002, eq. 15) as large-grain concentration.
+    """Steady S-profile (Gray 2018, eq. 15) as large-grain concentration.
 
     .. math::
 
@@ -56,7 +56,7 @@ def cole_hopf(
     modes: ArrayLike = (0.0,),
 ) -> FloatArray:
     """Exact time-dependent solution of the quadratic-flux equation (Gray & Chugunov 2006 map to
-    Burgers; seed 002 §3.4) with no-flux walls.
+    Burgers; Gray 2018 §3.4) with no-flux walls.
 
     With :math:`u = 2c-1` the equation becomes Burgers' equation :math:`u_t - S u u_z = D u_{zz}`, and
     :math:`u = \\theta_z/(k\\theta)`, :math:`k=S/(2D)`, maps it to :math:`\\theta_t = D\\theta_{zz}`. The
@@ -89,7 +89,7 @@ def cole_hopf(
 
 
 def three_shock(x: ArrayLike, z: ArrayLike, *, S: float, c0: float, H: float = 1.0) -> FloatArray:
-    """Inviscid steady chute solution with a homogeneous inflow (Gray & Thornton 2005; seed 002,
+    """Inviscid steady chute solution with a homogeneous inflow (Gray & Thornton 2005; Gray 2018,
     Fig. 7a) for a uniform downslope velocity :math:`u=1`, :math:`D=0`:
 
     lower shock :math:`z_l = S(1-c_0)x`, upper shock :math:`z_u = H - S c_0 x`, meeting at

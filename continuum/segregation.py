@@ -737,7 +737,7 @@ def solve_segregation_2d(
 
     The bulk flow is :math:`(u(z), 0)` evaluated on the x-faces (so discretely divergence-free);
     inflow at ``x = x0`` carries ``c_in(z)`` ``(nz,)``, the outflow at ``x = x1`` is free; the base and
-    surface are no-flux. Segregation and diffusion act along z (seed 002, eq. 7).
+    surface are no-flux. Segregation and diffusion act along z (Gray 2018, eq. 7).
     ``c`` in the result has shape ``(n_t, nx, nz)``.
     """
     c0 = np.asarray(c0, dtype=float).reshape(grid.shape)

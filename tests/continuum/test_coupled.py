@@ -1,4 +1,4 @@
-"""Coupled segregation + NGF flow: signs, symmetry and conservation (seed 000 validation cases)."""
+"""Coupled segregation + NGF flow: signs, symmetry and conservation (validation cases of the 3D continuum-model poster)."""
 
 from __future__ import annotations
 

@@ -119,3 +119,25 @@ def test_kamrin_koval_cooperativity_length_and_solver():
     # one there, so the creep decays faster
     assert ra.mu[-3:, 10].max() < a.mu_s
     assert rb.omega[-3:, 10].mean() < ra.omega[-3:, 10].mean()
+
+
+def test_warm_start_state_and_bad_wall_parameters():
+    """The result's ``state`` warm-starts the same problem (converged at iteration 0, same
+    torque); bad slip lengths, band widths, solvers and warm starts are refused by name."""
+    from continuum import ParameterError
+
+    kw = {"G": 1.0, "rho_s": 1.0, "nr": 12, "nz": 20, "bottom": "fixed"}
+    r = ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, tol=1e-9, **kw)
+    w = ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, x0=r.state, tol=1e-9, **kw)
+    assert w.info["iterations"] <= 1
+    assert_allclose(w.info["torque_inner"], r.info["torque_inner"], rtol=1e-9)
+    with pytest.raises(ParameterError, match="slip_length"):
+        ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, slip_length=-0.1, **kw)
+    with pytest.raises(ParameterError, match="slip_length"):
+        ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, slip_length={"top": 1.0}, **kw)
+    with pytest.raises(ParameterError, match="corner_band"):
+        ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, corner_band=-1.0, **kw)
+    with pytest.raises(ParameterError, match="solver"):
+        ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, solver="newton", **kw)
+    with pytest.raises(ParameterError, match="x0"):
+        ngf.annular(10.0, 16.0, 10.0, 0.1, 1.0, x0=np.zeros(7), **kw)

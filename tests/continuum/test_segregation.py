@@ -141,7 +141,7 @@ def test_mass_and_bounds_every_law(law, rng):
 def test_polydisperse_conservation_bounds_and_order(rng):
     S = np.array(
         [[0, 1.0, 0.125], [-1.0, 0, 0.375], [-0.125, -0.375, 0]]
-    )  # l, m, s (seed 002 fig 8)
+    )  # l, m, s (Gray 2018 fig 8)
     n = 80
     phi = rng.dirichlet([2, 2, 2], size=n).T
     r = C.solve_polydisperse_1d(

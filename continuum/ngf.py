@@ -736,11 +736,12 @@ def annular(
     junction the bottom's angular velocity goes from the wall's value to its own along the C^1
     ramp :math:`(1+\\cos(\\pi x))/2` (:func:`continuum.ngf_cell.corner_ramp`). The continuum
     problem is then regular: inner torque and velocity converge at first to second order from
-    40^2 (torque order 1.2 to 1.4, mean velocity error order 1.8 to 2.0, largest velocity
-    error -- at the junction -- order 0.9 to 1.2; ``benchmarks/bench_continuum.py`` measures 40^2
+    40^2 (torque order 1.2 to 1.5, mean velocity error order 1.8 to 2.0, largest velocity
+    error -- at the junction -- order 0.8 to 1.2; ``benchmarks/bench_continuum.py`` measures 40^2
     to 320^2), Newton needs no fallback and the torques balance to round-off. A band of one
     grain is regular too, but its asymptotic range starts only at cells below 1/8 of the band
-    (torque orders 0.66, 1.04 between 80^2, 160^2, 320^2); a graded mesh would converge (slowly)
+    (torque order 0.66 from 40^2, 80^2, 160^2 and 1.04 from 80^2, 160^2, 320^2); a graded mesh
+    would converge (slowly)
     to the sharp-corner limit, which the DEM does not have. ``corner_band=0`` restores the sharp
     corner.
 

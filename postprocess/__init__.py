@@ -31,6 +31,7 @@ from postprocess.frame import Box, CaseData, Contacts, Frame, Species, WallConta
 from postprocess.measure import (
     Segregation,
     block_average,
+    contact_class_stress,
     contact_counts,
     degree_of_segregation,
     detect_steady_state,
@@ -62,7 +63,8 @@ from postprocess.uncertainty import (
 __all__ = [
     "AnnularFields", "Box", "BoxFields", "CaseData", "Contacts", "DumpFormatError", "Frame",
     "ProfileFields", "Segregation", "Species", "TruncatedFrameWarning", "WallContacts",
-    "annular_fields", "block_average", "box_fields", "combine_runs", "contact_counts",
+    "annular_fields", "block_average", "box_fields", "combine_runs", "contact_class_stress",
+    "contact_counts",
     "degree_of_segregation", "detect_steady_state", "diffusivity", "fit_correlated", "fit_mu_I",
     "fit_mu_I_affine", "format_value", "global_stress", "integrated_autocorr_time",
     "iter_dump_blocks", "iter_frames", "kinetic_energy", "measurement_units",

@@ -32,7 +32,8 @@ from postprocess.frame import CaseData, Frame
 from postprocess.reader import iter_dump_blocks, iter_frames, read_case
 
 __all__ = [
-    "Segregation", "block_average", "contact_counts", "degree_of_segregation",
+    "Segregation", "block_average", "contact_class_stress", "contact_counts",
+    "degree_of_segregation",
     "detect_steady_state", "diffusivity",
     "fit_mu_I", "fit_mu_I_affine", "global_stress", "kinetic_energy", "percolation_and_drag",
     "rheology_points", "steady_state", "write_measurements",
@@ -568,6 +569,58 @@ def contact_counts(case_dir: str | Path | CaseData | None, ids: Iterable[int], *
         t.append(fr.time)
     return {"t": np.asarray(t), "ids": ids_a, "counts": np.asarray(counts),
             "depth": np.asarray(depth)}
+
+
+# --------------------------------------------------------------------------- contact classes
+CONTACT_CLASSES = ("large", "small", "small_small")
+
+
+def contact_class_stress(fr: Frame, *, large: int, flow_axis: int = 0, depth_axis: int = 2
+                         ) -> dict[str, dict[str, float]]:
+    """Intrinsic stress of contact subsets of one frame ("How large grains increase bulk
+    friction in bi-disperse granular chute flows", eq. 4): ``sigma_X = sum_{c in X} f (x) b / V_X``
+    over the contacts between flowing grains of class ``X``:
+
+    * ``large`` — contacts with at least one large grain, ``V_X`` the large grains' volume;
+    * ``small`` — contacts with at least one small grain, ``V_X`` the small grains' volume;
+    * ``small_small`` — contacts between two small grains, ``V_X`` the small grains' volume.
+
+    In the (flow, depth) plane, ``p = (l1 + l2)/2`` and ``q = (l1 - l2)/2`` from the eigenvalues
+    of the symmetrised 2x2 block. Returns ``{class: {"p", "q", "q_over_p", "n_contacts"}}``;
+    NaN where a class has no contact. Contacts with frozen grains are left out.
+    """
+    out: dict[str, dict[str, float]] = {}
+    c = fr.contacts
+    sp = fr.species
+    vol = fr.volume
+    v_large = float(np.sum(vol[sp == large]))
+    v_small = float(np.sum(vol[(sp >= 0) & (sp != large)]))
+    if c is None or len(c) == 0:
+        masks: dict[str, np.ndarray] = {k: np.zeros(0, bool) for k in CONTACT_CLASSES}
+        fb = np.zeros((0, 3, 3))
+    else:
+        si, sj = sp[c.i], sp[c.j]
+        flowing = (si >= 0) & (sj >= 0)
+        li, lj = si == large, sj == large
+        masks = {"large": flowing & (li | lj), "small": flowing & ~(li & lj),
+                 "small_small": flowing & ~li & ~lj}
+        fb = np.einsum("ia,ib->iab", c.force, c.b)
+    axes = [flow_axis, depth_axis]
+    for name, m in masks.items():
+        vx = v_large if name == "large" else v_small
+        n = int(m.sum())
+        if n == 0 or vx <= 0:
+            out[name] = {"p": float("nan"), "q": float("nan"), "q_over_p": float("nan"),
+                         "n_contacts": n}
+            continue
+        sig = fb[m].sum(0) / vx
+        blk = sig[np.ix_(axes, axes)]
+        blk = 0.5 * (blk + blk.T)
+        lam = np.linalg.eigvalsh(blk)
+        p_, q_ = 0.5 * (lam[1] + lam[0]), 0.5 * (lam[1] - lam[0])
+        out[name] = {"p": float(p_), "q": float(q_), "q_over_p": float(q_ / p_) if p_ else
+                     float("nan"), "n_contacts": n}
+    return out
 
 
 # --------------------------------------------------------------------------- storage

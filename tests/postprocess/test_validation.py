@@ -1,0 +1,271 @@
+"""Validation rows: the verdict logic on synthetic inputs, the claim builders on constructed
+records with known answers, and the contact-class stress of one hand-built frame."""
+
+import math
+
+import numpy as np
+import pytest
+
+from postprocess import Box, Contacts, Frame, contact_class_stress
+from postprocess import validation as V
+
+INFO = V.RunInfo("synthetic", 1000, 200.0, "t/sqrt(d/g)", True)
+
+
+# --------------------------------------------------------------------------- verdict logic
+@pytest.mark.parametrize("value, err, expect", [
+    (0.17, 0.01, V.AGREES),          # on the published value
+    (0.20, 0.02, V.AGREES),          # 0.03 / hypot(0.02, 0.03) = 0.83 sigma
+    (0.25, 0.02, V.AGREES),          # 0.08 / 0.036 = 2.2 sigma -> no: see below
+])
+def test_value_claim_within_combined_error_agrees(value, err, expect):
+    pub = V.Published("value", 0.17, 0.03)
+    z = abs(value - 0.17) / math.hypot(err, 0.03)
+    got, reason = V.verdict(pub, value, err)
+    assert got == (V.AGREES if z <= 2 else V.DISAGREES)
+    assert (reason == "") == (got == V.AGREES)
+
+
+def test_value_claim_beyond_two_sigma_disagrees_and_says_how_far():
+    pub = V.Published("value", 0.17, 0.03)
+    got, reason = V.verdict(pub, 0.30, 0.02)      # 0.13 / 0.036 = 3.6 sigma
+    assert got == V.DISAGREES and "3.6 sigma" in reason
+    # just inside / just outside 2 sigma of the combined error
+    comb = math.hypot(0.01, 0.03)
+    assert V.verdict(pub, 0.17 + 1.99 * comb, 0.01)[0] == V.AGREES
+    assert V.verdict(pub, 0.17 - 2.01 * comb, 0.01)[0] == V.DISAGREES
+
+
+def test_error_wider_than_published_band_is_unresolved():
+    pub = V.Published("value", 0.17, 0.03)
+    got, reason = V.verdict(pub, 0.9, 0.05)        # far off, but the error bar is wider
+    assert got == V.UNRESOLVED and "wider than the published band" in reason
+    rng = V.Published("range", lo=11.0, hi=19.0)
+    assert V.verdict(rng, 15.0, 4.5)[0] == V.UNRESOLVED     # 2 s = 9 > 8
+    assert V.verdict(rng, 15.0, 3.9)[0] == V.AGREES
+
+
+def test_not_steady_is_unresolved_whatever_the_numbers():
+    pub = V.Published("value", 0.17, 0.03)
+    got, reason = V.verdict(pub, 0.17, 0.01, steady=False, steady_note="KE still falling")
+    assert got == V.UNRESOLVED and "not steady" in reason and "KE still falling" in reason
+    assert V.verdict(pub, 0.17, 0.01, steady=None)[0] == V.AGREES   # not assessed
+
+
+def test_nonfinite_is_unresolved():
+    pub = V.Published("above", 0.0)
+    for v, e in ((math.nan, 0.1), (1.0, math.nan), (1.0, math.inf)):
+        assert V.verdict(pub, v, e)[0] == V.UNRESOLVED
+
+
+def test_bounds_need_two_sigma_margin():
+    above = V.Published("above", 0.5)
+    assert V.verdict(above, 0.7, 0.09)[0] == V.AGREES            # 2.2 sigma above
+    assert V.verdict(above, 0.6, 0.09)[0] == V.UNRESOLVED        # 1.1 sigma
+    assert V.verdict(above, 0.2, 0.1)[0] == V.DISAGREES          # 3 sigma below
+    below = V.Published("below", 1.0)
+    assert V.verdict(below, 0.5, 0.1)[0] == V.AGREES
+    assert V.verdict(below, 1.5, 0.1)[0] == V.DISAGREES
+    assert V.verdict(below, 0.5, 0.0)[0] == V.AGREES             # exact value, no error
+
+
+def test_range_claim():
+    rng = V.Published("range", lo=11.0, hi=19.0)
+    assert V.verdict(rng, 12.0, 1.0)[0] == V.AGREES
+    assert V.verdict(rng, 9.5, 1.0)[0] == V.AGREES               # 1.5 sigma below 11
+    got, reason = V.verdict(rng, -2.0, 1.0)
+    assert got == V.DISAGREES and "below" in reason
+
+
+def test_published_checks_its_input():
+    with pytest.raises(ValueError, match="kind"):
+        V.Published("maybe", 1.0)
+    with pytest.raises(ValueError, match="lo < hi"):
+        V.Published("range", lo=2.0, hi=1.0)
+
+
+# --------------------------------------------------------------------------- fits
+def test_power_law_fit_recovers_exponent_and_error_covers_it():
+    rng = np.random.default_rng(7)
+    x = np.geomspace(0.03, 0.4, 6)
+    hits = 0
+    for _ in range(200):
+        y = 0.17 * x**1.74 * (1 + 0.05 * rng.standard_normal(x.size))
+        n, ne, a, _ = V.fit_power_law(x, y, 0.05 * y)
+        hits += abs(n - 1.74) <= ne
+    # a 1-sigma interval covers the truth ~68 % of the time (binomial sd 3.3 % at n = 200)
+    assert 0.58 < hits / 200 < 0.78
+
+
+def test_s_profile_fit_recovers_peclet():
+    from continuum import exact
+
+    z = np.linspace(0.03, 0.97, 16)
+    for pe in (4.0, 12.0):
+        c = exact.s_profile(z, S=pe, D=1.0, c_mean=0.4)
+        got, err = V.fit_s_profile(z, c, c_mean=0.4)
+        assert got == pytest.approx(pe, rel=1e-3) and err < 1e-2
+    inverted = 1 - exact.s_profile(z, S=8.0, D=1.0, c_mean=0.5)     # large below
+    assert V.fit_s_profile(z, inverted, c_mean=0.5)[0] == pytest.approx(-8.0, rel=1e-3)
+
+
+def test_bagnold_exponent_fit():
+    z = np.linspace(0.05, 0.95, 12)
+    v = 0.2 + 3.0 * (1 - (1 - z) ** 1.5)
+    n, ne = V.fit_bagnold_exponent(z, v)
+    assert n == pytest.approx(1.5, abs=1e-6)
+
+
+def test_phi_critical_table():
+    assert V.phi_critical(1.0) == 0.587 and V.phi_critical(2.0) == 0.612
+    assert V.phi_critical(1.5) == pytest.approx(0.596 + (0.603 - 0.596) * 0.07 / 0.24)
+    with pytest.raises(ValueError, match="size_ratio"):
+        V.phi_critical(3.0)
+
+
+# --------------------------------------------------------------------------- claim builders
+def _shear(phi, b_tilde, I, kappa, phi_r=0.5, dz=0.05, rng=None):
+    """A shear-cell record obeying Bancroft & Johnson's laws exactly (w_p/b ~ kappa I^1.75)."""
+    B = b_tilde / (0.587 - phi) ** 1.75
+    wps = kappa * I**1.75 * B                      # w_p/(d gdot) = kappa I^{7/4} B
+    p_scaled = 1.0 / (0.587 - phi) ** 2
+    return {"info": V.RunInfo(f"phi{phi}-b{b_tilde}", 366, 80.0, "strains", True),
+            "kappa": kappa, "kappa_err": 0.01, "I": I, "I_err": 0.005, "B": B,
+            "B_tilde": b_tilde, "phi": phi, "phi_rising": phi_r, "size_ratio": 1.0,
+            "w_p_scaled": wps, "w_p_scaled_err": 0.03 * wps, "p_scaled": p_scaled,
+            "p_scaled_err": 0.02 * p_scaled, "Dz_scaled": dz, "Dz_scaled_err": 0.005,
+            "Dy_scaled": 0.6 * dz, "Dy_scaled_err": 0.005}
+
+
+def test_shear_cell_claims_on_exact_records():
+    runs = []
+    for phi, I in ((0.45, 0.42), (0.52, 0.2), (0.565, 0.03)):
+        for bt in (1.5e-3, 6e-3):
+            runs.append(_shear(phi, bt, I, 0.17))
+    runs.append(_shear(0.52, 3e-3, 0.2, 0.17, phi_r=0.25))
+    rows = {c.id: c for c in V.shear_cell_claims(runs)}
+    assert rows["bj-kappa"].verdict == V.AGREES and rows["bj-kappa"].value == pytest.approx(0.17)
+    assert rows["bj-kappa-rising"].value == pytest.approx(0.0, abs=1e-12)
+    assert rows["bj-linear-B"].value == pytest.approx(1.0, abs=1e-9)
+    assert rows["bj-drag-exponent"].value == pytest.approx(1.75, abs=1e-9)
+    assert rows["bj-drag-exponent"].verdict == V.AGREES          # I spans a factor 14
+    assert rows["bj-pressure"].value == pytest.approx(-2.0, abs=1e-9)
+    assert rows["bj-Dy"].verdict == V.AGREES and rows["bj-Dz"].verdict == V.AGREES
+    assert rows["bj-kappa"].grains == "366" and rows["bj-kappa"].duration == "80 strains"
+
+
+def test_shear_cell_claims_short_I_range_and_wrong_kappa():
+    runs = [_shear(0.54, 2e-3, 0.12, 0.40), _shear(0.56, 2e-3, 0.07, 0.40)]
+    rows = {c.id: c for c in V.shear_cell_claims(runs)}
+    assert rows["bj-kappa"].verdict == V.DISAGREES                 # 0.40 +- 0.007 vs 0.17
+    drag = rows["bj-drag-exponent"]
+    assert drag.verdict == V.UNRESOLVED and "less than the decade" in drag.reason
+    assert rows["bj-kappa-rising"].verdict == V.UNRESOLVED
+    assert all(r.verdict == V.UNRESOLVED and "no run" in r.reason
+               for r in V.shear_cell_claims([]))
+
+
+def _alpha(t, tau, final):
+    return final * (1 - np.exp(-t / tau))
+
+
+def test_chute_claims_slope_friction_inversion():
+    t = np.linspace(0, 400, 101)
+    mk = lambda name, angle, mu, tau, fin, steady=True: {  # noqa: E731
+        "info": V.RunInfo(name, 2000, 400.0, "t/sqrt(d/g)", steady), "angle": angle,
+        "friction": mu, "initial": "layered", "t": t, "alpha": _alpha(t, tau, fin)}
+    runs = [mk("a24-m05", 24, 0.5, 80, 0.8), mk("a27-m05", 27, 0.5, 30, 0.8),
+            mk("a24-m03", 24, 0.3, 80, 0.6)]
+    runs[0]["contacts_small_sinking"] = np.array([4.0, 4.2, 3.9, 4.1])
+    runs[0]["contacts_large_rising"] = np.array([6.0, 6.3, 5.8, 6.1])
+    rows = {c.id: c for c in V.chute_claims(runs)}
+    assert rows["chute-inverts"].verdict == V.AGREES and rows["chute-inverts"].value > 0.75
+    assert rows["chute-slope"].verdict == V.AGREES and rows["chute-slope"].value > 0
+    assert rows["chute-friction"].verdict == V.AGREES
+    assert rows["chute-friction"].value == pytest.approx(0.2, abs=0.01)
+    assert rows["chute-contacts"].verdict == V.AGREES
+    # a run that is not steady makes every row it feeds unresolved
+    runs[2]["info"] = V.RunInfo("a24-m03", 2000, 400.0, "t/sqrt(d/g)", False, "KE drifting")
+    rows = {c.id: c for c in V.chute_claims(runs)}
+    assert rows["chute-friction"].verdict == V.UNRESOLVED
+    assert "KE drifting" in rows["chute-friction"].reason
+    assert rows["chute-slope"].verdict == V.AGREES
+
+
+def test_chute2d_claims():
+    rng = np.random.default_rng(3)
+    runs = []
+    for phi in (0.15, 0.45, 0.75):
+        mu_s = 0.295 + 0.0556 * phi
+        for angle, I0 in ((22, 0.05), (25, 0.15)):
+            T, Z = 8, 10
+            I = I0 * (1 + 0.2 * rng.standard_normal((T, Z)))
+            mu = mu_s + 0.5 * I + 0.002 * rng.standard_normal((T, Z))
+            c = np.full((T, Z), phi)
+            runs.append({"info": V.RunInfo(f"{phi}-{angle}", 4000, 300.0, "t/sqrt(d/g)", True),
+                         "large_fraction": phi, "angle": angle, "c_large": c,
+                         "qp_large": 0.30 + 0.01 * rng.standard_normal((T, Z)),
+                         "qp_small": 0.25 + 0.01 * rng.standard_normal((T, Z)),
+                         "I": I, "mu": mu, "steady": 2})
+    rows = {c.id: c for c in V.chute2d_claims(runs)}
+    qp = rows["chute2d-qp"]
+    assert qp.verdict == V.AGREES and qp.value == pytest.approx(0.05, abs=0.005)
+    mu = rows["chute2d-mu_s"]
+    assert mu.verdict == V.AGREES and mu.value == pytest.approx(0.0556, abs=0.01)
+    one_slope = [r for r in runs if r["angle"] == 22]
+    mu1 = {c.id: c for c in V.chute2d_claims(one_slope)}["chute2d-mu_s"]
+    assert mu1.verdict == V.UNRESOLVED and "one slope" in mu1.reason
+
+
+def test_continuum_and_annular_claims():
+    info = INFO
+    rows = V.continuum_claims([{"info": info, "rms_c": 0.03, "rms_c_static": 0.12},
+                               {"info": info, "rms_c": 0.10, "rms_c_static": 0.12},
+                               {"info": info, "rms_c": 0.02, "rms_c_static": 0.02}])
+    assert [r.verdict for r in rows] == [V.AGREES, V.DISAGREES, V.UNRESOLVED]
+    assert "barely segregated" in rows[2].reason and "baseline" in rows[1].reason
+    ann = V.annular_claims([{"info": info, "which": "DEM", "top_inner": [0.6, 0.62, 0.61],
+                             "top_outer": [0.5, 0.51, 0.5]}])
+    assert ann[0].verdict == V.AGREES and ann[0].value == pytest.approx(0.1067, abs=1e-3)
+
+
+def test_claims_serialise_without_nan_text():
+    rows = V.shear_cell_claims([]) + V.chute_claims([])
+    table = V.claims_table(rows)
+    assert all("nan" not in cell for row in table for cell in row)
+    d = rows[0].to_dict()
+    assert d["verdict"] == V.UNRESOLVED and d["published"]["text"] == "0.17 ± 0.03"
+
+
+# --------------------------------------------------------------------------- contact classes
+def test_contact_class_stress_of_a_hand_built_frame():
+    """Three grains (large 0, small 1, 2): one L-S and one S-S contact in the x-z plane.
+
+    Large-class stress = f (x) b of the L-S contact / V_large; small-small = the S-S contact /
+    V_small; the 'small' class holds both. Each tensor is built so its eigenvalues are known.
+    """
+    r = np.array([1.0, 0.5, 0.5])
+    x = np.array([[0, 0, 0], [1.5, 0, 0], [0, 0, 1.0]], float)
+    box = Box(lo=np.array([-5.0, -5, -5]), lengths=np.array([10.0, 10, 10]),
+              periodic=(True, True, True))
+    # contact 0: i=0 (large), j=1: b = x_0 - x_1 = -1.5 x, repulsion on 0 along -x
+    #   -> f (x) b has xx = 3 (compressive positive, as in the project's convention)
+    # contact 1: i=1, j=2 (both small): f = (0, 0, 1), b = (1, 0, 0) -> xz = 1 (shear only)
+    fn = np.array([[-2.0, 0, 0], [0, 0, 0]])
+    ft = np.array([[0, 0, 0], [0, 0, 1.0]])
+    b = np.array([[-1.5, 0, 0], [1.0, 0, 0]])
+    c = Contacts(i=np.array([0, 1]), j=np.array([1, 2]), fn=fn, ft=ft, b=b)
+    fr = Frame(step=0, time=0.0, box=box, ids=np.arange(1, 4), types=np.array([2, 1, 1]),
+               species=np.array([1, 0, 0]), radius=r, mass=np.ones(3), x=x, xu=x,
+               v=np.zeros((3, 3)), contacts=c)
+    out = contact_class_stress(fr, large=1)
+    vl, vs = 4 / 3 * np.pi, 2 * 4 / 3 * np.pi * 0.125
+    # large: sigma = [[3, 0], [0, 0]] / V_L -> p = q = 1.5 / V_L, q/p = 1
+    assert out["large"]["p"] == pytest.approx(1.5 / vl)
+    assert out["large"]["q_over_p"] == pytest.approx(1.0)
+    # small-small: symmetrised [[0, .5], [.5, 0]] / V_S -> eigenvalues +-0.5: p = 0, q/p nan
+    assert out["small_small"]["q"] == pytest.approx(0.5 / vs)
+    assert out["small_small"]["n_contacts"] == 1 and out["small"]["n_contacts"] == 2
+    # small (both contacts) per V_S: [[3, .5], [.5, 0]] / V_S
+    lam = np.linalg.eigvalsh(np.array([[3.0, 0.5], [0.5, 0.0]]) / vs)
+    assert out["small"]["q_over_p"] == pytest.approx((lam[1] - lam[0]) / (lam[1] + lam[0]))

@@ -1,13 +1,14 @@
 # segflow: two commands do everything (see README "Quick start").
 #   make campaign   set up, then run the default Snakemake campaign (reduced size, 2 cores)
 #   make test       set up, then run the test suite
+#   make validation set up, then run the validation campaign (config/validation.yaml, ~1 h on 2 cores)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.stamp-install
 CORES  ?= 2
 
-.PHONY: setup liggghts test campaign bench lint clean
+.PHONY: setup liggghts test campaign validation bench lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +35,11 @@ test: setup
 
 campaign: setup
 	$(BIN)/snakemake --cores $(CORES) --workflow-profile profiles/default
+
+validation: setup
+	mkdir -p validation
+	$(BIN)/snakemake -s $(CURDIR)/Snakefile --cores $(CORES) --workflow-profile $(CURDIR)/profiles/default \
+		--configfile $(CURDIR)/config/validation.yaml --directory validation
 
 bench: setup
 	$(BIN)/python benchmarks/bench_dem.py

@@ -20,6 +20,7 @@ include: "workflow/rules/dem.smk"
 include: "workflow/rules/analysis.smk"
 include: "workflow/rules/calibration.smk"
 include: "workflow/rules/continuum.smk"
+include: "workflow/rules/validation.smk"
 include: "workflow/rules/report.smk"
 
 
@@ -35,3 +36,4 @@ rule all:
     input:
         "results/report/report.html",
         "results/report/screenshot.json",
+        "results/validation/claims.json",

@@ -51,10 +51,34 @@ except ImportError:  # pragma: no cover - until postprocess.uncertainty is on th
     from postprocess._validation_compat import combine_runs, format_value  # type: ignore
 
 __all__ = [
-    "AGREES", "DISAGREES", "UNRESOLVED", "Claim", "Published", "RunInfo", "annular_claims",
-    "bagnold_claim", "chute2d_claims", "chute_claims", "claims_table", "continuum_claims",
-    "fit_bagnold_exponent", "fit_power_law", "fit_s_profile", "peclet_claim", "run_info",
-    "series_steady", "shear_cell_claims", "verdict", "write_claims",
+    "AGREES",
+    "DISAGREES",
+    "UNRESOLVED",
+    "Claim",
+    "Published",
+    "RunInfo",
+    "annular_claims",
+    "annular_records",
+    "bagnold_claim",
+    "campaign_claims",
+    "chute2d_claims",
+    "chute_claims",
+    "chute_record",
+    "claims_table",
+    "continuum_claims",
+    "fit_bagnold_exponent",
+    "fit_power_law",
+    "fit_s_profile",
+    "kinetic_energy_series",
+    "peclet_claim",
+    "phi_critical",
+    "run_info",
+    "series_steady",
+    "shear_cell_claims",
+    "shear_record",
+    "tracked_contacts",
+    "verdict",
+    "write_claims",
 ]
 
 AGREES = "agrees"
@@ -76,7 +100,7 @@ PHI_C_TABLE = ((1.0, 0.587), (1.05, 0.588), (1.11, 0.589), (1.25, 0.591), (1.43,
 
 def phi_critical(size_ratio: float) -> float:
     """Phi_c(s) interpolated in Bancroft & Johnson 2021 table 2 (equal-volume mixtures)."""
-    s, p = zip(*PHI_C_TABLE)
+    s, p = zip(*PHI_C_TABLE, strict=True)
     if not s[0] <= size_ratio <= s[-1]:
         raise ValueError(f"size_ratio={size_ratio}: Bancroft & Johnson 2021 table 2 covers "
                          f"{s[0]}..{s[-1]}")
@@ -127,8 +151,7 @@ def run_info(case_id: str, case: Mapping[str, Any], n_grains: int, *,
     if cell["kind"] == "shear_cell":
         return RunInfo(case_id, int(n_grains), T * float(cell["shear_rate"]), "strains",
                        steady, steady_note)
-    g = run.get("gravity") or (9.81 if case.get("units") == "si" else 1.0)
-    tau = math.sqrt(float(case["grains"]["d_small"]) / float(g))
+    tau = math.sqrt(float(case["grains"]["d_small"]) / _gravity(case))
     return RunInfo(case_id, int(n_grains), T / tau, "t/sqrt(d/g)", steady, steady_note)
 
 
@@ -218,10 +241,7 @@ def verdict(published: Published, value: float, err: float, *, steady: bool | No
         return DISAGREES, f"{fmt} lies {side} the published range {lo:g}–{hi:g}"
     sign = 1.0 if published.kind == "above" else -1.0
     margin = sign * (value - published.value)
-    if err == 0:
-        z = math.inf if margin > 0 else (-math.inf if margin < 0 else 0.0)
-    else:
-        z = margin / err
+    z = (math.inf if margin > 0 else -math.inf if margin < 0 else 0.0) if err == 0 else margin / err
     word = ">" if sign > 0 else "<"
     if z >= n_sigma:
         return AGREES, ""
@@ -478,13 +498,13 @@ def shear_cell_claims(runs: Sequence[Mapping[str, Any]], *, i_max: float = 0.5,
     ratio = [r["Dy_scaled"] / r["Dz_scaled"] for r in runs]
     ratio_e = [abs(q) * math.hypot(r["Dy_scaled_err"] / r["Dy_scaled"],
                                    r["Dz_scaled_err"] / r["Dz_scaled"])
-               for q, r in zip(ratio, runs)]
+               for q, r in zip(ratio, runs, strict=True)]
     q, qe, note = _combine(ratio, ratio_e)
     out.append(_bj(5, q, qe, info, note=note))
     # pressure against the distance from the critical packing
     phic = [phi_critical(float(r.get("size_ratio", 1.0))) for r in runs]
-    dphi = [pc - r["phi"] for pc, r in zip(phic, runs)]
-    grp = [(d, r) for d, r in zip(dphi, runs) if d > 0]
+    dphi = [pc - r["phi"] for pc, r in zip(phic, runs, strict=True)]
+    grp = [(d, r) for d, r in zip(dphi, runs, strict=True) if d > 0]
     if len({round(d, 4) for d, _ in grp}) >= 2:
         n, ne, _, _ = fit_power_law([d for d, _ in grp], [r["p_scaled"] for _, r in grp],
                                     [r["p_scaled_err"] for _, r in grp])
@@ -501,7 +521,7 @@ def shear_cell_claims(runs: Sequence[Mapping[str, Any]], *, i_max: float = 0.5,
 # --------------------------------------------------------------------------- 3D chute
 def _final(t: np.ndarray, a: np.ndarray, frac: float = 0.25) -> tuple[float, float]:
     """Mean of the last ``frac`` of a series and its error (4 blocks, or the std when short)."""
-    n = max(4, int(round(frac * a.size)))
+    n = max(4, round(frac * a.size))
     tail = a[-n:]
     blocks = np.array_split(tail, 4)
     means = np.array([b.mean() for b in blocks if b.size])
@@ -565,7 +585,8 @@ def chute_claims(chutes: Sequence[Mapping[str, Any]]) -> list[Claim]:
     out.append(_claim("chute-inverts", src, "a layered bed (large below small) mixes, then "
                       "inverts", "final α (mean of the last quarter)", P_inv, v[best][0],
                       v[best][1], [layered[best]["info"]],
-                      note="; ".join(f"{c['info'].case}: α_end = {format_value(*finals[c['info'].case])}"
+                      note="; ".join(f"{c['info'].case}: α_end = "
+                                     f"{format_value(*finals[c['info'].case])}"
                                      for c in layered)))
     # slope: same friction, two angles
     pair = _pair(layered, "angle", "friction")
@@ -626,9 +647,9 @@ def _pair(runs: Sequence[Mapping[str, Any]], key: str, same: str
     best = None
     for a in runs:
         for b in runs:
-            if a[same] == b[same] and b[key] > a[key]:
-                if best is None or b[key] - a[key] > best[1][key] - best[0][key]:
-                    best = (a, b)
+            wider = best is None or b[key] - a[key] > best[1][key] - best[0][key]
+            if a[same] == b[same] and b[key] > a[key] and wider:
+                best = (a, b)
     return best
 
 
@@ -688,7 +709,8 @@ def chute2d_claims(runs: Sequence[Mapping[str, Any]], *, c_max: float = 0.7) -> 
             fr.append(phi)
             mus.append(mu_s)
             mues.append(float(np.sqrt(cov[0, 0])))
-    note = ", ".join(f"μ_s({p:g}) = {format_value(m, e)}" for p, m, e in zip(fr, mus, mues))
+    note = ", ".join(f"μ_s({p:g}) = {format_value(m, e)}"
+                     for p, m, e in zip(fr, mus, mues, strict=True))
     if len(fr) >= 2:
         w = 1.0 / np.maximum(np.asarray(mues), 1e-9) ** 2
         A = np.stack([np.ones(len(fr)), fr], 1)
@@ -811,6 +833,170 @@ def peclet_claim(chutes: Sequence[Mapping[str, Any]]) -> Claim:
     return _claim("gray-peclet", GRAY2018, text, "Pe = S H / D (eq. 15 fit)", P, pe, pe_err,
                   [c["info"]], reason="experiments (Wiederseiner et al. 2011) at other size "
                   "ratios and depths; a DEM bed of a few tens of grains is far thinner")
+
+
+# --------------------------------------------------------------------------- records
+def _species_index(fields: Mapping[str, Any], name: str) -> int:
+    sp = list(fields.get("species", ["small", "large"]))
+    return sp.index(name) if name in sp else (1 if name == "large" else 0)
+
+
+def kinetic_energy_series(fields: Mapping[str, Any]) -> np.ndarray:
+    """Kinetic energy of the mean flow per window, ``sum_bins rho |v|^2 / 2`` (``(T,)``), from
+    coarse-grained ``density (T, ...)`` and ``velocity (T, ..., 3)``: the steadiness proxy."""
+    rho = np.nan_to_num(np.asarray(fields["density"], float))
+    v = np.nan_to_num(np.asarray(fields["velocity"], float))
+    return 0.5 * np.sum(rho * np.sum(v**2, axis=-1), axis=tuple(range(1, rho.ndim)))
+
+
+def shear_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mapping[str, Any],
+                 case_id: str, n_grains: int) -> dict[str, Any]:
+    """A :func:`shear_cell_claims` record from a shear cell's measurements (``drag``,
+    ``diffusivity``), fields (``t``, ``pressure``: the steadiness test) and case."""
+    dr, df = meas["drag"], meas["diffusivity"]
+    gd, d = float(dr["gdot"]), float(dr["d_bar"])
+    steady, note, _ = series_steady(fields["t"], np.nanmean(fields["pressure"], axis=-1))
+    s = float(case["grains"].get("size_ratio", 1.0))
+    phic = phi_critical(min(max(s, 1.0), 2.0))
+    scale_p = dr["rho_star"] * d**2 * gd**2
+    scale_d = d**2 * gd
+    return {"info": run_info(case_id, case, n_grains, steady=steady, steady_note=note),
+            "kappa": dr["kappa"], "kappa_err": dr["kappa_err"], "I": dr["I"],
+            "I_err": dr["I_err"], "B": dr["B"],
+            "B_tilde": dr["B"] * max(phic - dr["phi"], 0.0) ** 1.75,
+            "phi": dr["phi"], "phi_rising": dr["phi_rising"], "size_ratio": s,
+            "w_p_scaled": dr["w_p_scaled"], "w_p_scaled_err": dr["w_p_scaled_err"],
+            "p_scaled": dr["p"] / scale_p, "p_scaled_err": dr["p_err"] / scale_p,
+            "Dz_scaled": df["D_z"] / scale_d, "Dz_scaled_err": df["D_z_err"] / scale_d,
+            "Dy_scaled": df["D_y"] / scale_d, "Dy_scaled_err": df["D_y_err"] / scale_d}
+
+
+def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mapping[str, Any],
+                 case_id: str, n_grains: int, *, margin: int = 2) -> dict[str, Any]:
+    """A chute record (3D or 2D) for :func:`chute_claims`, :func:`chute2d_claims`,
+    :func:`peclet_claim` and :func:`bagnold_claim`.
+
+    Steady when the mean-flow kinetic energy is steady (:func:`series_steady`) and, from a
+    layered start, alpha(t) too (``segregation.steady_index``). Profiles are averaged over the
+    steady windows (the last half when none); ``zeta`` is the height above the base over the
+    bed depth (the field's bin edges span the bed); ``margin`` bins at each end are left out
+    of the mu(I) points.
+    """
+    info0 = run_info(case_id, case, n_grains)
+    tau = math.sqrt(float(case["grains"]["d_small"]) / _gravity(case))
+    t = np.asarray(fields["t"], float)
+    ke = kinetic_energy_series(fields)
+    steady, note, idx = series_steady(t, ke)
+    seg = meas.get("segregation", {})
+    layered = case["cell"].get("initial") == "layered"
+    if layered and seg and int(seg.get("steady_index", -1)) < 0:
+        steady = False
+        note = (note + "; " if note else "") + "α(t) not steady"
+    first = idx if (steady and idx is not None) else t.size // 2
+    edges = np.asarray(fields["edges"], float)
+    zeta = (np.asarray(fields["z"], float) - edges[0]) / (edges[-1] - edges[0])
+    c = np.asarray(fields["c_large"], float)[first:]
+    nw = max(c.shape[0], 1)
+    rec: dict[str, Any] = {
+        "info": RunInfo(case_id, info0.grains, info0.duration, info0.unit, steady, note),
+        "angle": float(case["cell"]["angle_deg"]),
+        "friction": float(case["contact"]["friction"]),
+        "initial": case["cell"].get("initial"),
+        "large_fraction": float(case["grains"]["volume_fractions"]["large"]),
+        "zeta": zeta, "c": np.nanmean(c, axis=0),
+        "c_err": np.nanstd(c, axis=0, ddof=1) / math.sqrt(nw) if nw > 1 else None,
+        "v": np.nanmean(np.asarray(fields["velocity"], float)[first:, :, 0], axis=0),
+        "t_ke": (t - t[0]) / tau, "ke": ke, "steady_index": idx,
+    }
+    if seg:
+        ts = np.asarray(seg["t"], float)
+        rec["t"] = (ts - ts[0]) / tau
+        rec["alpha"] = np.asarray(seg["alpha"], float)
+    if "intrinsic_q_over_p" in fields:
+        qp = np.asarray(fields["intrinsic_q_over_p"], float)
+        inner = slice(margin, -margin if margin else None)
+        rec.update({"steady": first, "c_large": np.asarray(fields["c_large"])[:, inner],
+                    "qp_large": qp[_species_index(fields, "large")][:, inner],
+                    "qp_small": qp[_species_index(fields, "small")][:, inner],
+                    "I": np.asarray(fields["inertial_number"])[:, inner],
+                    "mu": np.asarray(fields["mu"])[:, inner]})
+    return rec
+
+
+def _gravity(case: Mapping[str, Any]) -> float:
+    return float(case["run"].get("gravity") or (9.81 if case.get("units") == "si" else 1.0))
+
+
+def annular_records(fields: Mapping[str, Any], continuum_c: np.ndarray | None,
+                    case: Mapping[str, Any], case_id: str, n_grains: int
+                    ) -> list[dict[str, Any]]:
+    """:func:`annular_claims` records (DEM, and the continuum when given) from annular fields
+    ``c_large (T, nr, nz)``, ``phi``, ``r``, ``z``: upper half of the bed (bins with phi above
+    half its maximum), inner / outer half of the gap, the windows of the last half."""
+    r, z = np.asarray(fields["r"], float), np.asarray(fields["z"], float)
+    phi = np.nan_to_num(np.asarray(fields["phi"], float))
+    t = np.asarray(fields["t"], float)
+    steady, note, idx = series_steady(t, kinetic_energy_series(fields))
+    info0 = run_info(case_id, case, n_grains)
+    info = RunInfo(case_id, info0.grains, info0.duration, info0.unit, steady, note)
+    first = idx if (steady and idx is not None) else t.size // 2
+    bed = phi[-1] > 0.5 * phi[-1].max()
+    zs = z[np.any(bed, axis=0)]
+    top = z >= 0.5 * (zs.min() + zs.max()) if zs.size else np.zeros(z.size, bool)
+    inner = r < 0.5 * (r.min() + r.max())
+    out = []
+    for which, c in (("DEM", np.asarray(fields["c_large"], float)), ("continuum", continuum_c)):
+        if c is None:
+            continue
+        c = np.asarray(c, float)[first:] if c.shape[0] == t.size else np.asarray(c, float)[-1:]
+        m_in = bed & inner[:, None] & top[None, :]
+        m_out = bed & ~inner[:, None] & top[None, :]
+        ti = [float(np.nanmean(w[m_in])) if m_in.any() else math.nan for w in c]
+        to = [float(np.nanmean(w[m_out])) if m_out.any() else math.nan for w in c]
+        out.append({"info": info, "which": which, "top_inner": ti, "top_outer": to})
+    return out
+
+
+def tracked_contacts(case_dir: Any, *, n_track: int = 10) -> dict[str, np.ndarray]:
+    """Mean contacts per frame of the ``n_track`` small grains that sank most and the
+    ``n_track`` large grains that rose most over the run (the chute study's tracked
+    trajectories): ``{"contacts_small_sinking": (K,), "contacts_large_rising": (K,)}``."""
+    from postprocess.measure import contact_counts
+    from postprocess.reader import iter_frames, read_case
+
+    case = read_case(case_dir)
+    ax = case.depth_axis
+    first = last = None
+    for fr in iter_frames(case, contacts=False):
+        if first is None:
+            first = (fr.ids.copy(), fr.xu[:, ax].copy(), fr.species.copy())
+        last = fr.xu[:, ax].copy()
+    if first is None or last is None:
+        raise ValueError(f"tracked_contacts: {case_dir} has no frames")
+    ids, z0, sp = first
+    dz = last - z0
+    small = np.flatnonzero(sp == case.small)
+    large = np.flatnonzero(sp == case.large)
+    sink = small[np.argsort(dz[small])[:n_track]]
+    rise = large[np.argsort(-dz[large])[:n_track]]
+    cc = contact_counts(case, ids[np.concatenate([sink, rise])])
+    counts = np.asarray(cc["counts"], float).mean(axis=0)
+    return {"contacts_small_sinking": counts[: sink.size],
+            "contacts_large_rising": counts[sink.size:]}
+
+
+def campaign_claims(*, shear: Sequence[Mapping[str, Any]] = (),
+                    chutes: Sequence[Mapping[str, Any]] = (),
+                    chutes2d: Sequence[Mapping[str, Any]] = (),
+                    comparisons: Sequence[Mapping[str, Any]] = (),
+                    annular: Sequence[Mapping[str, Any]] = ()) -> list[Claim]:
+    """Every claim of the module docstring from one campaign's records, in a fixed order;
+    claims without a run of their kind come back ``not resolved`` saying so."""
+    profiles = [c for c in (*chutes, *chutes2d) if c["info"].steady is not False] or \
+        [*chutes, *chutes2d]
+    return [*shear_cell_claims(shear), *chute_claims(chutes), *chute2d_claims(chutes2d),
+            *continuum_claims(comparisons), bagnold_claim(profiles),
+            *annular_claims(annular), peclet_claim(profiles)]
 
 
 # --------------------------------------------------------------------------- output

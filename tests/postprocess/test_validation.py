@@ -13,12 +13,12 @@ INFO = V.RunInfo("synthetic", 1000, 200.0, "t/sqrt(d/g)", True)
 
 
 # --------------------------------------------------------------------------- verdict logic
-@pytest.mark.parametrize("value, err, expect", [
-    (0.17, 0.01, V.AGREES),          # on the published value
-    (0.20, 0.02, V.AGREES),          # 0.03 / hypot(0.02, 0.03) = 0.83 sigma
-    (0.25, 0.02, V.AGREES),          # 0.08 / 0.036 = 2.2 sigma -> no: see below
+@pytest.mark.parametrize("value, err", [
+    (0.17, 0.01),          # on the published value
+    (0.20, 0.02),          # 0.03 / hypot(0.02, 0.03) = 0.83 sigma: agrees
+    (0.25, 0.02),          # 0.08 / 0.036 = 2.2 sigma: disagrees
 ])
-def test_value_claim_within_combined_error_agrees(value, err, expect):
+def test_value_claim_within_combined_error_agrees(value, err):
     pub = V.Published("value", 0.17, 0.03)
     z = abs(value - 0.17) / math.hypot(err, 0.03)
     got, reason = V.verdict(pub, value, err)
@@ -91,7 +91,7 @@ def test_power_law_fit_recovers_exponent_and_error_covers_it():
     hits = 0
     for _ in range(200):
         y = 0.17 * x**1.74 * (1 + 0.05 * rng.standard_normal(x.size))
-        n, ne, a, _ = V.fit_power_law(x, y, 0.05 * y)
+        n, ne, _, _ = V.fit_power_law(x, y, 0.05 * y)
         hits += abs(n - 1.74) <= ne
     # a 1-sigma interval covers the truth ~68 % of the time (binomial sd 3.3 % at n = 200)
     assert 0.58 < hits / 200 < 0.78
@@ -113,7 +113,7 @@ def test_bagnold_exponent_fit():
     z = np.linspace(0.05, 0.95, 12)
     v = 0.2 + 3.0 * (1 - (1 - z) ** 1.5)
     n, ne = V.fit_bagnold_exponent(z, v)
-    assert n == pytest.approx(1.5, abs=1e-6)
+    assert n == pytest.approx(1.5, abs=1e-6) and ne < 1e-6
 
 
 def test_phi_critical_table():

@@ -18,6 +18,7 @@ rule plots:
         "../envs/segflow.yaml"
     params:
         cell=case_cell,
+        case=case_dict,
         dpi=config["report"]["dpi"],
         sample_times=config["continuum"]["sample_times"],
     script:
@@ -27,7 +28,8 @@ rule plots:
 rule calibration_plots:
     """Drag vs I (I^-7/4 line), D_z law, mu(I), S_r misfit."""
     input:
-        "results/calibration/calibration.yaml",
+        calibration="results/calibration/calibration.yaml",
+        shear=expand("results/measurements/{case}.json", case=ids("shear")),
     output:
         report(
             directory("results/calibration/plots"),
@@ -53,6 +55,7 @@ rule report_html:
         calibration="results/calibration/calibration.yaml",
         calibration_plots="results/calibration/plots",
         comparison="results/comparison/summary.tsv",
+        claims="results/validation/claims.json",
         plots=expand("results/plots/{case}", case=list(CASES)),
     output:
         "results/report/report.html",

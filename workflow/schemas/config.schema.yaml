@@ -303,6 +303,20 @@ properties:
         type: integer
         minimum: 40
         maximum: 300
-        description: resolution of the report figures
+        description: resolution of the report figures (PNG; an SVG is written beside each)
         units: dots per inch
-        default: 80
+        default: 150
+  validation:
+    type: object
+    additionalProperties: false
+    description: the validation section (one row per claim of the source papers)
+    units: "-"
+    default: {}
+    properties:
+      n_track:
+        type: integer
+        minimum: 2
+        maximum: 1000
+        description: small grains that sink most and large grains that rise most, tracked for their contact counts in each layered 3D chute
+        units: grains
+        default: 10

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import yaml
 
+from postprocess.validation import format_value
 from segflow.h5io import write_text_atomic
 
 sys.stderr = open(snakemake.log[0], "w")
@@ -35,18 +36,74 @@ def table(header, rows):
     return f"<table><tr>{th}</tr>{body}</table>"
 
 
-def fmt(x):
-    return f"{x:.4g}" if isinstance(x, float) else str(x)
+def fmt(value, err=None):
+    """A value to its significant digits; a parameter without an error is marked fixed."""
+    if not isinstance(value, float | int):
+        return str(value)
+    return format_value(float(value), err, fixed="fixed")
 
 
 keys = ["kappa", "D_a", "D_b", "S_r", "mu_s", "mu_2", "I_0", "A"]
 c, p = cal["calibrated"], cal["paper"]
-cal_rows = [[k, f"{fmt(c[k])} ± {fmt(c.get(k + '_err', float('nan')))}",
-             f"{fmt(p[k])}" + (f" ± {fmt(p[k + '_err'])}" if k + "_err" in p else ""),
+cal_rows = [[k, fmt(c[k], c.get(k + "_err")), fmt(p[k], p.get(k + "_err")),
              cal["notes"].get(k if k in cal["notes"] else {"D_a": "D_z", "D_b": "D_z", "mu_s": "mu_I",
                               "mu_2": "mu_I", "I_0": "mu_I"}.get(k, k), "")] for k in keys]
 lines = Path(snakemake.input.comparison).read_text().strip().splitlines()
 cmp_rows = [ln.split("\t") for ln in lines[1:]]
+cmp_head = lines[0].split("\t")
+claims = json.loads(Path(snakemake.input.claims).read_text())
+VERDICT_CLASS = {"agrees": "ok", "disagrees": "bad", "not resolved at this size": "open"}
+
+
+def validation_section():
+    """The validation table: one row per published claim (postprocess.validation)."""
+    head = ["source", "claim", "published", "segflow", "grains", "duration", "verdict", "why"]
+    body = []
+    for cl in claims["claims"]:
+        cells = [cl["source"], cl["claim"], cl["published"]["text"], cl["value_text"],
+                 cl["grains"], cl["duration"], cl["verdict"],
+                 "; ".join(x for x in (cl["reason"], cl["note"]) if x)]
+        tds = "".join(f"<td>{esc(str(x))}</td>" for x in cells[:6])
+        tds += f'<td class="{VERDICT_CLASS.get(cl["verdict"], "")}">{esc(cl["verdict"])}</td>'
+        tds += f"<td>{esc(cells[7])}</td>"
+        body.append(f'<tr id="claim-{esc(cl["id"])}">{tds}</tr>')
+    th = "".join(f"<th>{esc(h)}</th>" for h in head)
+    n = claims["counts"]
+    return (f'<section id="validation"><h2>Validation against the source papers</h2>'
+            f"<p>{n.get('agrees', 0)} claims agree, {n.get('disagrees', 0)} disagree, "
+            f"{n.get('not resolved at this size', 0)} are not resolved at this size. A value "
+            "agrees when it lies within 2 sigma of the published value (errors combined), "
+            "disagrees beyond that, and is not resolved when its error bar is wider than the "
+            "published band, a run behind it is not steady, or the campaign has no run of its "
+            "kind. Durations are in t/√(d/g) (gravity-driven cells) or shear strains γ̇t; "
+            "paper-scale runs for the unresolved claims: <code>config/paper.yaml</code>.</p>"
+            f'<table class="claims"><tr>{th}</tr>{"".join(body)}</table></section>')
+
+
+def caveats():
+    """Plain statements: cases the continuum does not beat, runs that are not steady."""
+    items = []
+    for row in cmp_rows:
+        r = dict(zip(cmp_head, row))
+        try:
+            rc, r0 = float(r["rms_c"]), float(r["rms_c_static"])
+        except (KeyError, ValueError):
+            continue
+        if not rc < 0.5 * r0:
+            items.append(f"{r['case']}: the continuum does not beat the no-segregation baseline "
+                         f"twofold (rms_c {rc:.3g} against {r0:.3g}).")
+    unsteady = {}
+    for cl in claims["claims"]:
+        for run in cl["runs"]:
+            if run["steady"] is False:
+                unsteady[run["case"]] = run["steady_note"]
+    items += [f"{cid}: not steady ({note}); every number from it is marked not resolved."
+              for cid, note in sorted(unsteady.items())]
+    if not items:
+        return ""
+    lis = "".join(f"<li>{esc(x)}</li>" for x in items)
+    return f'<section id="caveats"><h2>Read this first</h2><ul>{lis}</ul></section>'
+
 nav = "".join(f'<li><a href="#case-{esc(cid)}">{esc(cid)}</a> ({esc(rec["kind"])}, {rec["dimension"]}D)</li>'
               for cid, rec in P.cases.items())
 pages = []
@@ -66,11 +123,15 @@ body {{font-family: sans-serif; margin: 2em; max-width: 1100px; color: #222}}
 table {{border-collapse: collapse; margin: 1em 0}} td, th {{border: 1px solid #aaa; padding: 3px 8px}}
 th {{background: #e8eef6}} figure {{display: inline-block; margin: 0.5em; vertical-align: top; max-width: 520px}}
 img {{max-width: 100%}} figcaption {{font-size: 85%}} .prov {{color: #666; font-size: 80%}}
-section.case {{border-top: 2px solid #36c; margin-top: 2em}} pre {{font-size: 75%; background: #f6f6f6}}
+section.case {{border-top: 2px solid #36c; margin-top: 2em}}
+td.ok {{background: #d8f0d8}} td.bad {{background: #f6d0d0}} td.open {{background: #f4ecc8}}
+table.claims {{font-size: 85%}} #caveats {{background: #fff6e0; padding: 0.2em 1em}} pre {{font-size: 75%; background: #f6f6f6}}
 </style></head><body>
 <h1>segflow campaign: {esc(P.campaign)}</h1>
 <p>Continuum parameters used: <b>{esc(P.parameters)}</b>. Cases: {len(P.cases)}.</p>
-<ul>{nav}</ul>
+<ul>{nav}<li><a href="#validation">validation against the source papers</a></li></ul>
+{caveats()}
+{validation_section()}
 <section id="calibration"><h2>Calibration</h2>
 {table(["parameter", "calibrated", "paper", "how"], cal_rows)}
 {figures(snakemake.input.calibration_plots)}</section>

@@ -1,0 +1,95 @@
+# Validation campaign: the runs behind the validation table (README, "Validation campaign"),
+# as large and long as 2 cores allow in about an hour:
+#   make validation          (= snakemake --configfile config/validation.yaml --cores 2)
+# Every case reruns from scratch in its own results folder (results/ of the working directory).
+# Claims that need more than this get their paper-scale runs in config/paper.yaml.
+campaign: validation
+parameters: calibrated
+calibration_chute: chute3d/angle_deg~25.0_friction~0.4
+
+cases:
+  annular:
+    preset: annular-seed000-reduced
+    description: annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d), mixed start; large grains should gather at the top near the inner wall
+    overrides:
+      run: {settle_time: 12.0, duration: 80.0}
+      output: {dump_interval: 2.0}
+
+sweeps:
+  shear:
+    preset: shear-seed001-reduced
+    description: Bancroft & Johnson 2021 buoyancy cell, phi_r = 0.5; three solid fractions (I from ~0.4 to ~0.04) at two scaled buoyancies B-tilde = b (Phi_c - Phi)^(7/4) in 1e-3..1e-2
+    overrides:
+      run: {settle_time: 6.0, duration: 120.0}
+      output: {dump_interval: 1.0}
+    # near jamming (Phi = 0.58, p ~ 1/(Phi_c - Phi)^2) the grains are made 10x stiffer so that
+    # kn/(p d) stays in the hundreds (the time step follows the contact time: 3.2x the steps)
+    columns: {buoyancy: cell.buoyancy, solid_fraction: cell.solid_fraction, kn: contact.kn}
+    rows:
+      - {buoyancy: 0.26, solid_fraction: 0.525, kn: 200000.0}
+      - {buoyancy: 0.78, solid_fraction: 0.525, kn: 200000.0}
+      - {buoyancy: 1.1, solid_fraction: 0.56, kn: 200000.0}
+      - {buoyancy: 3.3, solid_fraction: 0.56, kn: 200000.0}
+      - {buoyancy: 12.0, solid_fraction: 0.58, kn: 2000000.0}
+      - {buoyancy: 35.0, solid_fraction: 0.58, kn: 2000000.0}
+  shear_rising:
+    preset: shear-seed001-reduced
+    description: Bancroft & Johnson 2021 buoyancy cell at Phi = 0.56 with a quarter and three quarters of the grains rising (kappa should not change)
+    overrides:
+      cell: {solid_fraction: 0.56, buoyancy: 2.2}
+      run: {settle_time: 6.0, duration: 120.0}
+      output: {dump_interval: 1.0}
+    columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}
+    rows:
+      - {large: 0.25, small: 0.75}
+      - {large: 0.75, small: 0.25}
+  chute3d:
+    preset: chute-seed003-reduced
+    description: LIGGGHTS chute study set-up (Hertz, E = 5 MPa, d_l/d_s = 2) from a layered start (large below small), 16 x 8 x 16 d_s; two slopes at mu = 0.4 and two frictions at 25 deg
+    overrides:
+      cell: {length_d: 16.0, width_d: 8.0, height_d: 16.0, initial: layered}
+      run: {settle_time: 0.5, duration: 8.0}
+      output: {dump_interval: 0.1}
+    columns: {angle_deg: cell.angle_deg, friction: contact.friction}
+    rows:
+      - {angle_deg: 25.0, friction: 0.4}
+      - {angle_deg: 27.0, friction: 0.4}
+      - {angle_deg: 25.0, friction: 0.6}
+  chute2d:
+    preset: chute2d-seed004-reduced
+    description: 2D chute of disks (d_L/d_S = 2, 8 % spread, mu = 0.5, e = 0.25), 40 x 20 d_S, three large fractions at two slopes each (mu_s of the affine mu(I) fit needs two slopes)
+    overrides:
+      cell: {length_d: 40.0, height_d: 20.0}
+      run: {settle_time: 10.0, duration: 100.0}
+      output: {dump_interval: 2.0}
+    columns:
+      large: grains.volume_fractions.large
+      small: grains.volume_fractions.small
+      angle_deg: cell.angle_deg
+    rows:
+      - {large: 0.15, small: 0.85, angle_deg: 23.0}
+      - {large: 0.15, small: 0.85, angle_deg: 26.0}
+      - {large: 0.45, small: 0.55, angle_deg: 23.0}
+      - {large: 0.45, small: 0.55, angle_deg: 26.0}
+      - {large: 0.75, small: 0.25, angle_deg: 23.0}
+      - {large: 0.75, small: 0.25, angle_deg: 26.0}
+
+mpi:
+  launcher: mpirun
+  max_tasks: 1
+  atoms_per_task: 5000
+
+postprocess:
+  nbins: 16
+  window: 2
+  annular_nr: 5
+  annular_nz: 6
+
+continuum:
+  sample_times: 4
+
+validation:
+  n_track: 20
+
+report:
+  screenshot: true

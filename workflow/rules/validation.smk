@@ -1,0 +1,56 @@
+# Validation: the source papers' claims against this campaign's runs.
+
+
+def validation_ids():
+    """Case ids by the role they play in the validation rows."""
+    chutes = ids("chute")
+    return {
+        "shear": ids("shear_cell"),
+        "chute": [c for c in chutes if CASES[c]["dimension"] == 3],
+        "chute2d": [c for c in chutes if CASES[c]["dimension"] == 2],
+        "annular": ids("annular"),
+    }
+
+
+def tracked_chutes():
+    """Layered 3D chutes: their tracked grains' contact counts need the DEM folder."""
+    return [
+        cid
+        for cid in validation_ids()["chute"]
+        if CASES[cid]["case"]["cell"].get("initial") == "layered"
+    ]
+
+
+rule validate:
+    """Validation rows: each source paper's claim against this campaign's runs (claims.json)."""
+    input:
+        measurements=expand("results/measurements/{case}.json", case=list(CASES)),
+        fields=expand("results/fields/{case}.h5", case=list(CASES)),
+        comparisons=expand(
+            "results/comparison/{case}.json", case=ids("chute", "annular")
+        ),
+        continuum=expand("results/continuum/{case}.h5", case=ids("annular")),
+        dem=expand("results/dem/{case}", case=tracked_chutes()),
+    output:
+        claims="results/validation/claims.json",
+        table=report(
+            "results/validation/claims.tsv",
+            caption="../report/validation.rst",
+            category="Validation",
+        ),
+    log:
+        "results/logs/validation.log",
+    benchmark:
+        "results/benchmarks/validation.tsv"
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        cases={
+            cid: {k: rec[k] for k in ("kind", "dimension", "case", "n_flowing")}
+            for cid, rec in CASES.items()
+        },
+        ids=validation_ids(),
+        tracked=tracked_chutes(),
+        n_track=config["validation"]["n_track"],
+    script:
+        "../scripts/validate.py"

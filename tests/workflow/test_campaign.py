@@ -109,3 +109,45 @@ def test_paper_parameters_selectable_rerun_only_downstream(tiny_campaign):
     plan = proc.stdout.split("Job stats:")[1].split("\n\n")[0]
     assert "continuum" in plan and "report_html" in plan
     assert "dem " not in plan and "fields " not in plan
+
+
+def test_validation_rows_from_the_tiny_runs(tiny_campaign):
+    """claims.json: every claim present, resolved rows finite, verdicts follow the rules."""
+    from postprocess import validation as V
+
+    doc = json.loads((tiny_campaign / "results/validation/claims.json").read_text())
+    rows = {r["id"]: r for r in doc["claims"]}
+    expected = {"bj-kappa", "bj-kappa-rising", "bj-linear-B", "bj-drag-exponent", "bj-Dz",
+                "bj-Dy", "bj-pressure", "chute-inverts", "chute-slope", "chute-friction",
+                "chute-contacts", "chute2d-qp", "chute2d-mu_s", "poster-bagnold",
+                "gray-peclet", "continuum-chute", "continuum-annular"}
+    assert expected <= set(rows), sorted(expected - set(rows))
+    assert doc["provenance"]["stage"] == "validation"
+    assert sum(doc["counts"].values()) == len(rows)
+    for r in rows.values():
+        assert r["verdict"] in (V.AGREES, V.DISAGREES, V.UNRESOLVED), r
+        if r["verdict"] != V.AGREES:
+            assert r["reason"], r                      # a row that does not agree says why
+        if r["verdict"] != V.UNRESOLVED:
+            assert math.isfinite(r["value"]) and math.isfinite(r["err"]) and r["err"] >= 0, r
+            # the verdict follows from the published claim, the value and the steadiness
+            pub = V.Published(**r["published"])
+            steady = not any(run["steady"] is False for run in r["runs"])
+            assert V.verdict(pub, r["value"], r["err"], steady=steady)[0] == r["verdict"], r
+        assert r["runs"] or "no run" in r["reason"], r
+        for run in r["runs"]:
+            assert run["grains"] > 0 and run["duration"] > 0, run
+    # measured in every campaign with a shear sweep and a layered chute: finite numbers
+    for cid in ("bj-kappa", "bj-Dz", "bj-Dy", "chute-inverts", "chute-contacts"):
+        assert math.isfinite(rows[cid]["value"]) and math.isfinite(rows[cid]["err"]), rows[cid]
+    # same order as Bancroft & Johnson (D_z/(d^2 gdot) ~ 0.05); the tiny runs are short
+    assert 0.01 < rows["bj-Dz"]["value"] < 0.2
+    # two tiny shear runs span I by less than a decade: the drag exponent cannot be resolved
+    assert rows["bj-drag-exponent"]["verdict"] == V.UNRESOLVED
+    # the tiny campaign has one 3D chute: slope and friction trends are not testable
+    assert "no two layered chutes" in rows["chute-slope"]["reason"]
+    html = (tiny_campaign / "results/report/report.html").read_text()
+    assert 'id="validation"' in html
+    for cid in rows:
+        assert f'id="claim-{cid}"' in html, cid
+    assert "± nan" not in html and "±nan" not in html

@@ -43,12 +43,8 @@ from typing import Any, Literal
 import numpy as np
 from scipy.optimize import curve_fit
 
-from postprocess.measure import fit_mu_I_affine, steady_state
-
-try:
-    from postprocess.uncertainty import combine_runs, format_value
-except ImportError:  # pragma: no cover - until postprocess.uncertainty is on this branch
-    from postprocess._validation_compat import combine_runs, format_value  # type: ignore
+from postprocess.measure import fit_mu_I_affine
+from postprocess.uncertainty import combine_runs, format_value
 
 __all__ = [
     "AGREES",
@@ -377,20 +373,45 @@ def fit_bagnold_exponent(zeta: Sequence[float], v: Sequence[float]) -> tuple[flo
     return float(popt[2]), float(np.sqrt(pcov[2, 2]))
 
 
-def series_steady(t: Sequence[float], y: Sequence[float]) -> tuple[bool, str, int | None]:
-    """``(steady, note, first_index)`` of a time series (:func:`postprocess.measure.steady_state`
-    on its last quarter); too short a series counts as not steady."""
+def series_steady(t: Sequence[float], y: Sequence[float], *, observable: str = ""
+                  ) -> tuple[bool, str, int | None]:
+    """``(steady, note, first_index)`` of a time series by the project's steady-state detector
+    (:func:`postprocess.steady.steady_window`: MSER start, slope within its correlated noise);
+    a series too short to test counts as not steady, and says so."""
+    from postprocess.steady import steady_window
+
     t, y = np.asarray(t, float), np.asarray(y, float)
-    ok = np.isfinite(y)
-    if ok.sum() < 6:
-        return False, f"only {int(ok.sum())} windows", None
-    try:
-        idx = steady_state(t[ok], y[ok])
-    except ValueError as err:
-        return False, str(err), None
-    if idx is None:
-        return False, "still drifting over the last quarter", None
-    return True, f"steady from t = {t[ok][idx]:.3g}", int(idx)
+    ok = np.isfinite(t) & np.isfinite(y)
+    if ok.sum() < 4:
+        return False, f"only {int(ok.sum())} samples of {observable or 'the series'}", None
+    st = steady_window(t[ok], y[ok], observable=observable)
+    idx = int(np.flatnonzero(ok)[st.index_start])
+    if st.steady:
+        return True, f"{observable or 'series'} steady from t = {st.t_start:.3g}", idx
+    parts = st.criterion.split("; ")
+    why = parts[0] if "too few" in parts[0] else parts[-1]
+    return False, f"{observable or 'series'} {st.verdict} ({why})", None
+
+
+def measured_steady(meas: Mapping[str, Any], t: Sequence[float]
+                    ) -> tuple[bool, str, int | None] | None:
+    """Steadiness recorded by the fields stage (``meas["steady"]``: one
+    :class:`postprocess.steady.SteadyState` mapping per observable), as ``(steady, note,
+    first window of t at or after the latest start)``; ``None`` when not recorded."""
+    rec = meas.get("steady")
+    if not isinstance(rec, Mapping) or not rec:
+        return None
+    states = [v for v in rec.values() if isinstance(v, Mapping) and "verdict" in v]
+    if not states:
+        return None
+    bad = [f"{v.get('observable') or k} {v['verdict']}" for k, v in rec.items()
+           if isinstance(v, Mapping) and v.get("verdict") not in (None, "steady")]
+    ta = np.asarray(t, float)
+    t0 = max(float(v.get("t_start", -math.inf)) for v in states)
+    idx = int(np.searchsorted(ta, t0)) if ta.size else 0
+    if bad:
+        return False, "; ".join(bad), None
+    return True, f"steady from t = {t0:.4g} ({', '.join(sorted(rec))})", min(idx, ta.size - 1)
 
 
 # --------------------------------------------------------------------------- Bancroft & Johnson
@@ -855,7 +876,9 @@ def shear_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
     ``diffusivity``), fields (``t``, ``pressure``: the steadiness test) and case."""
     dr, df = meas["drag"], meas["diffusivity"]
     gd, d = float(dr["gdot"]), float(dr["d_bar"])
-    steady, note, _ = series_steady(fields["t"], np.nanmean(fields["pressure"], axis=-1))
+    got = measured_steady(meas, fields["t"])
+    steady, note, _ = got if got is not None else series_steady(
+        fields["t"], np.nanmean(fields["pressure"], axis=-1), observable="pressure")
     s = float(case["grains"].get("size_ratio", 1.0))
     phic = phi_critical(min(max(s, 1.0), 2.0))
     scale_p = dr["rho_star"] * d**2 * gd**2
@@ -886,10 +909,11 @@ def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
     tau = math.sqrt(float(case["grains"]["d_small"]) / _gravity(case))
     t = np.asarray(fields["t"], float)
     ke = kinetic_energy_series(fields)
-    steady, note, idx = series_steady(t, ke)
+    got = measured_steady(meas, t)
+    steady, note, idx = got if got is not None else series_steady(t, ke, observable="KE")
     seg = meas.get("segregation", {})
     layered = case["cell"].get("initial") == "layered"
-    if layered and seg and int(seg.get("steady_index", -1)) < 0:
+    if got is None and layered and seg and int(seg.get("steady_index", -1)) < 0:
         steady = False
         note = (note + "; " if note else "") + "α(t) not steady"
     first = idx if (steady and idx is not None) else t.size // 2
@@ -928,15 +952,17 @@ def _gravity(case: Mapping[str, Any]) -> float:
 
 
 def annular_records(fields: Mapping[str, Any], continuum_c: np.ndarray | None,
-                    case: Mapping[str, Any], case_id: str, n_grains: int
-                    ) -> list[dict[str, Any]]:
+                    case: Mapping[str, Any], case_id: str, n_grains: int,
+                    meas: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
     """:func:`annular_claims` records (DEM, and the continuum when given) from annular fields
     ``c_large (T, nr, nz)``, ``phi``, ``r``, ``z``: upper half of the bed (bins with phi above
     half its maximum), inner / outer half of the gap, the windows of the last half."""
     r, z = np.asarray(fields["r"], float), np.asarray(fields["z"], float)
     phi = np.nan_to_num(np.asarray(fields["phi"], float))
     t = np.asarray(fields["t"], float)
-    steady, note, idx = series_steady(t, kinetic_energy_series(fields))
+    got = measured_steady(meas or {}, t)
+    steady, note, idx = got if got is not None else series_steady(
+        t, kinetic_energy_series(fields), observable="KE")
     info0 = run_info(case_id, case, n_grains)
     info = RunInfo(case_id, info0.grains, info0.duration, info0.unit, steady, note)
     first = idx if (steady and idx is not None) else t.size // 2

@@ -269,3 +269,28 @@ def test_contact_class_stress_of_a_hand_built_frame():
     # small (both contacts) per V_S: [[3, .5], [.5, 0]] / V_S
     lam = np.linalg.eigvalsh(np.array([[3.0, 0.5], [0.5, 0.0]]) / vs)
     assert out["small"]["q_over_p"] == pytest.approx((lam[1] - lam[0]) / (lam[1] + lam[0]))
+
+
+def test_series_steady_uses_the_detector():
+    rng = np.random.default_rng(11)
+    t = np.arange(200.0)
+    flat = 1.0 + 0.01 * rng.standard_normal(200)
+    steady, note, idx = V.series_steady(t, flat, observable="KE")
+    assert steady and idx is not None and idx < 100 and "KE steady" in note
+    drift = flat + 0.002 * t
+    steady, note, idx = V.series_steady(t, drift, observable="KE")
+    assert not steady and idx is None and "KE" in note
+    steady, note, _ = V.series_steady(t[:8], flat[:8], observable="KE")
+    assert not steady and "too few" in note
+
+
+def test_measured_steady_reads_detector_records():
+    t = np.linspace(0, 10, 11)
+    rec = {"steady": {"ke": {"observable": "ke", "verdict": "steady", "t_start": 4.2},
+                      "alpha": {"observable": "alpha", "verdict": "steady", "t_start": 6.0}}}
+    steady, note, idx = V.measured_steady(rec, t)
+    assert steady and idx == 6
+    rec["steady"]["alpha"]["verdict"] = "not steady"
+    steady, note, idx = V.measured_steady(rec, t)
+    assert not steady and "alpha not steady" in note and idx is None
+    assert V.measured_steady({}, t) is None

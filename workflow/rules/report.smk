@@ -68,7 +68,10 @@ rule report_html:
         "../envs/segflow.yaml"
     params:
         cases={
-            cid: {k: rec[k] for k in ("kind", "dimension", "description", "case", "sweep")}
+            cid: {
+                k: rec[k]
+                for k in ("kind", "dimension", "description", "case", "sweep")
+            }
             for cid, rec in CASES.items()
         },
         campaign=config["campaign"],

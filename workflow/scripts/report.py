@@ -8,7 +8,7 @@ from pathlib import Path
 
 import yaml
 
-from postprocess.validation import format_value
+from postprocess.uncertainty import format_value
 from segflow.h5io import write_text_atomic
 
 sys.stderr = open(snakemake.log[0], "w")

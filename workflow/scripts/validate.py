@@ -45,8 +45,9 @@ annular = []
 for cid in P.ids["annular"]:
     with h5py.File(f"results/continuum/{cid}.h5") as fh:
         cc = fh["c"][()]
+    meas = json.loads(Path(f"results/measurements/{cid}.json").read_text())
     annular += V.annular_records(fields(f"results/fields/{cid}.h5"), cc, P.cases[cid]["case"],
-                                 cid, P.cases[cid]["n_flowing"])
+                                 cid, P.cases[cid]["n_flowing"], meas)
 claims = V.campaign_claims(shear=shear, chutes=chutes, chutes2d=chutes2d,
                            comparisons=comparisons, annular=annular)
 V.write_claims(snakemake.output.claims, claims,

@@ -13,7 +13,7 @@ cases:
     description: annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d), mixed start; large grains should gather at the top near the inner wall
     overrides:
       run: {settle_time: 12.0, duration: 80.0}
-      output: {dump_interval: 2.0}
+      output: {dump_interval: 2.0, thermo_interval: 0.5}
 
 sweeps:
   shear:
@@ -61,7 +61,7 @@ sweeps:
     overrides:
       cell: {length_d: 40.0, height_d: 20.0}
       run: {settle_time: 10.0, duration: 100.0}
-      output: {dump_interval: 2.0}
+      output: {dump_interval: 2.0, thermo_interval: 0.5}
     columns:
       large: grains.volume_fractions.large
       small: grains.volume_fractions.small

@@ -389,8 +389,9 @@ def series_steady(t: Sequence[float], y: Sequence[float], *, observable: str = "
     if st.steady:
         return True, f"{observable or 'series'} steady from t = {st.t_start:.3g}", idx
     parts = st.criterion.split("; ")
-    why = parts[0] if "too few" in parts[0] else parts[-1]
-    return False, f"{observable or 'series'} {st.verdict} ({why})", None
+    if "too few" in parts[0]:
+        return False, f"{observable or 'series'}: {parts[0].split(' (')[0]}", None
+    return False, f"{observable or 'series'} {st.verdict} ({parts[-1]})", None
 
 
 def measured_steady(meas: Mapping[str, Any], t: Sequence[float]
@@ -412,6 +413,33 @@ def measured_steady(meas: Mapping[str, Any], t: Sequence[float]
     if bad:
         return False, "; ".join(bad), None
     return True, f"steady from t = {t0:.4g} ({', '.join(sorted(rec))})", min(idx, ta.size - 1)
+
+
+def steadiness(meas: Mapping[str, Any], t_windows: Sequence[float], *,
+               thermo: tuple[Sequence[float], Sequence[float]] | None = None,
+               series: Sequence[float] | None = None, observable: str = "KE"
+               ) -> tuple[bool, str, int | None]:
+    """Is a run steady, and from which field window: ``(steady, note, first_window)``.
+
+    In order of preference: the fields stage's detector records (:func:`measured_steady`), the
+    thermo table's kinetic energy ``thermo = (t, ke)`` over the production part (from the first
+    window's time on; one row per thermo interval, finer than the windows), or ``series``
+    sampled at the windows ``t_windows`` (:func:`series_steady`).
+    """
+    tw = np.asarray(t_windows, float)
+    got = measured_steady(meas, tw)
+    if got is not None:
+        return got
+    if thermo is not None:
+        tt, yy = (np.asarray(a, float) for a in thermo)
+        keep = tt >= (tw[0] if tw.size else -np.inf)
+        steady, note, i = series_steady(tt[keep], yy[keep], observable=observable)
+        if steady and i is not None:
+            return True, note, int(min(np.searchsorted(tw, tt[keep][i]), max(tw.size - 1, 0)))
+        return steady, note, None
+    if series is None:
+        return False, "no steadiness record", None
+    return series_steady(tw, series, observable=observable)
 
 
 # --------------------------------------------------------------------------- Bancroft & Johnson
@@ -845,7 +873,9 @@ def peclet_claim(chutes: Sequence[Mapping[str, Any]]) -> Claim:
             pe, pe_err = fit_s_profile(c["zeta"], c["c"], c_err=c.get("c_err"))
         except (ValueError, RuntimeError):
             continue
-        score = abs(pe) / pe_err if pe_err > 0 else math.inf
+        if not (math.isfinite(pe_err) and pe_err > 0):
+            continue
+        score = abs(pe) / pe_err
         if best is None or score > best[0]:
             best = (score, pe, pe_err, c)
     if best is None:
@@ -871,14 +901,16 @@ def kinetic_energy_series(fields: Mapping[str, Any]) -> np.ndarray:
 
 
 def shear_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mapping[str, Any],
-                 case_id: str, n_grains: int) -> dict[str, Any]:
+                 case_id: str, n_grains: int,
+                 thermo: tuple[Sequence[float], Sequence[float]] | None = None
+                 ) -> dict[str, Any]:
     """A :func:`shear_cell_claims` record from a shear cell's measurements (``drag``,
     ``diffusivity``), fields (``t``, ``pressure``: the steadiness test) and case."""
     dr, df = meas["drag"], meas["diffusivity"]
     gd, d = float(dr["gdot"]), float(dr["d_bar"])
-    got = measured_steady(meas, fields["t"])
-    steady, note, _ = got if got is not None else series_steady(
-        fields["t"], np.nanmean(fields["pressure"], axis=-1), observable="pressure")
+    steady, note, _ = steadiness(meas, fields["t"], thermo=thermo,
+                                 series=np.nanmean(fields["pressure"], axis=-1),
+                                 observable="KE" if thermo is not None else "pressure")
     s = float(case["grains"].get("size_ratio", 1.0))
     phic = phi_critical(min(max(s, 1.0), 2.0))
     scale_p = dr["rho_star"] * d**2 * gd**2
@@ -895,7 +927,9 @@ def shear_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
 
 
 def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mapping[str, Any],
-                 case_id: str, n_grains: int, *, margin: int = 2) -> dict[str, Any]:
+                 case_id: str, n_grains: int, *, margin: int = 2,
+                 thermo: tuple[Sequence[float], Sequence[float]] | None = None
+                 ) -> dict[str, Any]:
     """A chute record (3D or 2D) for :func:`chute_claims`, :func:`chute2d_claims`,
     :func:`peclet_claim` and :func:`bagnold_claim`.
 
@@ -910,7 +944,7 @@ def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
     t = np.asarray(fields["t"], float)
     ke = kinetic_energy_series(fields)
     got = measured_steady(meas, t)
-    steady, note, idx = got if got is not None else series_steady(t, ke, observable="KE")
+    steady, note, idx = steadiness(meas, t, thermo=thermo, series=ke)
     seg = meas.get("segregation", {})
     layered = case["cell"].get("initial") == "layered"
     if got is None and layered and seg and int(seg.get("steady_index", -1)) < 0:
@@ -953,16 +987,17 @@ def _gravity(case: Mapping[str, Any]) -> float:
 
 def annular_records(fields: Mapping[str, Any], continuum_c: np.ndarray | None,
                     case: Mapping[str, Any], case_id: str, n_grains: int,
-                    meas: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
+                    meas: Mapping[str, Any] | None = None,
+                    thermo: tuple[Sequence[float], Sequence[float]] | None = None
+                    ) -> list[dict[str, Any]]:
     """:func:`annular_claims` records (DEM, and the continuum when given) from annular fields
     ``c_large (T, nr, nz)``, ``phi``, ``r``, ``z``: upper half of the bed (bins with phi above
     half its maximum), inner / outer half of the gap, the windows of the last half."""
     r, z = np.asarray(fields["r"], float), np.asarray(fields["z"], float)
     phi = np.nan_to_num(np.asarray(fields["phi"], float))
     t = np.asarray(fields["t"], float)
-    got = measured_steady(meas or {}, t)
-    steady, note, idx = got if got is not None else series_steady(
-        t, kinetic_energy_series(fields), observable="KE")
+    steady, note, idx = steadiness(meas or {}, t, thermo=thermo,
+                                   series=kinetic_energy_series(fields))
     info0 = run_info(case_id, case, n_grains)
     info = RunInfo(case_id, info0.grains, info0.duration, info0.unit, steady, note)
     first = idx if (steady and idx is not None) else t.size // 2

@@ -2,6 +2,7 @@ rule plots:
     """Figures of one case and their index (captions, provenance)."""
     input:
         unpack(plot_inputs),
+        dem="results/dem/{case}",
     output:
         report(
             directory("results/plots/{case}"),
@@ -29,7 +30,7 @@ rule calibration_plots:
     """Drag vs I (I^-7/4 line), D_z law, mu(I), S_r misfit."""
     input:
         calibration="results/calibration/calibration.yaml",
-        shear=expand("results/measurements/{case}.json", case=ids("shear")),
+        shear=expand("results/measurements/{case}.json", case=ids("shear_cell")),
     output:
         report(
             directory("results/calibration/plots"),

@@ -30,7 +30,7 @@ rule validate:
             "results/comparison/{case}.json", case=ids("chute", "annular")
         ),
         continuum=expand("results/continuum/{case}.h5", case=ids("annular")),
-        dem=expand("results/dem/{case}", case=tracked_chutes()),
+        dem=expand("results/dem/{case}", case=list(CASES)),
     output:
         claims="results/validation/claims.json",
         table=report(

@@ -20,7 +20,8 @@ import numpy as np  # noqa: E402
 sys.path.append(str(Path(snakemake.scriptdir)))
 import _model  # noqa: E402
 
-from postprocess.validation import kinetic_energy_series, series_steady  # noqa: E402
+from postprocess.steady import read_thermo  # noqa: E402
+from postprocess.validation import kinetic_energy_series, steadiness  # noqa: E402
 from segflow.h5io import read_provenance, write_text_atomic  # noqa: E402
 
 sys.stderr = open(snakemake.log[0], "w")
@@ -78,7 +79,12 @@ meas = json.loads(Path(inp.measurements).read_text())
 t_raw = f["t"]
 t = (t_raw - t_raw[0]) / t_unit
 ke = kinetic_energy_series(f)
-steady, steady_note, k0 = series_steady(t, ke)
+try:
+    thermo = read_thermo(inp.dem, "ke")
+except (OSError, KeyError, ValueError) as err:
+    print(f"no thermo kinetic energy: {err}", file=sys.stderr)
+    thermo = None
+steady, steady_note, k0 = steadiness(meas, t_raw, thermo=thermo, series=ke)
 first = k0 if (steady and k0 is not None) else t.size // 2
 window_txt = (f"steady from {t[k0]:.3g} ({steady_note})" if steady and k0 is not None
               else f"not steady ({steady_note}); averages over the last half")
@@ -128,16 +134,20 @@ if role in ("chute", "chute2d"):
     phi = np.nan_to_num(f["phi"])
     flux = np.sum(phi * vx, axis=1) * (edges[1] - edges[0]) / (d * v_unit * d)
     fig, ax = plt.subplots(1, 2, figsize=(8.6, 3.2))
-    ax[0].plot(t, ke / ke[first:].mean(), "o-", ms=3)
-    ax[0].set(xlabel=t_label, ylabel="mean-flow kinetic energy / steady mean",
-              title="kinetic energy")
+    if thermo is not None:
+        keep = thermo[0] >= t_raw[0]
+        tk, kk = (thermo[0][keep] - t_raw[0]) / t_unit, thermo[1][keep]
+        ax[0].plot(tk, kk / kk[tk >= t[first]].mean(), "-", lw=1, label="grains (thermo)")
+    ax[0].plot(t, ke / ke[first:].mean(), "o", ms=3, label="mean flow (fields)")
+    ax[0].set(xlabel=t_label, ylabel="kinetic energy / steady mean", title="kinetic energy")
     ax[1].plot(t, flux, "o-", ms=3)
     ax[1].set(xlabel=t_label, ylabel="flow rate q / (d √(g d))", title="flow rate per width")
     for a in ax:
         mark_steady(a, t, k0, steady)
     ax[0].legend(fontsize=7)
     save(fig, "energy", "Kinetic energy and flow rate",
-         f"Mean-flow kinetic energy and depth-integrated flow rate ∫φ v_x dz; {window_txt}.",
+         f"Kinetic energy of the grains (thermo table) and of the mean flow (fields), and the "
+         f"depth-integrated flow rate ∫φ v_x dz; {window_txt}.",
          [inp.fields])
     # velocity profile: DEM steady mean +- error against NGF
     vm, ve = mean_band(f["velocity"][..., 0])
@@ -196,7 +206,7 @@ if role in ("chute", "chute2d"):
     ax[1].plot(t, (np.asarray(cmp_["com_dem"]) - base) / d, "o", label="DEM")
     ax[1].plot(t, (np.asarray(cmp_["com_continuum"]) - base) / d, "-", label="continuum")
     mark_steady(ax[1], t, k0, steady)
-    ax[1].set(xlabel=t_label, ylabel="large-grain centre of mass above the base / d",
+    ax[1].set(xlabel=t_label, ylabel="large-grain COM above the base / d",
               title="centre-of-mass trajectory")
     ax[1].legend(fontsize=8)
     save(fig, "alpha", "Segregation over time",
@@ -284,9 +294,9 @@ else:  # shear cell
     ax[0].legend(fontsize=8)
     pm = np.nanmean(f["pressure"], axis=-1) / (dr["rho_star"] * dbar**2 * gdot**2)
     ax[1].plot(t, pm, "o-", ms=3)
-    mark_steady(ax[1], t, series_steady(t, pm)[2], series_steady(t, pm)[0])
+    mark_steady(ax[1], t, k0, steady)
     ax[1].set(xlabel=t_label, ylabel="p / (ρ* d̄² γ̇²)", title="pressure over time")
     save(fig, "msd", "Diffusion and pressure",
          "Depth-wise mean-squared displacement (drift removed) with the fitted 2 D_z t; "
-         "box-mean pressure over time with its steady window.", [inp.fields])
+         f"box-mean pressure over time; {window_txt}.", [inp.fields])
 write_text_atomic(out / "figures.json", json.dumps(index, indent=1))

@@ -45,7 +45,7 @@ def fmt(value, err=None):
 
 keys = ["kappa", "D_a", "D_b", "S_r", "mu_s", "mu_2", "I_0", "A"]
 c, p = cal["calibrated"], cal["paper"]
-cal_rows = [[k, fmt(c[k], c.get(k + "_err")), fmt(p[k], p.get(k + "_err")),
+cal_rows = [[k, fmt(c[k], c.get(k + "_err")), format_value(p[k], p.get(k + "_err"), fixed=""),
              cal["notes"].get(k if k in cal["notes"] else {"D_a": "D_z", "D_b": "D_z", "mu_s": "mu_I",
                               "mu_2": "mu_I", "I_0": "mu_I"}.get(k, k), "")] for k in keys]
 lines = Path(snakemake.input.comparison).read_text().strip().splitlines()

@@ -7,6 +7,7 @@ from pathlib import Path
 import h5py
 
 from postprocess import validation as V
+from postprocess.steady import read_thermo
 from segflow.h5io import write_text_atomic
 from segflow.provenance import provenance
 
@@ -17,8 +18,8 @@ P, inp = snakemake.params, snakemake.input
 def fields(path):
     with h5py.File(path) as fh:
         out = {k: fh["fields"][k][()] for k in fh["fields"]}
-        out["species"] = json.loads(fh.attrs["species"]) if isinstance(
-            fh.attrs["species"], str) else list(fh.attrs["species"])
+        sp = fh.attrs.get("species", '["small", "large"]')
+        out["species"] = json.loads(sp) if isinstance(sp, str) else list(sp)
     return out
 
 
@@ -28,11 +29,21 @@ def load(cid):
             fields(f"results/fields/{cid}.h5"), rec["case"], rec["n_flowing"])
 
 
-shear = [V.shear_record(*load(c)[:3], c, P.cases[c]["n_flowing"]) for c in P.ids["shear"]]
+def thermo(cid):
+    """Kinetic energy per thermo row of the DEM run (the steadiness test's series)."""
+    try:
+        return read_thermo(f"results/dem/{cid}", "ke")
+    except (OSError, KeyError, ValueError) as err:
+        print(f"{cid}: no thermo kinetic energy ({err})", file=sys.stderr)
+        return None
+
+
+shear = [V.shear_record(*load(c)[:3], c, P.cases[c]["n_flowing"], thermo=thermo(c))
+         for c in P.ids["shear"]]
 chutes, chutes2d = [], []
 for cid in P.ids["chute"] + P.ids["chute2d"]:
     m, f, case, n = load(cid)
-    rec = V.chute_record(m, f, case, cid, n)
+    rec = V.chute_record(m, f, case, cid, n, thermo=thermo(cid))
     if cid in P.tracked:
         rec.update(V.tracked_contacts(f"results/dem/{cid}", n_track=P.n_track))
     (chutes if cid in P.ids["chute"] else chutes2d).append(rec)
@@ -47,7 +58,7 @@ for cid in P.ids["annular"]:
         cc = fh["c"][()]
     meas = json.loads(Path(f"results/measurements/{cid}.json").read_text())
     annular += V.annular_records(fields(f"results/fields/{cid}.h5"), cc, P.cases[cid]["case"],
-                                 cid, P.cases[cid]["n_flowing"], meas)
+                                 cid, P.cases[cid]["n_flowing"], meas, thermo=thermo(cid))
 claims = V.campaign_claims(shear=shear, chutes=chutes, chutes2d=chutes2d,
                            comparisons=comparisons, annular=annular)
 V.write_claims(snakemake.output.claims, claims,

@@ -10,7 +10,7 @@ from .conftest import ROOT, snakemake
 
 ALL_RULES = {"render_case", "dem", "fields", "calibrate", "continuum", "compare",
              "comparison_table", "plots", "calibration_plots", "report_html",
-             "report_screenshot", "all"}
+             "report_screenshot", "validate", "all"}
 
 
 def job_counts(stdout):
@@ -32,7 +32,8 @@ def n_cases(cfg_path):
     return n
 
 
-@pytest.mark.parametrize("cfg", ["config/config.yaml", "config/paper.yaml"])
+@pytest.mark.parametrize("cfg", ["config/config.yaml", "config/paper.yaml",
+                                 "config/validation.yaml"])
 def test_dry_run_resolves_every_rule(tmp_path, cfg):
     proc = snakemake(tmp_path, "--configfile", ROOT / cfg, "-n", "--cores", "2")
     assert proc.returncode == 0, proc.stderr[-3000:] + proc.stdout[-3000:]
@@ -40,7 +41,7 @@ def test_dry_run_resolves_every_rule(tmp_path, cfg):
     assert set(counts) == ALL_RULES | {"total"}
     n = n_cases(ROOT / cfg)
     assert counts["dem"] == counts["fields"] == counts["plots"] == n
-    assert counts["calibrate"] == counts["report_html"] == 1
+    assert counts["calibrate"] == counts["report_html"] == counts["validate"] == 1
     # one continuum solve and one comparison per chute / annular case (not the shear sweep)
     cfg_d = yaml.safe_load((ROOT / cfg).read_text())
     n_shear = n - counts["continuum"]

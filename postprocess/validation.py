@@ -88,6 +88,10 @@ CHUTE2D = "How large grains increase bulk friction in bi-disperse granular chute
 POSTER = ("A three-dimensional continuum model for coupled size segregation and flow in "
           "bidisperse granular mixtures")
 GRAY2018 = "Gray 2018"
+#: short citations (title key words) for table cells; the full titles are the sources
+SHORT = {CHUTE3D: "“Grain size segregation … down chute” (LIGGGHTS DEM)",
+         CHUTE2D: "“How large grains increase bulk friction” (2D chute)",
+         POSTER: "“3D continuum model for coupled size segregation and flow” (poster)"}
 
 #: Bancroft & Johnson 2021, table 2: critical packing fraction against size ratio (mu = 0.5).
 PHI_C_TABLE = ((1.0, 0.587), (1.05, 0.588), (1.11, 0.589), (1.25, 0.591), (1.43, 0.596),
@@ -195,6 +199,7 @@ class Claim:
         d = asdict(self)
         d["published"]["text"] = self.published.text
         d["grains"], d["duration"], d["value_text"] = self.grains, self.duration, self.value_text
+        d["source_short"] = SHORT.get(self.source, self.source)
         return d
 
 
@@ -888,7 +893,8 @@ def peclet_claim(chutes: Sequence[Mapping[str, Any]]) -> Claim:
 
 # --------------------------------------------------------------------------- records
 def _species_index(fields: Mapping[str, Any], name: str) -> int:
-    sp = list(fields.get("species", ["small", "large"]))
+    sp = [x.decode() if isinstance(x, bytes) else str(x)
+          for x in fields.get("species", ["small", "large"])]
     return sp.index(name) if name in sp else (1 if name == "large" else 0)
 
 

@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -47,6 +48,7 @@ ax[0].plot(Ig, 1 / (c["kappa"] * Ig**1.75), "-", label=f"calibrated κ = {c['kap
 ax[0].plot(Ig, 1 / (p["kappa"] * Ig**1.75), "--", label=f"paper κ = {p['kappa']:.3g} (I^−7/4)")
 ax[0].set(xscale="log", yscale="log", xlabel="inertial number I",
           ylabel="drag c / γ̇ = b_r / (w_p γ̇)")
+ax[0].xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
 ax[0].legend(fontsize=7)
 band = (p["kappa"] - p.get("kappa_err", 0.03), p["kappa"] + p.get("kappa_err", 0.03))
 for a, x, lab in ((ax[1], I, "inertial number I"), (ax[2], phi, "solid fraction Φ")):
@@ -54,7 +56,7 @@ for a, x, lab in ((ax[1], I, "inertial number I"), (ax[2], phi, "solid fraction 
     a.errorbar(x, kap, yerr=kerr, fmt="o", label="DEM runs")
     a.axhline(c["kappa"], color="C1", label="calibrated (combined)")
     a.axhspan(c["kappa"] - c["kappa_err"], c["kappa"] + c["kappa_err"], color="C1", alpha=0.2)
-    a.set(xlabel=lab, ylabel="κ = w_p γ̇ / (b_r I^{7/4})")
+    a.set(xlabel=lab, ylabel="κ = w_p γ̇ / (b_r I^1.75)")
 ax[1].axvline(0.5, color="0.5", ls=":", lw=0.8)
 ax[1].legend(fontsize=7)
 save(fig, "drag", "Drag and κ against I and Φ",

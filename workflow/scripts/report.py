@@ -63,7 +63,9 @@ def validation_section():
         cells = [cl["source"], cl["claim"], cl["published"]["text"], cl["value_text"],
                  cl["grains"], cl["duration"], cl["verdict"],
                  "; ".join(x for x in (cl["reason"], cl["note"]) if x)]
-        tds = "".join(f"<td>{esc(str(x))}</td>" for x in cells[:6])
+        short = cl.get("source_short", cl["source"])
+        tds = f'<td title="{esc(cl["source"])}">{esc(short)}</td>'
+        tds += "".join(f"<td>{esc(str(x))}</td>" for x in cells[1:6])
         tds += f'<td class="{VERDICT_CLASS.get(cl["verdict"], "")}">{esc(cl["verdict"])}</td>'
         tds += f"<td>{esc(cells[7])}</td>"
         body.append(f'<tr id="claim-{esc(cl["id"])}">{tds}</tr>')

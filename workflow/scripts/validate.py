@@ -6,6 +6,7 @@ from pathlib import Path
 
 import h5py
 
+from postprocess import read_fields
 from postprocess import validation as V
 from postprocess.steady import read_thermo
 from segflow.h5io import write_text_atomic
@@ -16,10 +17,10 @@ P, inp = snakemake.params, snakemake.input
 
 
 def fields(path):
-    with h5py.File(path) as fh:
-        out = {k: fh["fields"][k][()] for k in fh["fields"]}
-        sp = fh.attrs.get("species", '["small", "large"]')
-        out["species"] = json.loads(sp) if isinstance(sp, str) else list(sp)
+    """Field datasets; profiles get their depth coordinate as ``z`` (``y`` in 2D files)."""
+    out = read_fields(path)
+    if "depth" in out:
+        out.setdefault("z", out["depth"])
     return out
 
 

@@ -239,6 +239,12 @@ PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE St
             with contextlib.suppress(Exception):
                 subprocess.run(["scancel", "--full", "-u", "root"], env=self.env,
                                timeout=20, check=False, capture_output=True)
+                # let slurmd end the cancelled steps before it stops (else they are orphaned)
+                t0 = time.monotonic()
+                while time.monotonic() - t0 < 30 and subprocess.run(
+                        ["squeue", "-h"], env=self.env, capture_output=True, text=True,
+                        timeout=20, check=False).stdout.strip():
+                    time.sleep(1)
         for name in reversed(DAEMONS):  # slurmd, slurmctld, munged
             p = self.procs.pop(name, None)
             if p is None or p.poll() is not None:
@@ -272,6 +278,9 @@ def _main(argv: list[str]) -> int:  # pragma: no cover - manual use
         print(f"export SLURM_CONF={c.conf}   # daemons: {pids}")
         os._exit(0)  # leave the daemons running
     pids = dict(kv.split("=") for kv in (root / "pids").read_text().split())
+    env = dict(os.environ, SLURM_CONF=str(root / "slurm.conf"))
+    subprocess.run(["scancel", "--full", "-u", "root"], env=env, timeout=20, check=False)
+    time.sleep(5)
     for name in reversed(DAEMONS):
         if name in pids:
             with contextlib.suppress(ProcessLookupError):

@@ -161,7 +161,7 @@ def _dump_steps(path: Path) -> list[int]:
 
 @pytest.mark.slow
 def test_dem_job_killed_at_its_time_limit_is_resubmitted_and_resumes(cluster, tmp_path):
-    """Attempt 1 gets 1 minute (mpi.min_runtime), the case needs ~2.5 min of LAMMPS here:
+    """Attempt 1 gets 1 minute (mpi.min_runtime), the case needs ~2 min of LAMMPS here:
     SLURM kills it (TIMEOUT), the plugin resubmits it (retries) with 2 minutes, and the driver
     resumes from its newest checkpoint: continuous frames, one thermo header."""
     from segflow.case import derive
@@ -169,12 +169,13 @@ def test_dem_job_killed_at_its_time_limit_is_resubmitted_and_resumes(cluster, tm
     base = yaml.safe_load(CAMPAIGN.read_text())
     spec = base["cases"]["one"]
     # this machine's speed for the case (1 rank): a short local run
-    probe = load_case(preset(spec["preset"], name="probe", **spec["overrides"]))
+    probe = load_case(preset(spec["preset"], name="probe", **dict(
+        spec["overrides"], run={"settle_time": 0.1, "duration": 1.5})))  # ~20k steps
     out = run_case(probe, tmp_path / "probe")
-    sec, _, steps, _ = re.findall(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps",
+    sec, _, steps = re.findall(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps",
                                   (out / "log.lammps").read_text())[-1]
     s_per_time = float(sec) / (int(steps) * derive(probe).timestep)  # wall s per unit time
-    duration = round(150.0 / s_per_time, 3)  # ~150 s of production here
+    duration = round(120.0 / s_per_time, 3)  # ~2 min of production here
     spec["overrides"]["run"] = {"settle_time": 0.1, "duration": duration,
                                 "restart_interval": round(duration / 30, 4)}
     spec["overrides"]["output"] = {"dump_interval": round(duration / 40, 4),

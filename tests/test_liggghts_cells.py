@@ -211,7 +211,7 @@ def annular_profile(folder: Path) -> np.ndarray:
     geom = case["derived"]["geometry"]
     ri, ro, speed = geom["inner_radius"], geom["outer_radius"], geom["wall_speed"]
     d = case["case"]["grains"]["d_small"]
-    n = int((ro - ri - d) // d + 1e-9)
+    n = math.floor((ro - ri - d) / d + 1e-9)
     edges = ri + 0.5 * d + d * np.arange(n + 1)
     sums, counts = np.zeros(n), np.zeros(n)
     for fr in postprocess.iter_frames(folder, contacts=False):
@@ -229,6 +229,18 @@ def annular_profile(folder: Path) -> np.ndarray:
     return sums / counts / speed
 
 
+def floor_contacts(folder: Path) -> tuple[int, float, float]:
+    """Grain contacts with the flat floor under the rough base (the wall columns of the dump):
+    (count over all frames, fraction pushed upwards, largest |z| of a contact point)."""
+    fz, z_max = [], 0.0
+    for fr in postprocess.iter_frames(folder, contacts=False):
+        w = fr.walls["bottom"]
+        if len(w.index):
+            fz += w.force[:, 2].tolist()
+            z_max = max(z_max, float(np.abs(w.point[:, 2]).max()))
+    return len(fz), float(np.mean(np.array(fz) > 0)) if fz else 0.0, z_max
+
+
 def decay_length(profile: np.ndarray) -> float:
     """e-folding length of v_theta [ring widths]: least squares on ln v over the rings."""
     slope = np.polyfit(np.arange(len(profile)), np.log(profile), 1)[0]
@@ -238,7 +250,7 @@ def decay_length(profile: np.ndarray) -> float:
 @pytest.mark.slow
 def test_annular_vtheta_decay_same_on_liggghts(tmp_path: Path) -> None:
     """Measured (2 seeds each): LAMMPS rings 0.307/0.088/0.033 and 0.301/0.083/0.037, LIGGGHTS
-    0.321/0.066/0.022 and 0.274/0.087/0.034 (v_theta / R_i Omega); decay lengths 0.92 d and
+    0.321/0.066/0.022 and 0.274/0.087/0.034 (v_theta / R_i Omega); decay lengths 0.93 d and
     0.85 d. Tolerance: 0.04 per ring on the seed means (LIGGGHTS's own seeds differ by 0.047
     in the first ring) and 20 % on the decay length."""
     jobs = [(eng, s) for s in (5000, 5001) for eng in ("lammps", "liggghts")]
@@ -246,6 +258,12 @@ def test_annular_vtheta_decay_same_on_liggghts(tmp_path: Path) -> None:
     def one(job: tuple[str, int]) -> tuple[str, np.ndarray]:
         eng, seed = job
         folder = run_rendered(annular_case(eng, seed), tmp_path / f"{eng}-{seed}")
+        # grains reach the floor through the rough base's holes (199-255 contacts in all
+        # frames, measured): the floor touches them at z = 0 and pushes them up (but for the
+        # viscoelastic pull at the end of a contact: 2-3 % of them, in both engines) -- on
+        # LIGGGHTS through the renamed store_force columns and the added contact points
+        n, up, z_max = floor_contacts(folder)
+        assert n > 50 and up > 0.9 and z_max < 1e-12, (eng, seed, n, up, z_max)
         return eng, annular_profile(folder)
 
     with ThreadPoolExecutor(max_workers=2) as pool:

@@ -9,7 +9,7 @@ dense state** (a pour is mostly free fall, a different workload: README "Engines
 1. chute: the settled bed of ``tests/data/liggghts/chute_settled.data`` tiled ``--tile`` x
    ``--tile`` times across the slope (LAMMPS ``replicate``), tilted to 28 deg and flowed for
    0.1 s on LAMMPS; both engines then run ``--steps`` steps from that flowing state;
-2. annular cell (R_i = 8 d, R_o = 16 d, H = 6 d, rough walls): poured and turned for 0.1 s
+2. annular cell (R_i = 6 d, R_o = 12 d, H = 5 d, rough walls): poured and turned for 0.1 s
    on LAMMPS; both engines then run ``--steps`` more turning steps from that state.
 
 Rates are atom-steps per second of all atoms (frozen base and wall grains included) from each
@@ -64,8 +64,9 @@ def chute_spec(tile: int) -> dict:
 def annular_spec() -> dict:
     spec = preset("annular-seed000-reduced", units="si", contact=HERTZ,
                   grains={"d_small": 0.005, "density": 2500.0},
-                  cell={"inner_radius_d": 8.0, "outer_radius_d": 16.0, "height_d": 6.0},
-                  run={"settle_time": 0.25, "duration": 0.1})
+                  cell={"inner_radius_d": 6.0, "outer_radius_d": 12.0, "height_d": 5.0},
+                  run={"settle_time": 0.25, "duration": 0.1},
+                  output={"dump_interval": 0.1, "thermo_interval": 0.01})
     spec["contact"].pop("kn", None)
     return spec
 

@@ -190,3 +190,41 @@ def test_liggghts_case_through_the_campaign_rules(tmp_path: Path) -> None:
         assert "liggghts" in text
         phi = next(h5[k][()] for k in ("phi", "fields/phi") if k in h5)
         assert np.nanmax(phi) > 0.4  # a packed bed, read from the LIGGGHTS dumps
+
+
+def test_dump_conversion_to_the_contract(tmp_path: Path) -> None:
+    """Wall columns renamed, contact points on the wall surfaces; branch vectors by minimum
+    image across a periodic boundary (LIGGGHTS writes wrapped positions)."""
+    cols = ("id type radius mass x y z ix iy iz xu yu zu vx vy vz omegax omegay omegaz fx fy fz "
+            "f_force_wall_inner[1] f_force_wall_inner[2] f_force_wall_inner[3] "
+            "f_force_wall_bottom[1] f_force_wall_bottom[2] f_force_wall_bottom[3]")
+    rows = ["1 1 0.0025 1e-4 0.03 0.04 0.002 0 0 0 0.03 0.04 0.002" + " 0" * 9
+            + " 0.3 0.4 0 0 0 0.5",
+            "2 1 0.0025 1e-4 0.01 0.0 0.01 0 0 0 0.01 0.0 0.01" + " 0" * 9 + " 0 0 0 0 0 0"]
+    head = "ITEM: TIMESTEP\n10\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff fm\n" \
+           "-0.1 0.1\n-0.1 0.1\n0 0.1\nITEM: ATOMS " + cols + "\n"
+    p = tmp_path / "particles.dump"
+    p.write_text(head + "\n".join(rows) + "\n")
+    assert liggghts.convert_particles(p, {"inner": ("zcylinder", 0.05),
+                                          "bottom": ("zplane", 0.0)}) == 1
+    lines = p.read_text().splitlines()
+    names = lines[8].split()[2:]
+    assert names[22:] == ["inner_fx", "inner_fy", "inner_fz", "bottom_fx", "bottom_fy",
+                          "bottom_fz", "inner_cx", "inner_cy", "inner_cz", "bottom_cx",
+                          "bottom_cy", "bottom_cz"]
+    a = np.array(lines[9].split(), float)
+    np.testing.assert_allclose(a[28:31], [0.03, 0.04, 0.002])   # r = 0.05 along (3, 4)/5
+    np.testing.assert_allclose(a[31:34], [0.03, 0.04, 0.0])     # on the floor
+    assert np.all(np.array(lines[10].split(), float)[28:] == 0.0)  # touches no wall
+    # contacts: grain 1 near x = 0.099, grain 2 near x = -0.099 in a box periodic in x
+    local = ("ITEM: TIMESTEP\n10\nITEM: NUMBER OF ENTRIES\n1\nITEM: BOX BOUNDS pp pp fm\n"
+             "-0.1 0.1\n-0.1 0.1\n0 0.1\nITEM: ENTRIES " + " ".join(
+                 f"c_cpair[{k}]" for k in range(1, 16)) + "\n"
+             "0.0985 0.0 0.01 -0.0985 0.0 0.01 7 9 1 -2.0 0.0 0.0 0.0 0.5 0.0\n")
+    src, dst = tmp_path / "c.liggghts.dump", tmp_path / "contacts.dump"
+    src.write_text(local)
+    assert liggghts.convert_contacts(src, dst) == 1
+    out = dst.read_text().splitlines()
+    assert out[8].split()[2:] == list(liggghts.CONTACT_COLUMNS)
+    vals = np.array(out[9].split(), float)
+    np.testing.assert_allclose(vals, [7, 9, -2.0, 0, 0, 0, 0.5, 0, -0.003, 0, 0], atol=1e-12)

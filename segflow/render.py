@@ -22,7 +22,20 @@ from segflow.case import Case, Derived, LinearContact, case_to_dict, derive
 from segflow.cells import InitialGrains
 from segflow.h5io import write_text_atomic
 
-TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
+
+def _template_dir() -> Path:
+    """The engine templates: ``segflow/templates`` in an installed wheel (package data, found
+    with :mod:`importlib.resources`), else the repository's top-level ``templates/`` folder
+    (a source tree or an editable install)."""
+    import importlib.resources
+
+    packaged = Path(str(importlib.resources.files("segflow"))) / "templates"
+    if (packaged / "lammps").is_dir():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "templates"
+
+
+TEMPLATE_DIR = _template_dir()
 
 #: The only strings a template may print: LAMMPS keywords and names used by the templates.
 _SAFE_TOKENS = frozenset({

@@ -45,7 +45,9 @@ CELLS: tuple[str, ...] = tuple(ALL_CELLS)
 @lru_cache(maxsize=1)
 def mpi_lib_dir() -> Path | None:
     """The folder holding ``libmpi.so.12`` of the mpich wheel (``<prefix>/lib``)."""
-    for base in (Path(sys.prefix), Path(sys.base_prefix)):
+    from segflow import install_prefixes
+
+    for base in install_prefixes():
         cand = base / "lib" / "libmpi.so.12"
         if cand.exists():
             return cand.parent
@@ -53,7 +55,10 @@ def mpi_lib_dir() -> Path | None:
 
 
 def ensure_lammps_importable() -> None:
-    """Preload ``libmpi.so.12`` (RTLD_GLOBAL) so that ``import lammps`` resolves it."""
+    """Preload ``libmpi.so.12`` (RTLD_GLOBAL) so that ``import lammps`` resolves it.
+
+    ``import segflow`` already did this (:func:`segflow.preload_mpi`); kept for callers.
+    """
     lib = mpi_lib_dir()
     if lib is not None:
         ctypes.CDLL(str(lib / "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
@@ -102,10 +107,13 @@ def lammps_binary() -> Path:
 
 @lru_cache(maxsize=1)
 def mpirun_binary() -> Path:
-    """``mpirun`` from the mpich wheel (the venv's bin), else from PATH."""
-    cand = Path(sys.prefix) / "bin" / "mpirun"
-    if cand.exists():
-        return cand
+    """``mpirun`` from the mpich wheel (the environment's bin), else from PATH."""
+    from segflow import install_prefixes
+
+    for base in install_prefixes():
+        cand = base / "bin" / "mpirun"
+        if cand.exists():
+            return cand
     found = shutil.which("mpirun")
     if found is None:
         raise EngineError("mpirun not found: install the 'mpich' wheel")

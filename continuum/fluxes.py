@@ -274,6 +274,75 @@ class GajjarGrayFlux(_GravityAligned):
         super().__post_init__()
 
 
+@dataclass
+class ShearRateFlux(FluxLaw):
+    r"""Quadratic flux with a segregation rate and a diffusivity set by the local shear.
+
+    .. math::
+
+        \frac{\partial c}{\partial t} + \frac{\partial}{\partial z}\big[S\,c(1-c)\big]
+        = \frac{\partial}{\partial z}\Big(D\frac{\partial c}{\partial z}\Big),\qquad
+        S = S_r\,\bar d\,|\dot\gamma|,\qquad
+        D = \big(D_a I^{-1/4} + D_b I^2\big)\,\bar d^{\,2}|\dot\gamma|
+
+    (the Dolgunin-Ukolov flux of Gray 2018, eq. 10, with a segregation rate that grows with the
+    strain rate, as the authors reviewed there suggest, and the diffusivity law of Bancroft &
+    Johnson 2021, eq. 3.18: :math:`D_a = D_b = 0.0275`). The profiles are measured (e.g. the
+    time-mean DEM profiles of a steady window) and given on cells.
+
+    Parameters
+    ----------
+    gamma_dot, inertial, d_bar : (N_cells,) ndarray or scalar
+        Shear rate (1/time; its magnitude is used), inertial number (clipped below at
+        ``I_min``), volume-weighted mean diameter (length).
+    S_r : float
+        Dimensionless segregation rate (positive: large grains rise).
+    D_a, D_b : float
+        Dimensionless diffusivity coefficients (>= 0).
+    """
+
+    gamma_dot: ArrayLike = 1.0
+    inertial: ArrayLike = 0.1
+    d_bar: ArrayLike = 1.0
+    S_r: float = 0.1
+    D_a: float = 0.0275
+    D_b: float = 0.0275
+    I_min: float = 1e-3
+    D_min: float = 1e-12
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.S_r):
+            raise ParameterError("S_r", self.S_r, "segregation rate must be finite")
+        check_positive("D_a", self.D_a, strict=False)
+        check_positive("D_b", self.D_b, strict=False)
+        check_positive("d_bar", np.asarray(self.d_bar, dtype=float))
+        check_positive("I_min", self.I_min)
+        for name in ("gamma_dot", "inertial"):
+            if not np.all(np.isfinite(np.asarray(getattr(self, name), dtype=float))):
+                raise ParameterError(name, "non-finite values", "must be finite")
+
+    @property
+    def S(self) -> FloatArray:
+        """Segregation rate ``S_r d_bar |gamma_dot|`` on cells (length/time)."""
+        return self.S_r * np.asarray(self.d_bar, float) * np.abs(np.asarray(self.gamma_dot, float))
+
+    @property
+    def D(self) -> FloatArray:
+        """Diffusivity ``(D_a I^-1/4 + D_b I^2) d_bar^2 |gamma_dot|`` on cells, floored at
+        ``D_min`` (length^2/time)."""
+        inertial = np.clip(np.asarray(self.inertial, float), self.I_min, None)
+        gd = np.abs(np.asarray(self.gamma_dot, float))
+        d = (self.D_a * inertial**-0.25 + self.D_b * inertial**2) * np.asarray(self.d_bar,
+                                                                                 float) ** 2
+        return np.maximum(d * gd, self.D_min)
+
+    def face_terms(self, c: FloatArray, grid: _FaceGrid, flow: FlowFields | None) -> FaceTerms:
+        mask = self._axis_mask(grid)
+        u = _to_faces("S", self.S, grid, mask)
+        D = _to_faces("D", self.D, grid, mask)
+        return FaceTerms([u], [CubicShape(beta=0.0)], D)
+
+
 def _dbar(c: FloatArray, d_large: float, d_small: float) -> FloatArray:
     """Mean diameter :math:`\\bar d = c\\,d^{\\rm l} + (1-c)\\,d^{\\rm s}` (seed 000)."""
     return c * d_large + (1.0 - c) * d_small

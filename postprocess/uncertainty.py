@@ -296,7 +296,8 @@ class FitResult:
 
 def fit_correlated(f: Callable[..., np.ndarray], x: ArrayLike, y: ArrayLike, *,
                    p0: Sequence[float], names: Sequence[str] | None = None,
-                   sigma: ArrayLike | None = None, bounds: Any = (-np.inf, np.inf),
+                   sigma: ArrayLike | None = None, absolute_sigma: bool = True,
+                   bounds: Any = (-np.inf, np.inf),
                    method: str = "tau", order: ArrayLike | None = None,
                    block_len: int | None = None, n_boot: int = 300,
                    rng: np.random.Generator | int | None = None) -> FitResult:
@@ -305,8 +306,9 @@ def fit_correlated(f: Callable[..., np.ndarray], x: ArrayLike, y: ArrayLike, *,
     Neighbouring points of a coarse-grained profile or of a time series share grains and
     frames, so their residuals are correlated and the textbook covariance is too small by
     about the residuals' ``tau_int``. ``method="tau"``: the covariance of the (weighted) fit,
-    scaled by the reduced chi^2 (unless ``sigma`` is given and the residuals are consistent
-    with it: then ``max(1, chi2_red)``), times ``tau_int`` of the residuals taken in
+    scaled by the reduced chi^2 (with ``sigma`` as absolute errors, ``absolute_sigma=True``:
+    by ``max(1, chi2_red)``; with ``absolute_sigma=False`` the ``sigma`` are relative weights
+    and the scale is ``chi2_red``), times ``tau_int`` of the residuals taken in
     ``order`` (default: the given order of the points; pass e.g. time-major bin order); i.e.
     the fit counts ``N_eff = N / tau`` independent points. ``method="bootstrap"``: a moving
     block bootstrap (blocks of ``block_len`` consecutive points, default ``ceil(4 tau)``) of
@@ -344,8 +346,9 @@ def fit_correlated(f: Callable[..., np.ndarray], x: ArrayLike, y: ArrayLike, *,
 
     def _fit(xx: np.ndarray, yy: np.ndarray, sg: np.ndarray | None,
              start: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-        return curve_fit(f, xx, yy, p0=list(start), sigma=sg, absolute_sigma=sg is not None,
-                         bounds=bounds, maxfev=20000)
+        return curve_fit(f, xx, yy, p0=list(start), sigma=sg,
+                         absolute_sigma=sg is not None and absolute_sigma, bounds=bounds,
+                         maxfev=20000)
 
     popt, pcov = _fit(xs, ys, ss, p0)
     resid = ys - f(xs, *popt)
@@ -353,7 +356,7 @@ def fit_correlated(f: Callable[..., np.ndarray], x: ArrayLike, y: ArrayLike, *,
     chi2_red = float(np.sum(wres**2) / max(n - npar, 1))
     tau = max(1.0, integrated_autocorr_time(wres)) if n >= 4 else 1.0
     if method == "tau":
-        if ss is not None:
+        if ss is not None and absolute_sigma:
             pcov = pcov * max(1.0, chi2_red)
         cov = pcov * tau
         how = (f"least-squares covariance x tau_int of the residuals ({tau:.3g}): "

@@ -1,9 +1,10 @@
 rule calibrate:
-    """kappa and the D_z law from the shear sweep; S_r from the chute; mu(I) from both."""
+    """kappa and the D_z law from the shear sweep; S_r from the chute; mu(I) from both (steady windows)."""
     input:
         shear=expand("results/measurements/{case}.json", case=ids("shear_cell")),
         shear_fields=expand("results/fields/{case}.h5", case=ids("shear_cell")),
         chute_fields=expand("results/fields/{case}.h5", case=ids("chute")),
+        chute_measurements=expand("results/measurements/{case}.json", case=ids("chute")),
     output:
         "results/calibration/calibration.yaml",
     log:

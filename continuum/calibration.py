@@ -1,0 +1,399 @@
+"""Calibration of the continuum closures on DEM measurements, with honest uncertainties.
+
+* :func:`combine_kappa` — Bancroft & Johnson's (2021) drag constant
+  :math:`\\kappa = w_p\\dot\\gamma/(b_r I^{7/4})` (their eq. 3.9) of each shear run (measured on
+  its steady window, block errors), combined across runs with the Birge ratio
+  (:func:`postprocess.uncertainty.combine_runs`): the error is inflated by
+  :math:`\\sqrt{\\chi^2/\\nu}` when the runs disagree beyond their own errors;
+* :func:`fit_diffusivity_law` — :math:`D_z/(\\bar d^2\\dot\\gamma) = D_a I^{-1/4} + D_b I^2`
+  (Bancroft & Johnson 2021, eq. 3.18), weighted least squares, covariance scaled by
+  :math:`\\max(1, \\chi^2/\\nu)`; one inertial number fits the amplitude with the paper's shape;
+* :func:`fit_mu_I` — :math:`\\mu = \\mu_s + (\\mu_2-\\mu_s)/(I_0/I + 1)` (GDR MiDi 2004) on
+  steady bins, covariance inflated by the residuals' autocorrelation time (neighbouring bins
+  share grains); when the three parameters are not constrained, :math:`\\mu_s` alone with
+  :math:`\\mu_2`, :math:`I_0` fixed (reported as fixed, not with an error);
+* :func:`fit_segregation_rate` — :math:`S_r` of :class:`~continuum.fluxes.ShearRateFlux` by
+  least squares of the 1D model against a chute's concentration history; error from the
+  curvature of the misfit with ``N_eff = N / tau`` independent residuals;
+* :func:`calibrate` — all of it from the campaign's measurement records and field files,
+  returning the calibration record (values, errors, units, the runs' steady windows and a
+  list of the runs that were not steady).
+
+All calibrated parameters are dimensionless (:data:`UNITS`).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.optimize import minimize_scalar
+
+from continuum.fluxes import ShearRateFlux
+from continuum.segregation import solve_segregation_1d
+from postprocess.uncertainty import (
+    combine_runs,
+    fit_correlated,
+    format_value,
+    integrated_autocorr_time,
+)
+
+__all__ = [
+    "UNITS", "calibrate", "combine_kappa", "fill_nan", "fit_diffusivity_law", "fit_mu_I",
+    "fit_segregation_rate", "flow_profiles", "mu_I", "read_profile_fields", "shear_run",
+    "solve_1d", "steady_windows",
+]
+
+#: units of the calibrated parameters (all dimensionless) and what they mean
+UNITS: dict[str, tuple[str, str]] = {
+    "kappa": ("1", "drag constant, c = gdot / (kappa I^(7/4)) (Bancroft & Johnson 2021 eq. 3.9)"),
+    "D_a": ("1", "D_z / (d_bar^2 gdot) = D_a I^-1/4 + D_b I^2 (Bancroft & Johnson 2021 eq. 3.18)"),
+    "D_b": ("1", "see D_a"),
+    "S_r": ("1", "segregation rate S = S_r d_bar |gdot|"),
+    "mu_s": ("1", "static friction of mu(I)"), "mu_2": ("1", "limiting friction of mu(I)"),
+    "I_0": ("1", "inertial-number scale of mu(I)"),
+    "A": ("1", "NGF nonlocal amplitude"),
+}
+
+
+# --------------------------------------------------------------------------- field helpers
+def read_profile_fields(path: str | Path, names: Sequence[str] | None = None
+                        ) -> dict[str, np.ndarray]:
+    """The ``fields`` group of a segflow field file as ``{name: array}``
+    (:func:`postprocess.read_fields`); a profile's depth coordinate is also given as ``z``
+    (it is named ``y`` in 2D files)."""
+    from postprocess import read_fields
+
+    out = read_fields(path, names)
+    if "depth" in out:
+        out.setdefault("z", out["depth"])
+    return out
+
+
+def fill_nan(a: ArrayLike) -> np.ndarray:
+    """Fill NaN entries of a 1D array by linear interpolation (constant beyond the ends)."""
+    arr = np.array(a, dtype=float)
+    ok = np.isfinite(arr)
+    if not ok.any():
+        raise ValueError("fill_nan: the profile has no finite values")
+    idx = np.arange(arr.size)
+    arr[~ok] = np.interp(idx[~ok], idx[ok], arr[ok])
+    return arr
+
+
+def steady_windows(t: ArrayLike, t_start: float | None, *, skip: int = 1) -> np.ndarray:
+    """Boolean mask ``(n_windows,)`` of the field windows at or after ``t_start``.
+
+    ``t_start=None`` (no steady-state information): every window after the first ``skip``.
+    At least the last window is always kept, so a run that never became steady still gives
+    its latest profile (the caller flags it).
+    """
+    ta = np.asarray(t, dtype=float).ravel()
+    if ta.size == 0:
+        raise ValueError("steady_windows: no windows")
+    mask = (np.arange(ta.size) >= min(skip, ta.size - 1)) if t_start is None else (
+        ta >= float(t_start))
+    if not mask.any():
+        mask[-1] = True
+    return mask
+
+
+def flow_profiles(fields: Mapping[str, np.ndarray], mask: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Time-mean ``|gdot|``, ``I`` (>= 1e-3) and ``d_bar`` profiles over the windows in ``mask``
+    (default: all after the first), each ``(n_z,)`` with NaNs filled."""
+    if mask is None:
+        mask = steady_windows(fields["t"], None)
+    with warnings.catch_warnings():          # all-NaN bins (empty) are filled below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        gd = fill_nan(np.nanmean(np.abs(fields["shear_rate"][mask]), axis=0))
+        inertial = fill_nan(np.nanmean(fields["inertial_number"][mask], axis=0))
+        dbar = fill_nan(np.nanmean(fields["mean_diameter"][mask], axis=0))
+    return gd, np.clip(inertial, 1e-3, None), dbar
+
+
+def solve_1d(z: np.ndarray, c0: np.ndarray, t_out: np.ndarray, flux: ShearRateFlux, *,
+             steps: int = 200) -> np.ndarray:
+    """Concentration ``(n_t, n_z)`` of the 1D model from ``c0`` at the times ``t_out``
+    (implicit steps of ``t_out[-1] / steps``)."""
+    t_out = np.asarray(t_out, dtype=float)
+    res = solve_segregation_1d(z, np.clip(c0, 0.0, 1.0), flux=flux, t_end=float(t_out[-1]),
+                               t_out=t_out, dt=float(t_out[-1]) / steps, units="d")
+    return np.asarray(res.c)
+
+
+# --------------------------------------------------------------------------- shear sweep
+def shear_run(meas: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """One shear run's calibration row from its measurement record (``drag``, ``diffusivity``
+    and optionally ``steady``): kappa, I, B, w_p and ``D_z / (d_bar^2 gdot)`` with errors,
+    and the steady window (verdict, t_start, criterion)."""
+    dr, df = meas["drag"], meas["diffusivity"]
+    scale = dr["d_bar"] ** 2 * dr["gdot"]
+    st = dr.get("steady_state") or {}
+    return {"file": name, "I": dr["I"], "I_err": dr["I_err"], "B": dr["B"],
+            "kappa": dr["kappa"], "kappa_err": dr["kappa_err"], "w_p": dr["w_p"],
+            "w_p_err": dr["w_p_err"], "Dz_scaled": df["D_z"] / scale,
+            "Dz_scaled_err": df["D_z_err"] / scale, "n_frames": dr.get("n_frames"),
+            "n_blocks": dr.get("n_blocks"),
+            "steady": {"verdict": st.get("verdict", "unknown"), "t_start": st.get("t_start"),
+                       "observable": st.get("observable"),
+                       "criterion": st.get("criterion", "no steady-state test recorded")}}
+
+
+def combine_kappa(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """kappa across shear runs: Birge-ratio combination of the per-run ``kappa ± kappa_err``.
+
+    Runs whose error is not finite and positive are left out (listed in ``excluded``). The
+    result holds ``value``, ``err`` (inflated), ``err_stat``, ``chi2``, ``dof``, ``birge``,
+    ``p_value``, ``max_weight`` (the share of the heaviest run), ``scatter`` and the runs that
+    were not steady (``not_steady``).
+    """
+    use = [r for r in runs if math.isfinite(r["kappa_err"]) and r["kappa_err"] > 0
+           and math.isfinite(r["kappa"])]
+    if not use:
+        raise ValueError("combine_kappa: no shear run has a finite kappa with an error > 0 "
+                         f"(runs: {[r.get('file') for r in runs]})")
+    c = combine_runs([r["kappa"] for r in use], [r["kappa_err"] for r in use])
+    return c.to_dict() | {
+        "value": c.mean, "units": "1",
+        "excluded": [r.get("file") for r in runs if r not in use],
+        "not_steady": [r.get("file") for r in use
+                       if r.get("steady", {}).get("verdict", "steady") != "steady"],
+        "method": "inverse-variance mean of the runs' steady-window kappa (block errors), "
+                  "error inflated by the Birge ratio sqrt(chi2/dof) when > 1"}
+
+
+def fit_diffusivity_law(I: ArrayLike, y: ArrayLike, yerr: ArrayLike, *,
+                        paper: Mapping[str, float]) -> dict[str, Any]:
+    """``y = D_a I^-1/4 + D_b I^2`` weighted by ``1/yerr^2``.
+
+    With two or more runs spread over ``ptp(I) > 0.02``: linear least squares; the covariance
+    is scaled by ``max(1, chi2/dof)`` (Birge) so scattered runs widen the errors. Otherwise
+    the amplitude is fitted with the paper's ratio ``D_b/D_a`` (``paper["D_a"]``,
+    ``paper["D_b"]``).
+    """
+    Ia, ya = np.asarray(I, float), np.asarray(y, float)
+    ea = np.maximum(np.asarray(yerr, float), 1e-12)
+    A = np.stack([Ia**-0.25, Ia**2], axis=1) / ea[:, None]
+    if Ia.size >= 3 and np.ptp(Ia) > 0.02:
+        coef, *_ = np.linalg.lstsq(A, ya / ea, rcond=None)
+        cov = np.linalg.pinv(A.T @ A)
+        chi2 = float(np.sum((A @ coef - ya / ea) ** 2))
+        dof = Ia.size - 2
+        scale = max(1.0, chi2 / dof)
+        cov = cov * scale
+        return {"D_a": float(coef[0]), "D_a_err": float(np.sqrt(cov[0, 0])),
+                "D_b": float(coef[1]), "D_b_err": float(np.sqrt(cov[1, 1])),
+                "chi2": chi2, "dof": dof, "birge": math.sqrt(chi2 / dof),
+                "method": "weighted least squares of D_a I^-1/4 + D_b I^2, covariance x "
+                          "max(1, chi2/dof)"}
+    ratio = paper["D_b"] / paper["D_a"]
+    shape = Ia**-0.25 + ratio * Ia**2
+    w = 1.0 / ea**2
+    a = float(np.sum(w * ya * shape) / np.sum(w * shape**2))
+    err = float(np.sqrt(1.0 / np.sum(w * shape**2)))
+    if Ia.size > 1:
+        chi2 = float(np.sum(w * (ya - a * shape) ** 2))
+        err *= max(1.0, math.sqrt(chi2 / (Ia.size - 1)))
+    return {"D_a": a, "D_a_err": err, "D_b": a * ratio, "D_b_err": err * ratio,
+            "method": "amplitude of D_a (I^-1/4 + (D_b/D_a) I^2) with the paper's ratio D_b/D_a "
+                      "(too few inertial numbers for two parameters)"}
+
+
+# --------------------------------------------------------------------------- mu(I)
+def mu_I(I: ArrayLike, mu_s: float, mu_2: float, I_0: float) -> np.ndarray:
+    """:math:`\\mu(I) = \\mu_s + (\\mu_2-\\mu_s)/(I_0/I + 1)` (GDR MiDi 2004)."""
+    return mu_s + (mu_2 - mu_s) / (I_0 / np.asarray(I, float) + 1.0)
+
+
+def fit_mu_I(I: ArrayLike, mu: ArrayLike, *, sigma: ArrayLike | None = None,
+             order: ArrayLike | None = None, fixed: Mapping[str, float],
+             p0: Sequence[float] = (0.4, 0.8, 0.3), max_rel_err: float = 0.5
+             ) -> dict[str, Any]:
+    """mu(I) on steady points, errors counting correlated residuals.
+
+    Three-parameter fit with :func:`postprocess.uncertainty.fit_correlated` (relative weights
+    ``sigma``; covariance scaled by the residual variance and by ``tau_int`` of the residuals
+    in ``order``). If it is degenerate (non-finite errors, ``mu_2 <= mu_s``, ``mu_s < 0.05``,
+    ``mu_2 > 3`` or a relative error above ``max_rel_err``), ``mu_s`` alone is fitted with
+    ``fixed["mu_2"]``, ``fixed["I_0"]``; those two then carry ``*_err = nan`` and are listed in
+    ``fixed``. Returns values, errors, ``n_points``, ``n_eff``, ``tau_residuals``,
+    ``chi2_red``, ``method``, ``I_range``.
+    """
+    Ia = np.asarray(I, float).ravel()
+    ma = np.asarray(mu, float).ravel()
+    ok = np.isfinite(Ia) & np.isfinite(ma) & (Ia > 0)
+    if ok.sum() < 2:
+        raise ValueError(f"fit_mu_I: {int(ok.sum())} finite points with I > 0; need >= 2")
+    why = ""
+    try:
+        if ok.sum() < 6:
+            raise ValueError(f"{int(ok.sum())} points")
+        fit = fit_correlated(mu_I, Ia, ma, p0=list(p0), names=["mu_s", "mu_2", "I_0"],
+                             sigma=sigma, absolute_sigma=False, order=order,
+                             bounds=([0, 0, 1e-8], [np.inf, np.inf, np.inf]))
+        v, e = fit.params, fit.err
+        rel = e / np.maximum(np.abs(v), 1e-12)
+        if (not np.all(np.isfinite(e)) or v[1] <= v[0] or v[0] < 0.05 or v[1] > 3
+                or np.any(rel > max_rel_err)):
+            raise ValueError(f"degenerate: mu_s = {format_value(v[0], e[0])}, mu_2 = "
+                             f"{format_value(v[1], e[1])}, I_0 = {format_value(v[2], e[2])}")
+        out = fit.to_dict() | {"fixed": [], "method": "mu_s + (mu_2 - mu_s)/(I_0/I + 1); "
+                               + fit.method}
+    except (ValueError, RuntimeError) as err:
+        why = str(err)
+        m2, i0 = float(fixed["mu_2"]), float(fixed["I_0"])
+        fit = fit_correlated(lambda x, s: mu_I(x, s, m2, i0), Ia, ma, p0=[p0[0]],
+                             names=["mu_s"], sigma=sigma, absolute_sigma=False, order=order)
+        out = fit.to_dict() | {"mu_2": m2, "mu_2_err": float("nan"), "I_0": i0,
+                               "I_0_err": float("nan"), "fixed": ["mu_2", "I_0"],
+                               "method": "mu_s fitted with mu_2 and I_0 fixed (three-parameter "
+                                         f"fit not constrained: {why}); " + fit.method}
+    sel = Ia[ok]
+    out["I_range"] = [float(sel.min()), float(sel.max())]
+    return out
+
+
+# --------------------------------------------------------------------------- S_r
+def fit_segregation_rate(z: np.ndarray, c_dem: np.ndarray, t_out: np.ndarray, *,
+                         gamma_dot: np.ndarray, inertial: np.ndarray, d_bar: np.ndarray,
+                         D_a: float, D_b: float, steps: int = 200, fit_points: int = 13,
+                         log10_range: tuple[float, float] = (-3.0, 1.0)) -> dict[str, Any]:
+    """Least-squares ``S_r`` of the 1D :class:`ShearRateFlux` model against ``c_dem (n_t, n_z)``.
+
+    A scan of ``fit_points`` values of ``log10 S_r`` over ``log10_range``, then a bounded
+    minimisation around the best. The error: with ``chi2 = N_eff mse / mse_min`` and
+    ``Delta chi2 = 1``, ``sigma(log10 S_r) = sqrt(2 mse_min / (N_eff mse''))``, where
+    ``N_eff = N / tau_int`` of the residuals at the optimum (time-major order: neighbouring
+    bins and windows are correlated).
+    """
+    c0 = c_dem[0]
+
+    def model(log_sr: float) -> np.ndarray:
+        flux = ShearRateFlux(gamma_dot=gamma_dot, inertial=inertial, d_bar=d_bar,
+                             S_r=10**log_sr, D_a=D_a, D_b=D_b)
+        return solve_1d(z, c0, t_out, flux, steps=steps)
+
+    def misfit(log_sr: float) -> float:
+        return float(np.mean((model(log_sr) - c_dem) ** 2))
+
+    grid = np.linspace(*log10_range, fit_points)
+    vals = np.array([misfit(g) for g in grid])
+    j = int(np.argmin(vals))
+    lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+    best = minimize_scalar(misfit, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
+    x0, f0 = float(best.x), float(best.fun)
+    resid = (model(x0) - c_dem).ravel()
+    n = resid.size
+    tau = max(1.0, integrated_autocorr_time(resid)) if n >= 4 and np.ptp(resid) > 0 else 1.0
+    n_eff = n / tau
+    h = 0.05
+    curv = (misfit(x0 + h) - 2 * f0 + misfit(x0 - h)) / h**2
+    sig_log = math.sqrt(2 * f0 / (n_eff * curv)) if curv > 0 else math.inf
+    S_r = 10**x0
+    at_edge = j in (0, grid.size - 1)
+    return {"S_r": S_r, "S_r_err": S_r * math.log(10) * sig_log, "rms": math.sqrt(f0),
+            "n_points": n, "tau_residuals": tau, "n_eff": n_eff, "at_scan_edge": at_edge,
+            "scan": {"log10_S_r": grid.tolist(), "mse": vals.tolist()},
+            "method": "least squares of the 1D model against the DEM c(z, t); error from the "
+                      f"misfit curvature with N_eff = N / tau = {n}/{tau:.3g}"}
+
+
+# --------------------------------------------------------------------------- the whole thing
+def _steady_of(meas: Mapping[str, Any], key: str = "ke") -> dict[str, Any]:
+    st = (meas.get("steady") or {}).get(key) or {}
+    return {"verdict": st.get("verdict", "unknown"), "t_start": st.get("t_start"),
+            "observable": st.get("observable", key),
+            "criterion": st.get("criterion", "no steady-state test recorded")}
+
+
+def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
+              shear_fields: Mapping[str, Mapping[str, np.ndarray]],
+              chute_fields: Mapping[str, Mapping[str, np.ndarray]],
+              chute_measurements: Mapping[str, Mapping[str, Any]],
+              calibration_chute: str, paper: Mapping[str, float], fit_points: int = 13,
+              steps: int = 200) -> dict[str, Any]:
+    """The campaign's calibration record from its measurement records and field arrays.
+
+    kappa and the D_z law from the shear runs (their steady windows); mu(I) from the
+    calibration chute's interior bins in the windows after its kinetic energy became steady
+    (``chute_measurements[...]["steady"]["ke"]``) plus each shear run's steady-window mean
+    (each weighted like the chute's bins of one window);
+    S_r from the calibration chute's whole concentration history with flow profiles of its
+    steady windows. Returns ``calibrated`` (floats; fixed parameters with ``*_err = nan``),
+    ``formatted`` (significant digits), ``units``, ``uncertainty`` (how each error came
+    about), ``steady`` (per run), ``not_steady`` (runs used although not steady), and the
+    tables the plots need (``shear_runs``, ``mu_I_fit``, ``S_r_scan``).
+    """
+    if calibration_chute not in chute_fields:
+        raise KeyError(f"calibration_chute={calibration_chute!r} is not among the chute cases "
+                       f"{sorted(chute_fields)}")
+    rows = [shear_run(m, name) for name, m in shear_measurements.items()]
+    if not rows:
+        raise ValueError("calibrate: no shear runs")
+    kap = combine_kappa(rows)
+    dz = fit_diffusivity_law([r["I"] for r in rows], [r["Dz_scaled"] for r in rows],
+                             [r["Dz_scaled_err"] for r in rows], paper=paper)
+
+    steady: dict[str, dict[str, Any]] = {r["file"]: r["steady"] for r in rows}
+    for name, meas in chute_measurements.items():
+        steady[name] = _steady_of(meas, "ke")
+
+    # mu(I): steady windows of the calibration chute (interior bins) + shear steady states
+    fc = chute_fields[calibration_chute]
+    st_c = steady.get(calibration_chute, {})
+    mask = steady_windows(fc["t"], st_c.get("t_start"))
+    I_ch = fc["inertial_number"][mask][:, 2:-2]
+    mu_ch = fc["mu"][mask][:, 2:-2]
+    order_ch = np.arange(I_ch.size)
+    I_sh, mu_sh = [], []
+    for name, fs in shear_fields.items():
+        m = steady_windows(fs["t"], steady.get(name, {}).get("t_start"))
+        I_sh.append(float(np.nanmean(fs["inertial_number"][m])))
+        mu_sh.append(float(np.nanmean(fs["mu"][m])))
+    Iv = np.concatenate([I_ch.ravel(), I_sh])
+    muv = np.concatenate([mu_ch.ravel(), mu_sh])
+    # each shear run weighs as much as the chute's bins of one window
+    n_per = max(I_ch.shape[1], 1)
+    sig = np.concatenate([np.ones(I_ch.size), np.full(len(I_sh), 1.0 / math.sqrt(n_per))])
+    order = np.concatenate([order_ch, I_ch.size + np.arange(len(I_sh))])
+    mu_fit = fit_mu_I(Iv, muv, sigma=sig, order=order, fixed=paper)
+    mu_fit["points"] = {"I": Iv.tolist(), "mu": muv.tolist()}
+    mu_fit["shear_points"] = {"I": I_sh, "mu": mu_sh}
+    mu_fit["chute_windows"] = int(mask.sum())
+
+    # S_r: the whole concentration history; flow profiles from the steady windows
+    gd, inertial, dbar = flow_profiles(fc, mask)
+    c_dem = np.stack([fill_nan(c) for c in fc["c_large"]])
+    t_out = fc["t"] - fc["t"][0]
+    sr = fit_segregation_rate(fc["z"], c_dem, t_out, gamma_dot=gd, inertial=inertial,
+                              d_bar=dbar, D_a=dz["D_a"], D_b=dz["D_b"], steps=steps,
+                              fit_points=fit_points)
+
+    calibrated = {"kappa": kap["value"], "kappa_err": kap["err"], "D_a": dz["D_a"],
+                  "D_a_err": dz["D_a_err"], "D_b": dz["D_b"], "D_b_err": dz["D_b_err"],
+                  "S_r": sr["S_r"], "S_r_err": sr["S_r_err"], "S_r_rms": sr["rms"],
+                  "mu_s": mu_fit["mu_s"], "mu_s_err": mu_fit["mu_s_err"],
+                  "mu_2": mu_fit["mu_2"], "mu_2_err": mu_fit["mu_2_err"],
+                  "I_0": mu_fit["I_0"], "I_0_err": mu_fit["I_0_err"],
+                  "A": float(paper["A"]), "A_err": float("nan")}
+    calibrated = {k: float(v) for k, v in calibrated.items()}
+    formatted = {k: format_value(calibrated[k], calibrated.get(k + "_err")) for k in UNITS}
+    used = set(steady) & ({r["file"] for r in rows} | {calibration_chute} | set(shear_fields))
+    not_steady = sorted(k for k in used if steady[k]["verdict"] != "steady")
+    return {
+        "calibrated": calibrated, "formatted": formatted,
+        "units": {k: {"units": u, "meaning": d} for k, (u, d) in UNITS.items()},
+        "uncertainty": {"kappa": kap, "D_z": dz,
+                        "mu_I": {k: v for k, v in mu_fit.items()
+                                 if k not in ("points", "shear_points")},
+                        "S_r": {k: v for k, v in sr.items() if k != "scan"},
+                        "A": "not calibrated (paper value, fixed)"},
+        "steady": steady, "not_steady": not_steady,
+        "shear_runs": rows, "mu_I_fit": mu_fit, "S_r_scan": sr["scan"],
+    }

@@ -1,0 +1,171 @@
+"""Calibration library (continuum.calibration, ShearRateFlux) on synthetic data, known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+import continuum
+from continuum import calibration as cal
+from continuum.fluxes import ShearRateFlux
+
+PAPER = {"kappa": 0.17, "D_a": 0.0275, "D_b": 0.0275, "S_r": 0.1, "mu_s": 0.37, "mu_2": 0.95,
+         "I_0": 0.58, "A": 0.43}
+
+
+def _correlated(rng, n, phi, sd):
+    e = rng.normal(0, sd * math.sqrt(1 - phi**2), n + 50)
+    return lfilter([1.0], [1.0, -phi], e)[50:]
+
+
+def test_mu_I_recovered_within_quoted_error_with_correlated_bins():
+    """mu(I) points in 8 windows x 24 bins, noise correlated along the bins (phi = 0.7, tau =
+    5.7): the quoted 1-sigma errors cover the true mu_s, mu_2, I_0 at ~68 %; the textbook
+    errors (independent points) cover them far less often."""
+    rng = np.random.default_rng(41)
+    true = (0.30, 0.80, 0.40)
+    I = np.tile(np.geomspace(0.01, 1.5, 24), 8)
+    hits, naive, taus = [], [], []
+    for _ in range(80):
+        mu = cal.mu_I(I, *true) + _correlated(rng, I.size, 0.7, 0.01)
+        fit = cal.fit_mu_I(I, mu, fixed=PAPER)
+        assert fit["fixed"] == []
+        v = np.array([fit["mu_s"], fit["mu_2"], fit["I_0"]])
+        e = np.array([fit["mu_s_err"], fit["mu_2_err"], fit["I_0_err"]])
+        hits.append(np.abs(v - true) < e)
+        naive.append(np.abs(v - true) < e / math.sqrt(fit["tau_residuals"]))
+        taus.append(fit["tau_residuals"])
+    cover = np.mean(hits, axis=0)
+    assert np.all((cover >= 0.55) & (cover <= 0.82)), cover      # 80 fits: sd 0.05
+    assert np.all(np.mean(naive, axis=0) < 0.5)
+    # exact tau = 5.7; the estimate from 192 residuals is biased low by about 2 M tau / N
+    # (window M ~ 28): ~ 4
+    assert 3.0 < np.median(taus) < 6.5
+    assert fit["n_eff"] == pytest.approx(fit["n_points"] / fit["tau_residuals"])
+    assert fit["I_range"] == pytest.approx([0.01, 1.5])
+
+
+def test_mu_I_falls_back_to_mu_s_with_fixed_parameters():
+    """A single slope (the chute's case: mu = tan(theta) everywhere) cannot fix three
+    parameters: mu_s is fitted with the paper's mu_2, I_0, which are reported as fixed."""
+    rng = np.random.default_rng(43)
+    I = rng.uniform(0.2, 0.25, 60)
+    mu = cal.mu_I(I, 0.35, PAPER["mu_2"], PAPER["I_0"]) + rng.normal(0, 0.005, I.size)
+    fit = cal.fit_mu_I(I, mu, fixed=PAPER)
+    assert fit["fixed"] == ["mu_2", "I_0"] and "fixed" in fit["method"]
+    assert math.isnan(fit["mu_2_err"]) and fit["mu_2"] == PAPER["mu_2"]
+    assert abs(fit["mu_s"] - 0.35) < 3 * fit["mu_s_err"] and fit["mu_s_err"] < 0.01
+    from postprocess.uncertainty import format_value
+    assert format_value(fit["mu_2"], fit["mu_2_err"]) == "0.95 (fixed)"
+
+
+def _run(name, k, e, verdict="steady"):
+    return {"file": name, "kappa": k, "kappa_err": e, "steady": {"verdict": verdict}}
+
+
+def test_kappa_combination_birge_and_flags():
+    rng = np.random.default_rng(47)
+    # consistent runs: the combined error covers the truth at ~68 %, rarely inflated much
+    hits = []
+    for _ in range(300):
+        err = rng.uniform(0.005, 0.02, 6)
+        k = cal.combine_kappa([_run(f"r{i}", 0.17 + rng.normal(0, s), s)
+                               for i, s in enumerate(err)])
+        hits.append(abs(k["value"] - 0.17) < k["err"])
+    assert 0.63 <= np.mean(hits) <= 0.80                 # Birge inflation only adds coverage
+    # the issue's case: one tight run (at I = 0.58) holds > 90 % of the weight, the others
+    # scatter by about twice their errors
+    runs = [_run("tight", 0.140, 0.0006)] + [
+        _run(f"r{i}", v, 0.0045, "not steady" if i == 2 else "steady")
+        for i, v in enumerate([0.150, 0.128, 0.152, 0.130, 0.149])]
+    k = cal.combine_kappa(runs)
+    assert k["max_weight"] > 0.9 and k["birge"] > 1.5
+    assert k["err"] == pytest.approx(k["err_stat"] * k["birge"])
+    assert k["not_steady"] == ["r2"] and k["units"] == "1"
+    bad = cal.combine_kappa([*runs, _run("noise", -19.0, float("nan"))])
+    assert bad["excluded"] == ["noise"] and bad["n_runs"] == 6
+    with pytest.raises(ValueError, match="no shear run has a finite kappa"):
+        cal.combine_kappa([_run("x", 0.1, 0.0)])
+
+
+def test_diffusivity_law_fit_and_inflation():
+    I = np.array([0.02, 0.05, 0.1, 0.2, 0.4, 0.6])
+    y = 0.03 * I**-0.25 + 0.05 * I**2
+    fit = cal.fit_diffusivity_law(I, y, np.full(I.size, 1e-3), paper=PAPER)
+    assert fit["D_a"] == pytest.approx(0.03, rel=1e-9)
+    assert fit["D_b"] == pytest.approx(0.05, rel=1e-9)
+    assert fit["birge"] < 1e-6
+    # scatter 10x the quoted errors: the errors grow by ~ the Birge ratio
+    rng = np.random.default_rng(53)
+    ys = y * (1 + 0.05 * rng.normal(size=I.size))
+    tight = cal.fit_diffusivity_law(I, ys, np.full(I.size, 1e-4), paper=PAPER)
+    assert tight["birge"] > 3
+    A = np.stack([I**-0.25, I**2], 1) / 1e-4
+    raw = np.sqrt(np.diag(np.linalg.inv(A.T @ A)))
+    assert tight["D_a_err"] == pytest.approx(raw[0] * tight["birge"], rel=1e-6)
+    one = cal.fit_diffusivity_law([0.1], [0.05], [0.005], paper=PAPER)
+    assert one["D_b"] / one["D_a"] == pytest.approx(1.0) and "ratio" in one["method"]
+    assert one["D_a"] == pytest.approx(0.05 / (0.1**-0.25 + 0.1**2))
+
+
+def test_shear_rate_flux_equals_quadratic_flux_with_its_S_and_D():
+    z = np.linspace(0.25, 19.75, 40)
+    gd = 0.5 * (1 - z / 20) + 0.05
+    inertial = 0.05 + 0.3 * z / 20
+    dbar = np.full(z.size, 1.2)
+    f = ShearRateFlux(gamma_dot=gd, inertial=inertial, d_bar=dbar, S_r=0.2, D_a=0.03,
+                      D_b=0.04)
+    np.testing.assert_allclose(f.S, 0.2 * 1.2 * gd)
+    np.testing.assert_allclose(f.D, (0.03 * inertial**-0.25 + 0.04 * inertial**2) * 1.44 * gd)
+    c0 = np.where(z < 10, 1.0, 0.0)
+    kw = {"t_end": 20.0, "t_out": [0, 10, 20], "dt": 0.5, "units": "d"}
+    a = continuum.solve_segregation_1d(z, c0, flux=f, **kw).c
+    b = continuum.solve_segregation_1d(z, c0, flux=continuum.QuadraticFlux(S=f.S, D=f.D),
+                                       **kw).c
+    np.testing.assert_allclose(a, b, atol=1e-14)
+    assert np.sum(a[-1]) == pytest.approx(np.sum(c0), rel=1e-12)   # mass conserved
+    assert np.sum(z * a[-1]) > np.sum(z * c0) + 1.0                 # large grains rose
+    with pytest.raises(continuum.ParameterError, match="D_a"):
+        ShearRateFlux(D_a=-1.0)
+
+
+def test_segregation_rate_recovered_from_a_synthetic_history():
+    """c(z, t) made by the model with S_r = 0.2, plus noise correlated along z: the fit finds
+    S_r within its quoted error, which counts N / tau independent residuals."""
+    z = np.linspace(0.25, 9.75, 20)
+    gd = np.full(z.size, 0.4)
+    inertial = np.full(z.size, 0.2)
+    dbar = np.ones(z.size)
+    t_out = np.linspace(0, 30, 5)
+    c0 = np.where(z < 5, 0.9, 0.1)
+    flux = ShearRateFlux(gamma_dot=gd, inertial=inertial, d_bar=dbar, S_r=0.2)
+    clean = cal.solve_1d(z, c0, t_out, flux, steps=30)
+    rng = np.random.default_rng(59)
+    noise = np.stack([_correlated(rng, z.size, 0.6, 0.02) for _ in t_out])
+    noise[0] = 0.0
+    res = cal.fit_segregation_rate(z, clean + noise, t_out, gamma_dot=gd, inertial=inertial,
+                                   d_bar=dbar, D_a=0.0275, D_b=0.0275, steps=30,
+                                   fit_points=5)
+    assert abs(res["S_r"] - 0.2) < 3 * res["S_r_err"]
+    assert 0 < res["S_r_err"] < 0.05
+    assert res["tau_residuals"] > 1.2 and res["n_eff"] < res["n_points"]
+    assert 0.005 < res["rms"] < 0.025                     # the noise level, not a misfit
+    assert not res["at_scan_edge"]
+
+
+def test_steady_windows_and_flow_profiles():
+    t = np.array([0.0, 10, 20, 30, 40])
+    assert cal.steady_windows(t, 15.0).tolist() == [False, False, True, True, True]
+    assert cal.steady_windows(t, None).tolist() == [False, True, True, True, True]
+    assert cal.steady_windows(t, 99.0).tolist() == [False, False, False, False, True]
+    f = {"t": t, "shear_rate": np.stack([np.full(3, -k) for k in range(5)]),
+         "inertial_number": np.full((5, 3), 0.2), "mean_diameter": np.full((5, 3), 1.1)}
+    f["mean_diameter"][3:, 1] = np.nan
+    gd, inertial, dbar = cal.flow_profiles(f, cal.steady_windows(t, 25.0))
+    np.testing.assert_allclose(gd, 3.5)
+    np.testing.assert_allclose(inertial, 0.2)
+    np.testing.assert_allclose(dbar, 1.1)
+    assert cal.fill_nan([np.nan, 1.0, np.nan, 3.0]).tolist() == [1.0, 1.0, 2.0, 3.0]

@@ -263,11 +263,12 @@ def fit_mu_I(I: ArrayLike, mu: ArrayLike, *, sigma: ArrayLike | None = None,
 def fit_segregation_rate(z: np.ndarray, c_dem: np.ndarray, t_out: np.ndarray, *,
                          gamma_dot: np.ndarray, inertial: np.ndarray, d_bar: np.ndarray,
                          D_a: float, D_b: float, steps: int = 200, fit_points: int = 13,
-                         log10_range: tuple[float, float] = (-3.0, 1.0)) -> dict[str, Any]:
+                         log10_range: tuple[float, float] = (-3.0, 1.0),
+                         xatol: float = 1e-3) -> dict[str, Any]:
     """Least-squares ``S_r`` of the 1D :class:`ShearRateFlux` model against ``c_dem (n_t, n_z)``.
 
     A scan of ``fit_points`` values of ``log10 S_r`` over ``log10_range``, then a bounded
-    minimisation around the best. The error: with ``chi2 = N_eff mse / mse_min`` and
+    minimisation around the best (to ``xatol`` in ``log10 S_r``). The error: with ``chi2 = N_eff mse / mse_min`` and
     ``Delta chi2 = 1``, ``sigma(log10 S_r) = sqrt(2 mse_min / (N_eff mse''))``, where
     ``N_eff = N / tau_int`` of the residuals at the optimum (time-major order: neighbouring
     bins and windows are correlated).
@@ -286,7 +287,7 @@ def fit_segregation_rate(z: np.ndarray, c_dem: np.ndarray, t_out: np.ndarray, *,
     vals = np.array([misfit(g) for g in grid])
     j = int(np.argmin(vals))
     lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
-    best = minimize_scalar(misfit, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
+    best = minimize_scalar(misfit, bounds=(lo, hi), method="bounded", options={"xatol": xatol})
     x0, f0 = float(best.x), float(best.fun)
     resid = (model(x0) - c_dem).ravel()
     n = resid.size
@@ -317,7 +318,7 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
               chute_fields: Mapping[str, Mapping[str, np.ndarray]],
               chute_measurements: Mapping[str, Mapping[str, Any]],
               calibration_chute: str, paper: Mapping[str, float], fit_points: int = 13,
-              steps: int = 200) -> dict[str, Any]:
+              steps: int = 200, xatol: float = 1e-3) -> dict[str, Any]:
     """The campaign's calibration record from its measurement records and field arrays.
 
     kappa and the D_z law from the shear runs (their steady windows); mu(I) from the
@@ -373,7 +374,7 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
     t_out = fc["t"] - fc["t"][0]
     sr = fit_segregation_rate(fc["z"], c_dem, t_out, gamma_dot=gd, inertial=inertial,
                               d_bar=dbar, D_a=dz["D_a"], D_b=dz["D_b"], steps=steps,
-                              fit_points=fit_points)
+                              fit_points=fit_points, xatol=xatol)
 
     calibrated = {"kappa": kap["value"], "kappa_err": kap["err"], "D_a": dz["D_a"],
                   "D_a_err": dz["D_a_err"], "D_b": dz["D_b"], "D_b_err": dz["D_b_err"],

@@ -9,17 +9,21 @@ Conventions
 
   .. math::
 
-      w^{\\rm l}\\cdot\\mathbf n = \\sum_k u_k\\, q_k(c) \\;-\\; D\\,\\frac{\\partial c}{\\partial n},
+      w^{\\rm l}\\cdot\\mathbf n = \\sum_k u_k\\, q_k(c) \\;-\\; D\\,\\frac{\\partial c}{\\partial
+      n},
 
   where :math:`u_k` is a segregation velocity (length/time; positive along the face normal, i.e.
   upward in 1D) and :math:`q_k(c)` a concentration shape that vanishes for pure phases
   (:class:`CubicShape`). Diffusivities :math:`D` are length^2/time.
-* Small-particle forms in Gray (2018, seed 002) use :math:`\\phi^{\\rm s}=1-c`; e.g. seed 002 eq. 10
+* Small-particle forms in Gray (2018) use :math:`\\phi^{\\rm s}=1-c`; e.g. Gray 2018 eq. 10
   :math:`F^{\\rm s}=-S\\phi^{\\rm s}(1-\\phi^{\\rm s})` is the large-grain flux :math:`+S\\,c(1-c)`.
 
 A flux law object returns, for a state, the face values of every :math:`u_k` and of :math:`D`
 (:meth:`FluxLaw.face_terms`); the finite-volume solver (``continuum.segregation``) does the rest.
 A new law only needs to implement ``face_terms``.
+
+"The coupled segregation-flow poster" is "A three-dimensional continuum model for coupled size
+segregation and flow in bidisperse granular mixtures".
 """
 
 from __future__ import annotations
@@ -45,10 +49,11 @@ FloatArray = NDArray[np.float64]
 # ----------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class CubicShape:
-    """Concentration dependence :math:`q(c) = a\\,c(1-c)(1-\\beta+\\beta c)`, :math:`\\beta\\in[0,1]`.
+    """Concentration dependence :math:`q(c) = a\\,c(1-c)(1-\\beta+\\beta c)`,
+    :math:`\\beta\\in[0,1]`.
 
     ``beta=0`` is the quadratic (Dolgunin-Ukolov) shape, ``beta=1`` the Bridgwater cubic
-    :math:`c^2(1-c)`, intermediate values the Gajjar-Gray asymmetric shape (seed 002, eq. 11, with
+    :math:`c^2(1-c)`, intermediate values the Gajjar-Gray asymmetric shape (Gray 2018, eq. 11, with
     :math:`\\phi^{\\rm s}=1-c`, so that :math:`1-\\gamma\\phi^{\\rm s} = 1-\\gamma+\\gamma c`).
     :math:`q` is unimodal on [0, 1] with its maximum at :attr:`cstar`, which the Engquist-Osher
     flux splitting uses.
@@ -88,10 +93,12 @@ class CubicShape:
 
 
 def gajjar_gray_normalisation(gamma: float) -> float:
-    """:math:`A_\\gamma` of seed 002 eq. 11: :math:`\\max_\\phi A_\\gamma\\phi(1-\\phi)(1-\\gamma\\phi)=1/4`.
+    """:math:`A_\\gamma` of Gray 2018 eq. 11: :math:`\\max_\\phi
+    A_\\gamma\\phi(1-\\phi)(1-\\gamma\\phi)=1/4`.
 
     The maximum sits at :math:`\\phi^*=[(1+\\gamma)-\\sqrt{1-\\gamma+\\gamma^2}]/(3\\gamma)`
-    (:math:`\\phi^*=1/2` for :math:`\\gamma=0`), so :math:`A_\\gamma = 1/[4\\phi^*(1-\\phi^*)(1-\\gamma\\phi^*)]`;
+    (:math:`\\phi^*=1/2` for :math:`\\gamma=0`), so :math:`A_\\gamma =
+    1/[4\\phi^*(1-\\phi^*)(1-\\gamma\\phi^*)]`;
     :math:`A_0=1`, :math:`A_1=27/16`.
     """
     if not (0.0 <= gamma <= 1.0):
@@ -131,14 +138,16 @@ class FlowFields:
 
 def simple_shear_N(n_cells: int, *, flow: int, gradient: int) -> FloatArray:
     """:math:`N_{ij}` of a simple shear with velocity along ``flow`` and gradient along
-    ``gradient`` (component indices 0..2): :math:`N = (e_f\\otimes e_g + e_g\\otimes e_f)/\\sqrt2`."""
+    ``gradient`` (component indices 0..2): :math:`N = (e_f\\otimes e_g + e_g\\otimes
+    e_f)/\\sqrt2`."""
     N = np.zeros((n_cells, 3, 3))
     N[:, flow, gradient] = N[:, gradient, flow] = 1.0 / np.sqrt(2.0)
     return N
 
 
 def k_invariant(n: FloatArray, N: FloatArray) -> FloatArray:
-    """:math:`k = n_i N_{ij} N_{jk} n_k` (seed 000), ``n`` ``(M, 3)`` unit vectors, ``N`` ``(M, 3, 3)``.
+    """:math:`k = n_i N_{ij} N_{jk} n_k` (the coupled segregation-flow poster), ``n`` ``(M, 3)``
+    unit vectors, ``N`` ``(M, 3, 3)``.
 
     For a simple shear :math:`k=1/2` when :math:`\\mathbf n` lies in the plane of shear along
     the gradient or flow direction (in-plane mode) and :math:`k=0` along the vorticity direction
@@ -222,7 +231,7 @@ class _GravityAligned(FluxLaw):
 
 @dataclass
 class QuadraticFlux(_GravityAligned):
-    """Dolgunin-Ukolov quadratic flux (seed 002, eq. 10; eq. 14 with :math:`\\gamma=0`).
+    """Dolgunin-Ukolov quadratic flux (Gray 2018, eq. 10; eq. 14 with :math:`\\gamma=0`).
 
     .. math::
 
@@ -245,7 +254,7 @@ class QuadraticFlux(_GravityAligned):
 
 @dataclass
 class CubicFlux(_GravityAligned):
-    """Bridgwater cubic flux (seed 002, eq. 9): large-grain flux :math:`S\\,c^2(1-c)`
+    """Bridgwater cubic flux (Gray 2018, eq. 9): large-grain flux :math:`S\\,c^2(1-c)`
     (:math:`F^{\\rm s}=-S\\phi^{\\rm s}(1-\\phi^{\\rm s})^2`), not normalised."""
 
     def __post_init__(self) -> None:
@@ -255,7 +264,7 @@ class CubicFlux(_GravityAligned):
 
 @dataclass
 class GajjarGrayFlux(_GravityAligned):
-    """Asymmetric Gajjar-Gray flux (seed 002, eqs. 11 and 14).
+    """Asymmetric Gajjar-Gray flux (Gray 2018, eqs. 11 and 14).
 
     .. math::
 
@@ -344,19 +353,21 @@ class ShearRateFlux(FluxLaw):
 
 
 def _dbar(c: FloatArray, d_large: float, d_small: float) -> FloatArray:
-    """Mean diameter :math:`\\bar d = c\\,d^{\\rm l} + (1-c)\\,d^{\\rm s}` (seed 000)."""
+    """Mean diameter :math:`\\bar d = c\\,d^{\\rm l} + (1-c)\\,d^{\\rm s}` (the coupled
+    segregation-flow poster)."""
     return c * d_large + (1.0 - c) * d_small
 
 
 def bancroft_johnson_Dz(I: FloatArray) -> FloatArray:
-    """:math:`\\mathcal D_z(I) = 0.0275 I^{-1/4} + 0.0275 I^2` (seed 001, eq. 3.18)."""
+    """:math:`\\mathcal D_z(I) = 0.0275 I^{-1/4} + 0.0275 I^2` (Bancroft & Johnson 2021, eq.
+    3.18)."""
     I = np.maximum(np.asarray(I, dtype=float), 1e-12)
     return 0.0275 * I**-0.25 + 0.0275 * I**2
 
 
 @dataclass
 class DragFlux(FluxLaw):
-    """Drag-based closure of Bancroft & Johnson (JFM 2021, seed 001, eq. 4.2).
+    """Drag-based closure of Bancroft & Johnson (JFM 2021, eq. 4.2).
 
     .. math::
 
@@ -364,12 +375,16 @@ class DragFlux(FluxLaw):
         \\kappa\\,\\frac{\\dot\\gamma^{3/4}\\bar d^{7/4}}{(P/\\rho^*)^{7/8}}\\,b\\,q(c)
         - \\mathcal D_z(I)\\,\\bar d^2\\dot\\gamma\\,\\frac{\\partial c}{\\partial z}\\Big] = 0,
 
-    i.e. the flux :math:`S_l/(\\rho^* c_{\\rm drag})` with drag :math:`c_{\\rm drag}=\\dot\\gamma/(\\kappa I^{7/4})`
-    (eq. 3.9), :math:`I=\\dot\\gamma\\bar d/\\sqrt{P/\\rho^*}` and :math:`\\mathcal D_z` from eq. 3.18.
+    i.e. the flux :math:`S_l/(\\rho^* c_{\\rm drag})` with drag :math:`c_{\\rm
+    drag}=\\dot\\gamma/(\\kappa I^{7/4})`
+    (eq. 3.9), :math:`I=\\dot\\gamma\\bar d/\\sqrt{P/\\rho^*}` and :math:`\\mathcal D_z` from eq.
+    3.18.
     The driving force per unit mass of the large species, :math:`S_l/\\rho^*`, is left open in
-    the paper; here it is the parameter ``force`` :math:`b` (length/time^2, scalar or array, positive
+    the paper; here it is the parameter ``force`` :math:`b` (length/time^2, scalar or array,
+    positive
     upward) times the shape :math:`q(c)` (default :math:`c(1-c)`, an assumption so that the
-    flux shuts off in pure phases). :math:`\\kappa=0.17` (seed 001, §3, :math:`\\pm0.03`).
+    flux shuts off in pure phases). :math:`\\kappa=0.17` (Bancroft & Johnson 2021, §3,
+    :math:`\\pm0.03`).
     Needs :class:`FlowFields` (``gamma_dot``, ``pressure``).
     """
 
@@ -404,41 +419,56 @@ class DragFlux(FluxLaw):
 
 @dataclass
 class GeneralizedFlux(FluxLaw):
-    """Three-dimensional diffusion / pressure-gradient / strain-rate-gradient closure (seed 000;
+    """Three-dimensional diffusion / pressure-gradient / strain-rate-gradient closure (the coupled
+    segregation-flow poster;
     Singh, Liu & Henann, JFM 2024; anti-plane modes from Singh & Henann 2024).
 
     .. math::
 
         \\mathbf w^{\\rm l} = -\\hat C_{\\rm diff}\\,\\bar d^2\\dot\\gamma\\,\\nabla c
-        \\;-\\;\\hat C_{\\rm P}\\,\\frac{\\bar d^2\\dot\\gamma}{P}\\,c(1-c)(1-\\alpha+\\alpha c)\\,\\nabla P
+        \\;-\\;\\hat C_{\\rm P}\\,\\frac{\\bar d^2\\dot\\gamma}{P}\\,c(1-c)(1-\\alpha+\\alpha
+        c)\\,\\nabla P
         \\;+\\;C_{\\rm sr}\\,\\bar d^2\\,c(1-c)\\,\\nabla\\dot\\gamma,
 
-        \\hat C_{\\rm diff} = \\hat C^{\\rm anti}_{\\rm diff} + 2k^{\\rm c}(C^{\\rm in}_{\\rm diff}-\\hat C^{\\rm anti}_{\\rm diff}),\\quad
+        \\hat C_{\\rm diff} = \\hat C^{\\rm anti}_{\\rm diff} + 2k^{\\rm c}(C^{\\rm in}_{\\rm
+        diff}-\\hat C^{\\rm anti}_{\\rm diff}),\\quad
         \\hat C^{\\rm anti}_{\\rm diff} = \\tfrac{C_0+C_\\infty}{2} + \\tfrac{C_\\infty-C_0}{2}
             \\tanh\\Big(\\frac{\\ln I - B_1}{B_2}\\Big),
 
-        \\hat C_{\\rm P} = \\hat C^{\\rm anti}_{\\rm P} + 2k^{\\rm P}(C^{\\rm in}_{\\rm P}-\\hat C^{\\rm anti}_{\\rm P}),\\quad
+        \\hat C_{\\rm P} = \\hat C^{\\rm anti}_{\\rm P} + 2k^{\\rm P}(C^{\\rm in}_{\\rm P}-\\hat
+        C^{\\rm anti}_{\\rm P}),\\quad
         \\hat C^{\\rm anti}_{\\rm P} = C J^{n}\\Big(1 + \\tfrac{C_\\infty-C_0}{C_\\infty+C_0}
-            \\tanh\\Big(\\frac{\\ln I - B_1}{B_2}\\Big)\\Big),\\quad J = \\frac{P}{\\bar d|\\nabla P|},
+            \\tanh\\Big(\\frac{\\ln I - B_1}{B_2}\\Big)\\Big),\\quad J = \\frac{P}{\\bar d|\\nabla
+            P|},
 
-    with :math:`k^{\\rm c}=n^{\\rm c}_iN_{ij}N_{jk}n^{\\rm c}_k`, :math:`k^{\\rm P}=n^{\\rm P}_iN_{ij}N_{jk}n^{\\rm P}_k`
-    (:func:`k_invariant`), :math:`\\mathbf n^{\\rm c}=\\nabla c/|\\nabla c|`, :math:`\\mathbf n^{\\rm P}=\\nabla P/|\\nabla P|`,
-    :math:`N=\\mathbf D/|\\mathbf D|`, :math:`I=\\dot\\gamma\\bar d/\\sqrt{P/\\rho_s}`, :math:`\\bar d=c d^{\\rm l}+(1-c)d^{\\rm s}`.
-    In simple in-plane shear :math:`k=1/2` and the coefficients reduce to :math:`C^{\\rm in}_{\\rm diff}`,
-    :math:`C^{\\rm in}_{\\rm P}`; in anti-plane shear :math:`k=0` and they reduce to the anti-plane forms.
+    with :math:`k^{\\rm c}=n^{\\rm c}_iN_{ij}N_{jk}n^{\\rm c}_k`, :math:`k^{\\rm P}=n^{\\rm
+    P}_iN_{ij}N_{jk}n^{\\rm P}_k`
+    (:func:`k_invariant`), :math:`\\mathbf n^{\\rm c}=\\nabla c/|\\nabla c|`, :math:`\\mathbf
+    n^{\\rm P}=\\nabla P/|\\nabla P|`,
+    :math:`N=\\mathbf D/|\\mathbf D|`, :math:`I=\\dot\\gamma\\bar d/\\sqrt{P/\\rho_s}`,
+    :math:`\\bar d=c d^{\\rm l}+(1-c)d^{\\rm s}`.
+    In simple in-plane shear :math:`k=1/2` and the coefficients reduce to :math:`C^{\\rm in}_{\\rm
+    diff}`,
+    :math:`C^{\\rm in}_{\\rm P}`; in anti-plane shear :math:`k=0` and they reduce to the anti-plane
+    forms.
 
     Parameter provenance: ``C_diff_in=0.045, C0=0.06, C_inf=0.1, B1=-4.8, B2=0.63, C_P_in=0.34,
-    C=0.16, n=0.58`` are the seed 000 values (poster of Singh, Liu & Henann). Two coefficients did
-    not survive in seed 000 and are **not** taken from a verified source here:
+    C=0.16, n=0.58`` are the coupled segregation-flow poster's values (Singh, Liu & Henann). Two
+    coefficients did
+    not survive in the coupled segregation-flow poster and are **not** taken from a verified source
+    here:
 
     * ``alpha`` (asymmetry of the pressure-gradient flux, the factor :math:`1-\\alpha+\\alpha c` in
-      seed 000): default 0 (symmetric), must be calibrated (Singh, Liu & Henann 2024 or segflow DEM);
+      the coupled segregation-flow poster): default 0 (symmetric), must be calibrated (Singh, Liu &
+      Henann 2024 or segflow DEM);
     * ``C_sr`` (strain-rate-gradient flux, Liu, Singh & Henann JFM 2023): **required**, must be
       calibrated; sign convention: large grains move up the shear-rate gradient (into shear bands).
 
     The coefficients are evaluated from the previous state (lagged), so each implicit step is
-    linear in the diffusion and nonlinear only in :math:`q(c)`. Where :math:`|\\nabla c|` vanishes the
-    direction :math:`\\mathbf n^{\\rm c}` is regularised as :math:`\\nabla c/\\sqrt{|\\nabla c|^2+\\epsilon^2}`.
+    linear in the diffusion and nonlinear only in :math:`q(c)`. Where :math:`|\\nabla c|` vanishes
+    the
+    direction :math:`\\mathbf n^{\\rm c}` is regularised as :math:`\\nabla c/\\sqrt{|\\nabla
+    c|^2+\\epsilon^2}`.
     """
 
     C_sr: float
@@ -527,12 +557,14 @@ class GeneralizedFlux(FluxLaw):
 
 @dataclass
 class PolydisperseFlux:
-    """Additive polydisperse flux (Gray & Ancey 2011; seed 002, eqs. 17-18).
+    """Additive polydisperse flux (Gray & Ancey 2011; Gray 2018, eqs. 17-18).
 
     .. math::
 
-        \\frac{\\partial\\phi^\\nu}{\\partial t} + \\frac{\\partial}{\\partial z}\\Big(\\sum_\\mu S_{\\nu\\mu}
-        \\phi^\\nu\\phi^\\mu\\Big) = \\frac{\\partial}{\\partial z}\\Big(D\\frac{\\partial\\phi^\\nu}{\\partial z}\\Big),
+        \\frac{\\partial\\phi^\\nu}{\\partial t} + \\frac{\\partial}{\\partial z}\\Big(\\sum_\\mu
+        S_{\\nu\\mu}
+        \\phi^\\nu\\phi^\\mu\\Big) = \\frac{\\partial}{\\partial
+        z}\\Big(D\\frac{\\partial\\phi^\\nu}{\\partial z}\\Big),
         \\qquad S_{\\nu\\mu}=-S_{\\mu\\nu},
 
     so that :math:`\\sum_\\nu F^\\nu = 0` (eq. 4) and :math:`\\sum_\\nu\\phi^\\nu=1` is preserved.
@@ -549,7 +581,7 @@ class PolydisperseFlux:
             raise ParameterError("S", f"shape {S.shape}", "must be a square (n, n) matrix, n >= 2")
         if not np.allclose(S, -S.T, atol=1e-14 * max(1.0, np.abs(S).max())):
             raise ParameterError(
-                "S", "not antisymmetric", "S[nu, mu] must equal -S[mu, nu] (seed 002, eq. 17)"
+                "S", "not antisymmetric", "S[nu, mu] must equal -S[mu, nu] (Gray 2018, eq. 17)"
             )
         check_positive("D", self.D, strict=False)
         self.S = S

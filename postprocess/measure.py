@@ -1,19 +1,26 @@
 """Measurements from particle tracks and coarse-grained fields.
 
-* :func:`degree_of_segregation` — seed 003 eq. 5,
+* :func:`degree_of_segregation` — the LIGGGHTS chute study eq. 5,
   ``alpha(t) = 0.5 (1 - (c_1,t - c_2,t) / (c_1,0 - c_2,0))`` with ``c_1``, ``c_2`` the
   depth-wise centres of mass of the small and large grains;
-* :func:`percolation_and_drag` — seed 001 (Bancroft & Johnson 2021): percolation velocity
+* :func:`percolation_and_drag` — Bancroft & Johnson 2021: percolation velocity
   ``w_p`` of the rising species, drag ``c = b_r / w_p = gdot / (kappa I^{7/4})`` (eq. 3.9),
   so ``kappa = w_p gdot / (b_r I^{7/4})``, with block-averaged uncertainties;
-* :func:`diffusivity` — ``<(Delta x_j - <Delta x_j>_s)^2> = 2 D_j t`` (seed 001 § 3.4), the
+* :func:`diffusivity` — ``<(Delta x_j - <Delta x_j>_s)^2> = 2 D_j t`` (Bancroft & Johnson
+  2021 § 3.4), the
   mean drift of each species removed, block-averaged;
-* :func:`fit_mu_I` — ``mu = mu_s + (mu_2 - mu_s) / (I_0 / I + 1)`` (GDR MiDi 2004; seed 004
-  eq. 3) and :func:`fit_mu_I_affine` — seed 004's affine ``mu = mu_s + a I``;
+* :func:`fit_mu_I` — ``mu = mu_s + (mu_2 - mu_s) / (I_0 / I + 1)`` (GDR MiDi 2004; the 2D
+  chute study
+  eq. 3) and :func:`fit_mu_I_affine` — the 2D chute study's affine ``mu = mu_s + a I``;
 * :func:`steady_state` — first time after which a series (kinetic energy, a concentration
   profile) stays constant within its noise;
-* :func:`contact_counts` — contacts per tracked grain along its trajectory (seed 003 § 4);
+* :func:`contact_counts` — contacts per tracked grain along its trajectory (the LIGGGHTS
+  chute study § 4);
 * :func:`write_measurements` — an HDF5 file with units and descriptions.
+
+"The LIGGGHTS chute study" is "Discrete element modelling of grain size segregation in
+bi-disperse granular flows down chute"; "the 2D chute study" is "How large grains increase
+bulk friction in bi-disperse granular chute flows".
 """
 
 from __future__ import annotations
@@ -126,7 +133,7 @@ def degree_of_segregation(source: str | Path | CaseData | Iterable[Frame], *,
     d0 = zs_a[0] - zl_a[0]
     if abs(d0) < 1e-12 * max(1.0, abs(zs_a[0])):
         raise ValueError("degree_of_segregation: the initial centres of mass of the two "
-                         "species coincide, so alpha (seed 003 eq. 5) is undefined")
+                         "species coincide, so alpha (the LIGGGHTS chute study eq. 5) is undefined")
     alpha = 0.5 * (1.0 - (zs_a - zl_a) / d0)
     return Segregation(np.array(t), alpha, zl_a, zs_a)
 
@@ -204,18 +211,20 @@ def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
                          frames_iter: Iterable[Frame] | None = None,
                          case: CaseData | None = None, frames: slice | None = None,
                          n_blocks: int | None = 5, steady: bool = False) -> dict[str, Any]:
-    """Percolation velocity and drag coefficient kappa of the seed 001 shear cell.
+    """Percolation velocity and drag coefficient kappa of the Bancroft & Johnson 2021 shear cell.
 
     ``w_p`` is the slope of the mean depth-wise displacement of the rising grains
     (``rising: true`` in the species table) relative to the mass centre of all flowing
     grains; ``w_p_falling`` the same for the other species. ``I = gdot d_bar /
-    sqrt(p/rho*)`` with the volume-weighted mean diameter ``d_bar`` (seed 001 eq. 3.14),
+    sqrt(p/rho*)`` with the volume-weighted mean diameter ``d_bar`` (Bancroft & Johnson 2021
+    eq. 3.14),
     the intrinsic density ``rho* = sum m / sum V`` and the box-averaged pressure
     (:func:`global_stress`). ``kappa = w_p gdot / (b_r I^{7/4})`` (eq. 3.9), ``b_r`` the
     rising species' buoyancy acceleration (``derived.buoyancy_acceleration``). Each value is
     computed per block of frames; ``*_err`` are block standard errors.
     Also returned: ``B = b_r / (d_bar gdot^2)`` (eq. 3.2), ``w_p_scaled = w_p / (d_bar
-    gdot)``, ``p``, ``phi``, ``flux_balance = phi_r w_p + phi_f w_pf`` (≈ 0, seed 001 § 2).
+    gdot)``, ``p``, ``phi``, ``flux_balance = phi_r w_p + phi_f w_pf`` (≈ 0, Bancroft & Johnson
+    2021 § 2).
 
     ``steady=True``: the box shear stress ``sigma_fg`` per frame is tested for a steady state
     (:func:`postprocess.steady.steady_window`) and only the frames from its start are used;
@@ -492,7 +501,8 @@ def detect_steady_state(case_dir: str | Path | CaseData | None = None, *,
                         frames_iter: Iterable[Frame] | None = None,
                         case: CaseData | None = None, nbins: int = 20,
                         width: float | None = None, **kwargs: Any) -> dict[str, Any]:
-    """Steady state of a run: kinetic energy *and* concentration profile constant (seed 003).
+    """Steady state of a run: kinetic energy *and* concentration profile constant (the LIGGGHTS
+    chute study).
 
     Streams the frames once: per frame the translational kinetic energy of the flowing grains
     and the large-grain concentration profile ``c_large(z)`` (:func:`profile_fields` with
@@ -540,7 +550,8 @@ def kinetic_energy(case_dir: str | Path | CaseData, *, frames: slice | None = No
 def contact_counts(case_dir: str | Path | CaseData | None, ids: Iterable[int], *,
                    frames_iter: Iterable[Frame] | None = None, case: CaseData | None = None,
                    frames: slice | None = None, min_force: float = 0.0) -> dict[str, Any]:
-    """Contacts per tracked grain along its trajectory (seed 003 § 4, "connectivity").
+    """Contacts per tracked grain along its trajectory (the LIGGGHTS chute study § 4,
+    "connectivity").
 
     Counts pair contacts (frozen partners included) and wall contacts whose force magnitude
     exceeds ``min_force``. Returns ``t (T,)``, ``ids (K,)``, ``counts (T, K)`` and the
@@ -625,18 +636,19 @@ def contact_class_stress(fr: Frame, *, large: int, flow_axis: int = 0, depth_axi
 
 # --------------------------------------------------------------------------- storage
 _MEAS_UNITS: dict[str, tuple[str, str]] = {
-    "t": ("time", "time"), "alpha": ("1", "degree of segregation, seed 003 eq. 5"),
+    "t": ("time", "time"), "alpha": ("1", "degree of segregation, the LIGGGHTS chute study eq. 5"),
     "z_com_large": ("length", "depth-wise centre of mass of the large grains"),
     "z_com_small": ("length", "depth-wise centre of mass of the small grains"),
     "rise_large": ("length", "centre-of-mass rise of the large grains"),
     "w_p": ("velocity", "percolation velocity of the rising species"),
     "w_p_falling": ("velocity", "percolation velocity of the falling species"),
-    "w_p_scaled": ("1", "w_p / (d_bar gdot)"), "kappa": ("1", "seed 001 drag constant, eq. 3.9"),
+    "w_p_scaled": ("1", "w_p / (d_bar gdot)"),
+    "kappa": ("1", "Bancroft & Johnson 2021 drag constant, eq. 3.9"),
     "I": ("1", "inertial number gdot d_bar / sqrt(p/rho*)"), "p": ("stress", "pressure"),
     "gdot": ("rate", "shear rate"), "b_r": ("acceleration", "buoyancy acceleration, rising"),
     "d_bar": ("length", "volume-weighted mean diameter"), "rho_star": ("density", "grain density"),
     "phi": ("1", "solid volume fraction"), "phi_rising": ("1", "volume fraction of rising grains"),
-    "B": ("1", "dimensionless buoyancy b_r/(d gdot^2), seed 001 eq. 3.2"),
+    "B": ("1", "dimensionless buoyancy b_r/(d gdot^2), Bancroft & Johnson 2021 eq. 3.2"),
     "flux_balance": ("velocity", "phi_r w_p + phi_f w_pf (should vanish)"),
     "D_x": ("diffusivity", "diffusivity along x"), "D_y": ("diffusivity", "diffusivity along y"),
     "D_z": ("diffusivity", "diffusivity along z"), "lag_times": ("time", "MSD lag times"),

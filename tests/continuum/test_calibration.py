@@ -148,7 +148,7 @@ def test_segregation_rate_recovered_from_a_synthetic_history():
     noise[0] = 0.0
     res = cal.fit_segregation_rate(z, clean + noise, t_out, gamma_dot=gd, inertial=inertial,
                                    d_bar=dbar, D_a=0.0275, D_b=0.0275, steps=30,
-                                   fit_points=5)
+                                   fit_points=5, xatol=0.01)
     assert abs(res["S_r"] - 0.2) < 3 * res["S_r_err"]
     assert 0 < res["S_r_err"] < 0.05
     assert res["tau_residuals"] > 1.2 and res["n_eff"] < res["n_points"]
@@ -169,3 +169,85 @@ def test_steady_windows_and_flow_profiles():
     np.testing.assert_allclose(inertial, 0.2)
     np.testing.assert_allclose(dbar, 1.1)
     assert cal.fill_nan([np.nan, 1.0, np.nan, 3.0]).tolist() == [1.0, 1.0, 2.0, 3.0]
+
+
+def test_calibrate_uses_steady_windows_and_flags_unsteady_runs():
+    """The whole calibration record from synthetic sweep and chute data: mu(I) only from the
+    chute windows after its kinetic energy became steady, kappa by Birge, units and flags."""
+    rng = np.random.default_rng(61)
+    true = (0.30, 0.80, 0.40)
+    meas, sfields = {}, {}
+    for k, (I_run, verdict) in enumerate([(0.05, "steady"), (0.15, "steady"),
+                                          (0.4, "not steady")]):
+        name = f"shear/run{k}.json"
+        meas[name] = {"drag": {"I": I_run, "I_err": 0.002, "B": 0.01, "kappa": 0.17 + 0.01 * k,
+                               "kappa_err": 0.01, "w_p": 0.01, "w_p_err": 0.001, "d_bar": 1.0,
+                               "gdot": 0.5, "n_frames": 40, "n_blocks": 8,
+                               "steady_state": {"verdict": verdict, "t_start": 5.0,
+                                                "observable": "shear_stress",
+                                                "criterion": "synthetic"}},
+                      "diffusivity": {"D_z": 0.5 * (0.03 * I_run**-0.25 + 0.03 * I_run**2),
+                                      "D_z_err": 0.002}}
+        tt = np.arange(10.0)
+        mu_t = np.where(tt >= 5, cal.mu_I(I_run, *true), 2.0)   # the transient is far off
+        sfields[name] = {"t": tt, "inertial_number": np.full((10, 4), I_run),
+                         "mu": mu_t[:, None] + np.zeros((10, 4))}
+    nz, nt = 12, 6
+    z = np.arange(nz) + 0.5
+    I_prof = np.geomspace(0.02, 0.8, nz)
+    t = np.arange(nt) * 4.0
+    mu_ch = np.where(t[:, None] >= 8.0, cal.mu_I(I_prof, *true), 5.0)
+    mu_ch = mu_ch + rng.normal(0, 0.003, (nt, nz))
+    c = np.tile(np.where(z < 6, 0.8, 0.2), (nt, 1))
+    chute = {"t": t, "z": z, "c_large": c, "shear_rate": np.full((nt, nz), 0.3),
+             "inertial_number": np.tile(I_prof, (nt, 1)), "mean_diameter": np.ones((nt, nz)),
+             "mu": mu_ch}
+    out = cal.calibrate(shear_measurements=meas, shear_fields=sfields,
+                        chute_fields={"chute": chute},
+                        chute_measurements={"chute": {"steady": {"ke": {
+                            "verdict": "steady", "t_start": 8.0, "observable": "ke",
+                            "criterion": "synthetic"}}}},
+                        calibration_chute="chute", paper=PAPER, fit_points=4, steps=10,
+                        xatol=0.05)
+    assert out["mu_I_fit"]["chute_windows"] == 4                  # t = 8, 12, 16, 20
+    c_ = out["calibrated"]
+    for name, v in zip(("mu_s", "mu_2", "I_0"), true, strict=True):
+        assert abs(c_[name] - v) < 4 * c_[name + "_err"] + 0.01, (name, c_[name])
+    assert out["not_steady"] == ["shear/run2.json"]
+    assert out["uncertainty"]["kappa"]["not_steady"] == ["shear/run2.json"]
+    assert out["steady"]["chute"]["t_start"] == 8.0
+    assert c_["kappa"] == pytest.approx(0.18, abs=1e-12) and c_["kappa_err"] > 0
+    assert out["units"]["kappa"]["units"] == "1" and set(out["units"]) >= set(PAPER)
+    assert out["formatted"]["A"] == "0.43 (fixed)"
+    assert out["formatted"]["kappa"].startswith("0.18")
+    assert "±" in out["formatted"]["mu_s"] and "nan" not in " ".join(out["formatted"].values())
+
+
+def test_chute_prediction_uses_the_steady_windows():
+    """The continuum set-up of a chute: flow profiles from the windows after t_start only (a
+    transient window with 10x the shear rate would double S), mass conserved, NGF velocity
+    rising from the base (Bagnold-like) on a slope inside the mu(I) range."""
+    from continuum.from_dem import chute_prediction
+
+    nz, nt = 16, 5
+    edges = np.linspace(0.0, 16.0, nz + 1)
+    z = 0.5 * (edges[1:] + edges[:-1])
+    t = np.arange(nt) * 10.0
+    gd = np.tile(0.2 * (1 - z / 16) + 0.02, (nt, 1))
+    gd[0] *= 10.0                                              # start-up transient
+    fields = {"t": t, "z": z, "edges": edges,
+              "c_large": np.tile(np.where(z < 8, 0.9, 0.1), (nt, 1)), "shear_rate": gd,
+              "inertial_number": np.full((nt, nz), 0.1), "mean_diameter": np.ones((nt, nz)),
+              "phi": np.full((nt, nz), 0.58)}
+    record = {"case": {"cell": {"angle_deg": 24.0}, "grains": {"density": 1.0}},
+              "gravity": 1.0}
+    params = PAPER | {"S_r": 0.2}
+    data, info = chute_prediction(fields, record, params, steps=20, t_start=10.0)
+    assert info["flow_windows"] == 4 and info["ngf"] == "ok"
+    np.testing.assert_allclose(data["S"].data, 0.2 * gd[1])
+    c = data["c"].data
+    assert c.shape == (nt, nz)
+    np.testing.assert_allclose(c.sum(axis=1), c[0].sum(), rtol=1e-10)
+    v = data["velocity"].data
+    assert np.all(np.isfinite(v)) and v[-1] > v[0] >= 0 and np.all(np.diff(v) >= -1e-12)
+    assert data["S"].units == "length/time" and data["c"].units == "1"

@@ -11,6 +11,8 @@ ngf          nonlocal granular fluidity flow solvers (inclined plane, planar she
 ngf_cell     the axisymmetric NGF problem: geometry, walls (slip), residual, analytic Jacobian
 ngf_solver   Newton solver for it (options, fallback, momentum projection, warm-start state)
 slip         slip-length calibration from DEM wall data, wall/bulk velocity comparison
+calibration  calibration of the closures on DEM measurements (kappa, D_z law, mu(I), S_r)
+from_dem     continuum predictions set up from a DEM case's fields
 coupled      flow-segregation coupling drivers
 exact        exact solutions used in the tests
 """

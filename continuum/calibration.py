@@ -268,8 +268,9 @@ def fit_segregation_rate(z: np.ndarray, c_dem: np.ndarray, t_out: np.ndarray, *,
     """Least-squares ``S_r`` of the 1D :class:`ShearRateFlux` model against ``c_dem (n_t, n_z)``.
 
     A scan of ``fit_points`` values of ``log10 S_r`` over ``log10_range``, then a bounded
-    minimisation around the best (to ``xatol`` in ``log10 S_r``). The error: with ``chi2 = N_eff mse / mse_min`` and
-    ``Delta chi2 = 1``, ``sigma(log10 S_r) = sqrt(2 mse_min / (N_eff mse''))``, where
+    minimisation around the best (to ``xatol`` in ``log10 S_r``). The error: with
+    ``chi2 = N_eff mse / mse_min`` and ``Delta chi2 = 1``,
+    ``sigma(log10 S_r) = sqrt(2 mse_min / (N_eff mse''))``, where
     ``N_eff = N / tau_int`` of the residuals at the optimum (time-major order: neighbouring
     bins and windows are correlated).
     """

@@ -216,9 +216,15 @@ def _slope(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return f["b"]
 
 
-def read_thermo(case_dir: str | Path, column: str = "ke") -> tuple[np.ndarray, np.ndarray]:
-    """``(t, values)`` of one column of a case folder's ``thermo.tsv`` (tab separated, header
-    ``step time atoms ke ...``). Repeated steps (a resumed run appends) keep the last row."""
+def read_thermo(case_dir: str | Path, column: str = "ke", *, stage: int = -1
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, values)`` of one column of a case folder's ``thermo.tsv`` for one stage.
+
+    The table (tab separated, header ``step time atoms ke ...``) holds every stage of the run
+    (pouring or compression, then production), each starting again at step 0; ``stage``
+    picks one (default ``-1``: the last, i.e. production). Within a stage a step written
+    twice (a resumed run appends from its checkpoint) keeps its last row.
+    """
     path = Path(case_dir) / "thermo.tsv"
     lines = [ln for ln in path.read_text().splitlines() if ln.strip()]
     if not lines:
@@ -226,12 +232,21 @@ def read_thermo(case_dir: str | Path, column: str = "ke") -> tuple[np.ndarray, n
     head = lines[0].lstrip("#").split()
     if column not in head or "time" not in head or "step" not in head:
         raise KeyError(f"{path}: column {column!r} not in the header {head}")
-    rows: dict[int, tuple[float, float]] = {}
     ci, ti, si = head.index(column), head.index("time"), head.index("step")
+    stages: list[dict[int, tuple[float, float]]] = []
     for ln in lines[1:]:
-        if ln.startswith("#") or ln.split()[0] == "step":
-            continue
         parts = ln.split()
-        rows[int(float(parts[si]))] = (float(parts[ti]), float(parts[ci]))
+        if ln.startswith("#") or parts[0] == "step":
+            continue
+        step = int(float(parts[si]))
+        if not stages or (step == 0 and any(k > 0 for k in stages[-1])):
+            stages.append({})
+        stages[-1][step] = (float(parts[ti]), float(parts[ci]))
+    if not stages:
+        raise ValueError(f"{path}: no rows")
+    try:
+        rows = stages[stage]
+    except IndexError:
+        raise ValueError(f"{path}: stage {stage} requested, the table has {len(stages)}") from None
     steps = sorted(rows)
-    return (np.array([rows[s][0] for s in steps]), np.array([rows[s][1] for s in steps]))
+    return (np.array([rows[k][0] for k in steps]), np.array([rows[k][1] for k in steps]))

@@ -97,14 +97,19 @@ def test_bad_input_is_refused():
         detect_steady(np.r_[np.arange(29.0), 3.0], np.ones(30))
 
 
-def test_read_thermo_keeps_the_last_row_of_a_resumed_step(tmp_path):
+def test_read_thermo_picks_the_production_stage_and_the_last_row_of_a_resumed_step(tmp_path):
     (tmp_path / "thermo.tsv").write_text(
-        "step\ttime\tatoms\tke\n0\t0.0\t10\t1.0\n100\t0.1\t10\t2.0\n"
-        "100\t0.1\t10\t2.5\n200\t0.2\t10\t3.0\n")
+        "step\ttime\tatoms\tke\n0\t0.0\t10\t0.0\n50\t0.5\t10\t9.0\n"       # pouring
+        "0\t0.0\t10\t1.0\n100\t0.1\t10\t2.0\n"                                # production
+        "100\t0.1\t10\t2.5\n200\t0.2\t10\t3.0\n")                             # resumed
     t, ke = read_thermo(tmp_path)
     assert t.tolist() == [0.0, 0.1, 0.2] and ke.tolist() == [1.0, 2.5, 3.0]
+    t0, ke0 = read_thermo(tmp_path, stage=0)
+    assert t0.tolist() == [0.0, 0.5] and ke0.tolist() == [0.0, 9.0]
     with pytest.raises(KeyError, match="column 'flow' not in the header"):
         read_thermo(tmp_path, "flow")
+    with pytest.raises(ValueError, match="stage 2 requested, the table has 2"):
+        read_thermo(tmp_path, stage=2)
 
 
 def test_steady_window_flags_a_short_run_instead_of_refusing_it():

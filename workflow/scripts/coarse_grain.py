@@ -63,7 +63,8 @@ if case.kind in ("chute", "shear_cell"):
         lo, hi = bed_extent(case.depth_axis)
         edges, walls = np.linspace(1.25 * d_base, hi, st["nbins"] + 1), (True, False)
     f = pp.profile_fields(case, frames_iter=tap(pp.iter_frames(case)),
-                          nbins=None if edges is not None else st["nbins"], bin_edges=edges, kernel=st["kernel"], window=st["window"], walls=walls)
+                          nbins=None if edges is not None else st["nbins"], bin_edges=edges,
+                          kernel=st["kernel"], window=st["window"], walls=walls)
     f.to_hdf5(snakemake.output.fields, prov)
 else:
     lo, hi = bed_extent(2)

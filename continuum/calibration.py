@@ -396,6 +396,16 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                                  if k not in ("points", "shear_points")},
                         "S_r": {k: v for k, v in sr.items() if k != "scan"},
                         "A": "not calibrated (paper value, fixed)"},
+        "notes": {
+            "kappa": f"{kap['method']}; chi2/dof = {kap['chi2']:.3g}/{kap['dof']}, Birge ratio "
+                     f"{kap['birge']:.3g}, heaviest run {kap['max_weight']:.0%} of the weight",
+            "D_z": dz["method"],
+            "S_r": f"{sr['method']} ({calibration_chute}, S = S_r d_bar |gdot|, flow profiles "
+                   "of its steady windows)",
+            "mu_I": f"{mu_fit['method']}; points: {calibration_chute} (windows after its "
+                    "kinetic energy became steady, interior bins) and the shear runs' steady "
+                    "windows",
+            "A": "NGF nonlocal amplitude: not calibrated (paper value)"},
         "steady": steady, "not_steady": not_steady,
         "shear_runs": rows, "mu_I_fit": mu_fit, "S_r_scan": sr["scan"],
     }

@@ -219,6 +219,7 @@ def test_calibrate_uses_steady_windows_and_flags_unsteady_runs():
     assert c_["kappa"] == pytest.approx(0.18, abs=1e-12) and c_["kappa_err"] > 0
     assert out["units"]["kappa"]["units"] == "1" and set(out["units"]) >= set(PAPER)
     assert out["formatted"]["A"] == "0.43 (fixed)"
+    assert "Birge ratio" in out["notes"]["kappa"] and "steady" in out["notes"]["mu_I"]
     assert out["formatted"]["kappa"].startswith("0.18")
     assert "±" in out["formatted"]["mu_s"] and "nan" not in " ".join(out["formatted"].values())
 

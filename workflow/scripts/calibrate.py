@@ -26,4 +26,5 @@ out = {"selected": P.selected, **out, "paper": {k: float(v) for k, v in P.paper.
                                 "chutes": dict(zip(P.chute_ids, inp.chute_fields))})}
 write_text_atomic(snakemake.output[0], yaml.safe_dump(json.loads(json.dumps(out, default=float)),
                                                        sort_keys=False))
-print(yaml.safe_dump({k: out[k] for k in ("formatted", "not_steady")}), file=sys.stderr)
+print(yaml.safe_dump({k: out[k] for k in ("formatted", "not_steady")}),
+      file=sys.stderr)

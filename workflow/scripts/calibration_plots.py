@@ -44,7 +44,9 @@ fig, ax = plt.subplots(1, 3, figsize=(12, 3.4))
 with np.errstate(divide="ignore", invalid="ignore"):
     ax[0].errorbar(I, 1 / (kap * I**1.75), yerr=kerr / kap**2 / I**1.75, fmt="o",
                    label="DEM shear cell")
-ax[0].plot(Ig, 1 / (c["kappa"] * Ig**1.75), "-", label=f"calibrated κ = {c['kappa']:.3g}")
+fm = cal.get("formatted", {})
+ax[0].plot(Ig, 1 / (c["kappa"] * Ig**1.75), "-",
+           label=f"calibrated κ = {fm.get('kappa', format(c['kappa'], '.3g'))}")
 ax[0].plot(Ig, 1 / (p["kappa"] * Ig**1.75), "--", label=f"paper κ = {p['kappa']:.3g} (I^−7/4)")
 ax[0].set(xscale="log", yscale="log", xlabel="inertial number I",
           ylabel="drag c / γ̇ = b_r / (w_p γ̇)")

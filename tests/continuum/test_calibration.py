@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -240,8 +241,9 @@ def test_chute_prediction_uses_the_steady_windows():
               "c_large": np.tile(np.where(z < 8, 0.9, 0.1), (nt, 1)), "shear_rate": gd,
               "inertial_number": np.full((nt, nz), 0.1), "mean_diameter": np.ones((nt, nz)),
               "phi": np.full((nt, nz), 0.58)}
-    record = {"case": {"cell": {"angle_deg": 24.0}, "grains": {"density": 1.0}},
-              "gravity": 1.0}
+    record = SimpleNamespace(kind="chute", gravity=np.array([0.0, 0.0, -1.0]),
+                             description={"cell": {"angle_deg": 24.0},
+                                          "grains": {"density": 1.0}})
     params = PAPER | {"S_r": 0.2}
     data, info = chute_prediction(fields, record, params, steps=20, t_start=10.0)
     assert info["flow_windows"] == 4 and info["ngf"] == "ok"
@@ -252,3 +254,30 @@ def test_chute_prediction_uses_the_steady_windows():
     v = data["velocity"].data
     assert np.all(np.isfinite(v)) and v[-1] > v[0] >= 0 and np.all(np.diff(v) >= -1e-12)
     assert data["S"].units == "length/time" and data["c"].units == "1"
+
+
+def test_annular_prediction_columns_conserve_mass_and_ngf_turns_with_the_wall():
+    from continuum.from_dem import annular_prediction
+
+    nr, nz, nt = 4, 6, 3
+    r = np.linspace(21.0, 39.0, nr)
+    z = np.linspace(2.5, 27.5, nz)
+    omega_wall = 0.05
+    omega = np.tile(omega_wall * (20.0 / r)[:, None] ** 2, (nt, 1, 1)) + np.zeros((nt, nr, nz))
+    fields = {"t": np.arange(nt) * 5.0, "r": r, "z": z, "omega": omega,
+              "mean_diameter": np.ones((nt, nr, nz)),
+              "pressure": np.tile(0.6 * (30.0 - z), (nt, nr, 1)),
+              "c_large": np.tile(np.where(z < 15, 0.8, 0.2), (nt, nr, 1))}
+    geom = SimpleNamespace(inner_radius=20.0, outer_radius=40.0, height=30.0, omega=omega_wall,
+                           wall_speed=omega_wall * 20.0, wall_grain_diameter=0.0)
+    dem = SimpleNamespace(kind="annular", gravity=np.array([0.0, 0.0, -1.0]), geometry=geom,
+                          description={"cell": {"packing": 0.6, "bottom": "rough"},
+                                       "grains": {"density": 1.0}})
+    data, info = annular_prediction(fields, dem, PAPER | {"S_r": 0.2}, steps=10)
+    c = data["c"].data
+    assert c.shape == (nt, nr, nz) and info["flow_windows"] == 2
+    np.testing.assert_allclose(c.sum(axis=2), c[:1].sum(axis=2).repeat(nt, 0), rtol=1e-10)
+    assert data["wall_speed"].data == pytest.approx(1.0)
+    assert info["ngf"] == "ok", info
+    om = data["omega"].data                       # angular velocity falls away from the wall
+    assert np.all(np.isfinite(om)) and om[0].mean() > om[-1].mean() >= -1e-12

@@ -161,6 +161,25 @@ Cell = CellSection
 
 
 # --------------------------------------------------------------------------- run & output
+class Steady(_Model):
+    """Run to a steady state instead of a guessed duration (:mod:`postprocess.steady`).
+
+    The production stage runs in chunks of ``run.duration``: after each, the ``observable``
+    of the production thermo table is tested (MSER-5 start, slope within ``n_sigma`` of its
+    noise over a window of at least ``min_independent`` correlation times); the run goes on
+    from ``final.restart`` until it is steady, accelerates without bound, or reaches
+    ``max_duration`` (then it is marked ``not steady``).
+    """
+
+    observable: Literal["ke"] = Field(
+        default="ke", description="thermo column tested: ke (kinetic energy)")
+    max_duration: Time = Field(description="longest production time [time]")
+    n_sigma: Annotated[float, Field(ge=1.0, le=10.0)] = Field(
+        default=3.0, description="slope test threshold in standard errors, 1 .. 10")
+    min_independent: Annotated[float, Field(ge=1.0, le=1e9)] = Field(
+        default=10.0, description="least correlation times the steady window spans, >= 1")
+
+
 class Run(_Model):
     """Time integration. Durations are physical times; step counts are derived."""
 
@@ -183,6 +202,15 @@ class Run(_Model):
     restart_interval: NonNegTime = Field(
         default=0.0, description="write a restart file every this much time; 0 disables [time]"
     )
+    steady: Steady | None = Field(
+        default=None, description="continue in chunks of duration until steady (see Steady)")
+
+    @model_validator(mode="after")
+    def _steady_after_one_chunk(self) -> Run:
+        if self.steady is not None and self.steady.max_duration < self.duration:
+            raise ValueError(f"steady.max_duration = {self.steady.max_duration:g} is shorter "
+                             f"than one chunk (duration = {self.duration:g})")
+        return self
 
 
 class Output(_Model):

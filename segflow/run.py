@@ -711,6 +711,14 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
     _engine(case).finish_outputs(work, case, _base_context(
         case, derived, initial_grains(case, derived).box))
     CheckpointSums(work).poll(finished=True)
+    steady = _steady_chunk(case, work)
+    if steady is not None and steady["continue"]:
+        longer = _next_chunk(case, steady["chunk"])
+        return _execute(longer, derive(longer), final, work, ("final.restart",
+                        derived["run_steps"]), base, lock, sig, limits, nprocs=nprocs,
+                        launcher=launcher, version=version, overwrite=overwrite,
+                        progress=progress, progress_interval=progress_interval,
+                        timeout=timeout, grace=grace)
     record = provenance(
         json.loads((work / "case.json").read_text())["case"],
         engine={"name": case.engine, "version": version, "command": cmd, "nprocs": nprocs},
@@ -725,10 +733,14 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
                                   "overlap_limit_d": limits.overlap},
                      "resumed_from": (None if checkpoint is None
                                       else {"file": checkpoint[0], "step": checkpoint[1]})}
+    if steady is not None:
+        record["run"]["steady"] = steady["record"]
     write_text_atomic(work / "run.json", to_json(record))
     # record the engine in case.json for the post-processing
     cj = json.loads((work / "case.json").read_text())
     cj["engine"] = {"name": case.engine, "version": version}
+    if steady is not None:
+        cj["steady"] = steady["record"]
     write_text_atomic(work / "case.json", json.dumps(cj, indent=2))
     write_state(work, "finished", base)
     if final.exists():
@@ -741,6 +753,50 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
         progress({"name": case.name, "stage": "finished", "done": total, "total": total,
                   "fraction": 1.0, "rate": total / wall, "eta_s": 0.0})
     return final
+
+
+def _steady_chunk(case: Case, work: Path) -> dict[str, Any] | None:
+    """After a production chunk of a ``run.steady`` case: test the observable of the whole
+    production stage so far (:func:`postprocess.steady.steady_window`), append the verdict to
+    ``steady_chunks.json`` and say whether to run another chunk (not steady, not
+    accelerating, ``max_duration`` not reached). ``None`` for a case without ``run.steady``."""
+    st = case.run.steady
+    if st is None:
+        return None
+    from postprocess.steady import read_thermo, steady_window
+
+    t, y = read_thermo(work, st.observable)
+    res = steady_window(t, y, observable=st.observable, n_sigma=st.n_sigma,
+                        min_independent=st.min_independent).to_dict()
+    log = work / "steady_chunks.json"
+    chunks = json.loads(log.read_text()) if log.exists() else []
+    chunks.append({"duration": case.run.duration, "verdict": res["verdict"],
+                   "t_start": res["t_start"], "criterion": res["criterion"]})
+    write_text_atomic(log, json.dumps(chunks, indent=1))
+    more = res["verdict"] == "not steady" and case.run.duration < st.max_duration * (1 - 1e-12)
+    if res["verdict"] == "accelerating":
+        _notice(f"{case.name}: {st.observable} grows without bound ({res['criterion']}); "
+                "stopping")
+    elif more:
+        _notice(f"{case.name}: not steady after t = {case.run.duration:g} "
+                f"({res['criterion']}); continuing from final.restart")
+    hit_max = res["verdict"] == "not steady" and not more
+    record = {"observable": st.observable, "verdict": res["verdict"],
+              "t_start": res["t_start"] if res["verdict"] == "steady" else None,
+              "window_start": res["t_start"], "duration_run": case.run.duration,
+              "max_duration": st.max_duration, "hit_max_duration": hit_max,
+              "chunks": len(chunks), "criterion": res["criterion"],
+              "mean": res["mean"], "mean_err": res["mean_err"]}
+    return {"continue": more, "record": record, "chunk": chunks[0]["duration"]}
+
+
+def _next_chunk(case: Case, chunk: float) -> Case:
+    """The case with ``chunk`` more production time, capped at ``run.steady.max_duration``."""
+    st = case.run.steady
+    assert st is not None
+    run = case.run.model_copy(update={"duration": min(case.run.duration + chunk,
+                                                      st.max_duration)})
+    return case.model_copy(update={"run": run})
 
 
 def _stop_engine(proc: subprocess.Popen[Any], grace: float) -> None:

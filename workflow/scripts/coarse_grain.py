@@ -99,9 +99,10 @@ else:
                           "steady_index": st_alpha.index_start if st_alpha.steady else -1}
     out["steady"] = {"ke": ke_steady(), "alpha": st_alpha.to_dict()}
     out["ke"] = {"t": t_frames, "ke": ke_frames}
+if "steady" in case.raw:   # the driver ran the case to a steady state (run.steady)
+    out["steady"]["run"] = case.raw["steady"]
 for k, v in out["steady"].items():
-    print(f"steady state of {k}: {v['verdict']} from t = {v['t_start']:.4g}; {v['criterion']}",
-          file=sys.stderr)
+    print(f"steady state of {k}: {v['verdict']}; {v['criterion']}", file=sys.stderr)
 out["units"] = pp.measurement_units(out, units=case.units, dimension=case.dimension)
 out["provenance"] = prov
 write_text_atomic(snakemake.output.measurements, to_json(out))

@@ -1,0 +1,57 @@
+"""Run to a steady state: the driver continues a finished chunk from its restart (run.steady)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from dumpio import frames
+
+from segflow.case import CaseError, load_case
+from segflow.presets import preset
+from segflow.run import run_case, thermo_table
+
+
+def _spec(**run):
+    spec = preset("shear-seed001-reduced", run={"settle_time": 1.0, "duration": 1.0, **run},
+                  output={"dump_interval": 0.25, "thermo_interval": 0.02})
+    spec["cell"]["box_d"] = 5.0
+    return spec
+
+
+def test_max_duration_shorter_than_a_chunk_is_refused():
+    with pytest.raises(CaseError, match=r"steady.max_duration = 0.5 is shorter than one chunk"):
+        load_case(_spec(steady={"max_duration": 0.5}))
+    with pytest.raises(CaseError, match="run.steady.observable"):
+        load_case(_spec(steady={"max_duration": 2.0, "observable": "shell"}))
+
+
+@pytest.mark.dem
+def test_unsteady_run_continues_in_chunks_and_matches_a_straight_run(tmp_path):
+    """A criterion no run can meet (1e6 correlation times) forces the chunks: the run goes on
+    from final.restart to max_duration, is marked not steady, and its trajectory is the one a
+    run straight to max_duration follows (same frames, same positions up to the chunk end)."""
+    chunked = run_case(load_case(_spec(steady={"max_duration": 2.0,
+                                               "min_independent": 1e6})), tmp_path / "chunked")
+    straight = run_case(load_case(_spec(duration=2.0)), tmp_path / "straight")
+    rec = json.loads((chunked / "run.json").read_text())["run"]["steady"]
+    assert rec["verdict"] == "not steady" and rec["hit_max_duration"] is True
+    assert rec["chunks"] == 2 and rec["duration_run"] == pytest.approx(2.0)
+    assert rec["t_start"] is None and "correlation times" in rec["criterion"]
+    assert json.loads((chunked / "case.json").read_text())["steady"] == rec
+    log = json.loads((chunked / "steady_chunks.json").read_text())
+    assert [c["duration"] for c in log] == [1.0, 2.0]
+
+    fc, fs = frames(chunked / "particles.dump"), frames(straight / "particles.dump")
+    # every frame once, in order, the same steps as the straight run
+    assert [f["step"] for f in fc] == [f["step"] for f in fs]
+    end1 = json.loads((chunked / "case.json").read_text())["derived"]["run_steps"]
+    k = max(i for i, f in enumerate(fs) if f["step"] <= end1)
+    assert np.array_equal(fc[k]["xu"], fs[k]["xu"])             # identical to the chunk end
+    d = 1.0
+    dev = np.abs(fc[-1]["xu"] - fs[-1]["xu"]).mean()             # restart: not bitwise after
+    assert dev < 0.05 * d
+    th_c, th_s = thermo_table(chunked), thermo_table(straight)
+    assert np.array_equal(th_c["step"], th_s["step"])
+    assert th_c["time"][-1] == pytest.approx(2.0, rel=0.02)

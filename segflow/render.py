@@ -42,7 +42,7 @@ _SAFE_TOKENS = frozenset({
     "si", "lj", "linear", "hertz", "granular", "gran/hooke/history", "p p fm", "p fm p",
     "p p p", "f f fm", "rough", "flat", "yes", "no", "z", "y", "zplane", "yplane",
     "0.0 -1.0", "-1.0 0.0", "inner", "outer", "bottom", "layered", "mixed",
-    "chute, 3D", "chute, 2D", "restart.a", "restart.b",
+    "chute, 3D", "chute, 2D", "restart.a", "restart.b", "final.restart",
 })
 _NAME = re.compile(r"[A-Za-z0-9_.+-]{1,64}")
 #: context keys whose (single-word) values the templates print only in comment lines
@@ -135,7 +135,8 @@ def template_context(case: Case, derived: Derived, box_info: dict[str, Any],
                      restart_file: str | None = None) -> dict[str, Any]:
     """Everything a template may use: validated numbers and fixed-list names only.
 
-    ``restart_file`` (``"restart.a"`` or ``"restart.b"``) renders the resume variant: the
+    ``restart_file`` (``"restart.a"``, ``"restart.b"``; ``"final.restart"`` to continue a
+    finished run, ``run.steady``) renders the resume variant: the
     production stage continued from that checkpoint up to the planned last step.
     """
     g = case.grains
@@ -169,8 +170,9 @@ def template_context(case: Case, derived: Derived, box_info: dict[str, Any],
         "resume": restart_file is not None,
     }
     if restart_file is not None:
-        if restart_file not in ("restart.a", "restart.b"):
-            raise RenderError(f"restart_file = {restart_file!r}: allowed 'restart.a', 'restart.b'")
+        if restart_file not in ("restart.a", "restart.b", "final.restart"):  # final: run.steady
+            raise RenderError(f"restart_file = {restart_file!r}: allowed 'restart.a', "
+                              "'restart.b', 'final.restart'")
         ctx["restart_file"] = restart_file
     ctx.update(derived.cell.context(case, derived, box_info))
     return ctx

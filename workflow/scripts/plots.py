@@ -110,11 +110,14 @@ if role in ("chute", "chute2d"):
     for a, c, lab in ((ax[0], cd, "DEM"), (ax[1], cc, f"continuum ({which})")):
         m = a.contourf(t, zh, np.nan_to_num(c).T, levels=np.linspace(0, 1, 11), cmap="viridis")
         a.set(xlabel=t_label, title=lab)
+        if steady and k0 is not None:
+            a.axvline(t[k0], color="w", ls="--", lw=1)
     ax[0].set_ylabel("height above the base z/d")
     fig.colorbar(m, ax=ax, label="large-grain concentration c")
     save(fig, "spacetime", "Space-time concentration",
          "Large-grain volume concentration c(z, t): DEM (left) and the continuum started from "
-         "the DEM's first window (right).", [inp.fields, inp.continuum])
+         f"the DEM's first window (right); dashed: start of the steady window; {window_txt}.",
+         [inp.fields, inp.continuum])
     fig, ax = plt.subplots(figsize=(4.8, 3.8))
     ks = np.unique(np.linspace(0, t.size - 1, snakemake.params.sample_times).astype(int))
     for k, col in zip(ks, plt.cm.plasma(np.linspace(0, 0.85, ks.size)), strict=True):

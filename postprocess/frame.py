@@ -274,6 +274,8 @@ class CaseData:
     geometry: Any = None
     description: dict[str, Any] = field(default_factory=dict)
     buoyancy_acceleration: dict[str, float] | None = None
+    #: 2D grains are disks (mass rho pi d^2 / 4 per unit thickness), not spheres
+    disks: bool = False
 
     @property
     def flowing(self) -> list[Species]:

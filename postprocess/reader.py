@@ -11,8 +11,10 @@ Two readers give the same :class:`~postprocess.frame.Frame` stream:
   the dumped ``xu yu zu`` (LAMMPS includes ``ix*Lx + iy*xy + iz*xz``), and the box from the
   dump header (``/work/shared/NOTES-dem.md``).
 
-Masses: ``m = rho * pi * d^3 / 6`` for every dimension (LAMMPS gives 2D granular disks the
-sphere mass by default). When the dump has a ``mass`` column it must agree (rtol 1e-3).
+Masses: ``m = rho * pi * d^3 / 6`` (spheres); 2D cases whose ``case.json`` says
+``"grain_shape": "disk"`` have disks, ``m = rho * pi * d^2 / 4`` per unit thickness (older 2D
+folders carried sphere masses and are read as such). When the dump has a ``mass`` column it
+must agree (rtol 1e-3).
 
 Bad input raises :class:`DumpFormatError` naming the file; a truncated *last* frame is reported
 with a :class:`TruncatedFrameWarning` and skipped. NaN or inf in a frame is an error naming the
@@ -137,6 +139,7 @@ def read_case(case_dir: str | Path) -> CaseData:
         geometry=geometry,
         description=dict(raw.get("case", {})),
         buoyancy_acceleration=_buoyancy_acceleration(raw, facts.kind),
+        disks=dim == 2 and raw.get("grain_shape") == "disk",
     )
 
 
@@ -321,7 +324,10 @@ def _frame_from_block(case: CaseData, path: Path, step: int, bounds: np.ndarray,
     types = data[:, c_type].astype(np.int64)
     radius = data[:, c_rad].copy()
     species, density = _species_maps(case, types, path)
-    mass = density * (4.0 / 3.0) * np.pi * radius**3
+    if case.disks:
+        mass, formula = density * np.pi * radius**2, "rho*pi*d^2/4 (disks)"
+    else:
+        mass, formula = density * (4.0 / 3.0) * np.pi * radius**3, "rho*pi*d^3/6"
     mcol = _col(columns, ("mass",), path, required=False)
     if mcol is not None:
         dumped = data[:, mcol[0]]
@@ -330,8 +336,8 @@ def _frame_from_block(case: CaseData, path: Path, step: int, bounds: np.ndarray,
             k = int(np.flatnonzero(bad)[0])
             raise DumpFormatError(
                 f"{path}: step {step}: atom {ids[k]} (type {types[k]}) has dumped mass "
-                f"{dumped[k]:g} but rho*pi*d^3/6 = {mass[k]:g} from case.json; fix the species "
-                "density or the LAMMPS 'set density' (2D disks must use sphere mass)")
+                f"{dumped[k]:g} but {formula} = {mass[k]:g} from case.json; fix the species "
+                "density or the LAMMPS 'set density' / 'set density/disc'")
     xw = _col(columns, ("x", "y", "z"), path, required=False)
     xun = _col(columns, ("xu", "yu", "zu"), path, required=False)
     img = _col(columns, ("ix", "iy", "iz"), path, required=False)

@@ -393,6 +393,10 @@ def load_case(source: str | Path | Mapping[str, Any]) -> Case:
         raise CaseError(f"invalid case description ({where}): the derived quantities "
                         f"overflow ({err}); a value is far outside its physical range") from None
     _physics_checks(case, derived)
+    import warnings
+
+    for msg in derived.cell.warnings(case, derived):
+        warnings.warn(msg, CaseWarning, stacklevel=2)
     return case
 
 
@@ -424,9 +428,12 @@ def _grain_measure(d: float, spread: float, dimension: int) -> float:
     return math.pi / 4.0 * _mean_d2(d, spread)
 
 
-def _mass(d: float, density: float) -> float:
-    # LAMMPS atom_style sphere gives disks in 2D the mass of a sphere of the same diameter
-    # (unless the 'disc' option of atom_modify is set); we keep that convention in both.
+def _mass(d: float, density: float, dimension: int = 3) -> float:
+    """Grain mass: a sphere in 3D; a disk per unit thickness in 2D, ``rho pi d^2 / 4`` (the
+    2D templates set it with ``set type N density/disc`` and integrate ``nve/sphere disc``,
+    moment of inertia ``m r^2 / 2``)."""
+    if dimension == 2:
+        return density * math.pi / 4.0 * d**2
     return density * math.pi / 6.0 * d**3
 
 
@@ -581,9 +588,9 @@ def derive(case: Case) -> Derived:
            f"{n_large + n_small} grains exceeds the 5,000,000 supported")
 
     # ---- contact time, using the smallest pair (small-small): the stiffest, fastest contact
-    m_s = _mass(ds, g.density)
-    m_l = _mass(dl, g.density)
-    m_eff_ss = 0.5 * m_s * (1 - g.spread) ** 3
+    m_s = _mass(ds, g.density, dim)
+    m_l = _mass(dl, g.density, dim)
+    m_eff_ss = 0.5 * m_s * (1 - g.spread) ** dim
     c = case.contact
     if isinstance(c, LinearContact):
         t_c = _linear_contact_time(c.kn, m_eff_ss, c.restitution)
@@ -640,6 +647,8 @@ def derive(case: Case) -> Derived:
          "frozen": False, "count": n_large, **cell_type.flowing_species_extra(case, "large")},
         *cell_type.frozen_species(case, geometry),
     ]
+    for sp in species:  # mean grain mass of the class (2D: disks per unit thickness)
+        sp["mass"] = sp["density"] * _grain_measure(sp["diameter"], sp["spread"], dim)
     p = bulk.expected_pressure
     return Derived(
         cell=cell_type,

@@ -3,21 +3,27 @@
 Paper-scale presets reproduce the set-ups of the seeds (``../shared/seeds/README.md``):
 
 * ``chute-seed003``: 3D bidisperse chute, LIGGGHTS-era Hertz contacts (E = 5 MPa, nu = 0.45,
-  e = 0.4), d_s = 5 mm, d_l = 10 mm, L = W = H = 40 d_s, mu = 0.4, theta = 25 deg, layered
-  (large below small), small-grain volume fraction 0.53 (seed 003, table 1 group I). The grain
-  density is not given in seed 003; 2500 kg/m^3 (glass) is assumed.
-* ``chute-seed000``: the seed 000 inclined plane: H/d = 50, theta = 26 deg, c_l = 0.5,
-  d_l/d_s = 1.5 (reduced units, linear contacts, mu = 0.5).
+  e = 0.4), d_s = 5 mm, d_l = 10 mm, L = W = 40 d_s, mu = 0.4, theta = 25 deg, layered
+  (large below small), small-grain volume fraction 0.53 ("Discrete element modelling of grain
+  size segregation in bi-disperse granular flows down chute", table 1 group I). Its 40 d_s is
+  the sample box; the bed of table 1's 20361 small + 2273 large grains (22,634) fills
+  40 x 40 d_s to 21.0 d_s at solid fraction 0.6, so height_d = 21 (22,673 grains here). The
+  grain density is not given there; 2500 kg/m^3 (glass) is assumed.
+* ``chute-seed000``: the inclined plane of the poster "A three-dimensional continuum model
+  for coupled size segregation and flow in bidisperse granular mixtures": H / d_bar = 50 in
+  the mean diameter d_bar = c_l d_l + c_s d_s = 1.25 d_s, so height_d = 62.5;
+  theta = 26 deg, c_l = 0.5, d_l/d_s = 1.5 (reduced units, linear contacts, mu = 0.5).
 * ``chute2d-seed004``: 2D disks, d_L/d_S = 2 with 8 % uniform spread in each class, width
   70 d_S, height ~60 d_S, mu = 0.5, e = 0.25, theta = 24 deg, large fraction 0.3.
 * ``shear-seed001``: the Lees-Edwards buoyancy cell: cubic periodic box of side 12 d,
   kt = 2 kn / 7, mu = 0.5, e = 0.8, Phi = 0.56, phi_r = 0.5, s = 1 (seed 001, table 1), in
   reduced units d = 1, rho = 1, gamma_dot = 1. Seed 001's kn = 1e3 N/m with d = 1 mm,
   rho = 2500 kg/m^3 is kn = 4e8 in these units; the results are independent of kn in the
-  inertial regime (seed 001, section 2), so kn = 2e5 (kn / (P d) ~ 10^3) is used.
+  inertial regime (seed 001, section 2), so kn = 2e5 (kn / (P d) ~ 10^3) is used. The
+  buoyancy b = 2 puts B~ = B (Phi_c - Phi)^(7/4) = 2 x 0.027^1.75 = 3.6e-3 inside the window
+  1e-3 .. 1e-2 of the paper's percolation measurements (Phi_c = 0.587, table 2).
 * ``annular-seed000``: R_i = 20 d, R_o = 40 d, H = 30 d, R_i Omega / sqrt(g d) = 1, rough
   bottom, d_l/d_s = 1.5, c_l = 0.5 (seed 000 annular shear with gravity).
-
 * ``split-bottom``: the split-bottom cell of Fenistein & van Hecke 2003 as
   :func:`continuum.ngf.split_bottom` solves it: R = 40 d, R_s = 28 d, H = 14 d
   (H / R_s = 0.5, where the band has not yet reached the axis), R Omega / sqrt(g d) = 0.5,
@@ -43,7 +49,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "contact": {"model": "hertz", "youngs_modulus": 5.0e6, "poisson_ratio": 0.45,
                     "restitution": 0.4, "friction": 0.4},
         "cell": {"kind": "chute", "dimension": 3, "length_d": 40.0, "width_d": 40.0,
-                 "height_d": 40.0, "angle_deg": 25.0, "initial": "layered"},
+                 "height_d": 21.0, "angle_deg": 25.0, "initial": "layered"},
         "run": {"settle_time": 2.0, "duration": 200.0, "seed": 3003,
                 "restart_interval": 10.0},
         "output": {"dump_interval": 1.0, "thermo_interval": 0.1},
@@ -55,7 +61,7 @@ PRESETS: dict[str, dict[str, Any]] = {
                    "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
         "contact": dict(_LJ_LINEAR),
         "cell": {"kind": "chute", "dimension": 3, "length_d": 20.0, "width_d": 10.0,
-                 "height_d": 50.0, "angle_deg": 26.0, "initial": "mixed"},
+                 "height_d": 62.5, "angle_deg": 26.0, "initial": "mixed"},
         "run": {"settle_time": 30.0, "duration": 2000.0, "seed": 3000,
                 "restart_interval": 100.0},
         "output": {"dump_interval": 10.0, "thermo_interval": 1.0},
@@ -80,7 +86,7 @@ PRESETS: dict[str, dict[str, Any]] = {
                    "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
         "contact": {"model": "linear", "kn": 2.0e5, "restitution": 0.8, "friction": 0.5},
         "cell": {"kind": "shear_cell", "box_d": 12.0, "solid_fraction": 0.56,
-                 "shear_rate": 1.0, "buoyancy": 0.005, "rising": "large"},
+                 "shear_rate": 1.0, "buoyancy": 2.0, "rising": "large"},
         "run": {"settle_time": 40.0, "duration": 400.0, "seed": 1001,
                 "restart_interval": 50.0},
         "output": {"dump_interval": 0.5, "thermo_interval": 0.5},

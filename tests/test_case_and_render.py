@@ -40,11 +40,16 @@ def test_round_trip_and_derived_numbers():
     case = load_case(spec)
     assert load_case(case_to_dict(case)) == case
     d = derive(case)
-    # seed 003 geometry: 40 x 40 x 40 d_s at packing 0.6, phi_small = 0.53
+    # LIGGGHTS chute study geometry: 40 x 40 d_s, bed 21 d_s deep at packing 0.6,
+    # phi_small = 0.53; its table 1 counts 20361 + 2273 = 22,634 grains
     ds, dl = 0.005, 0.010
-    solid = 0.6 * (40 * ds) ** 3
+    solid = 0.6 * (40 * ds) ** 2 * 21 * ds
     assert d["n_small"] == round(0.53 * solid / (math.pi / 6 * ds**3))
     assert d["n_large"] == round(0.47 * solid / (math.pi / 6 * dl**3))
+    assert d["n_flowing"] == pytest.approx(20361 + 2273, rel=0.005)
+    # the poster's inclined plane: H / d_bar = 50 in the mean diameter d_bar = 1.25 d_s
+    poster = derive(load_case(preset("chute-seed000")))
+    assert poster["geometry"]["height"] / (0.5 * 1.0 + 0.5 * 1.5) == pytest.approx(50.0)
     assert d["dt_over_tc"] == pytest.approx(0.02, rel=1e-12)
     # Hertz contact time at v = sqrt(g d_s), small-small pair (Johnson 1985)
     E_star = 5e6 / (2 * (1 - 0.45**2))
@@ -52,7 +57,7 @@ def test_round_trip_and_derived_numbers():
     t_c = 2.87 * (m_eff**2 / (ds / 4 * E_star**2 * math.sqrt(9.81 * ds))) ** 0.2
     assert d["contact_time"] == pytest.approx(t_c, rel=1e-12)
     # base pressure rho phi g cos(theta) H
-    p = 2500 * 0.6 * 9.81 * math.cos(math.radians(25)) * 40 * ds
+    p = 2500 * 0.6 * 9.81 * math.cos(math.radians(25)) * 21 * ds
     assert d["expected_pressure"] == pytest.approx(p, rel=1e-12)
 
 
@@ -82,7 +87,7 @@ def test_buoyancy_accelerations_balance_for_any_rising_fraction():
         b = derive(case)["buoyancy_nominal"]
         # seed 001: b_i = +-2b(1 - phi_i); rho_r b_r + rho_f b_f = 0 and b_r - b_f = 2b
         assert phi_r * b["large"] + (1 - phi_r) * b["small"] == pytest.approx(0, abs=1e-15)
-        assert b["large"] - b["small"] == pytest.approx(2 * 0.005, rel=1e-12)
+        assert b["large"] - b["small"] == pytest.approx(2 * case.cell.buoyancy, rel=1e-12)
 
 
 BAD = [
@@ -167,3 +172,37 @@ def test_floor_wall_only_where_grains_could_fall_through_the_base():
     script = render_script(coarse)
     assert "fix             wall_bottom flow wall/gran" in script
     assert "bottom_fx" in script
+
+
+def test_buoyancy_window_of_bancroft_johnson_2021(capsys):
+    import warnings
+
+    from segflow.case import CaseWarning
+
+    # B~ = B (Phi_c - Phi)^(7/4), B = b_r / (d_bar gamma_dot^2): the paper-scale preset
+    d = derive(load_case(preset("shear-seed001")))
+    assert d["critical_fraction"] == 0.587  # table 2, s = 1
+    assert d["buoyancy_B"] == pytest.approx(2.0, rel=1e-12)  # b_r = 2 b (1 - 0.5) = b = 2
+    assert d["buoyancy_B_tilde"] == pytest.approx(2.0 * (0.587 - 0.56) ** 1.75, rel=1e-12)
+    assert 1e-3 <= d["buoyancy_B_tilde"] <= 1e-2
+    # bidisperse, large rising at phi_r = 0.3, s = 1.43 (table 2: Phi_c = 0.596), gamma_dot 2
+    bi = derive(load_case(preset("shear-seed001", grains={
+        "size_ratio": 1.43, "volume_fractions": {"large": 0.3, "small": 0.7}},
+        cell={"shear_rate": 2.0, "buoyancy": 8.0})))
+    d_bar = 0.3 * 1.43 + 0.7 * 1.0
+    b_r = bi["buoyancy_acceleration"]["large"]
+    assert b_r == pytest.approx(2 * 8.0 * 0.7, rel=1e-3)  # realised masses, to 1e-3
+    assert bi["buoyancy_B_tilde"] == pytest.approx(
+        b_r / (d_bar * 4.0) * (0.596 - 0.56) ** 1.75, rel=1e-12)
+    # outside 1e-4 .. 1e-1: one warning line; far outside (B~ > 1): refused
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CaseWarning)
+        load_case(preset("shear-seed001", cell={"buoyancy": 0.005}))
+    msgs = [str(w.message) for w in caught if w.category is CaseWarning]
+    assert len(msgs) == 1 and "B~ = 8.99e-06" in msgs[0] and "\n" not in msgs[0]
+    with pytest.raises(CaseError, match=r"field 'cell.buoyancy' = 1000.0: gives B~"):
+        load_case(preset("shear-seed001", cell={"buoyancy": 1000.0}))
+    # segflow validate reports it
+    assert cli_main(["validate", "--preset", "shear-seed001"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["derived"]["buoyancy_B_tilde"] == pytest.approx(d["buoyancy_B_tilde"])

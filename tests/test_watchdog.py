@@ -1,8 +1,9 @@
 """Physics watchdogs: blow-ups are stopped and marked failed, normal runs are not.
 
 The blow-ups of the issue: buoyancy b = 1e6 (overlaps 0.8 d), gravity 300 (0.21 d) and shear
-rate 300 (0.52 d). The last is now refused by validation (expected overlap ~100 d, stiffness
-ratio 0.0101), before anything runs.
+rate 300 (0.52 d). The last is now refused by validation (expected overlap ~14 d, stiffness
+ratio 0.072), before anything runs, and so is the first (B~ = 1.8e3, far outside Bancroft &
+Johnson 2021's buoyancy window).
 """
 
 from __future__ import annotations
@@ -39,7 +40,6 @@ def _chute(**run):
 
 
 BLOWUPS = [
-    pytest.param(_shear(buoyancy=1e6), "overlap", "contacts too soft", id="buoyancy-1e6"),
     pytest.param(_chute(gravity=300.0), "overlap", "contacts too soft", id="gravity-300"),
 ]
 
@@ -62,13 +62,25 @@ def test_blowup_is_stopped_and_marked_failed(spec, what, cause, tmp_path):
     assert "likely cause" in str(err.value)
 
 
+def test_buoyancy_1e6_is_refused_before_running():
+    with pytest.raises(CaseError) as err:
+        load_case(_shear(buoyancy=1e6))
+    msg = str(err.value)
+    assert "cell.buoyancy" in msg and "1000000.0" in msg
+    b_tilde = float(msg.split("(7/4) = ")[1].split(" ")[0])
+    # B~ = B (Phi_c - Phi)^(7/4) with B = b_r / (d gamma_dot^2) = 1e6, Phi_c = 0.587, Phi 0.56
+    assert b_tilde == pytest.approx(1e6 * 0.027**1.75, rel=0.01)
+
+
 def test_shear_rate_300_is_refused_before_running():
     with pytest.raises(CaseError) as err:
         load_case(_shear(shear_rate=300.0))
     msg = str(err.value)
     assert "contact.kn" in msg and "cell.shear_rate" in msg
     ratio = float(msg.split("kn / (P d) = ")[1].split(":")[0])
-    assert ratio == pytest.approx(0.0101, rel=0.01)  # expected overlap ~1/ratio ~ 99 d
+    # p ~ rho (gamma_dot d / I)^2 with I ~ (Phi_c - Phi) / 0.15 = 0.18 (Bancroft & Johnson
+    # 2021 eq. 3.6, slope as measured here): kn / (P d) = 2e5 / (300 / 0.18)^2 = 0.072
+    assert ratio == pytest.approx(0.072, rel=0.01)  # expected overlap ~1/ratio ~ 14 d
 
 
 def test_normal_reduced_run_is_not_stopped_and_records_its_margins(tmp_path):

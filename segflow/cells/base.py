@@ -178,6 +178,10 @@ class CellType:
         """Cell-specific derived facts (JSON-able), merged into ``derived``."""
         return {}
 
+    def warnings(self, case: Case, derived: Derived) -> list[str]:
+        """Doubts about a valid case (one line each; the loader emits them as warnings)."""
+        return []
+
     def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
         """The stages of the engine script and their step counts, in order."""
         return (Stage("settle", settle_steps), Stage("production", run_steps))

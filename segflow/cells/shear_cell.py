@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
@@ -55,6 +56,34 @@ class ShearCell(Model):
     )
 
 
+#: Critical packing fraction Phi_c against the size ratio s of equal-volume bidisperse
+#: mixtures, friction 0.5 (Bancroft & Johnson 2021, table 2)
+PHI_C_TABLE = ((1.0, 0.587), (1.05, 0.588), (1.11, 0.589), (1.25, 0.591), (1.43, 0.596),
+               (1.67, 0.603), (2.0, 0.612))
+#: I ~ (Phi_c - Phi) / I_SLOPE (Bancroft & Johnson 2021 eq. 3.6, figure 3a); the slope is
+#: the one this project's shear cell measured (I = 0.58 at Phi = 0.50, monodisperse, mu 0.5)
+I_SLOPE = 0.15
+#: the buoyancy window of Bancroft & Johnson 2021: their percolation measurements use
+#: 1e-3 <= B~ <= 1e-2; outside WARN_LOW .. WARN_HIGH a case is warned about, above
+#: B_TILDE_MAX (the buoyancy then drives the flow, not the shear) it is refused
+B_TILDE_WARN_LOW = 1e-4
+B_TILDE_WARN_HIGH = 1e-1
+B_TILDE_MAX = 1.0
+
+
+def critical_fraction(size_ratio: float) -> float:
+    """Phi_c of Bancroft & Johnson 2021 table 2 (linear in s between its entries; s > 2 is
+    beyond the table and takes its last value)."""
+    s = max(size_ratio, 1.0 / size_ratio)
+    xs, ys = zip(*PHI_C_TABLE, strict=True)
+    return float(np.interp(s, xs, ys))
+
+
+def inertial_number_estimate(solid_fraction: float, size_ratio: float) -> float:
+    """I from Phi_c - Phi ~ I_SLOPE * I (at least 0.01: near and above Phi_c I is small)."""
+    return max((critical_fraction(size_ratio) - solid_fraction) / I_SLOPE, 0.01)
+
+
 @dataclass(frozen=True)
 class ShearGeometry(Geometry):
     box: float
@@ -76,6 +105,12 @@ class Buoyancy:
     rising_fraction: float
     nominal: dict[str, float]
     acceleration: dict[str, float]
+    #: B = b_r / (d_bar gamma_dot^2) (eq. 3.2) with the volume-weighted mean diameter
+    #: d_bar = phi_r d_r + phi_f d_f (eq. 3.14); None where no shear rate is known
+    B: float | None = None
+    #: B~ = B (Phi_c - Phi)^(7/4) (eq. 3.4); None at or above Phi_c, where it is undefined
+    B_tilde: float | None = None
+    phi_c: float | None = None
 
     @classmethod
     def from_masses(cls, b: float, rising: str, rising_fraction: float,
@@ -87,6 +122,19 @@ class Buoyancy:
             nominal={rising: 2 * b * (1 - rising_fraction), falling: -2 * b * rising_fraction},
             acceleration={rising: 2.0 * b * mass_falling / total,
                           falling: -2.0 * b * mass_rising / total})
+
+    def window(self) -> str | None:
+        """Why this buoyancy lies outside Bancroft & Johnson's window (None when inside)."""
+        if self.B_tilde is None:
+            return (f"solid fraction at or above Phi_c = {self.phi_c:g}: B~ = B (Phi_c - "
+                    "Phi)^(7/4) is undefined, the flow is not in the inertial regime of "
+                    "Bancroft & Johnson 2021")
+        if not B_TILDE_WARN_LOW <= self.B_tilde <= B_TILDE_WARN_HIGH:
+            return (f"buoyancy B~ = {self.B_tilde:.3g} (b = {self.b:g}, B = {self.B:.3g}) lies "
+                    f"outside {B_TILDE_WARN_LOW:g} .. {B_TILDE_WARN_HIGH:g}; Bancroft & "
+                    "Johnson 2021 measure percolation at 1e-3 <= B~ <= 1e-2 (weaker: noise; "
+                    "stronger: the buoyancy changes the shear flow)")
+        return None
 
 
 class Shear(CellType):
@@ -109,9 +157,7 @@ class Shear(CellType):
     def bulk(self, case: Case, geom: Geometry, gravity: float) -> Bulk:
         assert isinstance(geom, ShearGeometry)
         cell, g = case.cell, case.grains
-        # Inertial-number estimate from Bancroft & Johnson 2021 eq. (3.6):
-        # Phi_c - Phi ~ 0.4 I (mu = 0.5); only used for the stiffness ratio estimate.
-        I_est = max((0.587 - cell.solid_fraction) / 0.4, 0.01)
+        I_est = inertial_number_estimate(cell.solid_fraction, g.size_ratio)
         fs, fl = g.volume_fractions["small"], g.volume_fractions["large"]
         d_mean = fs * g.d_small + fl * g.d_large
         return Bulk(solid=cell.solid_fraction * geom.box**3,
@@ -128,14 +174,34 @@ class Shear(CellType):
                                            n_small, n_large)
         vol = {"small": float((d_small**3).sum()), "large": float((d_large**3).sum())}
         falling = "small" if cell.rising == "large" else "large"
-        return Buoyancy.from_masses(cell.buoyancy, cell.rising,
-                                    case.grains.volume_fractions[cell.rising],
-                                    vol[cell.rising], vol[falling])
+        g = case.grains
+        phi_r = g.volume_fractions[cell.rising]
+        b = Buoyancy.from_masses(cell.buoyancy, cell.rising, phi_r, vol[cell.rising],
+                                 vol[falling])
+        d = {"small": g.d_small, "large": g.d_large}
+        d_bar = phi_r * d[cell.rising] + (1.0 - phi_r) * d[falling]
+        B = b.acceleration[cell.rising] / (d_bar * cell.shear_rate**2)
+        phi_c = critical_fraction(g.size_ratio)
+        gap = phi_c - cell.solid_fraction
+        return dataclasses.replace(b, B=B, phi_c=phi_c,
+                                   B_tilde=B * gap**1.75 if gap > 0 else None)
 
     def extra(self, case: Case, n_small: int, n_large: int) -> dict[str, Any]:
         b = self.buoyancy(case, n_small, n_large)
+        check(b.B_tilde is None or b.B_tilde <= B_TILDE_MAX, "cell.buoyancy", case.cell.buoyancy,
+              f"gives B~ = B (Phi_c - Phi)^(7/4) = {b.B_tilde or 0:.3g} (B = {b.B or 0:.3g}, "
+              f"Phi_c = {b.phi_c}): above {B_TILDE_MAX:g} the buoyancy drives the flow instead "
+              "of the shear; Bancroft & Johnson 2021 work at 1e-3 <= B~ <= 1e-2")
         return {"rising_fraction": b.rising_fraction, "buoyancy_nominal": b.nominal,
-                "buoyancy_acceleration": b.acceleration, "shear_rate": case.cell.shear_rate}
+                "buoyancy_acceleration": b.acceleration, "shear_rate": case.cell.shear_rate,
+                "buoyancy_B": b.B, "buoyancy_B_tilde": b.B_tilde, "critical_fraction": b.phi_c,
+                "inertial_number_estimate": inertial_number_estimate(
+                    case.cell.solid_fraction, case.grains.size_ratio)}
+
+    def warnings(self, case: Case, derived: Derived) -> list[str]:
+        b = self.buoyancy(case, derived.n_small, derived.n_large)
+        msg = b.window()
+        return [] if msg is None else [f"case {case.name}: {msg}"]
 
     def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
         return (Stage("compress", max(settle_steps // 2, 1)), Stage("shear", settle_steps),

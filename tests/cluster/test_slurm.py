@@ -205,6 +205,7 @@ def test_dem_job_killed_at_its_time_limit_is_resubmitted_and_resumes(cluster, tm
     # every production frame exactly once, in order, across the kill and the resume
     assert _dump_steps(folder / "particles.dump") == list(range(0, d.run_steps + 1, d.dump_every))
     t = thermo_table(folder)
-    last = t["step"][np.argmax(np.diff(t["step"]) < 0) + 1:] if np.any(
-        np.diff(t["step"]) < 0) else t["step"]
-    assert np.all(np.diff(last) > 0) and last[-1] == d.run_steps
+    resets = np.flatnonzero(np.diff(t["step"]) < 0)  # the step counter restarts per stage
+    last = t["step"][resets[-1] + 1:] if resets.size else t["step"]
+    # the production stage's thermo rows: every multiple of thermo_every exactly once
+    assert np.array_equal(last, np.arange(0, d.run_steps + 1, d.thermo_every)), last

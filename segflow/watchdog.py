@@ -12,7 +12,7 @@ LAMMPS runs and once more after it ended, and stops the run when
   height), plus the kinetic energy at the wall or shear velocity scale ``v`` (``R_i Omega``,
   ``gamma_dot L``), plus the buoyancy work ``b L`` across the cell;
 * the largest overlap exceeds ``OVERLAP_LIMIT`` of the small diameter (``OVERLAP_LIMIT_RIGID_WALLS``
-  in an annular cell with rough walls turning rigidly). The table's ``dmin`` is
+  where wall grains turn rigidly: annular rough walls, split bottom). The table's ``dmin`` is
   the smallest centre distance over the contacts between flowing grains (``compute pair/local
   dist`` on types 1 and 2, reduced by ``min``), so ``(d_min - dmin) / d_s`` with ``d_min`` the
   smallest flowing grain diameter is a lower bound on the largest overlap: the watchdog never
@@ -37,7 +37,7 @@ KE_FACTOR = 100.0
 #: largest overlap allowed, in small diameters: single impacts of the presets' pours overlap
 #: ~0.02-0.045 d (v sqrt(m_eff / kn)), the fast compression of a 5 d test shear cell 0.055 d
 OVERLAP_LIMIT = 0.10
-#: ... and where rough walls turn rigidly (annular cell, ``walls: rough``): a grain pinched
+#: ... and where grains are turned rigidly (annular ``walls: rough``, split bottom): a grain pinched
 #: between a kinematically driven wall grain and its neighbours reaches 0.088 d in the reduced
 #: preset within 10 time units of shear (sampled at the thermo cadence)
 OVERLAP_LIMIT_RIGID_WALLS = 0.20
@@ -94,7 +94,9 @@ class Limits:
             energy = m_l * (g * (deposit + H) + v**2)
             forcing = f"gravity {g:g}" + (f", wall speed {v:g}" if v else "")
         tc_steps = derived["contact_time"] / derived["timestep"]
-        rigid = cell.kind == "annular" and getattr(cell, "walls", "flat") == "rough"
+        # grains moved rigidly by the engine (type 4: the turning rough wall of the annular
+        # cell, the turning part of the split-bottom cell's base)
+        rigid = any(s.get("type") == 4 for s in derived["species"])
         return cls(ke_per_grain=KE_FACTOR * max(energy, 1e-300),
                    overlap=OVERLAP_LIMIT_RIGID_WALLS if rigid else OVERLAP_LIMIT,
                    d_min=d_min, d_small=ds, n_flowing=int(derived["n_flowing"]),

@@ -6,8 +6,9 @@ against Open MPI). What it can run correctly, checked on this version (README "E
 * cells: the 3D chute and the annular cell; **not** the Lees-Edwards shear cell (its triclinic
   boxes get no ghost atoms, so contacts across the periodic boundaries vanish) and **not** the
   2D chute (in ``dimension 2`` LIGGGHTS integrates grains as discs, mass pi r^2 rho and
-  I = m r^2 / 2, ``atom_vec_sphere.cpp`` / ``fix_nve_sphere.cpp``, while segflow's 2D chute on
-  LAMMPS integrates spheres, mass pi d^3 rho / 6 and I = 2 m r^2 / 5);
+  I = m r^2 / 2, ``atom_vec_sphere.cpp`` / ``fix_nve_sphere.cpp``, as segflow's 2D chute on
+  LAMMPS now does with ``density/disc`` and ``nve/sphere disc``; there is no LIGGGHTS 2D
+  template and no cross-engine check of it yet);
 * contact laws: Hertz-Mindlin (``model hertz tangential history``) only, with its two fixed
   choices: Young's modulus of at least 5e6 Pa in SI units, restitution in (0.05, 1] and a
   tangential damping that is either off or ``sqrt(2 (1 - nu) / (2 - nu))`` times the normal
@@ -163,9 +164,9 @@ def refusal(case: Any) -> tuple[str, str, Any, str] | None:
                 "shear is impossible", kind, "use engine 'lammps' for cell kind 'shear_cell'")
     if kind == "chute" and getattr(cell, "dimension", 3) == 2:
         return ("cell.dimension", "in dimension 2 LIGGGHTS 3.8 integrates grains as discs "
-                "(mass pi r^2 rho, inertia m r^2/2) while segflow's 2D chute integrates "
-                "spheres (mass pi d^3 rho/6, inertia 2 m r^2/5): the same case would not be "
-                "the same physics", 2, "use engine 'lammps' for the 2D chute")
+                "(mass pi r^2 rho, inertia m r^2/2) like segflow's LAMMPS 2D chute, but no "
+                "LIGGGHTS 2D template exists and none is checked against LAMMPS yet", 2,
+                "use engine 'lammps' for the 2D chute")
     if kind not in CELLS:
         return ("cell.kind", "LIGGGHTS templates exist only for " + ", ".join(CELLS), kind,
                 "use engine 'lammps'")

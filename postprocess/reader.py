@@ -500,6 +500,7 @@ def _mda_blocks(path: Path, select: Any) -> Iterator[tuple[int, np.ndarray, str,
                 data = np.column_stack([
                     ts.positions.astype(float), ts.velocities.astype(float),
                     *[np.asarray(ts.data[c], dtype=float) for c in extra]])
+                _check_finite(path, k, step, out_cols, data)
                 yield step, bounds, flags, out_cols, data
         finally:
             rdr.close()

@@ -89,6 +89,9 @@ def test_non_finite_value_in_a_dump_names_frame_and_atom(bad, tmp_path):
         list(pp.iter_frames(case))
     msg = str(err.value)
     assert "frame 2 (step 2000)" in msg and f"atom id {atom} " in msg and "zu" in msg
+    if bad == "nan":  # the MDAnalysis reader path is checked the same way
+        with pytest.raises(pp.DumpFormatError, match=r"frame 2 \(step 2000\)"):
+            list(pp.iter_frames(case, reader="mdanalysis", contacts=False))
     # the contacts too: a NaN force names the pair
     c = case / "contacts.dump"
     clines = c.read_text().splitlines(keepends=True)

@@ -722,6 +722,9 @@ def chute2d_claims(runs: Sequence[Mapping[str, Any]], *, c_max: float = 0.7) -> 
         return [_missing("chute2d-qp", src, "q/p of contacts with large grains above that of "
                          "small grains for a large fraction below 0.7", "Δ(q/p)", P_qp,
                          "2D chute"),
+                _missing("chute2d-qp-contacts", src, "q/p of contacts with at least one large "
+                         "grain above that of small–small contacts (bulk large fraction below "
+                         "0.7)", "Δ(q/p)", Published("above", 0.0), "2D chute"),
                 _missing("chute2d-mu_s", src, "μ_s of the affine μ(I) fit rises with the large "
                          "fraction", "dμ_s/dΦ", P_mu, "2D chute")]
     out = []
@@ -743,6 +746,29 @@ def chute2d_claims(runs: Sequence[Mapping[str, Any]], *, c_max: float = 0.7) -> 
                       "q/p(≥ 1 large) − q/p(≥ 1 small), steady windows, bins with "
                       f"0.05 < c < {c_max:g}", P_qp, v, e, [r["info"] for r in runs],
                       note=f"{diffs_a.size} window means"))
+    # the same comparison from the contacts themselves: >= 1 large grain against small-small
+    P_ss = Published("above", 0.0, text="q/p(≥ 1 large) − q/p(small–small) > 0 (c < 0.7)")
+    text_ss = ("q/p of contacts with at least one large grain above that of small–small "
+               "contacts (bulk large fraction below 0.7)")
+    per_run, used = [], []
+    for r in runs:
+        qc = r.get("qp_contacts")
+        if qc is None or float(r["large_fraction"]) >= c_max:
+            continue
+        d = np.asarray(qc["large"], float) - np.asarray(qc["small_small"], float)
+        d = d[np.isfinite(d)]
+        if d.size >= 4:
+            blocks = np.array([b.mean() for b in np.array_split(d, 4)])
+            per_run.append((float(d.mean()), float(blocks.std(ddof=1) / 2.0)))
+            used.append(r["info"])
+    if per_run:
+        v, e, note = _combine([m for m, _ in per_run], [max(s, 1e-12) for _, s in per_run])
+        out.append(_claim("chute2d-qp-contacts", src, text_ss,
+                          "box-wide q/p(≥ 1 large) − q/p(small–small), steady frames", P_ss,
+                          v, e, used, note=note + " (4 blocks of frames per run)"))
+    else:
+        out.append(_missing("chute2d-qp-contacts", src, text_ss, "Δ(q/p)", P_ss,
+                            "2D chute with contacts and a large fraction below 0.7"))
     # mu_s(Phi): affine fit per large fraction over the steady interior points of all slopes
     by_frac: dict[float, list[Mapping[str, Any]]] = {}
     for r in runs:
@@ -1022,6 +1048,27 @@ def annular_records(fields: Mapping[str, Any], continuum_c: np.ndarray | None,
         to = [float(np.nanmean(w[m_out])) if m_out.any() else math.nan for w in c]
         out.append({"info": info, "which": which, "top_inner": ti, "top_outer": to})
     return out
+
+
+def contact_class_series(case_dir: Any, *, start_time: float | None = None
+                         ) -> dict[str, np.ndarray]:
+    """Box-wide q/p of the contact classes of :func:`postprocess.measure.contact_class_stress`
+    for every frame from ``start_time`` on: ``{"t", "large", "small", "small_small"}``
+    (arrays over frames), for the 2D chute study's comparison of the phases."""
+    from postprocess.measure import contact_class_stress
+    from postprocess.reader import iter_frames, read_case
+
+    case = read_case(case_dir)
+    out: dict[str, list[float]] = {"t": [], "large": [], "small": [], "small_small": []}
+    for fr in iter_frames(case, contacts=True):
+        if start_time is not None and fr.time < start_time:
+            continue
+        cls = contact_class_stress(fr, large=case.large, flow_axis=case.flow_axis,
+                                   depth_axis=case.depth_axis)
+        out["t"].append(fr.time)
+        for k in ("large", "small", "small_small"):
+            out[k].append(cls[k]["q_over_p"])
+    return {k: np.asarray(v, float) for k, v in out.items()}
 
 
 def tracked_contacts(case_dir: Any, *, n_track: int = 10) -> dict[str, np.ndarray]:

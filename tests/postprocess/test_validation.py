@@ -206,10 +206,15 @@ def test_chute2d_claims():
                          "large_fraction": phi, "angle": angle, "c_large": c,
                          "qp_large": 0.30 + 0.01 * rng.standard_normal((T, Z)),
                          "qp_small": 0.25 + 0.01 * rng.standard_normal((T, Z)),
-                         "I": I, "mu": mu, "steady": 2})
+                         "I": I, "mu": mu, "steady": 2,
+                         "qp_contacts": {"large": 0.31 + 0.01 * rng.standard_normal(40),
+                                         "small_small": 0.24 + 0.01 * rng.standard_normal(40)}})
     rows = {c.id: c for c in V.chute2d_claims(runs)}
     qp = rows["chute2d-qp"]
     assert qp.verdict == V.AGREES and qp.value == pytest.approx(0.05, abs=0.005)
+    ss = rows["chute2d-qp-contacts"]
+    assert ss.verdict == V.AGREES and ss.value == pytest.approx(0.07, abs=0.005)
+    assert len(ss.runs) == 4                     # the 0.75 runs are above the 0.7 limit
     mu = rows["chute2d-mu_s"]
     assert mu.verdict == V.AGREES and mu.value == pytest.approx(0.0556, abs=0.01)
     one_slope = [r for r in runs if r["angle"] == 22]

@@ -119,7 +119,7 @@ def test_validation_rows_from_the_tiny_runs(tiny_campaign):
     rows = {r["id"]: r for r in doc["claims"]}
     expected = {"bj-kappa", "bj-kappa-rising", "bj-linear-B", "bj-drag-exponent", "bj-Dz",
                 "bj-Dy", "bj-pressure", "chute-inverts", "chute-slope", "chute-friction",
-                "chute-contacts", "chute2d-qp", "chute2d-mu_s", "poster-bagnold",
+                "chute-contacts", "chute2d-qp", "chute2d-qp-contacts", "chute2d-mu_s", "poster-bagnold",
                 "gray-peclet", "continuum-chute", "continuum-annular"}
     assert expected <= set(rows), sorted(expected - set(rows))
     assert doc["provenance"]["stage"] == "validation"

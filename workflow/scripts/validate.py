@@ -47,6 +47,10 @@ for cid in P.ids["chute"] + P.ids["chute2d"]:
     rec = V.chute_record(m, f, case, cid, n, thermo=thermo(cid))
     if cid in P.tracked:
         rec.update(V.tracked_contacts(f"results/dem/{cid}", n_track=P.n_track))
+    if cid in P.ids["chute2d"]:
+        # contact classes over the steady frames (the whole second half when not steady)
+        t0 = f["t"][rec["steady"]] if rec.get("steady") is not None else None
+        rec["qp_contacts"] = V.contact_class_series(f"results/dem/{cid}", start_time=t0)
     (chutes if cid in P.ids["chute"] else chutes2d).append(rec)
 comparisons = []
 for cid in P.ids["chute"] + P.ids["chute2d"] + P.ids["annular"]:

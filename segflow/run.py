@@ -562,6 +562,9 @@ def run_case(
     if resume and restart_fresh:
         raise RunRefused("resume and restart_fresh exclude each other")
     derived = derive(case)  # validation before anything is written or started
+    if case.run.steady is not None and case.engine != "lammps":
+        raise RunRefused(f"run.steady (continue from final.restart until steady) is "
+                         f"implemented for engine 'lammps' only, not {case.engine!r}")
     work = final.with_name(final.name + ".running")
     version = _engine(case).version()
     fp = fingerprint(case, version)

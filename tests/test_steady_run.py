@@ -59,3 +59,14 @@ def test_unsteady_run_continues_in_chunks_and_matches_a_straight_run(tmp_path):
     th_c, th_s = thermo_table(chunked), thermo_table(straight)
     assert np.array_equal(th_c["step"], th_s["step"])
     assert th_c["time"][-1] == pytest.approx(2.0, rel=0.02)
+
+
+def test_steady_runs_are_refused_on_an_engine_without_final_restart_continuation(tmp_path):
+    from segflow.run import RunRefused
+
+    spec = preset("chute-seed003-reduced", engine="liggghts",
+                  contact={"tangential_damping": 0.0})
+    spec["run"] = {**spec["run"], "steady": {"max_duration": 2 * spec["run"]["duration"]}}
+    with pytest.raises(RunRefused, match="implemented for engine 'lammps' only"):
+        run_case(load_case(spec), tmp_path / "x")
+    assert not (tmp_path / "x").exists() and not (tmp_path / "x.running").exists()

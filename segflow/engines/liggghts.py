@@ -84,6 +84,10 @@ def env() -> dict[str, str]:
     # Debian's Open MPI prints a warning per optional transport it cannot load (ofi, psm)
     e.setdefault("OMPI_MCA_mca_base_component_show_load_errors", "0")
     e.setdefault("OMPI_MCA_btl", "self,vader,tcp")
+    # as the LAMMPS side (MPICH's hydra): ranks not pinned to cores, and waiting ranks yield
+    # the CPU (Open MPI pins and spins by default, which starves ranks on a shared machine)
+    e.setdefault("OMPI_MCA_hwloc_base_binding_policy", "none")
+    e.setdefault("OMPI_MCA_mpi_yield_when_idle", "1")
     if hasattr(os, "geteuid") and os.geteuid() == 0:  # containers and CI run as root
         e.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
         e.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")

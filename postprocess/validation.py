@@ -399,31 +399,37 @@ def series_steady(t: Sequence[float], y: Sequence[float], *, observable: str = "
     return False, f"{observable or 'series'} {st.verdict} ({parts[-1]})", None
 
 
-def measured_steady(meas: Mapping[str, Any], t: Sequence[float]
-                    ) -> tuple[bool, str, int | None] | None:
+def measured_steady(meas: Mapping[str, Any], t: Sequence[float], *,
+                    ignore: Iterable[str] = ()) -> tuple[bool, str, int | None] | None:
     """Steadiness recorded by the fields stage (``meas["steady"]``: one
-    :class:`postprocess.steady.SteadyState` mapping per observable), as ``(steady, note,
-    first window of t at or after the latest start)``; ``None`` when not recorded."""
+    :class:`postprocess.steady.SteadyState` mapping per observable, plus the driver's ``run``
+    record), as ``(steady, note, first window of t at or after the latest start)``; ``None``
+    when nothing is recorded. Observables named in ``ignore`` are left out (alpha of a mixed
+    start, where it is ill-defined)."""
     rec = meas.get("steady")
     if not isinstance(rec, Mapping) or not rec:
         return None
-    states = [v for v in rec.values() if isinstance(v, Mapping) and "verdict" in v]
+    states = {k: v for k, v in rec.items()
+              if k not in set(ignore) and isinstance(v, Mapping) and "verdict" in v}
     if not states:
         return None
-    bad = [f"{v.get('observable') or k} {v['verdict']}" for k, v in rec.items()
-           if isinstance(v, Mapping) and v.get("verdict") not in (None, "steady")]
-    ta = np.asarray(t, float)
-    t0 = max(float(v.get("t_start", -math.inf)) for v in states)
-    idx = int(np.searchsorted(ta, t0)) if ta.size else 0
+    bad = [f"{v.get('observable') or k} {v['verdict']}" for k, v in states.items()
+           if v["verdict"] != "steady"]
     if bad:
         return False, "; ".join(bad), None
-    return True, f"steady from t = {t0:.4g} ({', '.join(sorted(rec))})", min(idx, ta.size - 1)
+    starts = [float(v["t_start"]) for v in states.values()
+              if isinstance(v.get("t_start"), int | float) and math.isfinite(v["t_start"])]
+    t0 = max(starts) if starts else -math.inf
+    ta = np.asarray(t, float)
+    idx = int(np.searchsorted(ta, t0)) if ta.size else 0
+    return (True, f"steady from t = {t0:.4g} ({', '.join(sorted(states))})",
+            min(idx, max(ta.size - 1, 0)))
 
 
 def steadiness(meas: Mapping[str, Any], t_windows: Sequence[float], *,
                thermo: tuple[Sequence[float], Sequence[float]] | None = None,
-               series: Sequence[float] | None = None, observable: str = "KE"
-               ) -> tuple[bool, str, int | None]:
+               series: Sequence[float] | None = None, observable: str = "KE",
+               ignore: Iterable[str] = ()) -> tuple[bool, str, int | None]:
     """Is a run steady, and from which field window: ``(steady, note, first_window)``.
 
     In order of preference: the fields stage's detector records (:func:`measured_steady`), the
@@ -432,7 +438,7 @@ def steadiness(meas: Mapping[str, Any], t_windows: Sequence[float], *,
     sampled at the windows ``t_windows`` (:func:`series_steady`).
     """
     tw = np.asarray(t_windows, float)
-    got = measured_steady(meas, tw)
+    got = measured_steady(meas, tw, ignore=ignore)
     if got is not None:
         return got
     if thermo is not None:
@@ -975,10 +981,11 @@ def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
     tau = math.sqrt(float(case["grains"]["d_small"]) / _gravity(case))
     t = np.asarray(fields["t"], float)
     ke = kinetic_energy_series(fields)
-    got = measured_steady(meas, t)
-    steady, note, idx = steadiness(meas, t, thermo=thermo, series=ke)
-    seg = meas.get("segregation", {})
     layered = case["cell"].get("initial") == "layered"
+    ignore = () if layered else ("alpha",)
+    got = measured_steady(meas, t, ignore=ignore)
+    steady, note, idx = steadiness(meas, t, thermo=thermo, series=ke, ignore=ignore)
+    seg = meas.get("segregation", {})
     if got is None and layered and seg and int(seg.get("steady_index", -1)) < 0:
         steady = False
         note = (note + "; " if note else "") + "α(t) not steady"
@@ -1029,7 +1036,7 @@ def annular_records(fields: Mapping[str, Any], continuum_c: np.ndarray | None,
     phi = np.nan_to_num(np.asarray(fields["phi"], float))
     t = np.asarray(fields["t"], float)
     steady, note, idx = steadiness(meas or {}, t, thermo=thermo,
-                                   series=kinetic_energy_series(fields))
+                                   series=kinetic_energy_series(fields), ignore=("alpha",))
     info0 = run_info(case_id, case, n_grains)
     info = RunInfo(case_id, info0.grains, info0.duration, info0.unit, steady, note)
     first = idx if (steady and idx is not None) else t.size // 2

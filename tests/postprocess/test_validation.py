@@ -298,4 +298,7 @@ def test_measured_steady_reads_detector_records():
     rec["steady"]["alpha"]["verdict"] = "not steady"
     steady, note, idx = V.measured_steady(rec, t)
     assert not steady and "alpha not steady" in note and idx is None
+    rec["steady"]["alpha"]["t_start"] = None          # a not-steady record has no start
+    steady, _, idx = V.measured_steady(rec, t, ignore=("alpha",))   # mixed start: alpha left out
+    assert steady and idx == 5
     assert V.measured_steady({}, t) is None

@@ -84,7 +84,10 @@ try:
 except (OSError, KeyError, ValueError) as err:
     print(f"no thermo kinetic energy: {err}", file=sys.stderr)
     thermo = None
-steady, steady_note, k0 = steadiness(meas, t_raw, thermo=thermo, series=ke)
+# alpha is ill-defined for a mixed start: its steadiness is not asked there
+mixed = case["cell"].get("initial", "mixed") != "layered" and role != "shear"
+steady, steady_note, k0 = steadiness(meas, t_raw, thermo=thermo, series=ke,
+                                     ignore=("alpha",) if mixed else ())
 first = k0 if (steady and k0 is not None) else t.size // 2
 window_txt = (f"steady from {t[k0]:.3g} ({steady_note})" if steady and k0 is not None
               else f"not steady ({steady_note}); averages over the last half")

@@ -68,7 +68,7 @@ def project_case(grains: int, steps: int, settle: float):
     # monodisperse chute at the bench's stiffness (kn = 2e5, e from gamma_n = 50 at m_eff=0.26)
     height = grains * (3.141592653589793 / 6) / 0.6 / (40.0 * 20.0)
     spec = preset(
-        "chute-seed000",
+        "chute-coupled-ngf",
         name="bench-chute",
         grains={"size_ratio": 1.0, "volume_fractions": {"small": 0.5, "large": 0.5}},
         contact={"kn": 2.0e5, "restitution": 0.88},
@@ -93,7 +93,7 @@ def bench_state_rate(work: Path, steps: int) -> tuple[float, float]:
     """
     src = lammps_binary().parent / "share" / "lammps" / "bench" / "data.chute"
     spec = preset(
-        "chute-seed000", name="bench-state",
+        "chute-coupled-ngf", name="bench-state",
         grains={"size_ratio": 1.0, "volume_fractions": {"small": 0.5, "large": 0.5}},
         contact={"kn": 2.0e5, "restitution": 0.914},
         cell={"length_d": 40.0, "width_d": 20.0, "height_d": 35.0, "angle_deg": 26.0},

@@ -55,14 +55,14 @@ def _case(spec: dict, engine: str, steps: int | None = None):
 
 
 def chute_spec(tile: int) -> dict:
-    spec = preset("chute-seed003-reduced", contact=HERTZ, cell={"angle_deg": 28.0},
+    spec = preset("chute-dem-segregation-reduced", contact=HERTZ, cell={"angle_deg": 28.0},
                   run={"settle_time": 0.0, "duration": 0.1})
     spec["cell"] = {**spec["cell"], "length_d": 8.0 * tile, "width_d": 6.0 * tile}
     return spec
 
 
 def annular_spec() -> dict:
-    spec = preset("annular-seed000-reduced", units="si", contact=HERTZ,
+    spec = preset("annular-coupled-ngf-reduced", units="si", contact=HERTZ,
                   grains={"d_small": 0.005, "density": 2500.0},
                   cell={"inner_radius_d": 6.0, "outer_radius_d": 12.0, "height_d": 5.0},
                   run={"settle_time": 0.25, "duration": 0.1},

@@ -29,16 +29,18 @@ LOOP = re.compile(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps wit
 
 #: cell -> (reduced preset, geometry overrides scaled by s to reach the grain target, paper preset)
 CELLS = {
-    "shear": ("shear-seed001-reduced", lambda s: {"box_d": 6.0 * s}, ["shear-seed001"]),
-    "chute": ("chute-seed000-reduced",
+    "shear": ("shear-bancroft-johnson-2021-reduced", lambda s: {"box_d": 6.0 * s},
+              ["shear-bancroft-johnson-2021"]),
+    "chute": ("chute-coupled-ngf-reduced",
               lambda s: {"length_d": 8.0 * s, "width_d": 6.0 * s, "height_d": 8.0},
-              ["chute-seed000", "chute-seed003"]),
-    "chute2d": ("chute2d-seed004-reduced", lambda s: {"length_d": 20.0 * s * s, "height_d": 10.0},
-                ["chute2d-seed004"]),
-    "annular": ("annular-seed000-reduced",
+              ["chute-coupled-ngf", "chute-dem-segregation"]),
+    "chute2d": ("chute2d-large-grains-friction-reduced",
+                lambda s: {"length_d": 20.0 * s * s, "height_d": 10.0},
+                ["chute2d-large-grains-friction"]),
+    "annular": ("annular-coupled-ngf-reduced",
                 lambda s: {"inner_radius_d": 4.0 * s, "outer_radius_d": 7.0 * s,
                            "height_d": 4.0},
-                ["annular-seed000"]),
+                ["annular-coupled-ngf"]),
 }
 
 

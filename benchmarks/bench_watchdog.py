@@ -58,9 +58,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="interleaved repeats (minimum kept)")
     args = ap.parse_args()
     cases = {
-        "chute-seed000-reduced": preset("chute-seed000-reduced",
+        "chute-coupled-ngf-reduced": preset("chute-coupled-ngf-reduced",
                                         run={"settle_time": 4.0, "duration": 4.0}),
-        "shear-seed001-reduced": preset("shear-seed001-reduced",
+        "shear-bancroft-johnson-2021-reduced": preset("shear-bancroft-johnson-2021-reduced",
                                         run={"settle_time": 1.0, "duration": 2.0}),
     }
     with warnings.catch_warnings():

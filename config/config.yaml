@@ -6,14 +6,14 @@ calibration_chute: chute
 
 cases:
   chute:
-    preset: chute-seed000-reduced
-    description: 3D periodic chute, theta = 26 deg, d_l/d_s = 1.5, layered start (large below small, seed 003); the layers invert
+    preset: chute-coupled-ngf-reduced
+    description: 3D periodic chute, theta = 26 deg, d_l/d_s = 1.5, layered start (large below small, DEM chute segregation paper); the layers invert
     overrides:
       cell: {initial: layered}
       run: {settle_time: 10.0, duration: 200.0}
       output: {dump_interval: 4.0}
   annular:
-    preset: annular-seed000-reduced
+    preset: annular-coupled-ngf-reduced
     description: small annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d)
     overrides:
       run: {settle_time: 12.0, duration: 40.0}
@@ -21,16 +21,16 @@ cases:
 
 sweeps:
   shear:
-    preset: shear-seed001-reduced
-    description: Lees-Edwards buoyancy cell (seed 001), sweep over buoyancy b and solid fraction Phi (sets I)
+    preset: shear-bancroft-johnson-2021-reduced
+    description: Lees-Edwards buoyancy cell (Bancroft & Johnson 2021), sweep over buoyancy b and solid fraction Phi (sets I)
     overrides:
       run: {settle_time: 6.0, duration: 80.0}
       output: {dump_interval: 1.0}
     columns: {buoyancy: cell.buoyancy, solid_fraction: cell.solid_fraction}
     table: config/sweeps/shear.tsv
   chute2d:
-    preset: chute2d-seed004-reduced
-    description: 2D chute of disks (seed 004), two large fractions
+    preset: chute2d-large-grains-friction-reduced
+    description: 2D chute of disks (2D large-grains-friction chute paper), two large fractions
     overrides:
       run: {settle_time: 10.0, duration: 100.0}
     columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}

@@ -1,29 +1,29 @@
-# Paper-scale campaign: the source papers' set-ups (seeds 000, 001, 003, 004) for cluster runs:
+# Paper-scale campaign: the source papers' set-ups (REFERENCES.md) for cluster runs:
 #   snakemake --configfile config/paper.yaml --workflow-profile profiles/slurm
 campaign: paper-scale
 parameters: calibrated
-calibration_chute: chute-seed003
+calibration_chute: chute-dem-segregation
 
 cases:
-  chute-seed003:
-    preset: chute-seed003
-    description: seed 003 3D chute, 40 x 40 x 40 d_s, Hertz, theta = 25 deg, layered start
-  chute-seed000:
-    preset: chute-seed000
-    description: seed 000 inclined plane, H/d = 50, theta = 26 deg, c_l = 0.5
+  chute-dem-segregation:
+    preset: chute-dem-segregation
+    description: DEM chute segregation paper 3D chute, 40 x 40 x 40 d_s, Hertz, theta = 25 deg, layered start
+  chute-coupled-ngf:
+    preset: chute-coupled-ngf
+    description: 3D coupled segregation-NGF poster inclined plane, H/d = 50, theta = 26 deg, c_l = 0.5
   annular:
-    preset: annular-seed000
-    description: seed 000 annular shear cell with gravity, R_i = 20 d, R_o = 40 d, H = 30 d
+    preset: annular-coupled-ngf
+    description: 3D coupled segregation-NGF poster annular shear cell with gravity, R_i = 20 d, R_o = 40 d, H = 30 d
 
 sweeps:
   shear:
-    preset: shear-seed001
-    description: seed 001 buoyancy cell sweep over B and Phi
+    preset: shear-bancroft-johnson-2021
+    description: Bancroft & Johnson 2021 buoyancy cell sweep over B and Phi
     columns: {buoyancy: cell.buoyancy, solid_fraction: cell.solid_fraction}
     table: config/sweeps/shear-paper.tsv
   chute2d:
-    preset: chute2d-seed004
-    description: seed 004 2D chute at two large fractions
+    preset: chute2d-large-grains-friction
+    description: 2D large-grains-friction chute paper 2D chute at two large fractions
     columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}
     table: config/sweeps/chute2d.tsv
   # ---- paper-scale runs of the validation claims that 2 cores cannot resolve (README,
@@ -33,9 +33,9 @@ sweeps:
   # 4.8 M atom-steps/s).
   chute3d_validation:
     # LIGGGHTS chute study: alpha(t) faster on the steeper slope, final alpha up with friction.
-    # 43,178 grains x 1.17e7 steps = 5.05e11 atom-steps per run; 2 runs beside chute-seed003:
+    # 43,178 grains x 1.17e7 steps = 5.05e11 atom-steps per run; 2 runs beside chute-dem-segregation:
     # 1.0e12 atom-steps, ~58 core-hours (Hertz)
-    preset: chute-seed003
+    preset: chute-dem-segregation
     description: LIGGGHTS chute study set-up from a layered start, a steeper slope and a larger friction
     columns: {angle_deg: cell.angle_deg, friction: contact.friction}
     rows:
@@ -45,7 +45,7 @@ sweeps:
     # 2D chute study, mu_s of the affine mu(I) fit against the large fraction (its figure 4):
     # two slopes at each of four fractions; 3,308 grains x 1.49e7 steps = 4.9e10 atom-steps per
     # run, 8 runs: 3.9e11 atom-steps, ~23 core-hours (pair_style granular)
-    preset: chute2d-seed004
+    preset: chute2d-large-grains-friction
     description: 2D chute study, four large fractions at 22 and 26 deg
     columns:
       large: grains.volume_fractions.large
@@ -63,8 +63,8 @@ sweeps:
   shear_rising_validation:
     # Bancroft & Johnson 2021: kappa independent of the rising fraction. 1,848 grains x 6.4e6
     # steps = 1.2e10 atom-steps per run, 2 runs: 2.4e10 atom-steps, ~0.8 core-hours
-    preset: shear-seed001
-    description: seed 001 buoyancy cell with a quarter and three quarters of the grains rising
+    preset: shear-bancroft-johnson-2021
+    description: Bancroft & Johnson 2021 buoyancy cell with a quarter and three quarters of the grains rising
     overrides:
       cell: {buoyancy: 2.2}
     columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}

@@ -9,7 +9,7 @@ calibration_chute: chute3d/angle_deg~25.0_friction~0.4
 
 cases:
   annular:
-    preset: annular-seed000-reduced
+    preset: annular-coupled-ngf-reduced
     description: annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d), mixed start; large grains should gather at the top near the inner wall
     overrides:
       run: {settle_time: 12.0, duration: 80.0}
@@ -17,7 +17,7 @@ cases:
 
 sweeps:
   shear:
-    preset: shear-seed001-reduced
+    preset: shear-bancroft-johnson-2021-reduced
     description: Bancroft & Johnson 2021 buoyancy cell, phi_r = 0.5; three solid fractions (I from ~0.4 to ~0.04) at two scaled buoyancies B-tilde = b (Phi_c - Phi)^(7/4) in 1e-3..1e-2
     overrides:
       run: {settle_time: 6.0, duration: 120.0}
@@ -33,7 +33,7 @@ sweeps:
       - {buoyancy: 12.0, solid_fraction: 0.58, kn: 2000000.0}
       - {buoyancy: 35.0, solid_fraction: 0.58, kn: 2000000.0}
   shear_rising:
-    preset: shear-seed001-reduced
+    preset: shear-bancroft-johnson-2021-reduced
     description: Bancroft & Johnson 2021 buoyancy cell at Phi = 0.56 with a quarter and three quarters of the grains rising (kappa should not change)
     overrides:
       cell: {solid_fraction: 0.56, buoyancy: 2.2}
@@ -44,7 +44,7 @@ sweeps:
       - {large: 0.25, small: 0.75}
       - {large: 0.75, small: 0.25}
   chute3d:
-    preset: chute-seed003-reduced
+    preset: chute-dem-segregation-reduced
     description: LIGGGHTS chute study set-up (Hertz, E = 5 MPa, d_l/d_s = 2) from a layered start (large below small), 16 x 8 x 16 d_s; two slopes at mu = 0.4 and two frictions at 25 deg
     overrides:
       cell: {length_d: 16.0, width_d: 8.0, height_d: 16.0, initial: layered}
@@ -56,7 +56,7 @@ sweeps:
       - {angle_deg: 27.0, friction: 0.4}
       - {angle_deg: 25.0, friction: 0.6}
   chute2d:
-    preset: chute2d-seed004-reduced
+    preset: chute2d-large-grains-friction-reduced
     description: 2D chute of disks (d_L/d_S = 2, 8 % spread, mu = 0.5, e = 0.25), 40 x 20 d_S, three large fractions at two slopes each (mu_s of the affine mu(I) fit needs two slopes)
     overrides:
       cell: {length_d: 40.0, height_d: 20.0}

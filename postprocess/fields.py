@@ -16,14 +16,15 @@ gradient axis, ``D`` dimension):
   2D); shear stress ``tau = -(sigma_fg + sigma_gf) / 2`` (positive when ``gdot > 0``);
   ``mu = |tau| / P``; inertial number ``I = |gdot| d_bar / sqrt(P / rho_p)`` with the
   intrinsic density ``rho_p = rho / phi`` (GDR MiDi 2004; mixture-mean diameter as in
-  seed 004 and Bancroft & Johnson 2021 eq. 3.14);
+  2D large-grains-friction chute paper and Bancroft & Johnson 2021 eq. 3.14);
 * partial stresses ``sigma_s = sigma^k_s + sigma^c_s + sigma^w_s`` with ``sum_s sigma_s =
   sigma``;
-* seed 004 intrinsic stresses: contacts involving at least one grain of species ``s``
+* 2D large-grains-friction chute paper intrinsic stresses: contacts involving at least one grain of
+  species ``s``
   (mixed contacts counted in both), divided by the species volume fraction,
   ``sigma^int_s = [sum_{contacts with s} f (x) b phi] / phi_s``; eigenvalues ``l1 >= l2`` of
   its symmetric (flow, depth) block give ``p_s = (l1 + l2)/2``, ``q_s = (l1 - l2)/2`` and
-  ``q_s / p_s`` (seed 004 eq. 2).
+  ``q_s / p_s`` (2D large-grains-friction chute paper eq. 2).
 
 Time averaging: extensive sums (mass, momentum, kinetic and contact stress) are averaged over
 the frames of a window first; velocities follow from the averaged sums. The kinetic stress of
@@ -158,7 +159,8 @@ def _tensor_invariants(sig: np.ndarray, f: int, g: int, dim: int
 
 
 def _pq(sig: np.ndarray, f: int, g: int) -> tuple[np.ndarray, np.ndarray]:
-    """Seed 004 eq. 2: ``p = (l1 + l2)/2``, ``q = (l1 - l2)/2`` of the (f, g) block."""
+    """2D large-grains-friction chute paper, eq. 2: ``p = (l1 + l2)/2``, ``q = (l1 - l2)/2``
+    of the (f, g) block."""
     a = sig[..., f, f]
     d = sig[..., g, g]
     b = 0.5 * (sig[..., f, g] + sig[..., g, f])
@@ -244,11 +246,13 @@ _PROFILE_META: dict[str, tuple[str, str]] = {
     "stress_partial_kinetic": ("stress", "per-species kinetic stress about the mixture velocity"),
     "stress_partial_contact": ("stress", "per-species half-contact stress"),
     "stress_partial_wall": ("stress", "per-species boundary stress"),
-    "stress_intrinsic": ("stress", "seed 004 intrinsic stress of contacts involving >= 1 grain "
-                                   "of the species, per species volume"),
-    "intrinsic_pressure": ("stress", "seed 004 p = (l1 + l2)/2 of the intrinsic stress"),
-    "intrinsic_q": ("stress", "seed 004 q = (l1 - l2)/2 of the intrinsic stress"),
-    "intrinsic_q_over_p": ("1", "seed 004 q/p per species"),
+    "stress_intrinsic": ("stress", "2D large-grains-friction chute paper intrinsic stress of "
+                         "contacts involving >= 1 grain of the species, per species volume"),
+    "intrinsic_pressure": ("stress", "2D large-grains-friction chute paper p = (l1 + l2)/2 "
+                           "of the intrinsic stress"),
+    "intrinsic_q": ("stress", "2D large-grains-friction chute paper q = (l1 - l2)/2 of the "
+                    "intrinsic stress"),
+    "intrinsic_q_over_p": ("1", "2D large-grains-friction chute paper q/p per species"),
     "pressure": ("stress", "tr(sigma)/D"),
     "shear_stress": ("stress", "-(sigma_fg + sigma_gf)/2, f flow and g depth axis"),
     "mu": ("1", "stress ratio |tau|/P"),

@@ -4,9 +4,9 @@ Examples::
 
     segflow presets
     segflow validate case.yaml
-    segflow render --preset chute-seed000-reduced -o results/dem/chute
-    segflow run --preset shear-seed001-reduced -o results/dem/shear --np 2
-    segflow run --preset shear-seed001-reduced -o results/dem/shear --resume
+    segflow render --preset chute-coupled-ngf-reduced -o results/dem/chute
+    segflow run --preset shear-bancroft-johnson-2021-reduced -o results/dem/shear --np 2
+    segflow run --preset shear-bancroft-johnson-2021-reduced -o results/dem/shear --resume
 
 Exit status: 0 done, 2 refused or failed (one line saying why), 128 + N stopped by signal N
 (the engine stopped with it; the folder ``OUT.running`` is left resumable).

@@ -8,7 +8,8 @@ solid fraction; each grain is jittered inside its lattice cell by up to ``(a - d
 two grains can overlap whatever their sizes. The engine then pours (settles) the deposit under
 gravity.
 
-* ``layered``: all large layers below all small layers (the seed 003 set-up);
+* ``layered``: all large layers below all small layers (the set-up of the DEM chute segregation
+  paper);
 * ``mixed``: layers of either class interleaved in proportion to their volumes, so the two
   species are mixed at the scale of a grain layer and uniformly over the bed.
 

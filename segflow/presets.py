@@ -1,29 +1,31 @@
 """Case presets: the source papers' set-ups at paper scale, and reduced versions of each.
 
-Paper-scale presets reproduce the set-ups of the seeds (``../shared/seeds/README.md``):
+Each preset is named for the cell it sets up and the study it comes from (author-year where the
+text names its authors, else the title's key words; full references in ``REFERENCES.md``):
 
-* ``chute-seed003``: 3D bidisperse chute, LIGGGHTS-era Hertz contacts (E = 5 MPa, nu = 0.45,
-  e = 0.4), d_s = 5 mm, d_l = 10 mm, L = W = 40 d_s, mu = 0.4, theta = 25 deg, layered
-  (large below small), small-grain volume fraction 0.53 ("Discrete element modelling of grain
-  size segregation in bi-disperse granular flows down chute", table 1 group I). Its 40 d_s is
-  the sample box; the bed of table 1's 20361 small + 2273 large grains (22,634) fills
+* ``chute-dem-segregation`` ("Discrete element modelling of grain size segregation in
+  bi-disperse granular flows down chute", table 1 group I): 3D bidisperse chute, LIGGGHTS-era
+  Hertz contacts (E = 5 MPa, nu = 0.45, e = 0.4), d_s = 5 mm, d_l = 10 mm, L = W = 40 d_s,
+  mu = 0.4, theta = 25 deg, layered (large below small), small-grain volume fraction 0.53. Its
+  40 d_s is the sample box; the bed of table 1's 20361 small + 2273 large grains (22,634) fills
   40 x 40 d_s to 21.0 d_s at solid fraction 0.6, so height_d = 21 (22,673 grains here). The
   grain density is not given there; 2500 kg/m^3 (glass) is assumed.
-* ``chute-seed000``: the inclined plane of the poster "A three-dimensional continuum model
+* ``chute-coupled-ngf``: the inclined plane of the poster "A three-dimensional continuum model
   for coupled size segregation and flow in bidisperse granular mixtures": H / d_bar = 50 in
   the mean diameter d_bar = c_l d_l + c_s d_s = 1.25 d_s, so height_d = 62.5;
   theta = 26 deg, c_l = 0.5, d_l/d_s = 1.5 (reduced units, linear contacts, mu = 0.5).
-* ``chute2d-seed004``: 2D disks, d_L/d_S = 2 with 8 % uniform spread in each class, width
+* ``chute2d-large-grains-friction`` ("How large grains increase bulk friction in bi-disperse
+  granular chute flows"): 2D disks, d_L/d_S = 2 with 8 % uniform spread in each class, width
   70 d_S, height ~60 d_S, mu = 0.5, e = 0.25, theta = 24 deg, large fraction 0.3.
-* ``shear-seed001``: the Lees-Edwards buoyancy cell: cubic periodic box of side 12 d,
-  kt = 2 kn / 7, mu = 0.5, e = 0.8, Phi = 0.56, phi_r = 0.5, s = 1 (seed 001, table 1), in
-  reduced units d = 1, rho = 1, gamma_dot = 1. Seed 001's kn = 1e3 N/m with d = 1 mm,
-  rho = 2500 kg/m^3 is kn = 4e8 in these units; the results are independent of kn in the
-  inertial regime (seed 001, section 2), so kn = 2e5 (kn / (P d) ~ 10^3) is used. The
+* ``shear-bancroft-johnson-2021``: the Lees-Edwards buoyancy cell of Bancroft & Johnson 2021:
+  cubic periodic box of side 12 d, kt = 2 kn / 7, mu = 0.5, e = 0.8, Phi = 0.56, phi_r = 0.5,
+  s = 1 (their table 1), in reduced units d = 1, rho = 1, gamma_dot = 1. Their kn = 1e3 N/m
+  with d = 1 mm, rho = 2500 kg/m^3 is kn = 4e8 in these units; the results are independent of
+  kn in the inertial regime (their section 2), so kn = 2e5 (kn / (P d) ~ 10^3) is used. The
   buoyancy b = 2 puts B~ = B (Phi_c - Phi)^(7/4) = 2 x 0.027^1.75 = 3.6e-3 inside the window
   1e-3 .. 1e-2 of the paper's percolation measurements (Phi_c = 0.587, table 2).
-* ``annular-seed000``: R_i = 20 d, R_o = 40 d, H = 30 d, R_i Omega / sqrt(g d) = 1, rough
-  bottom, d_l/d_s = 1.5, c_l = 0.5 (seed 000 annular shear with gravity).
+* ``annular-coupled-ngf``: annular shear with gravity of the poster above: R_i = 20 d,
+  R_o = 40 d, H = 30 d, R_i Omega / sqrt(g d) = 1, rough bottom, d_l/d_s = 1.5, c_l = 0.5.
 * ``split-bottom``: the split-bottom cell of Fenistein & van Hecke 2003 as
   :func:`continuum.ngf.split_bottom` solves it: R = 40 d, R_s = 28 d, H = 14 d
   (H / R_s = 0.5, where the band has not yet reached the axis), R Omega / sqrt(g d) = 0.5,
@@ -31,6 +33,9 @@ Paper-scale presets reproduce the set-ups of the seeds (``../shared/seeds/README
 
 Reduced presets (suffix ``-reduced``) keep the physics but shrink cell and run length so that a
 laptop runs them in a minute or less; tests and the default campaign use them.
+
+The names used before (``chute-seed003``, ``shear-seed001``, ... with and without
+``-reduced``) are accepted as aliases (:data:`ALIASES`); :func:`resolve` maps them.
 """
 
 from __future__ import annotations
@@ -41,8 +46,8 @@ from typing import Any
 _LJ_LINEAR = {"model": "linear", "kn": 2.0e5, "restitution": 0.8, "friction": 0.5}
 
 PRESETS: dict[str, dict[str, Any]] = {
-    "chute-seed003": {
-        "name": "chute-seed003",
+    "chute-dem-segregation": {
+        "name": "chute-dem-segregation",
         "units": "si",
         "grains": {"d_small": 0.005, "size_ratio": 2.0, "spread": 0.0,
                    "volume_fractions": {"small": 0.53, "large": 0.47}, "density": 2500.0},
@@ -54,8 +59,8 @@ PRESETS: dict[str, dict[str, Any]] = {
                 "restart_interval": 10.0},
         "output": {"dump_interval": 1.0, "thermo_interval": 0.1},
     },
-    "chute-seed000": {
-        "name": "chute-seed000",
+    "chute-coupled-ngf": {
+        "name": "chute-coupled-ngf",
         "units": "lj",
         "grains": {"d_small": 1.0, "size_ratio": 1.5, "spread": 0.0,
                    "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
@@ -66,8 +71,8 @@ PRESETS: dict[str, dict[str, Any]] = {
                 "restart_interval": 100.0},
         "output": {"dump_interval": 10.0, "thermo_interval": 1.0},
     },
-    "chute2d-seed004": {
-        "name": "chute2d-seed004",
+    "chute2d-large-grains-friction": {
+        "name": "chute2d-large-grains-friction",
         "units": "lj",
         "grains": {"d_small": 1.0, "size_ratio": 2.0, "spread": 0.08,
                    "volume_fractions": {"small": 0.7, "large": 0.3}, "density": 1.0},
@@ -79,8 +84,8 @@ PRESETS: dict[str, dict[str, Any]] = {
                 "restart_interval": 100.0},
         "output": {"dump_interval": 5.0, "thermo_interval": 1.0},
     },
-    "shear-seed001": {
-        "name": "shear-seed001",
+    "shear-bancroft-johnson-2021": {
+        "name": "shear-bancroft-johnson-2021",
         "units": "lj",
         "grains": {"d_small": 1.0, "size_ratio": 1.0, "spread": 0.0,
                    "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
@@ -103,8 +108,8 @@ PRESETS: dict[str, dict[str, Any]] = {
                 "restart_interval": 100.0},
         "output": {"dump_interval": 10.0, "thermo_interval": 1.0},
     },
-    "annular-seed000": {
-        "name": "annular-seed000",
+    "annular-coupled-ngf": {
+        "name": "annular-coupled-ngf",
         "units": "lj",
         "grains": {"d_small": 1.0, "size_ratio": 1.5, "spread": 0.0,
                    "volume_fractions": {"small": 0.5, "large": 0.5}, "density": 1.0},
@@ -120,28 +125,28 @@ PRESETS: dict[str, dict[str, Any]] = {
 # Reduced versions: same physics, laptop size. Softer linear springs (kn = 2e4 in units of
 # rho g d^3 / d ... reduced) keep kn / (P d) above 10^3 at these depths.
 _REDUCED: dict[str, dict[str, Any]] = {
-    "chute-seed003-reduced": {
-        "base": "chute-seed003",
+    "chute-dem-segregation-reduced": {
+        "base": "chute-dem-segregation",
         "cell": {"length_d": 8.0, "width_d": 6.0, "height_d": 8.0},
         "run": {"settle_time": 0.5, "duration": 2.0, "restart_interval": 0.0},
         "output": {"dump_interval": 0.1, "thermo_interval": 0.02},
     },
-    "chute-seed000-reduced": {
-        "base": "chute-seed000",
+    "chute-coupled-ngf-reduced": {
+        "base": "chute-coupled-ngf",
         "contact": {"kn": 2.0e4},
         "cell": {"length_d": 8.0, "width_d": 6.0, "height_d": 10.0},
         "run": {"settle_time": 10.0, "duration": 40.0, "restart_interval": 0.0},
         "output": {"dump_interval": 2.0, "thermo_interval": 0.5},
     },
-    "chute2d-seed004-reduced": {
-        "base": "chute2d-seed004",
+    "chute2d-large-grains-friction-reduced": {
+        "base": "chute2d-large-grains-friction",
         "contact": {"kn": 2.0e4},
         "cell": {"length_d": 30.0, "height_d": 15.0},
         "run": {"settle_time": 10.0, "duration": 40.0, "restart_interval": 0.0},
         "output": {"dump_interval": 2.0, "thermo_interval": 0.5},
     },
-    "shear-seed001-reduced": {
-        "base": "shear-seed001",
+    "shear-bancroft-johnson-2021-reduced": {
+        "base": "shear-bancroft-johnson-2021",
         "cell": {"box_d": 7.0},
         "run": {"settle_time": 10.0, "duration": 30.0, "restart_interval": 0.0},
         "output": {"dump_interval": 0.5, "thermo_interval": 0.5},
@@ -153,8 +158,8 @@ _REDUCED: dict[str, dict[str, Any]] = {
         "run": {"settle_time": 5.0, "duration": 10.0, "restart_interval": 0.0},
         "output": {"dump_interval": 0.5, "thermo_interval": 0.5},
     },
-    "annular-seed000-reduced": {
-        "base": "annular-seed000",
+    "annular-coupled-ngf-reduced": {
+        "base": "annular-coupled-ngf",
         "contact": {"kn": 2.0e4},
         "cell": {"inner_radius_d": 5.0, "outer_radius_d": 10.0, "height_d": 6.0},
         "run": {"settle_time": 10.0, "duration": 30.0, "restart_interval": 0.0},
@@ -178,12 +183,63 @@ for _name, _spec in _REDUCED.items():
     PRESETS[_name] = _merge(PRESETS[_spec["base"]], {**_over, "name": _name})
 
 
-def preset(preset_name: str, /, **overrides: Any) -> dict[str, Any]:
-    """A copy of a preset case description, with nested ``overrides`` merged in."""
-    if preset_name not in PRESETS:
+#: the names used before the presets were named for their papers -> the current names
+ALIASES: dict[str, str] = {}
+for _old, _new in (("chute-seed003", "chute-dem-segregation"),
+                   ("chute-seed000", "chute-coupled-ngf"),
+                   ("chute2d-seed004", "chute2d-large-grains-friction"),
+                   ("shear-seed001", "shear-bancroft-johnson-2021"),
+                   ("annular-seed000", "annular-coupled-ngf")):
+    ALIASES[_old] = _new
+    ALIASES[_old + "-reduced"] = _new + "-reduced"
+
+#: where each paper-scale preset comes from (the short forms of ``REFERENCES.md``) and what it is
+INFO: dict[str, dict[str, str]] = {
+    "chute-dem-segregation": {
+        "paper": '"DEM chute segregation" (conference paper)',
+        "description": "3D chute, Hertz (E = 5 MPa), d_l/d_s = 2, 40 x 40 d_s bed 21 d_s deep, "
+                       "theta = 25 deg, layered start"},
+    "chute-coupled-ngf": {
+        "paper": '"3D coupled segregation-NGF model" (poster)',
+        "description": "3D inclined plane, H/d_bar = 50, theta = 26 deg, d_l/d_s = 1.5, "
+                       "c_l = 0.5"},
+    "chute2d-large-grains-friction": {
+        "paper": '"Large grains increase bulk friction" (2D chute)',
+        "description": "2D chute of disks, d_L/d_S = 2 +- 8 %, 70 x 60 d_S, theta = 24 deg, "
+                       "large fraction 0.3"},
+    "shear-bancroft-johnson-2021": {
+        "paper": "Bancroft & Johnson 2021",
+        "description": "Lees-Edwards buoyancy shear cell, 12 d box, Phi = 0.56, opposing "
+                       "buoyancy on two species"},
+    "annular-coupled-ngf": {
+        "paper": '"3D coupled segregation-NGF model" (poster)',
+        "description": "annular shear with gravity, R_i = 20 d, R_o = 40 d, H = 30 d, "
+                       "rough bottom"},
+    "split-bottom": {
+        "paper": "Fenistein & van Hecke 2003",
+        "description": "split-bottom cell, R = 40 d, R_s = 28 d, H = 14 d, "
+                       "R Omega / sqrt(g d) = 0.5"},
+}
+for _name in _REDUCED:
+    _base = INFO[_REDUCED[_name]["base"]]
+    INFO[_name] = {"paper": _base["paper"],
+                   "description": "reduced (laptop-size) " + _base["description"].split(",")[0]}
+
+
+def resolve(preset_name: str) -> str:
+    """The current name of a preset (an old alias is mapped); KeyError naming the allowed."""
+    name = ALIASES.get(preset_name, preset_name)
+    if name not in PRESETS:
         raise KeyError(
-            f"unknown preset {preset_name!r}; allowed: {', '.join(sorted(PRESETS))}")
-    return _merge(PRESETS[preset_name], overrides)
+            f"unknown preset {preset_name!r}; allowed: {', '.join(sorted(PRESETS))} "
+            f"(old names accepted: {', '.join(sorted(ALIASES))})")
+    return name
+
+
+def preset(preset_name: str, /, **overrides: Any) -> dict[str, Any]:
+    """A copy of a preset case description (by name or old alias), with nested ``overrides``
+    merged in."""
+    return _merge(PRESETS[resolve(preset_name)], overrides)
 
 
 def merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:

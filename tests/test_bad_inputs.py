@@ -29,7 +29,7 @@ TINY = yaml.safe_load((ROOT / "tests/workflow/tiny.yaml").read_text())
 # --------------------------------------------------------------------------- case files
 #: (preset, dotted field) of every number a case description has
 NUMERIC = [
-    ("chute-seed000-reduced", f) for f in (
+    ("chute-coupled-ngf-reduced", f) for f in (
         "grains.d_small", "grains.size_ratio", "grains.spread", "grains.volume_fractions.small",
         "grains.density", "contact.kn", "contact.restitution", "contact.friction",
         "contact.tangential_damping", "run.timestep", "run.settle_time", "run.duration",
@@ -37,14 +37,15 @@ NUMERIC = [
         "output.thermo_interval", "cell.length_d", "cell.width_d", "cell.height_d",
         "cell.angle_deg", "cell.packing", "cell.base_diameter_d", "cell.pour_fraction")
 ] + [
-    ("shear-seed001-reduced", f) for f in (
+    ("shear-bancroft-johnson-2021-reduced", f) for f in (
         "cell.box_d", "cell.solid_fraction", "cell.shear_rate", "cell.buoyancy")
 ] + [
-    ("annular-seed000-reduced", f) for f in (
+    ("annular-coupled-ngf-reduced", f) for f in (
         "cell.inner_radius_d", "cell.outer_radius_d", "cell.height_d", "cell.wall_froude",
         "cell.packing", "cell.pour_fraction")
 ] + [
-    ("chute-seed003-reduced", f) for f in ("contact.youngs_modulus", "contact.poisson_ratio")
+    ("chute-dem-segregation-reduced", f)
+    for f in ("contact.youngs_modulus", "contact.poisson_ratio")
 ]
 BAD_NUMBERS = [math.inf, -math.inf, math.nan, 1e308, "1.0"]
 
@@ -132,7 +133,7 @@ SPEC_ERRORS = {
 @pytest.mark.parametrize("name", sorted(SPEC_ERRORS))
 def test_invalid_case_description_is_refused(name, tmp_path, capsys):
     (field, value), needle = SPEC_ERRORS[name]
-    data = preset("chute-seed000-reduced")
+    data = preset("chute-coupled-ngf-reduced")
     _set(data, field, value)
     err = _refused(capsys, ["run", _case_file(tmp_path, data), "-o", tmp_path / "o"], tmp_path)
     assert needle in err, err
@@ -140,9 +141,10 @@ def test_invalid_case_description_is_refused(name, tmp_path, capsys):
 
 def test_shear_and_annular_consistency_errors(tmp_path, capsys):
     for base, field, value, needle in [
-        ("shear-seed001-reduced", "cell.solid_fraction", 0.7, "'cell.solid_fraction'"),
-        ("shear-seed001-reduced", "cell.shear_rate", 300.0, "'contact.kn'"),
-        ("annular-seed000-reduced", "cell.outer_radius_d", 5.0, "'cell'"),
+        ("shear-bancroft-johnson-2021-reduced", "cell.solid_fraction", 0.7,
+         "'cell.solid_fraction'"),
+        ("shear-bancroft-johnson-2021-reduced", "cell.shear_rate", 300.0, "'contact.kn'"),
+        ("annular-coupled-ngf-reduced", "cell.outer_radius_d", 5.0, "'cell'"),
     ]:
         data = preset(base)
         _set(data, field, value)
@@ -150,7 +152,7 @@ def test_shear_and_annular_consistency_errors(tmp_path, capsys):
         assert needle in err, err
 
 
-GOOD_YAML = yaml.safe_dump(preset("chute-seed000-reduced"), sort_keys=False)
+GOOD_YAML = yaml.safe_dump(preset("chute-coupled-ngf-reduced"), sort_keys=False)
 BOMB = "a: &a ['lol','lol','lol','lol','lol','lol','lol','lol','lol']\n" + "".join(
     f"{chr(98 + i)}: &{chr(98 + i)} [{','.join([f'*{chr(97 + i)}'] * 9)}]\n" for i in range(9))
 FILES = {
@@ -208,7 +210,7 @@ def test_missing_file_and_folder_as_case_file(tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------- CLI arguments
-PRESET = ["--preset", "chute-seed000-reduced"]
+PRESET = ["--preset", "chute-coupled-ngf-reduced"]
 CLI = {
     "np zero": (["run", *PRESET, "-o", "{t}/o", "--np", "0"], "--np"),
     "np negative": (["run", *PRESET, "-o", "{t}/o", "--np", "-2"], "--np"),

@@ -36,7 +36,7 @@ def test_every_preset_validates_and_renders(name, tmp_path):
 
 
 def test_round_trip_and_derived_numbers():
-    spec = preset("chute-seed003")
+    spec = preset("chute-dem-segregation")
     case = load_case(spec)
     assert load_case(case_to_dict(case)) == case
     d = derive(case)
@@ -48,7 +48,7 @@ def test_round_trip_and_derived_numbers():
     assert d["n_large"] == round(0.47 * solid / (math.pi / 6 * dl**3))
     assert d["n_flowing"] == pytest.approx(20361 + 2273, rel=0.005)
     # the poster's inclined plane: H / d_bar = 50 in the mean diameter d_bar = 1.25 d_s
-    poster = derive(load_case(preset("chute-seed000")))
+    poster = derive(load_case(preset("chute-coupled-ngf")))
     assert poster["geometry"]["height"] / (0.5 * 1.0 + 0.5 * 1.5) == pytest.approx(50.0)
     assert d["dt_over_tc"] == pytest.approx(0.02, rel=1e-12)
     # Hertz contact time at v = sqrt(g d_s), small-small pair (Johnson 1985)
@@ -62,7 +62,7 @@ def test_round_trip_and_derived_numbers():
 
 
 def test_linear_contact_time_and_restitution_of_fast_style():
-    case = load_case(preset("shear-seed001"))
+    case = load_case(preset("shear-bancroft-johnson-2021"))
     d = derive(case)
     m_eff = 0.5 * math.pi / 6
     w0 = math.sqrt(2e5 / m_eff)
@@ -73,7 +73,7 @@ def test_linear_contact_time_and_restitution_of_fast_style():
     for e in d["contact"]["restitution_pairs"].values():
         assert e == pytest.approx(0.8, rel=1e-9)
     # bidisperse with the fast style: restitution drifts with effective mass (reported)
-    bi = load_case(preset("shear-seed001", grains={"size_ratio": 2.0},
+    bi = load_case(preset("shear-bancroft-johnson-2021", grains={"size_ratio": 2.0},
                           contact={"pair_style": "gran/hooke/history"}))
     pairs = derive(bi)["contact"]["restitution_pairs"]
     assert pairs["small-small"] == pytest.approx(0.8, rel=1e-9)
@@ -82,10 +82,10 @@ def test_linear_contact_time_and_restitution_of_fast_style():
 
 def test_buoyancy_accelerations_balance_for_any_rising_fraction():
     for phi_r in (0.1, 0.5, 0.9):
-        case = load_case(preset("shear-seed001", grains={
+        case = load_case(preset("shear-bancroft-johnson-2021", grains={
             "volume_fractions": {"large": phi_r, "small": 1 - phi_r}}))
         b = derive(case)["buoyancy_nominal"]
-        # seed 001: b_i = +-2b(1 - phi_i); rho_r b_r + rho_f b_f = 0 and b_r - b_f = 2b
+        # Bancroft & Johnson 2021: b_i = +-2b(1 - phi_i); rho_r b_r + rho_f b_f = 0 and b_r - b_f = 2b
         assert phi_r * b["large"] + (1 - phi_r) * b["small"] == pytest.approx(0, abs=1e-15)
         assert b["large"] - b["small"] == pytest.approx(2 * case.cell.buoyancy, rel=1e-12)
 
@@ -107,7 +107,7 @@ BAD = [
 
 @pytest.mark.parametrize(("override", "field", "value"), BAD)
 def test_bad_input_is_refused_naming_field_and_value(override, field, value):
-    spec = preset("shear-seed001", **override)
+    spec = preset("shear-bancroft-johnson-2021", **override)
     with pytest.raises(CaseError) as err:
         load_case(spec)
     msg = str(err.value)
@@ -117,7 +117,7 @@ def test_bad_input_is_refused_naming_field_and_value(override, field, value):
 
 def test_shear_cell_refused_for_liggghts_with_reason():
     with pytest.raises(CaseError, match="Lees-Edwards"):
-        load_case(preset("shear-seed001", engine="liggghts"))
+        load_case(preset("shear-bancroft-johnson-2021", engine="liggghts"))
 
 
 INJECTIONS = [
@@ -133,7 +133,7 @@ INJECTIONS = [
 @pytest.mark.parametrize("override", INJECTIONS)
 def test_config_values_cannot_inject_lammps_commands(override):
     with pytest.raises(CaseError):
-        load_case(preset("chute-seed000-reduced", **override))
+        load_case(preset("chute-coupled-ngf-reduced", **override))
 
 
 def test_renderer_refuses_unvalidated_strings_even_if_passed_directly():
@@ -151,7 +151,7 @@ def test_missing_template_variable_is_an_error(tmp_path):
 
 
 def test_cli_validate_and_error_exit(capsys, tmp_path):
-    assert cli_main(["validate", "--preset", "shear-seed001-reduced"]) == 0
+    assert cli_main(["validate", "--preset", "shear-bancroft-johnson-2021-reduced"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["derived"]["n_flowing"] == out["derived"]["n_small"] + out["derived"]["n_large"]
     bad = tmp_path / "bad.yaml"
@@ -163,11 +163,11 @@ def test_cli_validate_and_error_exit(capsys, tmp_path):
 
 def test_floor_wall_only_where_grains_could_fall_through_the_base():
     # base of small grains holds every grain: no floor (it would cost ~20 % of the step)
-    tight = load_case(preset("chute-seed000-reduced"))
+    tight = load_case(preset("chute-coupled-ngf-reduced"))
     assert derive(tight)["geometry"]["floor_wall"] is False
     assert "wall_bottom" not in render_script(tight)
     # a base of grains 2 d_s wide has square holes that pass spheres up to 1.4 d_s
-    coarse = load_case(preset("chute-seed000-reduced", cell={"base_diameter_d": 2.0}))
+    coarse = load_case(preset("chute-coupled-ngf-reduced", cell={"base_diameter_d": 2.0}))
     assert derive(coarse)["geometry"]["floor_wall"] is True
     script = render_script(coarse)
     assert "fix             wall_bottom flow wall/gran" in script
@@ -180,13 +180,13 @@ def test_buoyancy_window_of_bancroft_johnson_2021(capsys):
     from segflow.case import CaseWarning
 
     # B~ = B (Phi_c - Phi)^(7/4), B = b_r / (d_bar gamma_dot^2): the paper-scale preset
-    d = derive(load_case(preset("shear-seed001")))
+    d = derive(load_case(preset("shear-bancroft-johnson-2021")))
     assert d["critical_fraction"] == 0.587  # table 2, s = 1
     assert d["buoyancy_B"] == pytest.approx(2.0, rel=1e-12)  # b_r = 2 b (1 - 0.5) = b = 2
     assert d["buoyancy_B_tilde"] == pytest.approx(2.0 * (0.587 - 0.56) ** 1.75, rel=1e-12)
     assert 1e-3 <= d["buoyancy_B_tilde"] <= 1e-2
     # bidisperse, large rising at phi_r = 0.3, s = 1.43 (table 2: Phi_c = 0.596), gamma_dot 2
-    bi = derive(load_case(preset("shear-seed001", grains={
+    bi = derive(load_case(preset("shear-bancroft-johnson-2021", grains={
         "size_ratio": 1.43, "volume_fractions": {"large": 0.3, "small": 0.7}},
         cell={"shear_rate": 2.0, "buoyancy": 8.0})))
     d_bar = 0.3 * 1.43 + 0.7 * 1.0
@@ -197,12 +197,12 @@ def test_buoyancy_window_of_bancroft_johnson_2021(capsys):
     # outside 1e-4 .. 1e-1: one warning line; far outside (B~ > 1): refused
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CaseWarning)
-        load_case(preset("shear-seed001", cell={"buoyancy": 0.005}))
+        load_case(preset("shear-bancroft-johnson-2021", cell={"buoyancy": 0.005}))
     msgs = [str(w.message) for w in caught if w.category is CaseWarning]
     assert len(msgs) == 1 and "B~ = 8.99e-06" in msgs[0] and "\n" not in msgs[0]
     with pytest.raises(CaseError, match=r"field 'cell.buoyancy' = 1000.0: gives B~"):
-        load_case(preset("shear-seed001", cell={"buoyancy": 1000.0}))
+        load_case(preset("shear-bancroft-johnson-2021", cell={"buoyancy": 1000.0}))
     # segflow validate reports it
-    assert cli_main(["validate", "--preset", "shear-seed001"]) == 0
+    assert cli_main(["validate", "--preset", "shear-bancroft-johnson-2021"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["derived"]["buoyancy_B_tilde"] == pytest.approx(d["buoyancy_B_tilde"])

@@ -71,7 +71,7 @@ run {steps}
 
 def test_linear_restitution_and_contact_time(tmp_path):
     # bidisperse -> pair_style granular with damping coeff_restitution
-    case = load_case(preset("chute-seed000-reduced"))
+    case = load_case(preset("chute-coupled-ngf-reduced"))
     v = math.sqrt(1.0 * case.grains.d_small)
     e, duration, t_c = _collide(tmp_path, case, v)
     assert e == pytest.approx(case.contact.restitution, rel=5e-3)
@@ -79,7 +79,7 @@ def test_linear_restitution_and_contact_time(tmp_path):
 
 
 def test_fast_linear_style_restitution_for_equal_masses(tmp_path):
-    case = load_case(preset("shear-seed001-reduced"))
+    case = load_case(preset("shear-bancroft-johnson-2021-reduced"))
     assert derive(case)["contact"]["pair_style"] == "gran/hooke/history"
     e, duration, t_c = _collide(tmp_path, case, 1.0)
     assert e == pytest.approx(case.contact.restitution, rel=5e-3)
@@ -87,7 +87,7 @@ def test_fast_linear_style_restitution_for_equal_masses(tmp_path):
 
 
 def test_hertz_restitution_and_contact_time_at_the_estimate_speed(tmp_path):
-    case = load_case(preset("chute-seed003-reduced"))
+    case = load_case(preset("chute-dem-segregation-reduced"))
     v = math.sqrt(9.81 * case.grains.d_small)  # the speed derive() uses for t_c
     e, duration, t_c = _collide(tmp_path, case, v)
     assert e == pytest.approx(case.contact.restitution, rel=1e-2)

@@ -34,26 +34,26 @@ def _run(tmp_path_factory, preset_name, label, **overrides):
 
 @pytest.fixture(scope="module")
 def chute3d(tmp_path_factory):
-    return _run(tmp_path_factory, "chute-seed000-reduced", "chute3d",
+    return _run(tmp_path_factory, "chute-coupled-ngf-reduced", "chute3d",
                 run={"settle_time": 8.0, "duration": 20.0}, output={"dump_interval": 1.0})
 
 
 @pytest.fixture(scope="module")
 def chute2d(tmp_path_factory):
-    return _run(tmp_path_factory, "chute2d-seed004-reduced", "chute2d",
+    return _run(tmp_path_factory, "chute2d-large-grains-friction-reduced", "chute2d",
                 run={"settle_time": 8.0, "duration": 15.0}, output={"dump_interval": 1.0})
 
 
 @pytest.fixture(scope="module")
 def shear(tmp_path_factory):
-    return _run(tmp_path_factory, "shear-seed001-reduced", "shear",
+    return _run(tmp_path_factory, "shear-bancroft-johnson-2021-reduced", "shear",
                 cell={"solid_fraction": 0.5, "buoyancy": 1.0},
                 run={"settle_time": 3.0, "duration": 15.0}, output={"dump_interval": 0.5})
 
 
 @pytest.fixture(scope="module")
 def annular(tmp_path_factory):
-    return _run(tmp_path_factory, "annular-seed000-reduced", "annular",
+    return _run(tmp_path_factory, "annular-coupled-ngf-reduced", "annular",
                 run={"settle_time": 8.0, "duration": 10.0}, output={"dump_interval": 1.0})
 
 

@@ -21,7 +21,7 @@ pytestmark = pytest.mark.dem
 
 @pytest.fixture(scope="module")
 def shear_run(tmp_path_factory):
-    case = load_case(preset("shear-seed001-reduced",
+    case = load_case(preset("shear-bancroft-johnson-2021-reduced",
                             cell={"solid_fraction": 0.55, "buoyancy": 0.2},
                             run={"settle_time": 3.0, "duration": 10.0},
                             output={"dump_interval": 0.5, "thermo_interval": 0.1}))
@@ -59,5 +59,6 @@ def test_buoyancy_balance_and_drag_are_measured(shear_run):
     assert res["w_p"] > 0  # the rising species rises
     assert abs(res["flux_balance"]) < 0.05 * abs(res["w_p"])  # phi_r w_r + phi_f w_f = 0
     assert np.isfinite(res["kappa"]) and res["kappa"] > 0
-    # seed 001: kappa = 0.17 +- 0.03 over their sweep; a 10-strain reduced run lands within 3x
+    # Bancroft & Johnson 2021: kappa = 0.17 +- 0.03 over their sweep; a 10-strain reduced run lands
+    # within 3x
     assert 0.17 / 3 < res["kappa"] < 0.17 * 3

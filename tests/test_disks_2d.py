@@ -23,7 +23,7 @@ pytestmark = pytest.mark.dem
 
 
 def _case(**over):
-    return load_case(preset("chute2d-seed004-reduced", **over))
+    return load_case(preset("chute2d-large-grains-friction-reduced", **over))
 
 
 def test_derived_disk_masses_and_contact_time():

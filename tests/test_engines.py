@@ -42,10 +42,11 @@ def test_lammps_runs_every_preset(name):
 
 REFUSED = [
     # (preset, overrides, field, words of the reason, words of the alternative)
-    ("shear-seed001-reduced", {}, "cell.kind", "ghost atoms", "use engine 'lammps'"),
-    ("chute2d-seed004-reduced", {}, "cell.dimension", "dimension 2", "use engine 'lammps'"),
-    ("chute-seed000-reduced", {}, "contact.model", "linear", "hertz"),
-    ("chute-seed003-reduced", {"contact": {"youngs_modulus": 1.0e6,
+    ("shear-bancroft-johnson-2021-reduced", {}, "cell.kind", "ghost atoms", "use engine 'lammps'"),
+    ("chute2d-large-grains-friction-reduced", {}, "cell.dimension", "dimension 2",
+     "use engine 'lammps'"),
+    ("chute-coupled-ngf-reduced", {}, "contact.model", "linear", "hertz"),
+    ("chute-dem-segregation-reduced", {"contact": {"youngs_modulus": 1.0e6,
                                            "tangential_damping": 0.0}},
      "contact.youngs_modulus", "5e+06 Pa", "youngs_modulus >= 5e+06"),
 ]
@@ -64,7 +65,7 @@ def test_engine_refuses_in_validation_with_reason_and_alternative(name, over, fi
 
 def test_engine_capabilities_gate_unknown_cells():
     # a cell an engine has no template for is refused by the capabilities table
-    case = load_case(preset("annular-seed000-reduced"))
+    case = load_case(preset("annular-coupled-ngf-reduced"))
     fake = type("FakeEngine", (), {"NAME": "fake", "CELLS": ("chute",),
                                    "CONTACT_MODELS": ("linear",)})
     from segflow.engines.base import generic_refusal

@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _spec(**run):
-    spec = preset("shear-seed001-reduced", cell={"box_d": 5.0},
+    spec = preset("shear-bancroft-johnson-2021-reduced", cell={"box_d": 5.0},
                   run={"settle_time": 0.2, "duration": 1.2, "restart_interval": 0.2, **run},
                   output={"dump_interval": 0.1, "thermo_interval": 0.01})
     return spec

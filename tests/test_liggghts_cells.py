@@ -54,7 +54,7 @@ def _hertz_case(base: str, engine: str, **over: object) -> object:
 def chute_case(engine: str) -> object:
     """The reduced seed-003-like chute: 5/10 mm grains, Hertz E = 5 MPa, no tangential damping."""
     return _hertz_case(
-        "chute-seed003-reduced", engine, contact={"tangential_damping": 0.0},
+        "chute-dem-segregation-reduced", engine, contact={"tangential_damping": 0.0},
         cell={"angle_deg": ANGLE}, run={"settle_time": 0.0, "duration": DURATION},
         output={"dump_interval": 0.05, "thermo_interval": 0.01})
 
@@ -165,7 +165,8 @@ def test_bed_at_rest_same_contact_forces(tmp_path: Path) -> None:
     engines, LIGGGHTS's converted from compute pair/gran/local), frame by frame the same."""
     support = {}
     for eng in ("lammps", "liggghts"):
-        case = _hertz_case("chute-seed003-reduced", eng, contact={"tangential_damping": 0.0},
+        case = _hertz_case("chute-dem-segregation-reduced", eng,
+                           contact={"tangential_damping": 0.0},
                            cell={"angle_deg": 0.0}, run={"settle_time": 0.0, "duration": 0.1},
                            output={"dump_interval": 0.05, "thermo_interval": 0.01})
         folder = run_rendered(case, tmp_path / eng, SETTLED.read_text())
@@ -188,7 +189,7 @@ ANNULAR_SETTLE, ANNULAR_RUN, ANNULAR_FROM = 0.25, 0.6, 0.2  # s; average after 0
 def annular_case(engine: str, seed: int = 5000) -> object:
     """A small Hertz annular cell (R_i = 4 d, R_o = 8 d, H = 4 d, rough walls, SI units)."""
     spec = preset(
-        "annular-seed000-reduced", engine=engine, units="si",
+        "annular-coupled-ngf-reduced", engine=engine, units="si",
         grains={"d_small": 0.005, "density": 2500.0},
         contact={"model": "hertz", "youngs_modulus": 5.0e6, "poisson_ratio": 0.45,
                  "restitution": 0.4, "friction": 0.4, "tangential_damping": 0.0},

@@ -23,7 +23,7 @@ REFUSED = "engine 'liggghts' cannot run this case correctly"
 
 def _chute(**over: object) -> dict:
     base = {"engine": "liggghts", "contact": {"tangential_damping": 0.0}}
-    spec = preset("chute-seed003-reduced", **base)
+    spec = preset("chute-dem-segregation-reduced", **base)
     for key, value in over.items():
         if isinstance(value, dict):
             spec[key] = {**spec[key], **value}
@@ -51,9 +51,9 @@ def test_engine_limits_refused_in_validation(over: dict, field: str, words: list
 
 def test_cells_and_contact_laws_liggghts_cannot_run() -> None:
     cases = {
-        "cell.kind": preset("shear-seed001-reduced", engine="liggghts"),
-        "cell.dimension": preset("chute2d-seed004-reduced", engine="liggghts"),
-        "contact.model": preset("chute-seed000-reduced", engine="liggghts"),
+        "cell.kind": preset("shear-bancroft-johnson-2021-reduced", engine="liggghts"),
+        "cell.dimension": preset("chute2d-large-grains-friction-reduced", engine="liggghts"),
+        "contact.model": preset("chute-coupled-ngf-reduced", engine="liggghts"),
     }
     reasons = {"cell.kind": "triclinic boxes no ghost atoms", "cell.dimension": "discs",
                "contact.model": "per unit effective mass"}
@@ -148,7 +148,7 @@ def _campaign(tmp_path: Path, engine: str | None, chute_on_liggghts: bool) -> Pa
         cfg["engine"] = engine
     if chute_on_liggghts:
         cfg["cases"]["chute"] = {
-            "preset": "chute-seed003-reduced", "description": "LIGGGHTS chute",
+            "preset": "chute-dem-segregation-reduced", "description": "LIGGGHTS chute",
             "overrides": {"engine": "liggghts", "contact": {"tangential_damping": 0.0},
                           "run": {"settle_time": 0.12, "duration": 0.06},
                           "output": {"dump_interval": 0.03, "thermo_interval": 0.01}}}

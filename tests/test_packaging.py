@@ -109,7 +109,7 @@ def test_installed_segflow_is_the_wheel_and_lammps_imports(installed):
 
 def test_installed_segflow_runs_a_reduced_case_outside_the_repository(installed):
     # kn stiff enough for the rigid-grain limit at this pressure (no CaseWarning)
-    spec = preset("shear-seed001-reduced", cell={"box_d": 5.0}, contact={"kn": 4.0e5},
+    spec = preset("shear-bancroft-johnson-2021-reduced", cell={"box_d": 5.0}, contact={"kn": 4.0e5},
                   run={"settle_time": 0.2, "duration": 0.1},
                   output={"dump_interval": 0.05, "thermo_interval": 0.01})
     (installed["cwd"] / "case.yaml").write_text(yaml.safe_dump(spec))

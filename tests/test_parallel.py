@@ -18,7 +18,7 @@ from segflow.run import run_case
 
 
 def _tiny_shear():
-    return load_case(preset("shear-seed001-reduced", cell={"box_d": 5.0},
+    return load_case(preset("shear-bancroft-johnson-2021-reduced", cell={"box_d": 5.0},
                             run={"settle_time": 0.2, "duration": 0.1, "restart_interval": 0.05},
                             output={"dump_interval": 0.05, "thermo_interval": 0.01}))
 

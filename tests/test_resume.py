@@ -21,7 +21,8 @@ from segflow.run import run_case, thermo_table
 pytestmark = pytest.mark.dem
 
 
-@pytest.mark.parametrize("preset_name", ["shear-seed001-reduced", "annular-seed000-reduced"])
+@pytest.mark.parametrize("preset_name", ["shear-bancroft-johnson-2021-reduced",
+"annular-coupled-ngf-reduced"])
 def test_killed_run_resumes_from_checkpoint(preset_name, tmp_path):
     spec = preset(preset_name, run={"settle_time": 1.0, "duration": 3.0,
                                     "restart_interval": 0.5},

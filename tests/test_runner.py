@@ -19,7 +19,7 @@ pytestmark = pytest.mark.dem
 
 
 def _tiny_shear():
-    return load_case(preset("shear-seed001-reduced", cell={"box_d": 5.0},
+    return load_case(preset("shear-bancroft-johnson-2021-reduced", cell={"box_d": 5.0},
                             run={"settle_time": 0.2, "duration": 0.1},
                             output={"dump_interval": 0.05, "thermo_interval": 0.002}))
 
@@ -55,7 +55,7 @@ def test_serial_and_two_ranks_agree_before_chaos_sets_in(tmp_path):
 
 def test_progress_reports_monotone_steps_and_completion(tmp_path):
     seen = []
-    case = load_case(preset("chute-seed000-reduced", run={"settle_time": 2.0, "duration": 2.0}))
+    case = load_case(preset("chute-coupled-ngf-reduced", run={"settle_time": 2.0, "duration": 2.0}))
     run_case(case, tmp_path / "c", progress=seen.append, progress_interval=0.2)
     done = [p["done"] for p in seen]
     assert len(seen) >= 2
@@ -65,7 +65,7 @@ def test_progress_reports_monotone_steps_and_completion(tmp_path):
 
 
 def test_failed_run_leaves_no_finished_folder(tmp_path):
-    case = load_case(preset("chute-seed000-reduced", run={"settle_time": 50.0}))
+    case = load_case(preset("chute-coupled-ngf-reduced", run={"settle_time": 50.0}))
     with pytest.raises(EngineError, match="exceeded"):
         run_case(case, tmp_path / "killed", timeout=1.0)
     assert not (tmp_path / "killed").exists()

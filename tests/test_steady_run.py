@@ -14,7 +14,7 @@ from segflow.run import run_case, thermo_table
 
 
 def _spec(**run):
-    spec = preset("shear-seed001-reduced", run={"settle_time": 1.0, "duration": 1.0, **run},
+    spec = preset("shear-bancroft-johnson-2021-reduced", run={"settle_time": 1.0, "duration": 1.0, **run},
                   output={"dump_interval": 0.25, "thermo_interval": 0.02})
     spec["cell"]["box_d"] = 5.0
     return spec
@@ -64,7 +64,7 @@ def test_unsteady_run_continues_in_chunks_and_matches_a_straight_run(tmp_path):
 def test_steady_runs_are_refused_on_an_engine_without_final_restart_continuation(tmp_path):
     from segflow.run import RunRefused
 
-    spec = preset("chute-seed003-reduced", engine="liggghts",
+    spec = preset("chute-dem-segregation-reduced", engine="liggghts",
                   contact={"tangential_damping": 0.0})
     spec["run"] = {**spec["run"], "steady": {"max_duration": 2 * spec["run"]["duration"]}}
     with pytest.raises(RunRefused, match="implemented for engine 'lammps' only"):

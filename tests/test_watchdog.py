@@ -30,13 +30,13 @@ def _load(spec):
 
 
 def _shear(**cell):
-    return preset("shear-seed001-reduced", cell={"box_d": 5.0, **cell},
+    return preset("shear-bancroft-johnson-2021-reduced", cell={"box_d": 5.0, **cell},
                   run={"settle_time": 0.2, "duration": 0.5},
                   output={"dump_interval": 0.1, "thermo_interval": 0.002})
 
 
 def _chute(**run):
-    return preset("chute-seed000-reduced", run={"settle_time": 2.0, "duration": 2.0, **run})
+    return preset("chute-coupled-ngf-reduced", run={"settle_time": 2.0, "duration": 2.0, **run})
 
 
 BLOWUPS = [

@@ -5,21 +5,21 @@ parameters: calibrated
 calibration_chute: chute
 cases:
   one:
-    preset: shear-seed001-reduced
+    preset: shear-bancroft-johnson-2021-reduced
     description: 134 grains -> 1 rank (atoms_per_task 150)
     overrides:
       cell: {box_d: 5.0}
       run: {settle_time: 0.1, duration: 0.1}
       output: {dump_interval: 0.01, thermo_interval: 0.01}
   two:
-    preset: shear-seed001-reduced
+    preset: shear-bancroft-johnson-2021-reduced
     description: 232 grains -> 2 ranks
     overrides:
       cell: {box_d: 6.0}
       run: {settle_time: 0.1, duration: 0.1}
       output: {dump_interval: 0.01, thermo_interval: 0.01}
   chute:
-    preset: chute-seed000-reduced
+    preset: chute-coupled-ngf-reduced
     description: named as the calibration chute only
     overrides:
       cell: {length_d: 6.0, width_d: 5.0, height_d: 8.0}

@@ -197,7 +197,8 @@ def test_static_lattice_known_stress_and_partials_sum():
                                atol=1e-7 * fz)
     assert F.pressure[0] == pytest.approx(np.full(6, (fx + fy + fz) / 3), rel=1e-7)
     assert F.shear_stress[0] == pytest.approx(np.full(6, t / 2), rel=1e-6)
-    # seed 004 intrinsic stress: all contacts are mixed -> full stress over phi_s = pi/12
+    # 2D large-grains-friction chute paper intrinsic stress: all contacts are mixed -> full stress
+    # over phi_s = pi/12
     phis = np.pi / 12
     np.testing.assert_allclose(F.stress_intrinsic[:, 0],
                                np.broadcast_to(exp / phis, (2, 6, 3, 3)), rtol=1e-6, atol=1e-6)

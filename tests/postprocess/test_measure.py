@@ -137,7 +137,7 @@ def test_fit_mu_I_recovers_parameters(rng):
     assert a == pytest.approx(mu_s, abs=0.005)
     assert b == pytest.approx(mu_2, abs=0.02)
     assert c == pytest.approx(i0, rel=0.1)
-    # seed 004 affine form
+    # 2D large-grains-friction chute paper affine form
     I2 = np.linspace(0.05, 0.4, 30)
     s0, slope, cov2 = pp.fit_mu_I_affine(I2, 0.295 + 0.4 * I2 + rng.normal(0, 0.002, 30))
     assert s0 == pytest.approx(0.295, abs=0.004)

@@ -46,9 +46,9 @@ def test_calibration_kappa_and_diffusivity(tiny_campaign):
     c = cal["calibrated"]
     assert math.isfinite(c["kappa"]) and c["kappa"] > 0
     assert math.isfinite(c["kappa_err"]) and 0 < c["kappa_err"] < c["kappa"]
-    # same order as seed 001 (0.17 +- 0.03); the tiny runs are short, so a factor 3
+    # same order as Bancroft & Johnson 2021 (0.17 +- 0.03); the tiny runs are short, so a factor 3
     assert 0.17 / 3 < c["kappa"] < 0.17 * 3
-    # D_z / (d^2 gdot) ~ 0.05 over 0.01 < I < 0.8 (seed 001 eq. 3.18)
+    # D_z / (d^2 gdot) ~ 0.05 over 0.01 < I < 0.8 (Bancroft & Johnson 2021 eq. 3.18)
     for run in cal["shear_runs"]:
         assert 0.01 < run["Dz_scaled"] < 0.2, run
     assert c["S_r"] > 0 and math.isfinite(c["S_r_err"])

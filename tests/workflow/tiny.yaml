@@ -4,14 +4,14 @@ parameters: calibrated
 calibration_chute: chute
 cases:
   chute:
-    preset: chute-seed000-reduced
+    preset: chute-coupled-ngf-reduced
     description: tiny 3D chute, layered start
     overrides:
       cell: {length_d: 6.0, width_d: 5.0, height_d: 8.0, initial: layered}
       run: {settle_time: 5.0, duration: 24.0}
       output: {dump_interval: 1.5, thermo_interval: 1.0}
   annular:
-    preset: annular-seed000-reduced
+    preset: annular-coupled-ngf-reduced
     description: tiny annular cell
     overrides:
       cell: {inner_radius_d: 4.0, outer_radius_d: 7.0, height_d: 4.0}
@@ -19,7 +19,7 @@ cases:
       output: {dump_interval: 1.0, thermo_interval: 1.0}
 sweeps:
   shear:
-    preset: shear-seed001-reduced
+    preset: shear-bancroft-johnson-2021-reduced
     description: tiny buoyancy-cell sweep
     overrides:
       cell: {box_d: 6.0}
@@ -30,7 +30,7 @@ sweeps:
       - {buoyancy: 2.0, solid_fraction: 0.54}
       - {buoyancy: 2.0, solid_fraction: 0.57}
   chute2d:
-    preset: chute2d-seed004-reduced
+    preset: chute2d-large-grains-friction-reduced
     description: tiny 2D chute pair
     overrides:
       cell: {length_d: 20.0, height_d: 10.0}

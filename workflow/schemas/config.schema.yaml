@@ -23,7 +23,7 @@ $defs:
         type: string
         description: name of a segflow preset (segflow.presets.PRESETS)
         units: "-"
-        default: chute-seed000-reduced
+        default: chute-coupled-ngf-reduced
       overrides:
         $ref: "#/$defs/case_overrides"
       description:
@@ -40,7 +40,7 @@ $defs:
         type: string
         description: name of the segflow preset every row starts from
         units: "-"
-        default: shear-seed001-reduced
+        default: shear-bancroft-johnson-2021-reduced
       overrides:
         $ref: "#/$defs/case_overrides"
       description:

@@ -1,6 +1,6 @@
 """Regenerate ``chute_settled.data``: the reduced seed-003-like chute poured on LAMMPS.
 
-The chute of ``chute-seed003-reduced`` (seed 3003, Hertz E = 5 MPa, nu = 0.45, e = 0.4,
+The chute of ``chute-dem-segregation-reduced`` (seed 3003, Hertz E = 5 MPa, nu = 0.45, e = 0.4,
 mu = 0.4, tangential damping 0, timestep t_c / 25) is rendered, its pour stage (0.5 s under
 untilted gravity) is run on LAMMPS and the settled bed is written with ``write_data``. Both
 engines start the chute comparison of ``tests/test_liggghts_cells.py`` from this file.
@@ -21,7 +21,7 @@ from segflow.render import render_case
 
 
 def main() -> None:
-    spec = preset("chute-seed003-reduced", contact={"tangential_damping": 0.0},
+    spec = preset("chute-dem-segregation-reduced", contact={"tangential_damping": 0.0},
                   run={"seed": 3003, "duration": 2.0})
     spec["run"]["timestep"] = derive(load_case(spec)).contact_time / 25.0
     case = load_case(spec)

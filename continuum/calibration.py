@@ -168,6 +168,21 @@ def combine_kappa(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
                   "error inflated by the Birge ratio sqrt(chi2/dof) when > 1"}
 
 
+def paper_kappa_and_diffusivity(paper: Mapping[str, float]) -> tuple[dict[str, Any],
+                                                                      dict[str, Any]]:
+    """kappa and the D_z law from the literature values (config ``paper``), for a campaign
+    without a shear-cell case: ``kappa_err`` from ``paper["kappa_err"]`` where given (the
+    quoted 0.03 of Bancroft & Johnson 2021), the D_z coefficients without an error (nan)."""
+    how = "paper value (no shear-cell case in the campaign)"
+    kap = {"value": float(paper["kappa"]), "err": float(paper.get("kappa_err", math.nan)),
+           "err_stat": math.nan, "chi2": math.nan, "dof": 0, "birge": math.nan,
+           "p_value": math.nan, "max_weight": math.nan, "units": "1", "excluded": [],
+           "not_steady": [], "method": how}
+    dz = {"D_a": float(paper["D_a"]), "D_a_err": math.nan, "D_b": float(paper["D_b"]),
+          "D_b_err": math.nan, "method": how}
+    return kap, dz
+
+
 def fit_diffusivity_law(I: ArrayLike, y: ArrayLike, yerr: ArrayLike, *,
                         paper: Mapping[str, float]) -> dict[str, Any]:
     """``y = D_a I^-1/4 + D_b I^2`` weighted by ``1/yerr^2``.
@@ -336,11 +351,12 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
         raise KeyError(f"calibration_chute={calibration_chute!r} is not among the chute cases "
                        f"{sorted(chute_fields)}")
     rows = [shear_run(m, name) for name, m in shear_measurements.items()]
-    if not rows:
-        raise ValueError("calibrate: no shear runs")
-    kap = combine_kappa(rows)
-    dz = fit_diffusivity_law([r["I"] for r in rows], [r["Dz_scaled"] for r in rows],
-                             [r["Dz_scaled_err"] for r in rows], paper=paper)
+    if rows:
+        kap = combine_kappa(rows)
+        dz = fit_diffusivity_law([r["I"] for r in rows], [r["Dz_scaled"] for r in rows],
+                                 [r["Dz_scaled_err"] for r in rows], paper=paper)
+    else:  # a campaign without a shear cell: kappa and the D_z law are the paper's
+        kap, dz = paper_kappa_and_diffusivity(paper)
 
     steady: dict[str, dict[str, Any]] = {r["file"]: r["steady"] for r in rows}
     for name, meas in chute_measurements.items():
@@ -397,8 +413,9 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                         "S_r": {k: v for k, v in sr.items() if k != "scan"},
                         "A": "not calibrated (paper value, fixed)"},
         "notes": {
-            "kappa": f"{kap['method']}; chi2/dof = {kap['chi2']:.3g}/{kap['dof']}, Birge ratio "
-                     f"{kap['birge']:.3g}, heaviest run {kap['max_weight']:.0%} of the weight",
+            "kappa": (f"{kap['method']}; chi2/dof = {kap['chi2']:.3g}/{kap['dof']}, Birge "
+                      f"ratio {kap['birge']:.3g}, heaviest run {kap['max_weight']:.0%} of the "
+                      "weight") if rows else kap["method"],
             "D_z": dz["method"],
             "S_r": f"{sr['method']} ({calibration_chute}, S = S_r d_bar |gdot|, flow profiles "
                    "of its steady windows)",

@@ -102,7 +102,8 @@ def _large_small(case: CaseData | None, fr: Frame) -> tuple[int, int]:
 
 def degree_of_segregation(source: str | Path | CaseData | Iterable[Frame], *,
                           axis: int | None = None, frames: slice | None = None) -> Segregation:
-    """DEM chute segregation paper, eq. 5 from the mass centres along the depth axis (unwrapped positions).
+    """Degree of segregation ("DEM chute segregation" paper, eq. 5) from the mass centres
+    along the depth axis (unwrapped positions).
 
     ``source`` is a case folder / :class:`CaseData` or an iterable of frames (then ``axis``
     defaults to z and large/small are the species with the largest/smallest mean radius).
@@ -444,7 +445,8 @@ def rheology_points(fields: Any, *, phi_min: float = 0.3, margin: float | None =
 
 
 def fit_mu_I_affine(I: np.ndarray, mu: np.ndarray) -> tuple[float, float, np.ndarray]:
-    """The 2D large-grains-friction chute paper's affine approximation ``mu = mu_s + a I``: ``(mu_s, a, covariance (2, 2))``."""
+    """The affine approximation ``mu = mu_s + a I`` of the "Large grains increase bulk
+    friction" 2D chute: ``(mu_s, a, covariance (2, 2))``."""
     I = np.asarray(I, dtype=float).ravel()
     mu = np.asarray(mu, dtype=float).ravel()
     ok = np.isfinite(I) & np.isfinite(mu)

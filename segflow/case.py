@@ -634,6 +634,11 @@ def derive(case: Case) -> Derived:
         return max(round(t / dt), 0)
 
     run_steps = max(steps(case.run.duration), 1)
+    for key, value in (("output.dump_interval", case.output.dump_interval),
+                       ("output.thermo_interval", case.output.thermo_interval)):
+        _check(value >= dt * (1 - 1e-9), key, value,
+               f"must be at least the timestep {dt:.4g} (a shorter interval would silently "
+               "become every step)")
     dump_every = max(steps(case.output.dump_interval), 1)
     thermo_every = max(steps(case.output.thermo_interval), 1)
     _check(dump_every <= run_steps, "output.dump_interval", case.output.dump_interval,

@@ -3,10 +3,17 @@
 Examples::
 
     segflow presets
-    segflow validate case.yaml
+    segflow show --yaml chute-coupled-ngf-reduced > case.yaml    # an editable case
+    segflow validate case.yaml --set cell.angle_deg=24 --set run.duration=500
     segflow render --preset chute-coupled-ngf-reduced -o results/dem/chute
     segflow run --preset shear-bancroft-johnson-2021-reduced -o results/dem/shear --np 2
     segflow run --preset shear-bancroft-johnson-2021-reduced -o results/dem/shear --resume
+
+``--set KEY=VALUE`` changes one field of the case (a dotted path, the value read as a YAML 1.2
+scalar: ``2e4`` is a number, ``true`` a boolean); an unknown path is refused naming the fields
+allowed there. ``validate`` prints the cost (grains, steps, atom-steps, core-hours, dump volume,
+:mod:`segflow.cost`); ``run`` asks for confirmation above ``--max-core-hours`` /
+``--max-dump-gb`` (``--yes`` skips the question; without a terminal it refuses).
 
 Exit status: 0 done, 2 refused or failed (one line saying why), 128 + N stopped by signal N
 (the engine stopped with it; the folder ``OUT.running`` is left resumable).
@@ -17,24 +24,108 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import signal
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 from segflow import __version__
 from segflow.case import CaseError, CaseWarning, case_to_dict, derive, load_case
 from segflow.engine import EngineError
-from segflow.presets import PRESETS, preset
+from segflow.presets import ALIASES, INFO, PRESETS, preset, resolve
 from segflow.render import RenderError, render_case
+
+#: a --set path: dotted lower-case names
+_SET_PATH = re.compile(r"[a-z_][a-z0-9_]*(\.[a-z_][a-z0-9_]*)*")
+
+
+def _preset_name(text: str) -> str:
+    try:
+        return resolve(text)
+    except KeyError:
+        raise argparse.ArgumentTypeError(
+            f"invalid choice: {text!r} (choose from {', '.join(sorted(PRESETS))}; "
+            f"old names accepted: {', '.join(sorted(ALIASES))})") from None
+
+
+def _setting(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` -> (dotted path, value read as a YAML 1.2 scalar or flow collection)."""
+    from segflow.safeio import InputError, loads_yaml
+
+    key, eq, raw = text.partition("=")
+    key = key.strip()
+    if not eq or not _SET_PATH.fullmatch(key):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: must be KEY=VALUE with KEY a dotted field path such as "
+            "cell.angle_deg or run.duration")
+    try:
+        value = loads_yaml(raw, f"--set {key}") if raw.strip() else ""
+    except InputError as err:
+        raise argparse.ArgumentTypeError(f"{text!r}: the value is not YAML: {err}") from None
+    return key, value
+
+
+def apply_settings(spec: dict[str, Any], settings: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``spec`` with each ``(dotted path, value)`` set; every path is checked against the
+    fields the case has (defaults included) and an unknown one refused naming the allowed."""
+    import copy
+
+    out = copy.deepcopy(spec)
+    for key, value in settings:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", CaseWarning)
+            full = case_to_dict(load_case(out))
+        parts = key.split(".")
+        node, have = out, full
+        for depth, part in enumerate(parts):
+            where = ".".join(parts[:depth]) or "the case"
+            if not isinstance(have, dict):
+                raise CaseError(f"--set {key}: '{where}' is a value, not a section")
+            if part not in have:
+                allowed = ", ".join(sorted(have)) or "(none)"
+                raise CaseError(f"--set {key}: unknown field '{'.'.join(parts[:depth + 1])}'; "
+                                f"fields of {where if depth else 'the case'}: {allowed}")
+            if depth == len(parts) - 1:
+                node[part] = value
+            else:
+                if not isinstance(node.get(part), dict):
+                    node[part] = {} if node.get(part) is None else node[part]
+                    if not isinstance(node[part], dict):
+                        raise CaseError(f"--set {key}: '{'.'.join(parts[:depth + 1])}' is a "
+                                        "value, not a section")
+                node, have = node[part], have[part]
+    return out
+
+
+def _raw(args: argparse.Namespace) -> dict[str, Any]:
+    """The case description as a mapping (preset or file), ``--set`` applied."""
+    from segflow.case import read_case_file
+
+    if (args.case is None) == (args.preset is None):
+        raise CaseError("give exactly one of a case file or --preset NAME")
+    spec = preset(args.preset) if args.preset is not None else read_case_file(args.case)
+    return apply_settings(spec, getattr(args, "set", None) or [])
 
 
 def _load(args: argparse.Namespace):
-    if (args.case is None) == (args.preset is None):
-        raise CaseError("give exactly one of a case file or --preset NAME")
-    if args.preset is not None:
-        return load_case(preset(args.preset))
-    return load_case(args.case)
+    return load_case(_raw(args))
+
+
+def _confirm(cost, args: argparse.Namespace) -> None:
+    """Refuse (CaseError) a run above the thresholds unless --yes or a typed 'yes'."""
+    why = cost.too_big(args.max_core_hours, args.max_dump_gb)
+    if why is None or args.yes:
+        return
+    msg = (f"this run is large ({why}): {cost.line()}. Rerun with --yes to start it, or "
+           "raise --max-core-hours / --max-dump-gb")
+    if sys.stdin is not None and sys.stdin.isatty():
+        print(f"segflow: {msg}", file=sys.stderr)
+        answer = input("start it? [yes/no] ").strip().lower()
+        if answer in ("y", "yes"):
+            return
+    raise CaseError(msg)
 
 
 def _ranks(text: str) -> int:
@@ -63,9 +154,34 @@ def _folder(text: str) -> Path:
     return Path(text)
 
 
+def _positive(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(x) and x > 0):
+        raise argparse.ArgumentTypeError(f"{text}: must be a finite number > 0")
+    return x
+
+
 def _add_case_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("case", nargs="?", help="case description (YAML or JSON)")
-    p.add_argument("--preset", choices=sorted(PRESETS), help="use a preset instead of a file")
+    p.add_argument("--preset", type=_preset_name, metavar="NAME",
+                   help="use a preset instead of a file (segflow presets lists them)")
+    p.add_argument("--set", type=_setting, action="append", metavar="KEY=VALUE", default=[],
+                   help="set one field, e.g. --set cell.angle_deg=24 (repeatable; YAML 1.2 "
+                   "values)")
+
+
+def _add_cost_args(p: argparse.ArgumentParser) -> None:
+    from segflow.cost import CONFIRM_CORE_HOURS, CONFIRM_DUMP_GB
+
+    p.add_argument("--yes", action="store_true",
+                   help="start a run above the cost thresholds without asking")
+    p.add_argument("--max-core-hours", type=_positive, default=CONFIRM_CORE_HOURS,
+                   help=f"ask above this estimate (default {CONFIRM_CORE_HOURS:g})")
+    p.add_argument("--max-dump-gb", type=_positive, default=CONFIRM_DUMP_GB,
+                   help=f"ask above this many GB of dumps (default {CONFIRM_DUMP_GB:g})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,9 +190,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--version", action="version", version=f"segflow {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    sub.add_parser("presets", help="list the case presets")
+    sub.add_parser("presets", help="list the case presets: paper, grains, atom-steps")
 
-    p = sub.add_parser("validate", help="validate a case and print its derived quantities")
+    p = sub.add_parser("show", help="print a preset or case file as an editable case")
+    p.add_argument("name", nargs="?", help="preset name (or old alias) or case file")
+    p.add_argument("--preset", type=_preset_name, metavar="NAME", help=argparse.SUPPRESS)
+    p.add_argument("--set", type=_setting, action="append", metavar="KEY=VALUE", default=[],
+                   help="set one field before printing (repeatable)")
+    fmt = p.add_mutually_exclusive_group()
+    fmt.add_argument("--yaml", action="store_true", help="YAML (the default)")
+    fmt.add_argument("--json", action="store_true", help="JSON")
+
+    p = sub.add_parser("validate", help="validate a case and print its derived quantities "
+                       "and cost")
     _add_case_args(p)
 
     p = sub.add_parser("render", help="render engine input (script, grains, case.json)")
@@ -85,6 +211,7 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("run", help="render and run a case with LAMMPS")
     _add_case_args(p)
+    _add_cost_args(p)
     p.add_argument("-o", "--out", required=True, type=_folder, help="case folder to create")
     p.add_argument("--np", type=_ranks, default=1, help="MPI ranks (default 1)")
     p.add_argument("--overwrite", action="store_true",
@@ -112,18 +239,30 @@ def _dispatch(args: argparse.Namespace) -> int:
 
     try:
         if args.command == "presets":
-            for name in sorted(PRESETS):
-                print(name)
+            _print_presets()
             return 0
+        if args.command == "show":
+            return _show(args)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", CaseWarning)
             case = _load(args)
         for w in caught:
             print(f"segflow: warning: {w.message}", file=sys.stderr)
+        from segflow.cost import estimate
+
+        derived = derive(case)
+        cost = estimate(case, derived)
         if args.command == "validate":
-            print(json.dumps({"case": case_to_dict(case), "derived": derive(case).to_json()},
-                             indent=2))
+            print(json.dumps({"case": case_to_dict(case), "derived": derived.to_json(),
+                              "cost": cost.to_json()}, indent=2))
+            print(f"segflow: cost: {cost.line()}", file=sys.stderr)
+            why = cost.too_big()
+            if why:
+                print(f"segflow: note: large run ({why}); segflow run will ask for --yes",
+                      file=sys.stderr)
             return 0
+        if args.command == "run":
+            _confirm(cost, args)
         if args.command == "render":
             paths = render_case(case, args.out)
             print(paths["script"])
@@ -146,6 +285,62 @@ def _dispatch(args: argparse.Namespace) -> int:
         print(f"segflow: error: {err}", file=sys.stderr)
         return 2
     return 1
+
+
+def _print_presets() -> None:
+    """Each preset: name, paper, grains, steps, atom-steps, description; then the aliases."""
+    from segflow.cost import estimate
+
+    rows = []
+    for name in sorted(PRESETS):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", CaseWarning)
+            case = load_case(PRESETS[name])
+        c = estimate(case)
+        rows.append((name, INFO[name]["paper"], f"{c.grains:,}", f"{c.steps:.3g}",
+                     f"{c.atom_steps:.3g}", f"{c.core_hours:.2g}", INFO[name]["description"]))
+    head = ("preset", "paper", "grains", "steps", "atom-steps", "core-h", "description")
+    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head) - 1)]
+    for r in [head, *rows]:
+        print("  ".join(v.ljust(w) if i < 2 else v.rjust(w)
+                        for i, (v, w) in enumerate(zip(r[:-1], widths, strict=True)))
+              + "  " + r[-1])
+    print("\nold names (aliases, accepted everywhere a preset name is):")
+    for old, new in sorted(ALIASES.items()):
+        print(f"  {old} -> {new}")
+
+
+def _show(args: argparse.Namespace) -> int:
+    """Print an editable case: a preset (name or alias) or a case file, --set applied."""
+    import yaml
+
+    name = args.preset or args.name
+    if name is None:
+        raise CaseError("give a preset name or a case file to show")
+    header = []
+    if Path(name).is_file() and not args.preset:
+        args.case, args.preset = name, None
+        header.append(f"# case file {name}")
+    else:
+        try:
+            args.case, args.preset = None, resolve(name)
+        except KeyError as err:
+            raise CaseError(f"{err.args[0]}; or give a case file") from None
+        info = INFO[args.preset]
+        header += [f"# segflow preset {args.preset}: {info['description']}",
+                   f"# source: {info['paper']} (full reference in REFERENCES.md)"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CaseWarning)
+        case = _load(args)
+    data = case_to_dict(case)
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return 0
+    header += ["# every field with its value (defaults included); edit, then:",
+               "#   segflow validate case.yaml && segflow run case.yaml -o OUT"]
+    print("\n".join(header))
+    print(yaml.safe_dump(data, sort_keys=False, default_flow_style=False), end="")
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

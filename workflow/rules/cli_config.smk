@@ -38,6 +38,25 @@ def _coerce_value(value, node):
     return value
 
 
+def _yaml12_leaves(cfg, given):
+    """Case overrides (free-form mappings the schema does not type): each string leaf given on
+    the command line read as a YAML 1.2 scalar (``60`` -> 60, ``2e4`` -> 20000.0, ``true``)."""
+    from segflow.safeio import InputError, loads_yaml
+
+    for key, value in given.items():
+        if key not in cfg:
+            continue
+        if isinstance(value, dict) and isinstance(cfg[key], dict):
+            _yaml12_leaves(cfg[key], value)
+        elif isinstance(cfg[key], str):
+            try:
+                parsed = loads_yaml(cfg[key], "--config")
+            except InputError:
+                continue
+            if parsed is None or isinstance(parsed, (bool, int, float)):
+                cfg[key] = parsed if parsed is not None else cfg[key]
+
+
 def coerce_cli_config(cfg, given, schema, node=None):
     """Coerce, in ``cfg``, the string leaves at the paths of ``given`` (the --config tree)."""
     node = _schema_node(schema, schema if node is None else node)
@@ -50,7 +69,12 @@ def coerce_cli_config(cfg, given, schema, node=None):
         if sub is None:
             continue
         sub = _schema_node(schema, sub)
-        if isinstance(value, dict) and isinstance(cfg[key], dict):
+        free = sub.get("type") == "object" and not (
+            "properties" in sub or "additionalProperties" in sub
+        )
+        if free and isinstance(value, dict) and isinstance(cfg[key], dict):
+            _yaml12_leaves(cfg[key], value)
+        elif isinstance(value, dict) and isinstance(cfg[key], dict):
             coerce_cli_config(cfg[key], value, schema, sub)
         else:
             cfg[key] = _coerce_value(cfg[key], sub)

@@ -12,9 +12,9 @@ from snakemake.utils import Paramspace, validate
 
 from segflow.campaign import ConfigError, read_sweep_table, sweep_rows
 from segflow.campaign import check_config as campaign_check
-from segflow.case import CaseError, case_to_dict, derive, load_case
+from segflow.case import CaseError, case_to_dict, derive, load_case, read_case_file
 from segflow.cells import CELLS
-from segflow.presets import PRESETS, merge, preset
+from segflow.presets import PRESETS, merge, preset, resolve
 
 SCHEMA = workflow.source_path("../schemas/config.schema.yaml")
 KINDS = tuple(CELLS)  # cell kinds: "chute", "shear_cell", "annular", ...
@@ -29,8 +29,16 @@ def _where(path):
 def check_config(cfg):
     """Raise WorkflowError naming each offending key and the reason (before any job).
 
-    segflow.campaign.check_config: alias-bomb size limit, NaN/inf anywhere, the JSON schema.
+    segflow.campaign.check_config: alias-bomb size limit, NaN/inf anywhere, the JSON schema;
+    each case and sweep names exactly one of 'preset' and 'file'.
     """
+    for group in ("cases", "sweeps"):
+        for cid, spec in (cfg.get(group) or {}).items():
+            if isinstance(spec, dict) and ("preset" in spec) == ("file" in spec):
+                raise WorkflowError(
+                    f"config key '{group}.{cid}': give exactly one of 'preset' (a segflow "
+                    "preset name) or 'file' (a case description, YAML or JSON)"
+                )
     with open(SCHEMA) as fh:
         schema = yaml.safe_load(fh)
     try:
@@ -85,13 +93,37 @@ def _sweep_table(sid, spec):
     return df[wanted]
 
 
+def _source(spec):
+    """How the case names its starting point: 'preset NAME' or 'file PATH'."""
+    if spec.get("file"):
+        return f"file {spec['file']}"
+    return f"preset {spec['preset']}"
+
+
+def _case_file(cid, path):
+    p = Path(path)
+    if not p.is_file() and not p.is_absolute():
+        p = Path(workflow.basedir) / p  # case files shipped with the workflow
+    if not p.is_file():
+        raise WorkflowError(f"case '{cid}': file {str(path)!r} does not exist")
+    try:
+        return read_case_file(p)
+    except CaseError as err:
+        raise WorkflowError(f"case '{cid}': {err}") from None
+
+
 def _base(cid, spec, engine="lammps"):
-    """The preset of a case or sweep on the campaign's engine, merged with its overrides."""
-    if spec["preset"] not in PRESETS:
-        raise WorkflowError(
-            f"case '{cid}': unknown preset {spec['preset']!r}; allowed: {', '.join(sorted(PRESETS))}"
-        )
-    data = merge(preset(spec["preset"]), {"engine": engine})
+    """The preset or case file of a case or sweep on the campaign's engine, merged with its
+    overrides (an ``engine`` the file sets wins over the campaign's, as overrides do)."""
+    if spec.get("file"):
+        raw = _case_file(cid, spec["file"])
+        data = merge({"engine": engine}, raw)
+    else:
+        try:
+            name = resolve(spec["preset"])
+        except KeyError as err:
+            raise WorkflowError(f"case '{cid}': {err.args[0]}") from None
+        data = merge(preset(name), {"engine": engine})
     return merge(data, spec.get("overrides", {}))
 
 
@@ -100,11 +132,11 @@ def _add_case(table, cid, spec, data, sweep=None):
     try:
         case = load_case(data)
     except CaseError as err:
-        raise WorkflowError(f"case '{cid}' (preset {spec['preset']}): {err}") from None
+        raise WorkflowError(f"case '{cid}' ({_source(spec)}): {err}") from None
     d = derive(case)
     if d.cell.kind not in CAMPAIGN_KINDS:
         raise WorkflowError(
-            f"case '{cid}' (preset {spec['preset']}): cell kind {d.cell.kind!r} has no campaign "
+            f"case '{cid}' ({_source(spec)}): cell kind {d.cell.kind!r} has no campaign "
             f"analysis yet (allowed: {', '.join(CAMPAIGN_KINDS)}); run it with 'segflow run'"
         )
     same = case_to_dict(case)
@@ -145,10 +177,8 @@ def build_cases(cfg):
     if not table:
         raise WorkflowError("invalid campaign configuration: no cases and no sweeps")
     cal = cfg["calibration_chute"]
-    if not any(r["kind"] == "shear_cell" for r in table.values()):
-        raise WorkflowError(
-            "invalid campaign configuration: the calibration needs at least one shear-cell case"
-        )
+    # without a shear-cell case the calibration takes kappa and the D_z law from config
+    # 'paper' (continuum.calibration.calibrate says so in its notes)
     if cal not in table or table[cal]["kind"] != "chute":
         raise WorkflowError(
             f"config key 'calibration_chute' = {cal!r}: must name a chute case; chute cases: "

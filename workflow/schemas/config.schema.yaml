@@ -17,13 +17,17 @@ $defs:
   case:
     type: object
     additionalProperties: false
-    required: [preset]
     properties:
       preset:
         type: string
-        description: name of a segflow preset (segflow.presets.PRESETS)
+        description: "name of a segflow preset (segflow.presets.PRESETS; old names accepted as aliases); give this or 'file'"
         units: "-"
         default: chute-coupled-ngf-reduced
+      file:
+        type: string
+        description: "a case description file (YAML or JSON, as segflow validate reads it) instead of a preset; relative to the working directory"
+        units: "-"
+        default: ""
       overrides:
         $ref: "#/$defs/case_overrides"
       description:
@@ -34,13 +38,18 @@ $defs:
   sweep:
     type: object
     additionalProperties: false
-    required: [preset, columns]
+    required: [columns]
     properties:
       preset:
         type: string
-        description: name of the segflow preset every row starts from
+        description: "name of the segflow preset every row starts from; give this or 'file'"
         units: "-"
         default: shear-bancroft-johnson-2021-reduced
+      file:
+        type: string
+        description: "a case description file every row starts from, instead of a preset"
+        units: "-"
+        default: ""
       overrides:
         $ref: "#/$defs/case_overrides"
       description:
@@ -95,7 +104,7 @@ properties:
     default: chute
   cases:
     type: object
-    description: single cases, id -> {preset, overrides, description}
+    description: single cases, id -> {preset | file, overrides, description}
     units: "-"
     default: {}
     propertyNames:
@@ -104,7 +113,7 @@ properties:
       $ref: "#/$defs/case"
   sweeps:
     type: object
-    description: case sweeps (Paramspace tables), id -> {preset, overrides, columns, table | rows}
+    description: case sweeps (Paramspace tables), id -> {preset | file, overrides, columns, table | rows}
     units: "-"
     default: {}
     propertyNames:

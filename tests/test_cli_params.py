@@ -1,0 +1,304 @@
+"""Parameters from the command line and from campaigns: ``show --yaml``, ``--set``, preset names
+and aliases, the cost printed up front and the confirmation above a threshold, file cases and
+typed ``--config`` overrides in campaigns, and the calibration without a shear-cell case."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numpy as np
+import pytest
+import yaml
+
+from continuum import calibration as cal
+from continuum.fluxes import ShearRateFlux
+from segflow.case import CaseError, CaseWarning, case_to_dict, derive, load_case
+from segflow.cli import main as cli
+from segflow.cost import THROUGHPUT, estimate
+from segflow.presets import ALIASES, INFO, PRESETS, preset, resolve
+
+
+def _quiet_load(spec):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CaseWarning)
+        return load_case(spec)
+
+
+# --------------------------------------------------------------------------- show --yaml
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_show_yaml_round_trips_through_load_case(name, capsys, tmp_path):
+    assert cli(["show", "--yaml", name]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith(f"# segflow preset {name}: ")
+    (tmp_path / "case.yaml").write_text(text)
+    again = _quiet_load(tmp_path / "case.yaml")
+    assert case_to_dict(again) == case_to_dict(_quiet_load(PRESETS[name]))
+    # every derived number is the same: the printed case is the preset, defaults included
+    assert derive(again).to_json() == derive(_quiet_load(PRESETS[name])).to_json()
+
+
+def test_show_accepts_an_old_name_and_a_set(capsys):
+    assert cli(["show", "shear-seed001-reduced", "--set", "cell.box_d=9"]) == 0
+    data = yaml.safe_load(capsys.readouterr().out)
+    assert data["name"] == "shear-bancroft-johnson-2021-reduced"
+    assert data["cell"]["box_d"] == 9.0
+
+
+# --------------------------------------------------------------------------- --set
+def test_set_changes_the_fields_with_yaml_12_numbers(capsys):
+    argv = ["validate", "--preset", "chute-coupled-ngf-reduced", "--set", "cell.angle_deg=24",
+            "--set", "run.duration=500", "--set", "contact.kn=2e4", "--set",
+            "output.dump_interval=1e1"]
+    assert cli(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    case, d = out["case"], out["derived"]
+    assert case["cell"]["angle_deg"] == 24.0
+    assert case["run"]["duration"] == 500.0
+    assert case["contact"]["kn"] == 20000.0 and isinstance(case["contact"]["kn"], float)
+    # the run length follows: round(500 / dt) production steps, dumps every round(10 / dt)
+    assert d["run_steps"] == round(500.0 / d["timestep"])
+    assert d["dump_every"] == round(10.0 / d["timestep"])
+
+
+def test_set_refuses_an_unknown_field_naming_the_allowed(capsys):
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "cell.angel_deg=24"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown field 'cell.angel_deg'" in err and "angle_deg" in err
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced", "--set", "sun.x=1"]) == 2
+    assert "unknown field 'sun'" in capsys.readouterr().err
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "run.duration.x=1"]) == 2
+    assert "'run.duration' is a value, not a section" in capsys.readouterr().err
+
+
+def test_set_value_is_checked_by_the_case_rules(capsys):
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "cell.angle_deg=steep"]) == 2
+    err = capsys.readouterr().err
+    assert "cell.angle_deg" in err and "valid number" in err
+
+
+@pytest.mark.parametrize("bad", ["cell.angle_deg", "=3", "Cell.Angle=3", "cell..x=1"])
+def test_set_syntax_errors_are_refused_by_the_parser(bad, capsys):
+    with pytest.raises(SystemExit) as stop:
+        cli(["validate", "--preset", "chute-coupled-ngf-reduced", "--set", bad])
+    assert stop.value.code == 2
+    assert "KEY=VALUE" in capsys.readouterr().err
+
+
+def test_set_on_render_reaches_the_script(tmp_path, capsys):
+    assert cli(["render", "--preset", "chute-coupled-ngf-reduced", "--set",
+                "cell.angle_deg=24", "-o", str(tmp_path / "r")]) == 0
+    meta = json.loads((tmp_path / "r" / "case.json").read_text())
+    assert meta["case"]["cell"]["angle_deg"] == 24.0
+    # the tilted gravity of the rendered script: (sin 24 deg, 0, -cos 24 deg), to round-off
+    script = (tmp_path / "r" / "in.segflow").read_text()
+    vec = [ln.split("vector")[1].split() for ln in script.splitlines()
+           if ln.startswith("fix") and " gravity " in ln][-1]
+    a = math.radians(24.0)
+    np.testing.assert_allclose([float(v) for v in vec], [math.sin(a), 0.0, -math.cos(a)],
+                               rtol=0, atol=1e-15)
+
+
+# --------------------------------------------------------------------------- presets
+def test_presets_lists_each_preset_with_paper_grains_and_atom_steps(capsys):
+    assert cli(["presets"]) == 0
+    out = capsys.readouterr().out
+    table, aliases = out.split("old names")
+    rows = {ln.split()[0]: ln for ln in table.splitlines()[1:] if ln.strip()}
+    assert set(rows) == set(PRESETS)                      # old names are not primary rows
+    for name, line in rows.items():
+        d = derive(_quiet_load(PRESETS[name]))
+        assert f"{d.n_flowing:,}" in line
+        assert f"{d.n_flowing * d.total_steps:.3g}" in line
+        assert INFO[name]["paper"] in line
+    for old, new in ALIASES.items():
+        assert f"{old} -> {new}" in aliases
+    assert not any("seed" in name for name in PRESETS)
+
+
+def test_old_names_are_aliases_of_the_same_case():
+    assert len(ALIASES) == 10
+    for old, new in ALIASES.items():
+        assert resolve(old) == new
+        assert preset(old) == preset(new)
+    with pytest.raises(KeyError, match=r"allowed: .*old names accepted"):
+        preset("chute-seed009")
+
+
+def test_cli_accepts_an_old_preset_name(capsys):
+    assert cli(["validate", "--preset", "chute-seed000-reduced"]) == 0
+    assert json.loads(capsys.readouterr().out)["case"]["name"] == "chute-coupled-ngf-reduced"
+
+
+# --------------------------------------------------------------------------- cost
+def test_cost_numbers_follow_the_derived_counts_and_the_measured_rates():
+    for name in ("annular-coupled-ngf", "shear-bancroft-johnson-2021", "chute-coupled-ngf"):
+        case = _quiet_load(PRESETS[name])
+        d, c = derive(case), estimate(case)
+        assert c.grains == d.n_flowing and c.steps == d.total_steps
+        assert c.atom_steps == d.n_flowing * d.total_steps
+        rate = THROUGHPUT[d.contact["pair_style"]]
+        assert math.isclose(c.core_hours, c.atom_steps / rate / 3600, rel_tol=1e-12)
+        assert c.frames == d.run_steps // d.dump_every + 1
+    # the issue's example: ~2.2e12 atom-steps and several GB of dumps for the annular cell
+    big = estimate(_quiet_load(PRESETS["annular-coupled-ngf"]))
+    assert 2.2e12 < big.atom_steps < 2.3e12
+    assert 4e9 < big.dump_bytes < 8e9
+    assert big.too_big() is not None
+
+
+def test_validate_prints_the_cost(capsys):
+    assert cli(["validate", "--preset", "annular-seed000"]) == 0
+    cap = capsys.readouterr()
+    cost = json.loads(cap.out)["cost"]
+    assert cost["grains"] == 79800 and cost["atom_steps"] == pytest.approx(2.2478e12, rel=1e-3)
+    assert "core-hours" in cap.err and "segflow run will ask for --yes" in cap.err
+
+
+def test_a_large_run_is_refused_without_yes_before_anything_is_written(tmp_path, capsys,
+                                                                       monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli(["run", "--preset", "annular-seed000", "-o", "big"]) == 2
+    err = capsys.readouterr().err
+    assert "--yes" in err and "core-hours" in err and "GB of dumps" in err
+    assert not list(tmp_path.iterdir())
+    # a lowered threshold catches a small run the same way
+    assert cli(["run", "--preset", "chute-coupled-ngf-reduced", "-o", "small",
+                "--max-core-hours", "1e-6"]) == 2
+    assert "core-hours > 1e-06" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.dem
+def test_estimated_dump_volume_matches_a_real_run(tmp_path):
+    """The dump estimate (frames x grains x measured bytes per grain-frame) against the bytes a
+    reduced shear cell really writes: within 35 % (the per-grain bytes depend on the digits of
+    each number and on the contact count, which the constants average)."""
+    from segflow.run import run_case
+
+    case = _quiet_load(preset("shear-bancroft-johnson-2021-reduced", cell={"box_d": 5.0},
+                              contact={"kn": 4.0e5},
+                              run={"settle_time": 0.2, "duration": 0.4},
+                              output={"dump_interval": 0.05, "thermo_interval": 0.05}))
+    folder = run_case(case, tmp_path / "c")
+    real = sum((folder / f).stat().st_size for f in ("particles.dump", "contacts.dump"))
+    est = estimate(case)
+    frames = (folder / "particles.dump").read_text().count("ITEM: TIMESTEP")
+    assert frames == est.frames
+    assert abs(est.dump_bytes / real - 1) < 0.35, (est.dump_bytes, real)
+
+
+def test_dump_interval_below_the_timestep_is_refused():
+    spec = preset("chute-coupled-ngf-reduced", output={"dump_interval": 1e-6})
+    with pytest.raises(CaseError, match=r"output.dump_interval.*at least the timestep"):
+        load_case(spec)
+    spec = preset("chute-coupled-ngf-reduced", output={"thermo_interval": 1e-7})
+    with pytest.raises(CaseError, match=r"output.thermo_interval.*at least the timestep"):
+        load_case(spec)
+
+
+# --------------------------------------------------------------------------- calibration
+PAPER = {"kappa": 0.17, "kappa_err": 0.03, "D_a": 0.0275, "D_b": 0.0275, "S_r": 0.1,
+         "mu_s": 0.37, "mu_2": 0.95, "I_0": 0.58, "A": 0.43}
+
+
+def test_calibration_without_a_shear_cell_takes_kappa_and_dz_from_the_paper():
+    """A campaign with one chute: kappa and the D_z law are the paper's (errors as quoted),
+    S_r is still fitted from the chute's history (made with S_r = 0.2) and mu(I) from its bins."""
+    nz, nt = 16, 5
+    z = np.arange(nz) * 0.625 + 0.3125
+    gd, inertial, dbar = np.full(nz, 0.4), np.full(nz, 0.2), np.ones(nz)
+    t = np.linspace(0, 30, nt)
+    c0 = np.where(z < 5, 0.9, 0.1)
+    flux = ShearRateFlux(gamma_dot=gd, inertial=inertial, d_bar=dbar, S_r=0.2)
+    c = cal.solve_1d(z, c0, t, flux, steps=30)
+    I_prof = np.geomspace(0.02, 0.8, nz)
+    true = (0.30, 0.80, 0.40)
+    chute = {"t": t, "z": z, "c_large": c, "shear_rate": np.full((nt, nz), 0.4),
+             "inertial_number": np.tile(I_prof, (nt, 1)), "mean_diameter": np.ones((nt, nz)),
+             "mu": np.tile(cal.mu_I(I_prof, *true), (nt, 1))}
+    chute["inertial_number"][:, :] = 0.2       # flow profile of the history above
+    out = cal.calibrate(shear_measurements={}, shear_fields={}, chute_fields={"chute": chute},
+                        chute_measurements={"chute": {"steady": {"ke": {
+                            "verdict": "steady", "t_start": 0.0, "observable": "ke",
+                            "criterion": "synthetic"}}}},
+                        calibration_chute="chute", paper=PAPER, fit_points=5, steps=30,
+                        xatol=0.01)
+    got = out["calibrated"]
+    assert got["kappa"] == 0.17 and got["kappa_err"] == 0.03
+    assert got["D_a"] == 0.0275 and got["D_b"] == 0.0275 and math.isnan(got["D_a_err"])
+    assert abs(got["S_r"] - 0.2) < 0.01
+    assert "paper value (no shear-cell case" in out["notes"]["kappa"]
+    assert out["shear_runs"] == []
+
+
+# --------------------------------------------------------------------------- campaigns
+def _snakemake(workdir, *args, timeout=600):
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    exe = Path(sys.executable).with_name("snakemake")
+    exe = str(exe) if exe.exists() else shutil.which("snakemake")
+    return subprocess.run([exe, "-s", str(root / "Snakefile"), "--directory", str(workdir),
+                           *map(str, args)], capture_output=True, text=True, timeout=timeout,
+                          cwd=workdir)
+
+
+def _one_chute_campaign(tmp_path, capsys):
+    """A campaign of one chute given as a case file (from show --yaml), paper parameters."""
+    assert cli(["show", "--yaml", "chute-coupled-ngf-reduced", "--set", "cell.length_d=6",
+                "--set", "cell.width_d=5", "--set", "cell.height_d=8", "--set",
+                "cell.initial=layered", "--set", "run.settle_time=5", "--set",
+                "run.duration=24", "--set", "output.dump_interval=1.5"]) == 0
+    (tmp_path / "chute.yaml").write_text(capsys.readouterr().out)
+    cfg = {"campaign": "one-chute", "parameters": "paper", "calibration_chute": "chute",
+           "cases": {"chute": {"file": "chute.yaml", "description": "one chute from a file"}},
+           "sweeps": {}, "postprocess": {"nbins": 10, "window": 2},
+           "continuum": {"sample_times": 3, "fit_points": 12},
+           "report": {"screenshot": False, "dpi": 50}}
+    (tmp_path / "campaign.yaml").write_text(yaml.safe_dump(cfg))
+    return tmp_path / "campaign.yaml"
+
+
+@pytest.mark.slow
+def test_campaign_takes_a_case_file_and_typed_config_overrides(tmp_path, capsys):
+    cfg = _one_chute_campaign(tmp_path, capsys)
+    proc = _snakemake(tmp_path, "--configfile", cfg, "-n", "results/calibration/calibration.yaml")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "rule calibrate" in proc.stdout and "rule dem" in proc.stdout
+    # a nested override from the command line arrives as a number, is checked as one
+    proc = _snakemake(tmp_path, "--configfile", cfg, "-n", "--config",
+                      "cases={chute: {file: chute.yaml, overrides: {cell: {angle_deg: 95}}}}")
+    text = proc.stdout + proc.stderr
+    assert proc.returncode != 0 and "cell.angle_deg" in text and "valid number" not in text
+    # a case with both a preset and a file is refused naming the key
+    bad = yaml.safe_load(cfg.read_text())
+    bad["cases"]["chute"]["preset"] = "chute-coupled-ngf-reduced"
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(bad))
+    proc = _snakemake(tmp_path, "--configfile", tmp_path / "bad.yaml", "-n")
+    assert proc.returncode != 0
+    assert "cases.chute" in proc.stdout + proc.stderr and "exactly one of 'preset'" in (
+        proc.stdout + proc.stderr)
+
+
+@pytest.mark.slow
+@pytest.mark.dem
+def test_one_chute_campaign_with_paper_parameters_runs_to_the_continuum(tmp_path, capsys):
+    cfg = _one_chute_campaign(tmp_path, capsys)
+    proc = _snakemake(tmp_path, "--configfile", cfg, "--cores", "2", "-q",
+                      "results/calibration/calibration.yaml", "results/continuum/chute.h5")
+    assert proc.returncode == 0, (proc.stdout[-3000:], proc.stderr[-3000:])
+    rec = yaml.safe_load((tmp_path / "results/calibration/calibration.yaml").read_text())
+    assert rec["selected"] == "paper"
+    assert rec["calibrated"]["kappa"] == rec["paper"]["kappa"]
+    assert rec["calibrated"]["D_a"] == rec["paper"]["D_a"]
+    assert "no shear-cell case" in rec["notes"]["kappa"]
+    assert rec["shear_runs"] == []
+    assert (tmp_path / "results/continuum/chute.h5").stat().st_size > 0

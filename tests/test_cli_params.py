@@ -289,11 +289,30 @@ def test_campaign_takes_a_case_file_and_typed_config_overrides(tmp_path, capsys)
 
 
 @pytest.mark.slow
+def test_a_large_campaign_prints_its_cost_and_needs_yes(tmp_path):
+    """The paper-scale campaign: the dry run prints every case's cost and the total (the sum of
+    segflow.cost over its cases); a real run refuses at start-up, before any job."""
+    from pathlib import Path
+
+    paper = Path(__file__).resolve().parents[1] / "config" / "paper.yaml"
+    proc = _snakemake(tmp_path, "--configfile", paper, "-n", "--cores", "64")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    total = [ln for ln in proc.stderr.splitlines() if ln.strip().startswith("total:")]
+    assert len(total) == 1
+    hours = float(total[0].split("~")[1].split()[0])
+    assert hours > 50
+    proc = _snakemake(tmp_path, "--configfile", paper, "--cores", "2")
+    text = proc.stdout + proc.stderr
+    assert proc.returncode != 0 and "confirm='{yes: true}'" in text, text[-2000:]
+    assert not (tmp_path / "results").exists()
+
+
+@pytest.mark.slow
 @pytest.mark.dem
 def test_one_chute_campaign_with_paper_parameters_runs_to_the_continuum(tmp_path, capsys):
     cfg = _one_chute_campaign(tmp_path, capsys)
-    proc = _snakemake(tmp_path, "--configfile", cfg, "--cores", "2", "-q",
-                      "results/calibration/calibration.yaml", "results/continuum/chute.h5")
+    proc = _snakemake(tmp_path, "results/calibration/calibration.yaml",
+                      "results/continuum/chute.h5", "--configfile", cfg, "--cores", "2")
     assert proc.returncode == 0, (proc.stdout[-3000:], proc.stderr[-3000:])
     rec = yaml.safe_load((tmp_path / "results/calibration/calibration.yaml").read_text())
     assert rec["selected"] == "paper"

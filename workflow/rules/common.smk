@@ -14,6 +14,7 @@ from segflow.campaign import ConfigError, read_sweep_table, sweep_rows
 from segflow.campaign import check_config as campaign_check
 from segflow.case import CaseError, case_to_dict, derive, load_case, read_case_file
 from segflow.cells import CELLS
+from segflow.cost import estimate
 from segflow.presets import PRESETS, merge, preset, resolve
 
 SCHEMA = workflow.source_path("../schemas/config.schema.yaml")
@@ -147,6 +148,7 @@ def _add_case(table, cid, spec, data, sweep=None):
                 "remove one"
             )
     table[cid] = {
+        "cost": estimate(case, d),
         "case": case_to_dict(case),
         "kind": d.cell.kind,
         "dimension": d.dimension,
@@ -268,5 +270,41 @@ def comparison_table(paths, out):
     write_text_atomic(out, "\n".join(lines) + "\n")
 
 
+def campaign_cost(table, cfg, dryrun, main_process=True):
+    """Print each case's cost and the total (stderr); above config 'confirm' thresholds a
+    real run (not a dry run) needs confirm.yes = true."""
+    import sys
+
+    costs = [rec.pop("cost") for rec in table.values()]
+    hours = sum(c.core_hours for c in costs)
+    gb = sum(c.dump_gb for c in costs)
+    if main_process:
+        print("segflow campaign cost (segflow.cost: 1-rank measured throughput):", file=sys.stderr)
+        for cid, c in zip(table, costs):
+            print(f"  {cid}: {c.line()}", file=sys.stderr)
+        print(
+            f"  total: {len(costs)} DEM runs, {sum(c.atom_steps for c in costs):.3g} "
+            f"atom-steps, ~{hours:.3g} core-hours, ~{gb:.3g} GB of dumps",
+            file=sys.stderr,
+        )
+    conf = cfg.get("confirm") or {}
+    max_h, max_gb = conf.get("core_hours", 50), conf.get("dump_gb", 20)
+    why = [f"~{hours:.3g} core-hours > {max_h:g}"] if hours > max_h else []
+    why += [f"~{gb:.3g} GB of dumps > {max_gb:g}"] if gb > max_gb else []
+    if why and not conf.get("yes", False) and not dryrun and main_process:
+        raise WorkflowError(
+            f"this campaign is large ({'; '.join(why)}): rerun with "
+            "--config confirm='{yes: true}' to start it, or raise confirm.core_hours / "
+            "confirm.dump_gb (a dry run, -n, only prints the cost)"
+        )
+    return {"core_hours": hours, "dump_gb": gb}
+
+
 check_config(config)
 CASES = build_cases(config)
+COST = campaign_cost(
+    CASES,
+    config,
+    workflow.dryrun or getattr(workflow.output_settings, "dryrun", False),
+    not workflow.remote_exec,
+)

@@ -17,6 +17,9 @@ $defs:
   case:
     type: object
     additionalProperties: false
+    anyOf:
+      - required: [preset]
+      - required: [file]
     properties:
       preset:
         type: string
@@ -39,6 +42,9 @@ $defs:
     type: object
     additionalProperties: false
     required: [columns]
+    anyOf:
+      - required: [preset]
+      - required: [file]
     properties:
       preset:
         type: string
@@ -97,6 +103,32 @@ properties:
     description: DEM engine of every case; a case's overrides may name another ('engine' key). LIGGGHTS runs the 3D chute and the annular cell with Hertz contacts only (README "Engines")
     units: "-"
     default: lammps
+  confirm:
+    type: object
+    additionalProperties: false
+    description: cost thresholds of the whole campaign (segflow.cost estimates, printed at start-up); above one, a run (not a dry run) needs yes = true
+    units: "-"
+    default: {}
+    properties:
+      core_hours:
+        type: number
+        minimum: 0
+        maximum: 1000000000
+        description: estimated core-hours of all DEM runs above which the campaign asks for yes
+        units: h
+        default: 50
+      dump_gb:
+        type: number
+        minimum: 0
+        maximum: 1000000000
+        description: estimated GB of particle + contact dumps above which the campaign asks for yes
+        units: GB
+        default: 20
+      "yes":
+        type: boolean
+        description: "start a campaign above the thresholds (--config confirm='{yes: true}')"
+        units: "-"
+        default: false
   calibration_chute:
     type: string
     description: id of the chute case whose concentration history fixes the segregation-rate coefficient S_r

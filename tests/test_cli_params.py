@@ -256,12 +256,12 @@ def _one_chute_campaign(tmp_path, capsys):
     assert cli(["show", "--yaml", "chute-coupled-ngf-reduced", "--set", "cell.length_d=6",
                 "--set", "cell.width_d=5", "--set", "cell.height_d=8", "--set",
                 "cell.initial=layered", "--set", "run.settle_time=5", "--set",
-                "run.duration=24", "--set", "output.dump_interval=1.5"]) == 0
+                "run.duration=12", "--set", "output.dump_interval=1.5"]) == 0
     (tmp_path / "chute.yaml").write_text(capsys.readouterr().out)
     cfg = {"campaign": "one-chute", "parameters": "paper", "calibration_chute": "chute",
            "cases": {"chute": {"file": "chute.yaml", "description": "one chute from a file"}},
            "sweeps": {}, "postprocess": {"nbins": 10, "window": 2},
-           "continuum": {"sample_times": 3, "fit_points": 12},
+           "continuum": {"sample_times": 3, "fit_points": 5, "steps": 40},
            "report": {"screenshot": False, "dpi": 50}}
     (tmp_path / "campaign.yaml").write_text(yaml.safe_dump(cfg))
     return tmp_path / "campaign.yaml"

@@ -439,3 +439,87 @@ def coupled_comparison(
               "d_mean": d_mean, "runs": len(runs), "model_response_r": float(response),
               "cell": dict(cell)},
     )
+
+
+def coupled_prediction(
+    fields: Mapping[str, Any],
+    dem: Any,
+    params: Mapping[str, float],
+    *,
+    t_start: float | None = None,
+    **options: Any,
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """:func:`coupled_comparison` of an annular or split-bottom DEM case, as
+    :class:`segflow.h5io.Dataset` values for the continuum file.
+
+    ``fields``: the case's annular fields (:func:`postprocess.read_fields`); ``dem``: its case
+    folder (:func:`postprocess.read_case`: ``kind``, ``description``, ``gravity``,
+    ``geometry``); ``params``: ``mu_s, mu_2, I_0, A`` of the NGF; ``t_start``: start of the
+    steady window for the DEM's time-mean velocity (default: from the second window); further
+    ``options`` go to :func:`coupled_comparison`. Returns ``(datasets, info)``: ``c``
+    ``(n_t, n_r, n_z)`` of the main run, ``omega`` and ``v_theta`` ``(n_r, n_z)`` of its final
+    flow, ``c_sweep`` ``(n_C, n_t, n_r, n_z)`` at ``C_sr_sweep``, ``centroid_dr``/``_dz``
+    (model) and ``centroid_dr_dem``/``_dz_dem`` ``(n_t,)``, ``wall_speed``; ``info["coupled"]``
+    is :meth:`CoupledComparison.summary`.
+    """
+    from segflow.h5io import Dataset
+
+    case, geom = dem.description, dem.geometry
+    kind = dem.kind
+    if kind not in GEOMETRIES:
+        raise ParameterError("dem.kind", kind, f"one of {GEOMETRIES}")
+    grains = case["grains"]
+    d_small = float(grains["d_small"])
+    d_large = d_small * float(grains["size_ratio"])
+    g = dem.gravity
+    G = float(g if np.isscalar(g) else np.linalg.norm(g))
+    t = np.asarray(fields["t"], float)
+    steady_from = 1 if t_start is None else int(np.searchsorted(t, t_start))
+    steady_from = min(max(steady_from, 0), t.size - 1)
+    ngf = NGFParams(mu_s=params["mu_s"], mu_2=params["mu_2"], I_0=params["I_0"], A=params["A"])
+    face = 0.5 * float(getattr(geom, "wall_grain_diameter", 0.0) or 0.0)
+    kw: dict[str, Any] = {
+        "geometry": kind, "Omega": float(geom.omega), "d_large": d_large, "d_small": d_small,
+        "G": G, "rho_s": float(grains["density"]), "params": ngf,
+        "phi": float(case["cell"].get("packing", 0.6)), "steady_from": steady_from,
+    }
+    if kind == "annular":
+        kw["bottom"] = "fixed" if case["cell"].get("bottom", "rough") == "rough" else "stress_free"
+        kw["wall_faces"] = (geom.inner_radius + face, geom.outer_radius - face)
+    else:
+        kw["R_s"] = float(geom.split_radius)
+        kw["wall_faces"] = (0.0, geom.radius - face)
+    kw.update(options)
+    out = coupled_comparison(fields, **kw)
+    rc = out.r
+    C = np.array([s.C_sr for s in out.sensitivity])
+    data = {
+        "t": Dataset(out.t, "time", "time since the first DEM window", dims=("t",)),
+        "r": Dataset(rc, "length", "radial bin centres", dims=("r",)),
+        "z": Dataset(out.z, "length", "vertical bin centres", dims=("z",)),
+        "c": Dataset(out.run.c, "1", f"large-grain concentration (n_t, n_r, n_z), coupled "
+                     f"{kind} model at C_sr = {out.run.C_sr:.4g}", dims=("t", "r", "z")),
+        "v_theta": Dataset(out.run.v_theta, "length/time",
+                           "azimuthal velocity of the model's final flow", dims=("r", "z")),
+        "omega": Dataset(out.run.v_theta / rc[:, None], "1/time",
+                         "angular velocity of the model's final flow", dims=("r", "z")),
+        "v_theta_dem": Dataset(out.dem["v_theta"], "length/time",
+                               "DEM azimuthal velocity, mean over the steady windows",
+                               dims=("r", "z")),
+        "C_sr_sweep": Dataset(C, "1", "C_sr values of the sensitivity runs", dims=("C_sr",)),
+        "c_sweep": Dataset(np.stack([s.c for s in out.sensitivity]), "1",
+                           "concentration of the sensitivity runs", dims=("C_sr", "t", "r", "z")),
+        "centroid_dr": Dataset(out.run.dr, "length", "model large-grain radial centroid "
+                               "displacement", dims=("t",)),
+        "centroid_dz": Dataset(out.run.dz, "length", "model large-grain vertical centroid "
+                               "displacement", dims=("t",)),
+        "centroid_dr_dem": Dataset(out.dem["dr"], "length", "DEM large-grain radial centroid "
+                                   "displacement", dims=("t",)),
+        "centroid_dz_dem": Dataset(out.dem["dz"], "length", "DEM large-grain vertical centroid "
+                                   "displacement", dims=("t",)),
+        "wall_speed": Dataset(out.info["wall_speed"], "length/time", "turning wall's face speed"),
+    }
+    info = {"model": f"coupled_{kind}", "coupled": out.summary(),
+            "grid": list(out.info["grid"]), "runs": out.info["runs"],
+            "steady_from": steady_from}
+    return data, info

@@ -83,6 +83,34 @@ def test_comparison_errors_computed(tiny_campaign):
         assert np.allclose(cc[0][ok], c0[ok], atol=1e-6)
 
 
+def test_annular_coupled_model(tiny_campaign):
+    """The annular continuum stage runs the coupled axisymmetric model (continuum.coupled_dem):
+    c stays in [0, 1], its mass (integral of c dV) is conserved to 1e-10, the centroid and the
+    wall/bulk velocity errors are finite (bulk: NaN where no bin lies a grain from every wall),
+    and C_sr is either fitted with a finite error or its sensitivity (C_sr = 0 and >= 2 more
+    values) is reported with the reason."""
+    for cid in [i for i in case_ids() if i.startswith("annular")]:
+        cmp_ = json.loads((tiny_campaign / "results/comparison" / f"{cid}.json").read_text())
+        co = cmp_["coupled"]
+        assert isinstance(co, dict), co                 # the coupled model ran, not the fallback
+        assert co["mass_drift"] < 1e-10
+        assert math.isfinite(co["centroid_r_err"]) and math.isfinite(co["centroid_z_err"])
+        assert math.isfinite(co["v_rms_wall"]) and co["v_rms_wall"] >= 0
+        assert co["slip_length"]["inner"] >= 0 and co["slip_length"]["outer"] >= 0
+        if co["C_sr_resolved"]:
+            assert math.isfinite(co["C_sr_err"]) and co["C_sr"] > 2 * co["C_sr_err"]
+        else:
+            assert "not" in co["C_sr_reason"] and co["C_sr_used"] == 0.0
+            sweep = [s["C_sr"] for s in co["sensitivity"]]
+            assert 0.0 in sweep and len(sweep) >= 3
+        with h5py.File(tiny_campaign / "results/continuum" / f"{cid}.h5") as fh:
+            assert json.loads(fh.attrs["info"])["model"] == "coupled_annular"
+            cs = fh["c_sweep"][()]
+        assert np.all((cs >= -1e-9) & (cs <= 1 + 1e-9))
+        figs = json.loads((tiny_campaign / "results/plots" / cid / "figures.json").read_text())
+        assert "coupled_rz.png" in [f["file"] for f in figs], figs
+
+
 def test_report_has_every_case_and_renders(tiny_campaign):
     html = (tiny_campaign / "results/report/report.html").read_text()
     for cid in case_ids():

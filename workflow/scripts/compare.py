@@ -20,6 +20,7 @@ with h5py.File(snakemake.input.continuum) as fh:
     omega_ngf = fh["omega"][()] if "omega" in fh else None
     wall_speed = float(fh["wall_speed"][()]) if "wall_speed" in fh else None
     which = fh.attrs["parameters"]
+    coupled = json.loads(fh.attrs.get("info", "{}")).get("coupled")  # annular: coupled model
 c_dem = np.nan_to_num(f["c_large"], nan=0.0)
 phi = np.nan_to_num(f["phi"], nan=0.0)
 z = f["z"]
@@ -59,5 +60,12 @@ out = {
     "provenance": {"fields": read_provenance(snakemake.input.fields)["created_utc"],
                    "continuum": read_provenance(snakemake.input.continuum)["created_utc"]},
 }
+if isinstance(coupled, dict):  # errors of the coupled axisymmetric model (continuum.coupled_dem)
+    out["coupled"] = coupled
+    out |= {k: coupled[k] for k in ("C_sr", "C_sr_err", "C_sr_used", "C_sr_resolved",
+                                    "v_rms_wall", "v_rms_bulk", "centroid_r_err",
+                                    "centroid_z_err", "mass_drift")}
+elif coupled is not None:
+    out["coupled"] = str(coupled)
 write_text_atomic(snakemake.output[0], json.dumps(out, indent=1))
 print({k: out[k] for k in ("rms_c", "rms_c_static", "com_err", "velocity_err")}, file=sys.stderr)

@@ -100,6 +100,45 @@ def mean_band(a):
     return np.nanmean(a, 0), (np.nanstd(a, 0, ddof=1) / math.sqrt(n) if n > 1 else 0 * a[0])
 
 
+def coupled_side_by_side(f, path, n_samples):
+    """c(r, z) at the sample times and v_theta(r, z): DEM | coupled model | difference."""
+    import h5py
+
+    with h5py.File(path) as fh:
+        if "v_theta_dem" not in fh:  # the column model ran (the coupled model failed)
+            return
+        cc, vm, vd = fh["c"][()], fh["v_theta"][()], fh["v_theta_dem"][()]
+        info = json.loads(fh.attrs.get("info", "{}")).get("coupled", {})
+    r, z = f["r"] / d, f["z"] / d
+    z0 = z.min()
+    ks = np.unique(np.linspace(0, cc.shape[0] - 1, max(int(n_samples), 2)).round().astype(int))
+    rows = [(f"c, t = {t[k]:.3g}", f["c_large"][k], cc[k], 1.0) for k in ks]
+    rows.append(("v_θ / √(gd)", vd / v_unit, vm / v_unit, float(np.nanmax(np.abs(vd))) / v_unit))
+    fig, ax = plt.subplots(len(rows), 3, figsize=(9.5, 2.2 * len(rows)), sharex=True,
+                           sharey=True, layout="constrained", squeeze=False)
+    for i, (lab, a_dem, a_mod, top) in enumerate(rows):
+        diff = a_mod - a_dem
+        lim = max(float(np.nanmax(np.abs(diff))), 1e-12)
+        for j, (a, kw) in enumerate(((a_dem, {"vmin": 0, "vmax": top}),
+                                     (a_mod, {"vmin": 0, "vmax": top}),
+                                     (diff, {"vmin": -lim, "vmax": lim, "cmap": "RdBu_r"}))):
+            m = ax[i, j].pcolormesh(r, z - z0, np.asarray(a, float).T, shading="nearest", **kw)
+            if j != 1:
+                fig.colorbar(m, ax=ax[i, j] if j == 2 else ax[i, :2], shrink=0.9)
+        ax[i, 0].set_ylabel(f"{lab}\n(z − z_0)/d")
+    for j, name in enumerate(("DEM", f"coupled model (C_sr = {info.get('C_sr_used', 0):.3g})",
+                              "model − DEM")):
+        ax[0, j].set_title(name, fontsize=9)
+        ax[-1, j].set_xlabel("radius r/d")
+    slip = info.get("slip_length", {})
+    save(fig, "coupled_rz", "Coupled axisymmetric model against the DEM",
+         "c(r, z) at the sample times and the final v_θ(r, z) (DEM: mean over the steady "
+         "windows): DEM, the coupled NGF + segregation model started from the DEM's first "
+         f"window, and their difference. C_sr: {info.get('C_sr_reason', 'n/a')}; wall slip "
+         f"lengths (inner, outer) = ({slip.get('inner', 0):.3g}, {slip.get('outer', 0):.3g}) "
+         "from the DEM's first layer.", [inp.fields, path])
+
+
 if role in ("chute", "chute2d"):
     import h5py
 
@@ -251,6 +290,7 @@ elif role == "annular":
     save(fig, "field_rz", "Concentration field (r, z)",
          "c(r, z): DEM at start and end, continuum at the end (inner wall on the left).",
          [inp.fields, inp.continuum])
+    coupled_side_by_side(f, inp.continuum, snakemake.params.sample_times)
     if om_ngf is not None:
         fig, ax = plt.subplots(figsize=(4.6, 3.4))
         phi_last = np.nan_to_num(f["phi"][-1])
@@ -268,7 +308,8 @@ elif role == "annular":
         ax.legend(fontsize=7)
         save(fig, "velocity", "Azimuthal velocity",
              f"v_θ(r) at two heights: DEM over the steady windows (± 2 s.e.) and steady "
-             f"axisymmetric NGF (no slip at the turning inner wall); {window_txt}.",
+             f"axisymmetric NGF (coupled model: Navier slip from the DEM's first layer); "
+             f"{window_txt}.",
              [inp.fields, inp.continuum])
     seg = meas["segregation"]
     ts = (np.asarray(seg["t"]) - seg["t"][0]) / t_unit

@@ -117,3 +117,29 @@ def test_bad_options_are_named():
         coupled_comparison(f, C_sr_values=(0.1,), **KW)
     with pytest.raises(ParameterError, match="C_sr"):
         coupled_comparison(f, C_sr=-1.0, **KW)
+
+
+def test_split_bottom_fields_reproduced_at_the_given_C_sr():
+    """Split-bottom cell (R = 6, R_s = 3.5, H = 3; 8 x 4 bins from the axis): with the C_sr and
+    slip of the fields given, the model reproduces them (rms c < 1e-3, wall and bulk v_theta
+    errors < 1e-3 of the wall speed), conserves mass to 1e-12 and starts from the fields."""
+    from continuum.coupled import coupled_split_bottom
+
+    nr, nz, R, R_s, Hs, Om = 8, 4, 6.0, 3.5, 3.0, 1 / 6
+    t = np.linspace(0.0, 300.0, 4)
+    law = GeneralizedFlux(C_sr=0.1, d_large=DL, d_small=DS)
+    res = coupled_split_bottom(np.full((nr, nz), 0.5), flux=law, t_end=t[-1], t_out=t,
+                               dt=t[-1] / 12, flow_every=4, R=R, R_s=R_s, H=Hs, Omega=Om, G=1.0,
+                               rho_s=1.0, slip_length=0.3)
+    re = np.linspace(0.0, R, nr + 1)
+    rc = 0.5 * (re[1:] + re[:-1])
+    f = {"t": t, "r_edges": re, "z_edges": np.linspace(0.0, Hs, nz + 1),
+         "c_large": res.c, "omega": np.broadcast_to(res.extra["velocity"][0] / rc[:, None],
+                                                    res.c.shape)}
+    out = coupled_comparison(f, geometry="split_bottom", R_s=R_s, C_sr=0.1, slip=0.3,
+                             C_sr_values=(0.0, 0.1), **{**KW, "Omega": Om})
+    assert out.run.C_sr == 0.1 and out.reason == "C_sr given"
+    assert out.run.errors["rms_c"] < 1e-3 and out.run.mass_drift < 1e-12
+    assert_allclose(out.run.c[0], 0.5, atol=1e-12)
+    assert out.velocity["rms_wall"] < 1e-3 and out.velocity["rms_bulk"] < 1e-3, out.velocity
+    assert out.sensitivity[0].errors["rms_c"] > 10 * out.run.errors["rms_c"]

@@ -368,7 +368,8 @@ def coupled_comparison(
         reason = "C_sr given"
         main = runs.get(float(C_sr)) or model(float(C_sr))
     elif not np.isfinite(drift_err):
-        reason = "two windows: the centroid noise cannot be estimated"
+        reason = (f"{t.size} windows: the centroid noise needs at least 4 (second "
+                  "differences); C_sr not resolved at this size")
     elif abs(dr_dem[-1]) <= 2 * drift_err:
         reason = (f"DEM radial drift {dr_dem[-1]:.3g} within twice its uncertainty "
                   f"{drift_err:.2g}: C_sr not resolved at this size")

@@ -113,7 +113,8 @@ def coupled_side_by_side(f, path, n_samples):
     z0 = z.min()
     ks = np.unique(np.linspace(0, cc.shape[0] - 1, max(int(n_samples), 2)).round().astype(int))
     rows = [(f"c, t = {t[k]:.3g}", f["c_large"][k], cc[k], 1.0) for k in ks]
-    rows.append(("v_θ / √(gd)", vd / v_unit, vm / v_unit, float(np.nanmax(np.abs(vd))) / v_unit))
+    rows.append(("v_θ / √(gd)", vd / v_unit, vm / v_unit,
+                 float(max(np.nanmax(np.abs(vd)), np.nanmax(np.abs(vm)))) / v_unit))
     fig, ax = plt.subplots(len(rows), 3, figsize=(9.5, 2.2 * len(rows)), sharex=True,
                            sharey=True, layout="constrained", squeeze=False)
     for i, (lab, a_dem, a_mod, top) in enumerate(rows):

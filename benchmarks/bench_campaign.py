@@ -34,9 +34,13 @@ def analyse(work: Path) -> dict[str, float]:
         rule = tsv.relative_to(res / "benchmarks").parts[0]
         with open(tsv) as fh:
             row = next(csv.DictReader(fh, delimiter="\t"))
-        per_rule[rule.removesuffix(".tsv")] = per_rule.get(rule.removesuffix(".tsv"), 0.0) + float(row["s"])
+        per_rule[rule.removesuffix(".tsv")] = (
+            per_rule.get(rule.removesuffix(".tsv"), 0.0) + float(row["s"])
+        )
         job_s += float(row["s"])
-    lammps_s = sum(json.loads(p.read_text())["run"]["wall_s"] for p in (res / "dem").rglob("run.json"))
+    lammps_s = sum(
+        json.loads(p.read_text())["run"]["wall_s"] for p in (res / "dem").rglob("run.json")
+    )
     return {"job_s": job_s, "lammps_s": lammps_s, "per_rule_s": per_rule,
             "outside_lammps_share": 1.0 - lammps_s / job_s if job_s else float("nan")}
 

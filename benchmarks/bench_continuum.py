@@ -58,7 +58,8 @@ def bench_seg1d(skip_pypde: bool) -> None:
     print(
         f"[1] segflow 1D quadratic flux, N={N}: {t_ours * 1e3:.1f} ms to steady state "
         f"({r.info['steps']} implicit steps), max error vs eq. 15 = {e_ours:.2e}, "
-        f"mass drift = {abs(r.info['mass_final'] - r.info['mass_initial']) / r.info['mass_initial']:.1e}"
+        "mass drift = "
+        f"{abs(r.info['mass_final'] - r.info['mass_initial']) / r.info['mass_initial']:.1e}"
     )
     if skip_pypde:
         return
@@ -83,7 +84,8 @@ def bench_seg1d(skip_pypde: bool) -> None:
         tracker=None,
     )
     print(
-        f"    py-pde {pde.__version__}: numba compilation (excluded below) {time.perf_counter() - t0:.1f} s"
+        f"    py-pde {pde.__version__}: numba compilation (excluded below) "
+        f"{time.perf_counter() - t0:.1f} s"
     )
     best = None
     for T in (2.0, 4.0, 6.0, 8.0):
@@ -99,7 +101,8 @@ def bench_seg1d(skip_pypde: bool) -> None:
         )
         err = np.abs(res.data - ex).max()
         print(
-            f"    py-pde adaptive Euler to t={T:g}: {t:.2f} s, max error {err:.2e}, mean c {res.data.mean():.5f}"
+            f"    py-pde adaptive Euler to t={T:g}: {t:.2f} s, max error {err:.2e}, "
+            f"mean c {res.data.mean():.5f}"
         )
         if best is None or err < best[1]:
             best = (t, err, T)
@@ -113,7 +116,8 @@ def bench_seg1d(skip_pypde: bool) -> None:
     )
     e2 = np.abs(r2.c[-1] - ex).max()
     print(
-        f"    => py-pde's best error {e_p:.2e} (t={T_p:g}, {t_p:.2f} s); segflow to error {e2:.2e}: "
+        f"    => py-pde's best error {e_p:.2e} (t={T_p:g}, {t_p:.2f} s); "
+        f"segflow to error {e2:.2e}: "
         f"{t_same * 1e3:.1f} ms -> {t_p / t_same:.0f}x faster; segflow to full steady state "
         f"(error {e_ours:.1e}): {t_p / t_ours:.0f}x faster"
     )
@@ -127,7 +131,8 @@ def poster_annular(nr: int, nz: int, **kw):
 def bench_ngf() -> None:
     t, r = timed(lambda: poster_annular(100, 100))
     print(
-        f"[2] NGF annular cell 100 x 100 (r, z): {t:.2f} s, {r.info['iterations']} Newton iterations on the "
+        f"[2] NGF annular cell 100 x 100 (r, z): {t:.2f} s, "
+        f"{r.info['iterations']} Newton iterations on the "
         f"finest grid (nested from 50 x 50), torque/rad {r.info['torque_inner']:.6g}, "
         f"{r.info.get('fallback') or 'no fallback'}"
     )
@@ -205,11 +210,14 @@ def bench_coupled(quick: bool) -> None:
     m = r.c.reshape(r.c.shape[0], -1) @ g.volumes
     i = r.info
     print(
-        f"[3] coupled annular segregation {nr} x {nz} (annular case of the 3D continuum-model poster, grain units) to its steady "
+        f"[3] coupled annular segregation {nr} x {nz} "
+        "(annular case of the 3D continuum-model poster, grain units) to its steady "
         f"pattern: {t:.1f} s, {i['steps']} implicit steps, stopped by {i['stopped_by']} at "
         f"t = {i['steady_at'] or r.t[-1]:.3g} sqrt(d/g) (max|dc/dt| * t_scale = "
-        f"{i['rate_final_scaled']:.1e} {'<' if i['steady_at'] else '>='} {tol:g}, re-solved flow {i['steady_check'] or float('nan'):.1e}; "
-        f"t_scale = 1/max(gamma_dot) = {i['t_scale']:.3g}); mass drift {np.abs(m / m[0] - 1).max():.1e}; "
+        f"{i['rate_final_scaled']:.1e} {'<' if i['steady_at'] else '>='} {tol:g}, "
+        f"re-solved flow {i['steady_check'] or float('nan'):.1e}; "
+        f"t_scale = 1/max(gamma_dot) = {i['t_scale']:.3g}); "
+        f"mass drift {np.abs(m / m[0] - 1).max():.1e}; "
         f"c(top, inner) = {c[:4, -4:].mean():.3f}, c(bottom, inner) = {c[:4, :4].mean():.3f}, "
         f"c(top, outer) = {c[-4:, -4:].mean():.3f}; volume fraction with c > 0.9 at t = "
         f"{np.array2string(r.t, precision=1)}: {np.array2string(rich, precision=4)} (the interface "
@@ -274,10 +282,12 @@ def bench_scaling(quick: bool) -> None:
         ns.append(n * n)
         ts.append(t)
         print(
-            f"    NGF annular {n} x {n}: {t:.2f} s total, {r.info['iterations']} fine-grid Newton iterations"
+            f"    NGF annular {n} x {n}: {t:.2f} s total, "
+            f"{r.info['iterations']} fine-grid Newton iterations"
         )
     print(
-        f"    -> slope {slope(ns, ts):.2f} (nested Newton, 2-4 fine-grid iterations; sparse LU dominates)"
+        f"    -> slope {slope(ns, ts):.2f} "
+        "(nested Newton, 2-4 fine-grid iterations; sparse LU dominates)"
     )
 
 

@@ -1,11 +1,12 @@
 """Coupled segregation and NGF flow (the poster "A three-dimensional continuum model for
-coupled size segregation and flow in bidisperse granular mixtures"): the flow sets :math:`\\dot\\gamma`, :math:`P` and
-:math:`\\mathbf D` for the segregation fluxes; the concentration sets :math:`\\bar d` in the rheology.
+coupled size segregation and flow in bidisperse granular mixtures"): the flow sets
+:math:`\\dot\\gamma`, :math:`P` and :math:`\\mathbf D` for the segregation fluxes; the
+concentration sets :math:`\\bar d` in the rheology.
 
 The flow is quasi-steady (solved to steady state for the current concentration every
 ``flow_every`` segregation steps, warm-started), since the flow time scale
-:math:`\\sqrt{\\bar d/G}` is far below the segregation time scale; the concentration is advanced with
-the implicit finite-volume scheme of :mod:`continuum.segregation` using
+:math:`\\sqrt{\\bar d/G}` is far below the segregation time scale; the concentration is advanced
+with the implicit finite-volume scheme of :mod:`continuum.segregation` using
 :class:`~continuum.fluxes.GeneralizedFlux` (any :class:`~continuum.fluxes.FluxLaw` reading
 :class:`~continuum.fluxes.FlowFields` works).
 """
@@ -41,8 +42,8 @@ def coupled_inclined_plane(
     phi: float = 0.6,
     anti_plane: bool = False,
 ) -> SegregationResult:
-    """Coupled segregation on an inclined plane (validation case of the poster "A three-dimensional continuum model
-    for coupled size segregation ...": H/d=50, 26 deg,
+    """Coupled segregation on an inclined plane (validation case of the poster "A three-dimensional
+    continuum model for coupled size segregation ...": H/d=50, 26 deg,
     c=0.5, d_l/d_s=1.5). The flow is the NGF inclined-plane solution for the current
     :math:`\\bar d(z)`; ``anti_plane=True`` orients the shear so that the concentration gradient is
     along the vorticity direction (k = 0, the anti-plane mode). ``c0`` ``(n,)`` on uniform cells.
@@ -112,9 +113,10 @@ def coupled_axisymmetric(
     ``c0`` has shape ``(nr, nz)``; the result's ``c`` is ``(n_t, nr, nz)`` = c(r, z, t).
 
     Steady-state stop: with ``steady_tol`` the run stops before ``t_end`` at the first step with
-    :math:`\\max|\\Delta c|/\\Delta t \\cdot t_{\\rm scale} <` ``steady_tol``, i.e. the largest change
-    of c per time ``t_scale`` (default: the shortest shear time :math:`1/\\max\\dot\\gamma` of the
-    initial flow) is below the tolerance; for backward Euler :math:`\\Delta c/\\Delta t` is the
+    :math:`\\max|\\Delta c|/\\Delta t \\cdot t_{\\rm scale} <` ``steady_tol``, i.e. the largest
+    change of c per time ``t_scale`` (default: the shortest shear time
+    :math:`1/\\max\\dot\\gamma` of the initial flow) is below the tolerance; for backward Euler
+    :math:`\\Delta c/\\Delta t` is the
     steady residual :math:`\\partial_t c` at the new state, so large steps (``dt_growth``) do not
     fake a steady state. Later output times then hold the final state. ``info`` adds
     ``stopped_by`` (``"steady_tol"`` / ``"t_end"``), ``steady_at``, ``t_scale``,
@@ -209,7 +211,8 @@ def coupled_annular(
 ) -> SegregationResult:
     """Coupled annular-cell segregation: c(r, z, t) (see :func:`coupled_axisymmetric`); e.g.
     ``coupled_annular(c0, flux=law, t_end=..., R_i=20, R_o=40, H=30, Omega=1/20, G=1, rho_s=1)``
-    for the poster's annular case in grain units. Large grains gather at the top near the inner wall."""
+    for the poster's annular case in grain units. Large grains gather at the top near the inner
+    wall."""
     return coupled_axisymmetric("annular", c0, flux=flux, t_end=t_end, **kwargs)
 
 

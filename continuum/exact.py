@@ -58,13 +58,15 @@ def cole_hopf(
     """Exact time-dependent solution of the quadratic-flux equation (Gray & Chugunov 2006 map to
     Burgers; Gray 2018 §3.4) with no-flux walls.
 
-    With :math:`u = 2c-1` the equation becomes Burgers' equation :math:`u_t - S u u_z = D u_{zz}`, and
-    :math:`u = \\theta_z/(k\\theta)`, :math:`k=S/(2D)`, maps it to :math:`\\theta_t = D\\theta_{zz}`. The
-    no-flux condition becomes :math:`\\theta_{zz}=k^2\\theta` at the walls, satisfied by
+    With :math:`u = 2c-1` the equation becomes Burgers' equation
+    :math:`u_t - S u u_z = D u_{zz}`, and :math:`u = \\theta_z/(k\\theta)`, :math:`k=S/(2D)`, maps
+    it to :math:`\\theta_t = D\\theta_{zz}`. The no-flux condition becomes
+    :math:`\\theta_{zz}=k^2\\theta` at the walls, satisfied by
 
     .. math::
 
-        \\theta = e^{Dk^2t}\\,(a e^{kz} + b e^{-kz}) + \\sum_n m_n e^{-D(n\\pi/H)^2 t}\\sin(n\\pi z/H),
+        \\theta = e^{Dk^2t}\\,(a e^{kz} + b e^{-kz})
+            + \\sum_n m_n e^{-D(n\\pi/H)^2 t}\\sin(n\\pi z/H),
 
     (``modes`` = :math:`[m_1, m_2, \\dots]`). :math:`\\theta` must stay positive (checked), and
     :math:`c = \\tfrac12\\big(1 + \\theta_z/(k\\theta)\\big)`.
@@ -108,7 +110,8 @@ def three_shock(x: ArrayLike, z: ArrayLike, *, S: float, c0: float, H: float = 1
 def bagnold_inertial_number(
     theta: float, *, mu_s: float = 0.37, mu_2: float = 0.95, I_0: float = 0.58
 ) -> float:
-    """:math:`I = I_0(\\tan\\theta-\\mu_s)/(\\mu_2-\\tan\\theta)` (local :math:`\\mu(I)`, MiDi 2004)."""
+    """:math:`I = I_0(\\tan\\theta-\\mu_s)/(\\mu_2-\\tan\\theta)` (local :math:`\\mu(I)`,
+    MiDi 2004)."""
     mu = np.tan(theta)
     if not mu_s < mu < mu_2:
         raise ParameterError("theta", theta, f"need mu_s < tan(theta) < mu_2 = ({mu_s}, {mu_2})")
@@ -127,7 +130,8 @@ def bagnold_velocity(
     mu_2: float = 0.95,
     I_0: float = 0.58,
 ) -> FloatArray:
-    """Bagnold profile :math:`v(z)=\\tfrac23\\tfrac{I}{d}\\sqrt{\\phi G\\cos\\theta}\\,[h^{3/2}-(h-z)^{3/2}]`."""
+    """Bagnold profile
+    :math:`v(z)=\\tfrac23\\tfrac{I}{d}\\sqrt{\\phi G\\cos\\theta}\\,[h^{3/2}-(h-z)^{3/2}]`."""
     I = bagnold_inertial_number(theta, mu_s=mu_s, mu_2=mu_2, I_0=I_0)
     z = np.asarray(z, dtype=float)
     return 2.0 / 3.0 * I / d * np.sqrt(phi * G * np.cos(theta)) * (h**1.5 - (h - z) ** 1.5)

@@ -20,10 +20,13 @@ momentum projection). The result carries the cell and the Newton ``state``
 
 Momentum balance (no inertia, per radian):
 
-.. math:: \\frac{\\partial}{\\partial r}\\big(r^3\\eta\\,\\partial_r\\omega\\big) + r^3\\frac{\\partial}{\\partial z}\\big(\\eta\\,\\partial_z\\omega\\big) = 0,
-          \\qquad \\eta = P/g,\\qquad \\dot\\gamma = r|\\nabla\\omega|,\\qquad \\mu = \\dot\\gamma/g,
+.. math:: \\frac{\\partial}{\\partial r}\\big(r^3\\eta\\,\\partial_r\\omega\\big)
+          + r^3\\frac{\\partial}{\\partial z}\\big(\\eta\\,\\partial_z\\omega\\big) = 0,
+          \\qquad \\eta = P/g,\\qquad \\dot\\gamma = r|\\nabla\\omega|,
+          \\qquad \\mu = \\dot\\gamma/g,
 
-with a lithostatic pressure :math:`P=\\phi\\rho_s G(H-z)` (the usual NGF assumption for these cells).
+with a lithostatic pressure :math:`P=\\phi\\rho_s G(H-z)` (the usual NGF assumption for these
+cells).
 Nested iteration: the same problem on a grid coarser by 2 gives the initial state when
 ``min(nr, nz) >= solver.nest_min`` (40); a failed coarse solve falls back to a cold start.
 Regularisations (stated, small): the viscosity uses :math:`\\eta=P/(g+g_f)` with
@@ -272,8 +275,8 @@ def inclined_plane(
         gives the flow threshold :math:`h_{\\rm stop}` with ``form="dynamic"``.
     form
         ``"linear"`` (the steady form of "A three-dimensional continuum model for coupled size
-        segregation and flow in bidisperse granular mixtures") or ``"dynamic"`` (admits :math:`g=0`, see
-        :mod:`continuum.rheology`).
+        segregation and flow in bidisperse granular mixtures") or ``"dynamic"`` (admits
+        :math:`g=0`, see :mod:`continuum.rheology`).
 
     Returns
     -------
@@ -353,7 +356,8 @@ def inclined_plane_transient(
 
     .. math::
 
-        t_0\\,\\partial_t g = A^2 d^2 g'' - K(\\mu)(g-g_{\\rm loc})\\quad(\\text{linear form}),\\qquad
+        t_0\\,\\partial_t g = A^2 d^2 g'' - K(\\mu)(g-g_{\\rm loc})\\quad(\\text{linear form}),
+        \\qquad
         t_0 = d\\sqrt{\\rho_s/P},
 
     or the dynamic form of :mod:`continuum.rheology`; backward Euler with Newton (banded).
@@ -644,7 +648,8 @@ def _coarsen(c: FloatArray, nr: int, nz: int) -> FloatArray:
 
 
 def _interp_state(src: AxisymmetricFlowResult, grid: AxisymmetricGrid) -> FloatArray:
-    """Bilinear interpolation of a coarse solution (omega, ln g) onto ``grid`` (nested iteration)."""
+    """Bilinear interpolation of a coarse solution (omega, ln g) onto ``grid`` (nested
+    iteration)."""
     from scipy.interpolate import RegularGridInterpolator
 
     pts = np.stack(np.meshgrid(*grid.centres, indexing="ij"), axis=-1).reshape(-1, 2)

@@ -1,13 +1,15 @@
 """Nonlocal granular fluidity (NGF) constitutive functions.
 
-Kamrin & Koval (PRL 2012), Henann & Kamrin (PNAS 2013), in the form of the poster "A three-dimensional continuum model for
-coupled size segregation and flow in bidisperse granular mixtures", with :math:`\\mu_2`:
+Kamrin & Koval (PRL 2012), Henann & Kamrin (PNAS 2013), in the form of the poster
+"A three-dimensional continuum model for coupled size segregation and flow in bidisperse
+granular mixtures", with :math:`\\mu_2`:
 
 .. math::
 
     g = g_{\\rm loc}(\\mu,P) + \\xi(\\mu)^2\\nabla^2 g,\\qquad \\dot\\gamma = g\\mu,
 
-    g_{\\rm loc} = I_0\\sqrt{\\frac{P}{\\rho_s\\bar d^2}}\\,\\frac{\\mu-\\mu_s}{\\mu(\\mu_2-\\mu)}\\ (\\mu>\\mu_s),\\ 0\\ \\text{otherwise},
+    g_{\\rm loc} = I_0\\sqrt{\\frac{P}{\\rho_s\\bar d^2}}\\,\\frac{\\mu-\\mu_s}{\\mu(\\mu_2-\\mu)}
+        \\ (\\mu>\\mu_s),\\ 0\\ \\text{otherwise},
     \\qquad \\xi = A\\bar d\\sqrt{\\frac{\\mu_2-\\mu}{(\\mu_2-\\mu_s)|\\mu-\\mu_s|}}.
 
 The solvers use the equivalent regular form (multiply by :math:`1/\\xi^2`)
@@ -19,7 +21,8 @@ The solvers use the equivalent regular form (multiply by :math:`1/\\xi^2`)
 Matter 2015, generalised here to :math:`\\mu_2`), which admits the static solution :math:`g=0`
 and so a flow threshold:
 
-.. math:: t_0\\,\\partial_t g = A^2\\bar d^2\\nabla^2 g + \\frac{\\mu_2-\\mu_s}{\\mu_2-\\mu}\\Big[(\\mu-\\mu_s)g
+.. math:: t_0\\,\\partial_t g = A^2\\bar d^2\\nabla^2 g
+          + \\frac{\\mu_2-\\mu_s}{\\mu_2-\\mu}\\Big[(\\mu-\\mu_s)g
           - \\frac{\\mu(\\mu_2-\\mu)}{I_0}\\sqrt{\\frac{\\rho_s\\bar d^2}{P}}\\,g^2\\Big],\\qquad
           t_0 = \\bar d\\sqrt{\\rho_s/P}.
 
@@ -107,7 +110,9 @@ class NGFParams:
         mu = np.asarray(mu, dtype=float)
         return self.k(mu) * (mu - self.mu_s)
 
-    def dynamic_Q(self, mu: ArrayLike, P: ArrayLike, d: ArrayLike, rho_s: float = 1.0) -> FloatArray:
+    def dynamic_Q(
+        self, mu: ArrayLike, P: ArrayLike, d: ArrayLike, rho_s: float = 1.0
+    ) -> FloatArray:
         """Quadratic coefficient of the dynamic form, :math:`Q = k(\\mu)(\\mu-\\mu_s)/g_{\\rm loc}
         = k(\\mu)\\,\\mu(\\mu_2-\\mu)\\,\\bar d\\sqrt{\\rho_s/P}/I_0`."""
         mu = np.asarray(mu, dtype=float)
@@ -141,7 +146,8 @@ class NGFParams:
         return np.where(mu > self.mu_s, val, 0.0)
 
     def xi(self, mu: ArrayLike, d: ArrayLike) -> FloatArray:
-        """Cooperativity length :math:`\\xi(\\mu)=A\\bar d/\\sqrt{K(\\mu)}` (diverges at :math:`\\mu_s`)."""
+        """Cooperativity length :math:`\\xi(\\mu)=A\\bar d/\\sqrt{K(\\mu)}` (diverges at
+        :math:`\\mu_s`)."""
         with np.errstate(divide="ignore"):
             return self.A * np.asarray(d, dtype=float) / np.sqrt(self.K(mu))
 
@@ -155,21 +161,24 @@ class NGFParams:
             )
 
     def check_resolution(self, h: float, d_min: float, name: str) -> None:
-        """The cell size must resolve the cooperativity length: :math:`\\Delta \\le 2A\\bar d_{\\min}`
-        (:math:`\\xi(\\mu)\\approx 2.4A\\bar d` at :math:`\\mu=0.5` with the default parameters)."""
+        """The cell size must resolve the cooperativity length:
+        :math:`\\Delta \\le 2A\\bar d_{\\min}` (:math:`\\xi(\\mu)\\approx 2.4A\\bar d` at
+        :math:`\\mu=0.5` with the default parameters)."""
         if self.A > 0 and h > 2.0 * self.A * d_min:
             raise ParameterError(
                 name,
                 f"cell size {h:.4g}",
-                f"must be <= 2*A*d_min = {2 * self.A * d_min:.4g} to resolve the cooperativity length",
+                f"must be <= 2*A*d_min = {2 * self.A * d_min:.4g} "
+                "to resolve the cooperativity length",
             )
 
 
 @dataclass(frozen=True)
 class KamrinKoval2012(NGFParams):
-    """The cooperativity length of Kamrin & Koval (PRL 2012), :math:`\\xi = A\\bar d/\\sqrt{|\\mu-\\mu_s|}`
-    (:math:`K = |\\mu-\\mu_s|`, :math:`k = 1`), with the same local law. It is longer than the
-    :class:`NGFParams` form by the factor :math:`\\sqrt{(\\mu_2-\\mu_s)/(\\mu_2-\\mu)}`."""
+    """The cooperativity length of Kamrin & Koval (PRL 2012),
+    :math:`\\xi = A\\bar d/\\sqrt{|\\mu-\\mu_s|}` (:math:`K = |\\mu-\\mu_s|`, :math:`k = 1`), with
+    the same local law. It is longer than the :class:`NGFParams` form by the factor
+    :math:`\\sqrt{(\\mu_2-\\mu_s)/(\\mu_2-\\mu)}`."""
 
     def k(self, mu: ArrayLike) -> FloatArray:
         return np.ones_like(np.asarray(mu, dtype=float))

@@ -15,7 +15,8 @@ Discretisation. For each interior face with cells L (low side) and R (high side)
 
 .. math::
 
-    F_f = \\sum_k \\Big[u_k^+\\big(q_k^+(c_L)+q_k^-(c_R)\\big) + u_k^-\\big(q_k^-(c_L)+q_k^+(c_R)\\big)\\Big]
+    F_f = \\sum_k \\Big[u_k^+\\big(q_k^+(c_L)+q_k^-(c_R)\\big)
+          + u_k^-\\big(q_k^-(c_L)+q_k^+(c_R)\\big)\\Big]
           - D_f\\,\\frac{c_R-c_L}{\\delta_f},
 
 the Engquist-Osher splitting of :math:`u_k q_k(c)` with :math:`q^+(c)=q(\\min(c,c^*))`,
@@ -82,7 +83,8 @@ def _eo_flux(
 
 @dataclass
 class SegregationPDE:
-    """Physics of :math:`\\partial_t(\\kappa c) + \\nabla\\cdot(\\mathbf v c) + \\nabla\\cdot\\mathbf w^{\\rm l} = 0`.
+    """Physics of :math:`\\partial_t(\\kappa c) + \\nabla\\cdot(\\mathbf v c)
+    + \\nabla\\cdot\\mathbf w^{\\rm l} = 0`.
 
     Parameters
     ----------
@@ -273,7 +275,8 @@ class ImplicitSolver:
 class ExplicitSolver:
     """Forward Euler; refuses a time step beyond the stability limit
 
-    .. math:: \\Delta t \\le \\Big[\\max_i \\frac{1}{V_i}\\sum_{f\\ni i} A_f\\Big(\\frac{2D_f}{\\delta_f}
+    .. math:: \\Delta t \\le \\Big[\\max_i \\frac{1}{V_i}\\sum_{f\\ni i}
+              A_f\\Big(\\frac{2D_f}{\\delta_f}
               + \\sum_k|u_k|\\max|q_k'|\\Big)\\Big]^{-1}.
     """
 
@@ -324,15 +327,15 @@ def run(
     """Integrate from ``t=0`` and store the state at every ``t_out``.
 
     ``update_flow(c, t)`` (optional) returns new :class:`FlowFields` before each step (coupling).
-    With ``steady_tol`` the run stops once :math:`\\max|\\Delta c|/\\Delta t <` ``steady_tol``; the last
-    state is then stored for all remaining output times. ``dt_growth > 1`` multiplies the step
+    With ``steady_tol`` the run stops once :math:`\\max|\\Delta c|/\\Delta t <` ``steady_tol``; the
+    last state is then stored for all remaining output times. ``dt_growth > 1`` multiplies the step
     after each step up to ``dt_max`` (useful to reach steady states).
 
     ``info`` holds ``steps``, ``wall_s``, ``steady_at`` (time of the steady stop, or ``None``),
     ``stopped_by`` (``"steady_tol"`` or ``"t_end"``), ``rate_final`` (the last step's
     :math:`\\max|\\Delta c|/\\Delta t`; for backward Euler this is the steady residual
-    :math:`\\max|\\partial_t c|` at the new state), ``rate_history`` ``(steps, 2)`` = (t, rate) after
-    every step, and the initial / final mass.
+    :math:`\\max|\\partial_t c|` at the new state), ``rate_history`` ``(steps, 2)`` = (t, rate)
+    after every step, and the initial / final mass.
     """
     solver = solver or ImplicitSolver()
     t_out = np.asarray(t_out, dtype=float)
@@ -497,7 +500,8 @@ def solve_segregation_1d(
 
     .. math::
 
-        \\frac{\\partial c}{\\partial t} + \\frac{\\partial}{\\partial z}\\Big[\\sum_k u_k q_k(c)\\Big]
+        \\frac{\\partial c}{\\partial t}
+        + \\frac{\\partial}{\\partial z}\\Big[\\sum_k u_k q_k(c)\\Big]
         = \\frac{\\partial}{\\partial z}\\Big(D\\frac{\\partial c}{\\partial z}\\Big),\\qquad
         w^{\\rm l}=0 \\text{ at both walls}.
 
@@ -736,8 +740,8 @@ def solve_segregation_2d(
     """Time-dependent segregation in (x, z) with a prescribed downslope velocity ``u(x, z)``.
 
     The bulk flow is :math:`(u(z), 0)` evaluated on the x-faces (so discretely divergence-free);
-    inflow at ``x = x0`` carries ``c_in(z)`` ``(nz,)``, the outflow at ``x = x1`` is free; the base and
-    surface are no-flux. Segregation and diffusion act along z (Gray 2018, eq. 7).
+    inflow at ``x = x0`` carries ``c_in(z)`` ``(nz,)``, the outflow at ``x = x1`` is free; the base
+    and surface are no-flux. Segregation and diffusion act along z (Gray 2018, eq. 7).
     ``c`` in the result has shape ``(n_t, nx, nz)``.
     """
     c0 = np.asarray(c0, dtype=float).reshape(grid.shape)
@@ -788,7 +792,8 @@ def steady_chute(
     scheme: str = "hybrid",
     substeps: int = 1,
 ) -> SegregationResult:
-    """Steady chute with inflow: :math:`u(z)\\,\\partial_x c + \\partial_z F = \\partial_z(D\\partial_z c)`.
+    """Steady chute with inflow:
+    :math:`u(z)\\,\\partial_x c + \\partial_z F = \\partial_z(D\\partial_z c)`.
 
     For a bulk velocity :math:`(u(z), 0)` the steady problem is parabolic in x, so it is marched
     downstream with backward Euler in x (capacity :math:`u(z)`); ``x`` are the stations where the

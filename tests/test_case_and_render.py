@@ -85,7 +85,8 @@ def test_buoyancy_accelerations_balance_for_any_rising_fraction():
         case = load_case(preset("shear-bancroft-johnson-2021", grains={
             "volume_fractions": {"large": phi_r, "small": 1 - phi_r}}))
         b = derive(case)["buoyancy_nominal"]
-        # Bancroft & Johnson 2021: b_i = +-2b(1 - phi_i); rho_r b_r + rho_f b_f = 0 and b_r - b_f = 2b
+        # Bancroft & Johnson 2021: b_i = +-2b(1 - phi_i);
+        # rho_r b_r + rho_f b_f = 0 and b_r - b_f = 2b
         assert phi_r * b["large"] + (1 - phi_r) * b["small"] == pytest.approx(0, abs=1e-15)
         assert b["large"] - b["small"] == pytest.approx(2 * case.cell.buoyancy, rel=1e-12)
 

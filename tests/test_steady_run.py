@@ -14,7 +14,8 @@ from segflow.run import run_case, thermo_table
 
 
 def _spec(**run):
-    spec = preset("shear-bancroft-johnson-2021-reduced", run={"settle_time": 1.0, "duration": 1.0, **run},
+    spec = preset("shear-bancroft-johnson-2021-reduced",
+                  run={"settle_time": 1.0, "duration": 1.0, **run},
                   output={"dump_interval": 0.25, "thermo_interval": 0.02})
     spec["cell"]["box_d"] = 5.0
     return spec

@@ -1,4 +1,5 @@
-"""Coupled segregation + NGF flow: signs, symmetry and conservation (validation cases of the 3D continuum-model poster)."""
+"""Coupled segregation + NGF flow: signs, symmetry and conservation (validation cases of the
+3D continuum-model poster)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""NGF flow: local limit (Bagnold), grid convergence, flow threshold, annular and split-bottom cells."""
+"""NGF flow: local limit (Bagnold), grid convergence, flow threshold, annular and split-bottom
+cells."""
 
 from __future__ import annotations
 

@@ -58,7 +58,7 @@ def test_calibration_kappa_and_diffusivity(tiny_campaign):
 def test_comparison_errors_computed(tiny_campaign):
     lines = (tiny_campaign / "results/comparison/summary.tsv").read_text().strip().splitlines()
     header = lines[0].split("\t")
-    rows = [dict(zip(header, ln.split("\t"))) for ln in lines[1:]]
+    rows = [dict(zip(header, ln.split("\t"), strict=True)) for ln in lines[1:]]
     compared = [i for i in case_ids() if not i.startswith("shear")]
     assert sorted(r["case"] for r in rows) == sorted(compared)
     for r in rows:
@@ -130,7 +130,8 @@ def test_report_has_every_case_and_renders(tiny_campaign):
 
 def test_paper_parameters_selectable_rerun_only_downstream(tiny_campaign):
     """Switching to the literature parameters reruns continuum and later stages, not the DEM."""
-    from .conftest import TINY as tiny_cfg, snakemake
+    from .conftest import TINY as tiny_cfg
+    from .conftest import snakemake
 
     proc = snakemake(tiny_campaign, "--configfile", tiny_cfg, "--config", "parameters=paper", "-n")
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -147,7 +148,8 @@ def test_validation_rows_from_the_tiny_runs(tiny_campaign):
     rows = {r["id"]: r for r in doc["claims"]}
     expected = {"bj-kappa", "bj-kappa-rising", "bj-linear-B", "bj-drag-exponent", "bj-Dz",
                 "bj-Dy", "bj-pressure", "chute-inverts", "chute-slope", "chute-friction",
-                "chute-contacts", "chute2d-qp", "chute2d-qp-contacts", "chute2d-mu_s", "poster-bagnold",
+                "chute-contacts", "chute2d-qp", "chute2d-qp-contacts", "chute2d-mu_s",
+                "poster-bagnold",
                 "gray-peclet", "continuum-chute", "continuum-annular"}
     assert expected <= set(rows), sorted(expected - set(rows))
     assert doc["provenance"]["stage"] == "validation"

@@ -28,7 +28,8 @@ def n_cases(cfg_path):
     n = len(cfg.get("cases", {}))
     for sw in cfg.get("sweeps", {}).values():
         table = sw.get("table")
-        n += len(sw["rows"]) if "rows" in sw else len((ROOT / table).read_text().strip().splitlines()) - 1
+        n += (len(sw["rows"]) if "rows" in sw
+              else len((ROOT / table).read_text().strip().splitlines()) - 1)
     return n
 
 
@@ -116,8 +117,10 @@ def write_bad(tmp_path, mutate):
 BAD = {
     "unknown key": (lambda c: c["postprocess"].update(nbinz=3), ["postprocess", "nbinz"]),
     "wrong type": (lambda c: c["mpi"].update(max_tasks="two") if "mpi" in c
-                   else c.update(mpi={"max_tasks": "two"}), ["mpi.max_tasks", "'two' is not of type 'integer'"]),
-    "out of range": (lambda c: c["postprocess"].update(nbins=2), ["postprocess.nbins", "minimum of 4"]),
+                   else c.update(mpi={"max_tasks": "two"}),
+                   ["mpi.max_tasks", "'two' is not of type 'integer'"]),
+    "out of range": (lambda c: c["postprocess"].update(nbins=2),
+                     ["postprocess.nbins", "minimum of 4"]),
     "bad enum": (lambda c: c.update(parameters="guess"), ["parameters", "'guess' is not one of"]),
     "sweep missing column": (lambda c: c["sweeps"]["shear"].update(
         rows=[{"buoyancy": 1.0}]), ["sweeps.shear", "missing column(s) ['solid_fraction']"]),

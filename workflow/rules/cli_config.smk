@@ -40,7 +40,8 @@ def _coerce_value(value, node):
 
 def _yaml12_leaves(cfg, given):
     """Case overrides (free-form mappings the schema does not type): each string leaf given on
-    the command line read as a YAML 1.2 scalar (``60`` -> 60, ``2e4`` -> 20000.0, ``true``)."""
+    the command line read as a YAML 1.2 scalar (``60`` -> 60, ``2e4`` -> 20000.0, ``true``).
+    """
     from segflow.safeio import InputError, loads_yaml
 
     for key, value in given.items():

@@ -115,7 +115,8 @@ def _case_file(cid, path):
 
 def _base(cid, spec, engine="lammps"):
     """The preset or case file of a case or sweep on the campaign's engine, merged with its
-    overrides (an ``engine`` the file sets wins over the campaign's, as overrides do)."""
+    overrides (an ``engine`` the file sets wins over the campaign's, as overrides do).
+    """
     if spec.get("file"):
         raw = _case_file(cid, spec["file"])
         data = merge({"engine": engine}, raw)
@@ -193,7 +194,9 @@ def ids(*kinds):
     """Case ids of the given cell kinds (all dimensions)."""
     unknown = set(kinds) - set(KINDS)
     if unknown:
-        raise WorkflowError(f"unknown cell kind(s) {sorted(unknown)}; allowed: {list(KINDS)}")
+        raise WorkflowError(
+            f"unknown cell kind(s) {sorted(unknown)}; allowed: {list(KINDS)}"
+        )
     return [cid for cid, rec in CASES.items() if rec["kind"] in kinds]
 
 
@@ -206,14 +209,17 @@ def dem_tasks(wildcards):
 
 def dem_runtime(wildcards, attempt=1):
     """Minutes: grains * steps / (rate * tasks) * safety, at least mpi.min_runtime, times the
-    attempt (a job killed at its time limit is resubmitted with a longer one and resumes)."""
+    attempt (a job killed at its time limit is resubmitted with a longer one and resumes).
+    """
     rec, m = CASES[wildcards.case], config["mpi"]
     seconds = (
         rec["n_flowing"]
         * rec["steps"]
         / (m["atom_steps_per_second"] * dem_tasks(wildcards))
     )
-    return attempt * max(m["min_runtime"], math.ceil(seconds * m["runtime_safety"] / 60))
+    return attempt * max(
+        m["min_runtime"], math.ceil(seconds * m["runtime_safety"] / 60)
+    )
 
 
 def dem_mem_mb(wildcards):
@@ -224,6 +230,37 @@ def dem_mem_mb(wildcards):
 
 
 # ----------------------------------------------------------------------- lookups
+def dem_mpi(wildcards):
+    """The launcher command of a multi-rank DEM job; None (no MPI job) for one rank.
+
+    The SLURM executor refuses an MPI job with one task, and a 1-rank run needs no launcher.
+    """
+    if dem_tasks(wildcards) == 1:
+        return None
+    m = config["mpi"]
+    return " ".join([m["launcher"], *m["launcher_args"]])
+
+
+def validation_ids():
+    """Case ids by the role they play in the validation rows."""
+    chutes = ids("chute")
+    return {
+        "shear": ids("shear_cell"),
+        "chute": [c for c in chutes if CASES[c]["dimension"] == 3],
+        "chute2d": [c for c in chutes if CASES[c]["dimension"] == 2],
+        "annular": ids("annular"),
+    }
+
+
+def tracked_chutes():
+    """Layered 3D chutes: their tracked grains' contact counts need the DEM folder."""
+    return [
+        cid
+        for cid in validation_ids()["chute"]
+        if CASES[cid]["case"]["cell"].get("initial") == "layered"
+    ]
+
+
 def case_dict(wildcards):
     """The validated case as canonical JSON (sorted keys): a params change means a real change."""
     return json.dumps(CASES[wildcards.case]["case"], sort_keys=True)
@@ -279,7 +316,10 @@ def campaign_cost(table, cfg, dryrun, main_process=True):
     hours = sum(c.core_hours for c in costs)
     gb = sum(c.dump_gb for c in costs)
     if main_process:
-        print("segflow campaign cost (segflow.cost: 1-rank measured throughput):", file=sys.stderr)
+        print(
+            "segflow campaign cost (segflow.cost: 1-rank measured throughput):",
+            file=sys.stderr,
+        )
         for cid, c in zip(table, costs):
             print(f"  {cid}: {c.line()}", file=sys.stderr)
         print(

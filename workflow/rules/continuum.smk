@@ -42,9 +42,7 @@ rule compare:
 rule comparison_table:
     """One row a compared case (in-process)."""
     input:
-        expand(
-            "results/comparison/{case}.json", case=ids("chute", "annular")
-        ),
+        expand("results/comparison/{case}.json", case=ids("chute", "annular")),
     output:
         report(
             "results/comparison/summary.tsv",

@@ -11,17 +11,6 @@ rule render_case:
         write_case_yaml(params.case, output[0], log[0])
 
 
-def dem_mpi(wildcards):
-    """The launcher command of a multi-rank DEM job; None (no MPI job) for one rank.
-
-    The SLURM executor refuses an MPI job with one task, and a 1-rank run needs no launcher.
-    """
-    if dem_tasks(wildcards) == 1:
-        return None
-    m = config["mpi"]
-    return " ".join([m["launcher"], *m["launcher_args"]])
-
-
 rule dem:
     """Render and run one case with LAMMPS; the folder appears only when the run finished."""
     input:

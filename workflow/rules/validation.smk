@@ -1,26 +1,6 @@
 # Validation: the source papers' claims against this campaign's runs.
 
 
-def validation_ids():
-    """Case ids by the role they play in the validation rows."""
-    chutes = ids("chute")
-    return {
-        "shear": ids("shear_cell"),
-        "chute": [c for c in chutes if CASES[c]["dimension"] == 3],
-        "chute2d": [c for c in chutes if CASES[c]["dimension"] == 2],
-        "annular": ids("annular"),
-    }
-
-
-def tracked_chutes():
-    """Layered 3D chutes: their tracked grains' contact counts need the DEM folder."""
-    return [
-        cid
-        for cid in validation_ids()["chute"]
-        if CASES[cid]["case"]["cell"].get("initial") == "layered"
-    ]
-
-
 rule validate:
     """Validation rows: each source paper's claim against this campaign's runs (claims.json)."""
     input:

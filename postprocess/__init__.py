@@ -12,6 +12,8 @@ Modules
 * :mod:`postprocess.grid` — the N-D (annular r-z, Cartesian 3D) grid engine;
 * :mod:`postprocess.fields` — :func:`profile_fields`, :func:`annular_fields`,
   :func:`box_fields`, HDF5 output;
+* :mod:`postprocess.foreign` — plain LAMMPS / LIGGGHTS dumps described by a YAML spec
+  instead of ``case.json``: :func:`fields_from_spec` (``segflow fields``);
 * :mod:`postprocess.measure` — segregation, percolation/drag, diffusivity, mu(I) fits,
   steady state, contact counts, :func:`write_measurements`;
 * :mod:`postprocess.uncertainty` — autocorrelation time, block averaging and block bootstrap,
@@ -27,6 +29,7 @@ from postprocess.fields import (
     profile_fields,
     read_fields,
 )
+from postprocess.foreign import fields_from_spec
 from postprocess.frame import Box, CaseData, Contacts, Frame, Species, WallContacts
 from postprocess.measure import (
     Segregation,
@@ -65,7 +68,8 @@ __all__ = [
     "ProfileFields", "Segregation", "Species", "TruncatedFrameWarning", "WallContacts",
     "annular_fields", "block_average", "box_fields", "combine_runs", "contact_class_stress",
     "contact_counts",
-    "degree_of_segregation", "detect_steady_state", "diffusivity", "fit_correlated", "fit_mu_I",
+    "degree_of_segregation", "detect_steady_state", "diffusivity", "fields_from_spec",
+    "fit_correlated", "fit_mu_I",
     "fit_mu_I_affine", "format_value", "global_stress", "integrated_autocorr_time",
     "iter_dump_blocks", "iter_frames", "kinetic_energy", "measurement_units",
     "percolation_and_drag",

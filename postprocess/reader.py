@@ -24,6 +24,7 @@ and measurements of a case must cover the same frames).
 
 from __future__ import annotations
 
+import gzip
 import io
 import json
 import re
@@ -180,7 +181,8 @@ def iter_dump_blocks(
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: dump file not found")
-    with open(path, "rb") as fh:
+    opener = gzip.open if path.suffix == ".gz" else open  # gzipped dumps read transparently
+    with opener(path, "rb") as fh:
         k = -1
         while True:
             line = fh.readline()

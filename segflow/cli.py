@@ -225,7 +225,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--progress-interval", type=_seconds, default=10.0,
                    help="seconds between progress lines (default 10)")
 
+    p = sub.add_parser("fields", help="coarse-grain plain LAMMPS/LIGGGHTS dumps described "
+                       "by a YAML spec (no case.json needed; README 'Your own dumps')")
+    p.add_argument("folder", type=_folder, help="folder holding the dumps")
+    p.add_argument("--spec", required=True, type=_folder, help="YAML spec of the dumps")
+    p.add_argument("-o", "--out", required=True, type=_folder, help="HDF5 field file to write")
+    p.add_argument("--nbins", type=_ranks, default=50, help="bins along the depth axis "
+                   "(default 50)")
+    p.add_argument("--window", type=_ranks, default=1, help="frames per time window "
+                   "(default 1)")
+    p.add_argument("--kernel", choices=("gaussian", "lucy"), default="gaussian")
+    p.add_argument("--width", type=_positive, default=None,
+                   help="kernel width (default: mean flowing diameter)")
+
     args = parser.parse_args(argv)
+    if args.command == "fields":
+        return _fields(args)
     try:
         return _dispatch(args)
     except KeyboardInterrupt:  # Ctrl-C outside a run (during validation or rendering)
@@ -285,6 +300,25 @@ def _dispatch(args: argparse.Namespace) -> int:
         print(f"segflow: error: {err}", file=sys.stderr)
         return 2
     return 1
+
+
+def _fields(args: argparse.Namespace) -> int:
+    """``segflow fields``: profiles of a folder of foreign dumps (postprocess.foreign)."""
+    from postprocess.foreign import SpecError, fields_from_spec
+    from postprocess.reader import DumpFormatError
+
+    try:
+        f = fields_from_spec(args.folder, args.spec, args.out, nbins=args.nbins,
+                             kernel=args.kernel, width=args.width, window=args.window)
+    except (SpecError, DumpFormatError, FileNotFoundError, ValueError) as err:
+        print(f"segflow: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("segflow: interrupted", file=sys.stderr)
+        return 128 + signal.SIGINT
+    print(f"{args.out}: {len(f.t)} windows x {f.settings['n_bins']} bins along "
+          f"{f.settings['axis']}")
+    return 0
 
 
 def _print_presets() -> None:

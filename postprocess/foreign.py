@@ -1,0 +1,461 @@
+"""Coarse-graining of plain LAMMPS and LIGGGHTS dumps: a short YAML spec instead of case.json.
+
+A segflow case folder carries ``case.json``; dumps written by anyone else's script do not.
+:func:`read_spec` validates a spec that says what segflow would otherwise read from
+``case.json``, :func:`case_from_spec` turns it into the reader's
+:class:`~postprocess.frame.CaseData`, :func:`iter_spec_frames` streams the folder's frames and
+:func:`fields_from_spec` writes the same HDF5 layout as the campaign's fields stage
+(``segflow fields FOLDER --spec SPEC -o OUT.h5``). Example (the LAMMPS bench chute)::
+
+    particles: particles.dump.gz          # dump custom; .gz is read transparently
+    columns: {diameter: diameter}         # dump header name -> segflow name, where they differ
+    contacts:                             # optional: compute pair/local + property/local
+      file: contacts.dump
+      format: lammps                      # or liggghts (compute pair/gran/local)
+      columns: {c_ids[1]: id1, c_ids[2]: id2, c_pl[1]: bx, ...}
+    units: lj
+    dimension: 3
+    timestep: 1.0e-4
+    axes: {flow: x, depth: z}
+    species:
+      - {type: 1, name: grains, diameter: from_dump, density: 1.0}
+      - {type: 2, name: base, diameter: 1.0, density: 1.0, frozen: true}
+    boundaries: {x: periodic, y: periodic, z: [wall, open]}
+    # sheared periodic cell: add  lees_edwards: {shear_rate: 0.5}  (flow and depth periodic)
+
+Particle columns segflow reads (after renaming): ``id type`` and ``radius`` (or ``diameter``;
+or neither when every species gives a diameter), positions ``x y z`` and/or ``xu yu zu`` (or
+``ix iy iz``), velocities ``vx vy vz``; optional ``mass`` (checked against
+``density * pi d^3 / 6``), ``omegax.. fx..``. Contact columns (``format: lammps``): ``id1 id2
+fnx fny fnz ftx fty ftz bx by bz``: the force on ``id1`` (normal and tangential) and the
+branch vector ``x_id1 - x_id2``; with LAMMPS's ``compute pair/local dx dy dz fx fy fz p1 p2
+p3`` these are ``dx dy dz`` -> ``bx by bz``, ``fx fy fz`` -> ``fn*``, ``p1 p2 p3`` -> ``ft*``
+(``pair_style granular``; ``/work/shared/NOTES-dem.md``). ``format: liggghts``: the 15 columns
+of ``compute pair/gran/local pos id force_normal force_tangential`` (LIGGGHTS writes them in
+that fixed order: ``x1 y1 z1 x2 y2 z2 id1 id2 periodic fn ft``); the branch vector is taken
+with the minimum image (as :func:`segflow.engines.liggghts.convert_contacts` does).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from postprocess.frame import CaseData, Frame, Species, axis_index
+from postprocess.reader import (
+    _CONTACT_ALIASES,
+    DumpFormatError,
+    _contacts_from_block,
+    _frame_from_block,
+    iter_dump_blocks,
+)
+
+__all__ = ["SpecError", "case_from_spec", "fields_from_spec", "iter_spec_frames", "read_spec"]
+
+#: segflow's particle column names a spec may map dump columns onto
+PARTICLE_NAMES = ("id", "type", "radius", "diameter", "mass", "x", "y", "z", "xu", "yu", "zu",
+                  "ix", "iy", "iz", "vx", "vy", "vz", "omegax", "omegay", "omegaz",
+                  "fx", "fy", "fz")
+#: segflow's contact column names (``format: lammps``)
+CONTACT_NAMES = ("id1", "id2", "fnx", "fny", "fnz", "ftx", "fty", "ftz", "bx", "by", "bz")
+#: LIGGGHTS ``compute pair/gran/local pos id force_normal force_tangential``, fixed order
+LIGGGHTS_NAMES = ("x1", "y1", "z1", "x2", "y2", "z2", "id1", "id2", "periodic",
+                  "fnx", "fny", "fnz", "ftx", "fty", "ftz")
+_NAME = r"^[A-Za-z_][A-Za-z0-9_]{0,63}$"
+_COLUMN = r"^[A-Za-z_][A-Za-z0-9_\[\]]{0,63}$"
+
+
+class SpecError(ValueError):
+    """A foreign-data spec that cannot be used; the message names the field and the value."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+Positive = Annotated[float, Field(gt=0)]
+Column = Annotated[str, Field(pattern=_COLUMN)]
+End = Literal["wall", "open"]
+
+
+class SpeciesSpec(_Model):
+    type: Annotated[int, Field(ge=1, le=1000)]
+    name: Annotated[str, Field(pattern=_NAME)]
+    diameter: Positive | Literal["from_dump"]
+    density: Positive
+    frozen: bool = False
+
+
+class ContactsSpec(_Model):
+    file: Annotated[str, Field(min_length=1)]
+    format: Literal["lammps", "liggghts"] = "lammps"
+    columns: dict[Column, Column] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _targets(self) -> ContactsSpec:
+        allowed = CONTACT_NAMES if self.format == "lammps" else LIGGGHTS_NAMES
+        for src, dst in self.columns.items():
+            if dst not in allowed:
+                raise ValueError(f"columns.{src} = {dst!r}: not a {self.format} contact column; "
+                                 f"allowed {list(allowed)}")
+        return self
+
+
+class Axes(_Model):
+    flow: Literal["x", "y", "z"]
+    depth: Literal["x", "y", "z"]
+
+    @model_validator(mode="after")
+    def _distinct(self) -> Axes:
+        if self.flow == self.depth:
+            raise ValueError(f"flow = depth = {self.flow!r}: the flow and depth axes must differ")
+        return self
+
+
+class LeesEdwards(_Model):
+    shear_rate: float
+
+
+class Boundaries(_Model):
+    x: Literal["periodic", "wall", "open"] | tuple[End, End] = "periodic"
+    y: Literal["periodic", "wall", "open"] | tuple[End, End] = "periodic"
+    z: Literal["periodic", "wall", "open"] | tuple[End, End] = "periodic"
+    lees_edwards: LeesEdwards | None = None
+
+    def periodic(self, axis: int) -> bool:
+        return getattr(self, "xyz"[axis]) == "periodic"
+
+    def walls(self, axis: int) -> tuple[bool, bool] | None:
+        b = getattr(self, "xyz"[axis])
+        if b == "periodic":
+            return None
+        lo, hi = (b, b) if isinstance(b, str) else b
+        return lo == "wall", hi == "wall"
+
+
+class EngineSpec(_Model):
+    name: Literal["lammps", "liggghts", "other"] = "other"
+    version: Annotated[str, Field(max_length=80, pattern=r"^[\w .:+()/-]*$")] = ""
+
+
+class ForeignSpec(_Model):
+    particles: Annotated[str, Field(min_length=1)]
+    columns: dict[Column, Column] = Field(default_factory=dict)
+    contacts: ContactsSpec | None = None
+    species: Annotated[list[SpeciesSpec], Field(min_length=1)]
+    units: Literal["lj", "si"] = "lj"
+    dimension: Literal[2, 3] = 3
+    disks: bool = False
+    timestep: Positive
+    axes: Axes
+    boundaries: Boundaries = Field(default_factory=Boundaries)
+    engine: EngineSpec = Field(default_factory=EngineSpec)
+
+    @model_validator(mode="after")
+    def _check(self) -> ForeignSpec:
+        for src, dst in self.columns.items():
+            if dst not in PARTICLE_NAMES:
+                raise ValueError(f"columns.{src} = {dst!r}: not a segflow particle column; "
+                                 f"allowed {list(PARTICLE_NAMES)}")
+        types = [s.type for s in self.species]
+        if len(set(types)) != len(types):
+            raise ValueError(f"species: atom types {types} repeat; give each type once")
+        if not any(not s.frozen for s in self.species):
+            raise ValueError("species: every species is frozen; at least one must flow")
+        if self.disks and self.dimension != 2:
+            raise ValueError(f"disks = true needs dimension 2, got {self.dimension}")
+        le = self.boundaries.lees_edwards
+        if le is not None:
+            for role in ("flow", "depth"):
+                ax = getattr(self.axes, role)
+                if getattr(self.boundaries, ax) != "periodic":
+                    raise ValueError(
+                        f"boundaries.lees_edwards needs the {role} axis {ax!r} periodic, got "
+                        f"boundaries.{ax} = {getattr(self.boundaries, ax)!r}")
+        return self
+
+
+def _format(err: ValidationError, source: str) -> str:
+    lines = [f"invalid foreign-data spec ({source}):"]
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith(("function-", "tuple[")))
+        loc = loc or "(top level)"
+        shown = repr(e.get("input"))
+        shown = shown if len(shown) < 80 else shown[:77] + "..."
+        if e["type"] == "missing":
+            lines.append(f"  field '{loc}': missing; it is required")
+        elif e["type"] == "extra_forbidden":
+            lines.append(f"  field '{loc}' = {shown}: unknown key; allowed keys: "
+                         f"{_allowed_keys(e['loc'])}")
+        else:
+            msg = str(e["msg"]).removeprefix("Value error, ")
+            lines.append(f"  field '{loc}' = {shown}: {msg}")
+    return "\n".join(lines)
+
+
+def _allowed_keys(loc: tuple[Any, ...]) -> list[str]:
+    model: Any = ForeignSpec
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part)
+        ann = getattr(field, "annotation", None)
+        sub = [a for a in getattr(ann, "__args__", (ann,)) if isinstance(a, type)
+               and issubclass(a, BaseModel)]
+        if not sub and ann is not None:
+            for a in getattr(ann, "__args__", ()):
+                sub += [b for b in getattr(a, "__args__", ()) if isinstance(b, type)
+                        and issubclass(b, BaseModel)]
+        if not sub:
+            break
+        model = sub[0]
+    return sorted(model.model_fields)
+
+
+def read_spec(spec: str | Path | dict[str, Any]) -> ForeignSpec:
+    """Validate a spec (YAML/JSON file or mapping); errors name field, value and what is
+    allowed."""
+    from segflow.safeio import InputError, load_file
+
+    if isinstance(spec, dict):
+        data, source = spec, "mapping"
+    else:
+        source = str(spec)
+        try:
+            data = load_file(spec, what="foreign-data spec")
+        except (InputError, OSError) as err:
+            raise SpecError(f"foreign-data spec {source}: {err}") from None
+    if not isinstance(data, dict):
+        raise SpecError(f"foreign-data spec {source}: must be a mapping of keys to values, got "
+                        f"{type(data).__name__}")
+    try:
+        return ForeignSpec.model_validate(data)
+    except ValidationError as err:
+        raise SpecError(_format(err, source)) from None
+
+
+# --------------------------------------------------------------------------- case + frames
+def _file(folder: Path, name: str, field: str) -> Path:
+    path = folder / name
+    if not path.is_file():
+        raise SpecError(f"field '{field}' = {name!r}: no such file in {folder}")
+    return path
+
+
+def case_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | ForeignSpec
+                   ) -> CaseData:
+    """The reader's :class:`CaseData` for a folder of plain dumps described by ``spec``.
+
+    Species with ``diameter: from_dump`` take the mean dumped diameter of their type in the
+    first frame. The first frame's box flags must agree with ``boundaries``.
+    """
+    folder = Path(folder)
+    sp = spec if isinstance(spec, ForeignSpec) else read_spec(spec)
+    particles = _file(folder, sp.particles, "particles")
+    contacts = _file(folder, sp.contacts.file, "contacts.file") if sp.contacts else None
+    first = next(iter_dump_blocks(particles, select=lambda k: k == 0), None)
+    if first is None:
+        raise DumpFormatError(f"{particles}: no frames")
+    _, _, flags, columns, data = first
+    assert data is not None
+    columns = _rename(columns, sp.columns, particles)
+    for ax in range(3):
+        dumped = flags.split()[ax] == "pp"
+        if dumped != sp.boundaries.periodic(ax):
+            raise SpecError(
+                f"field 'boundaries.{'xyz'[ax]}' = {getattr(sp.boundaries, 'xyz'[ax])!r} but "
+                f"the dump's box is {'periodic' if dumped else 'not periodic'} along "
+                f"{'xyz'[ax]} (box flags {flags!r} in {particles})")
+    diam = _dumped_diameter(columns, data)
+    species = []
+    for s in sp.species:
+        d = s.diameter
+        if d == "from_dump":
+            if diam is None:
+                raise SpecError(f"field 'species' type {s.type}: diameter 'from_dump' but "
+                                f"{particles} has no radius or diameter column (header "
+                                f"{columns}); map one in 'columns' or give the diameter")
+            rows = data[:, columns.index("type")] == s.type
+            if not rows.any():
+                raise SpecError(f"field 'species' type {s.type}: diameter 'from_dump' but the "
+                                f"first frame of {particles} has no atom of type {s.type}")
+            d = float(np.mean(diam[rows]))
+        species.append(Species(type=s.type, name=s.name, diameter=float(d),
+                               density=s.density, frozen=s.frozen))
+    le = sp.boundaries.lees_edwards
+    return CaseData(
+        path=folder, raw={"foreign_spec": sp.model_dump(mode="json")}, species=species,
+        kind="foreign", dimension=sp.dimension, units=sp.units, timestep=sp.timestep,
+        gravity=np.zeros(3), shear_rate=None if le is None else le.shear_rate,
+        flow_axis=axis_index(sp.axes.flow), depth_axis=axis_index(sp.axes.depth),
+        engine=sp.engine.model_dump(), particles_path=particles, contacts_path=contacts,
+        thermo_path=None, description={"foreign_spec": sp.model_dump(mode="json")},
+        disks=sp.disks,
+    )
+
+
+def _rename(columns: list[str], mapping: dict[str, str], path: Path) -> list[str]:
+    out = [mapping.get(c, c) for c in columns]
+    dup = sorted({c for c in out if out.count(c) > 1})
+    if dup:
+        raise SpecError(f"field 'columns': {path} would have the columns {dup} twice after "
+                        f"renaming (header {columns})")
+    return out
+
+
+def _dumped_diameter(columns: list[str], data: np.ndarray) -> np.ndarray | None:
+    if "radius" in columns:
+        return 2.0 * data[:, columns.index("radius")]
+    if "diameter" in columns:
+        return data[:, columns.index("diameter")]
+    return None
+
+
+def _particle_block(case: CaseData, sp: ForeignSpec, columns: list[str], data: np.ndarray,
+                    path: Path) -> tuple[list[str], np.ndarray]:
+    """Rename the dump's columns and supply ``radius`` (from ``diameter`` or the species)."""
+    columns = _rename(columns, sp.columns, path)
+    if "radius" in columns:
+        return columns, data
+    if "diameter" in columns:
+        r = 0.5 * data[:, columns.index("diameter")]
+    else:
+        if "type" not in columns:
+            raise DumpFormatError(f"{path}: no 'type' column; header has {columns}")
+        lut = np.zeros(max(s.type for s in case.species) + 1)
+        for s in case.species:
+            lut[s.type] = 0.5 * s.diameter
+        t = data[:, columns.index("type")].astype(np.int64)
+        if t.min() < 0 or t.max() >= lut.size:
+            bad = int(t[(t < 0) | (t >= lut.size)][0])
+            raise DumpFormatError(f"{path}: atom type {bad} not in the spec's species table "
+                                  f"(types {[s.type for s in case.species]})")
+        r = lut[t]
+    return [*columns, "radius"], np.column_stack([data, r])
+
+
+def _liggghts_contacts(frame: Frame, columns: list[str], data: np.ndarray, mapping: dict[str, str],
+                       path: Path, step: int) -> tuple[list[str], np.ndarray]:
+    """LIGGGHTS pair/gran/local rows -> segflow contact columns (minimum-image branch)."""
+    cols = [mapping.get(c, c) for c in columns]
+    if all(n in cols for n in LIGGGHTS_NAMES):
+        a = data[:, [cols.index(n) for n in LIGGGHTS_NAMES]]
+    elif len(columns) == len(LIGGGHTS_NAMES):
+        a = data          # by position: LIGGGHTS writes them in one fixed order
+    else:
+        raise DumpFormatError(
+            f"{path}: step {step}: {len(columns)} contact columns {columns}; format 'liggghts' "
+            f"needs the 15 of 'compute pair/gran/local pos id force_normal force_tangential' "
+            f"({' '.join(LIGGGHTS_NAMES)}), by name via contacts.columns or in that order")
+    box = frame.box
+    b = a[:, 0:3] - a[:, 3:6]
+    for ax in range(3):
+        if box.periodic[ax]:
+            L = box.lengths[ax]
+            b[:, ax] -= np.round(b[:, ax] / L) * L
+    out = np.column_stack([a[:, 6:8], a[:, 9:15], b])
+    return list(CONTACT_NAMES), out
+
+
+def iter_spec_frames(folder: str | Path, spec: Any, start: int = 0, stop: int | None = None,
+                     step: int = 1, *, contacts: bool = True,
+                     case: CaseData | None = None) -> Iterator[Frame]:
+    """Stream the frames ``start:stop:step`` of a folder of plain dumps (see :func:`read_spec`).
+
+    Contact frames are matched to particle frames by timestep; Lees-Edwards boundaries give
+    the depth-axis images the velocity ``shear_rate * L_depth`` along the flow axis.
+    """
+    sp = spec if isinstance(spec, ForeignSpec) else read_spec(spec)
+    case = case if case is not None else case_from_spec(folder, sp)
+    if step < 1 or start < 0 or (stop is not None and stop < start):
+        raise ValueError(f"frame selection start={start}, stop={stop}, step={step}: need "
+                         "start >= 0, stop >= start (or None), step >= 1")
+
+    def select(k: int) -> bool:
+        return k >= start and (stop is None or k < stop) and (k - start) % step == 0
+
+    ppath = case.particles_path
+    cpath = case.contacts_path if contacts else None
+    cblocks = iter_dump_blocks(cpath, select=select) if cpath is not None else None
+    n_atoms = None
+    for k, (tstep, bounds, flags, columns, data) in enumerate(
+            iter_dump_blocks(ppath, select=select)):
+        cblock = next(cblocks, None) if cblocks is not None else None
+        if stop is not None and k >= stop:
+            return
+        if data is None:
+            continue
+        if n_atoms is None:
+            n_atoms = data.shape[0]
+        elif data.shape[0] != n_atoms:
+            raise DumpFormatError(f"{ppath}: atom count changed from {n_atoms} to "
+                                  f"{data.shape[0]} at step {tstep}; runs that insert or "
+                                  "delete grains are not supported")
+        cols, data = _particle_block(case, sp, columns, data, ppath)
+        frame = _frame_from_block(case, ppath, tstep, bounds, flags, cols, data)
+        if case.shear_rate:
+            g, f = case.depth_axis, case.flow_axis
+            frame.box.image_velocity[g, f] = case.shear_rate * frame.box.lengths[g]
+        if cblocks is not None:
+            assert cpath is not None and sp.contacts is not None
+            if cblock is None:
+                raise DumpFormatError(f"{cpath}: ends before step {tstep} (frame {k}) of "
+                                      f"{ppath}: the contact dump is cut short")
+            cstep, _, _, ccols, cdata = cblock
+            if cstep != tstep:
+                raise DumpFormatError(f"{cpath}: frame {k} is step {cstep}, but {ppath} "
+                                      f"frame {k} is step {tstep}; dump both at one interval")
+            assert cdata is not None
+            if sp.contacts.format == "liggghts":
+                ccols, cdata = _liggghts_contacts(frame, ccols, cdata, sp.contacts.columns,
+                                                  cpath, tstep)
+            else:
+                ccols = [sp.contacts.columns.get(c, _CONTACT_ALIASES.get(c, c)) for c in ccols]
+            frame.contacts = _contacts_from_block(frame, cpath, tstep, ccols, cdata)
+        yield frame
+
+
+# --------------------------------------------------------------------------- fields
+def fields_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | ForeignSpec,
+                     out: str | Path | None = None, *, nbins: int = 50,
+                     bin_edges: np.ndarray | None = None, kernel: str = "gaussian",
+                     width: float | None = None, window: int = 1,
+                     frames: slice | None = None) -> Any:
+    """Depth profiles (:func:`postprocess.profile_fields`) of a folder of plain dumps.
+
+    The grid runs along ``axes.depth``; its ends are walls or open as ``boundaries`` says
+    (a wall end mirrors the kernel, so a wall-bounded grid conserves mass). With ``out`` the
+    fields go to an HDF5 file in the campaign's layout, whose provenance holds the spec.
+    Returns the :class:`~postprocess.fields.ProfileFields`.
+    """
+    from postprocess.fields import profile_fields
+    from segflow.provenance import provenance
+
+    if not (isinstance(nbins, int) and nbins >= 1) and bin_edges is None:
+        raise ValueError(f"nbins={nbins!r}: need a whole number >= 1")
+    folder = Path(folder)
+    sp = spec if isinstance(spec, ForeignSpec) else read_spec(spec)
+    case = case_from_spec(folder, sp)
+    f0, f1, fs = (0, None, 1) if frames is None else (frames.start or 0, frames.stop,
+                                                       frames.step or 1)
+    g = case.depth_axis
+    fields = profile_fields(
+        case=case, frames_iter=iter_spec_frames(folder, sp, f0, f1, fs, case=case),
+        nbins=None if bin_edges is not None else nbins, bin_edges=bin_edges, kernel=kernel,
+        width=width, window=window, frames=frames, walls=sp.boundaries.walls(g))
+    if out is not None:
+        spec_json = sp.model_dump(mode="json")
+        prov = provenance(case={"foreign_spec": spec_json}, engine=case.engine, stage="fields",
+                          inputs={"folder": str(folder), "spec": spec_json,
+                                  "spec_file": None if isinstance(spec, dict | ForeignSpec)
+                                  else str(spec),
+                                  "particles": str(case.particles_path),
+                                  "contacts": None if case.contacts_path is None
+                                  else str(case.contacts_path),
+                                  "settings": fields.settings})
+        fields.to_hdf5(out, prov)
+    return fields

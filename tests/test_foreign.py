@@ -1,0 +1,287 @@
+"""Coarse-graining of dumps that segflow did not write (postprocess.foreign, `segflow fields`).
+
+* The LAMMPS wheel's own bench chute (``bench/in.chute``: 32000 grains at 26 degrees on a
+  frozen rough base, pair gran/hooke/history), cut to the half x < 20 and 200 steps, with a
+  gzipped ``dump custom`` and a ``compute pair/local`` + ``property/local`` contact dump,
+  coarse-grained through ``segflow fields`` and a spec; checked against a direct Gaussian
+  binning of the same dump (a few lines of numpy here), mass conservation of the
+  wall-bounded grid, the per-grain force balance of the contact columns and the overburden.
+* A hand-written LIGGGHTS-format dump (``compute pair/gran/local pos id force_normal
+  force_tangential``, a contact across the periodic boundary) with its exact contact stress.
+* Bad specs refused with the field, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.special import erf
+
+from postprocess import read_fields
+from postprocess.foreign import SpecError, case_from_spec, fields_from_spec, iter_spec_frames
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = Path(__file__).parent / "data" / "foreign"
+ANGLE = 26.0          # in.chute: fix gravity 1.0 chute 26.0
+WIDTH = 1.0           # kernel width = grain diameter
+
+CHUTE_SPEC = """\
+particles: particles.dump.gz
+contacts:
+  file: contacts.dump
+  format: lammps
+  columns: {"c_ids[1]": id1, "c_ids[2]": id2, "c_pl[1]": bx, "c_pl[2]": by, "c_pl[3]": bz,
+            "c_pl[4]": fnx, "c_pl[5]": fny, "c_pl[6]": fnz,
+            "c_pl[7]": ftx, "c_pl[8]": fty, "c_pl[9]": ftz}
+units: lj
+dimension: 3
+timestep: 1.0e-4
+axes: {flow: x, depth: z}
+species:
+  - {type: 1, name: grains, diameter: from_dump, density: 1.0}
+  - {type: 2, name: base, diameter: 1.0, density: 1.0, frozen: true}
+boundaries: {x: periodic, y: periodic, z: wall}
+engine: {name: lammps}
+"""
+
+CHUTE_TAIL = """
+# --- added for segflow's foreign-data test: half the bed (x < 20), two dumps, 200 steps
+region          far block 20 INF INF INF INF INF units box
+delete_atoms    region far
+compute         ids all property/local patom1 patom2
+compute         pl all pair/local dx dy dz fx fy fz p1 p2 p3
+dump            p all custom 100 particles.dump.gz id type radius mass x y z xu yu zu &
+                vx vy vz fx fy fz
+dump_modify     p format float %.12g
+dump            c all local 100 contacts.dump c_ids[1] c_ids[2] &
+                c_pl[1] c_pl[2] c_pl[3] c_pl[4] c_pl[5] c_pl[6] c_pl[7] c_pl[8] c_pl[9]
+dump_modify     c format float %.12g
+run             200
+"""
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    return env
+
+
+@pytest.fixture(scope="module")
+def chute(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The bench chute run by ``lmp`` in a temporary folder, with ``spec.yaml`` beside it."""
+    import lammps
+
+    from segflow.engines.lammps import engine_env, lammps_binary
+
+    bench = Path(lammps.__file__).parent / "share" / "lammps" / "bench"
+    if not (bench / "in.chute").is_file():
+        pytest.skip(f"no bench/in.chute in the LAMMPS wheel ({bench})")
+    d = tmp_path_factory.mktemp("bench_chute")
+    shutil.copy(bench / "data.chute", d)
+    script = (bench / "in.chute").read_text()
+    assert script.rstrip().endswith("run             100"), "bench in.chute changed"
+    script = script.rstrip().removesuffix("run             100") + CHUTE_TAIL
+    (d / "in.chute").write_text(script)
+    r = subprocess.run([str(lammps_binary()), "-in", "in.chute", "-log", "log.lammps"],
+                       cwd=d, env=engine_env(), capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    (d / "spec.yaml").write_text(CHUTE_SPEC)
+    return d
+
+
+def _read_dump(path: Path) -> list[tuple[np.ndarray, list[str], np.ndarray]]:
+    """(bounds, columns, data) of every frame of a (gzipped) LAMMPS text dump."""
+    with gzip.open(path, "rt") as fh:
+        lines = fh.read().splitlines()
+    out, k = [], 0
+    while k < len(lines):
+        n = int(lines[k + 3])
+        bounds = np.array([[float(v) for v in ln.split()[:2]] for ln in lines[k + 5:k + 8]])
+        cols = lines[k + 8].split()[2:]
+        data = np.array([[float(v) for v in ln.split()] for ln in lines[k + 9:k + 9 + n]])
+        out.append((bounds, cols, data))
+        k += 9 + n
+    return out
+
+
+@pytest.fixture(scope="module")
+def chute_fields(chute: Path) -> Path:
+    """`segflow fields` of the bench chute: 30 bins along z, Gaussian width 1 d."""
+    out = chute / "fields.h5"
+    r = subprocess.run([sys.executable, "-m", "segflow", "fields", str(chute), "--spec",
+                        str(chute / "spec.yaml"), "-o", str(out), "--nbins", "30",
+                        "--width", str(WIDTH)], env=_env(), capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_bench_chute_fields_match_direct_binning(chute: Path, chute_fields: Path) -> None:
+    """phi and the downslope velocity of `segflow fields` = a direct Gaussian binning of the
+    dump (interior bins, rtol 1e-9); grid mass = grain mass (rtol 1e-10)."""
+    f = read_fields(chute_fields)
+    frames = _read_dump(chute / "particles.dump.gz")
+    assert f["phi"].shape == (len(frames), 30) == (3, 30)
+    edges = f["edges"]
+    dz = np.diff(edges)
+    for k, (bounds, cols, a) in enumerate(frames):
+        c = {n: i for i, n in enumerate(cols)}
+        flow = a[:, c["type"]] == 1
+        z, rad = a[flow, c["z"]], a[flow, c["radius"]]
+        m, vx = a[flow, c["mass"]], a[flow, c["vx"]]
+        area = (bounds[0, 1] - bounds[0, 0]) * (bounds[1, 1] - bounds[1, 0])
+        # the grid spans the first frame's box along z (both ends walls: the shrink-wrapped
+        # faces; later frames' tops move by < 0.01 d)
+        assert edges[[0, -1]] == pytest.approx(frames[0][0][2], abs=1e-12)
+        assert abs(bounds[2, 1] - edges[-1]) < 0.01
+        # direct binning: each grain's Gaussian (std WIDTH, cut off at 3 WIDTH and
+        # renormalised, Weinhart et al. 2012) integrated over each bin
+        x = np.clip(edges[None, :] - z[:, None], -3 * WIDTH, 3 * WIDTH)
+        cdf = 0.5 * (1 + erf(x / (math.sqrt(2) * WIDTH)) / erf(3 / math.sqrt(2)))
+        w = np.diff(cdf, axis=1)                               # (grains, bins)
+        vol = 4 / 3 * np.pi * rad**3
+        phi = vol @ w / (area * dz)
+        v = (m * vx) @ w / (m @ w)
+        interior = (edges[:-1] > edges[0] + 3 * WIDTH) & (edges[1:] < edges[-1] - 3 * WIDTH)
+        bed = interior & (phi > 0.15)     # grains fill half the box along x: phi ~ 0.3
+        assert bed.sum() >= 15
+        np.testing.assert_allclose(f["phi"][k][interior], phi[interior], rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(f["velocity"][k, bed, 0], v[bed], rtol=1e-9, atol=1e-12)
+        # a real chute profile: downslope velocity grows away from the base by > 3x
+        assert v[bed][-1] > 3 * v[bed][0] > 0
+        # mass: the mirror kernel keeps all of it on the wall-bounded grid
+        grid_mass = float(np.sum(f["density"][k] * dz) * area)
+        assert grid_mass == pytest.approx(float(m.sum()), rel=1e-10)
+    assert f["mu"].shape == (3, 30)
+
+
+def test_bench_chute_contacts_balance_forces(chute: Path, chute_fields: Path) -> None:
+    """The mapped pair/local columns give each flowing grain's dumped force minus gravity:
+    exactly (abs 1e-6, forces up to ~300) in frame 0 (no tangential history yet, and the
+    velocities are those the forces were computed with); later to 1 % rms, because
+    ``compute pair/local`` re-evaluates the velocity-dependent damping with the end-of-step
+    velocities (an O(dt gamma) difference). The grid integral of the coarse-grained contact
+    stress is the virial of the raw contact dump."""
+    g = np.array([math.sin(math.radians(ANGLE)), 0.0, -math.cos(math.radians(ANGLE))])
+    for k, fr in enumerate(iter_spec_frames(chute, chute / "spec.yaml", 0, 2)):
+        c = fr.contacts
+        net = np.zeros((fr.n, 3))
+        np.add.at(net, c.i, c.fn + c.ft)
+        np.add.at(net, c.j, -(c.fn + c.ft))
+        flow = fr.species >= 0
+        resid = fr.f[flow] - fr.mass[flow, None] * g - net[flow]
+        assert np.abs(net[flow]).max() > 50
+        if k == 0:
+            assert np.abs(resid).max() < 1e-6
+        else:
+            assert np.abs(c.ft).max() > 1.0                  # tangential history built up
+            rel = np.sqrt(np.mean(resid**2) / np.mean(net[flow] ** 2))
+            assert rel < 1e-2, rel
+    # the grid's integral of the contact + wall stress is the virial of the raw dump,
+    # sum f (x) b over grain pairs and f (x) b/2 over contacts with the frozen base (equal
+    # diameters: the contact point is the midpoint), frame 0 (rtol 1e-9)
+    f = read_fields(chute_fields)
+    bounds, cols, raw = _read_contacts(chute / "contacts.dump")
+    parts = _read_dump(chute / "particles.dump.gz")[0]
+    pc = {n: i for i, n in enumerate(parts[1])}
+    frozen_ids = set(parts[2][parts[2][:, pc["type"]] == 2, pc["id"]].astype(int))
+    cc = {n: i for i, n in enumerate(cols)}
+    fvec = raw[:, [cc[f"c_pl[{k}]"] for k in (4, 5, 6)]] + raw[:, [cc[f"c_pl[{k}]"]
+                                                                    for k in (7, 8, 9)]]
+    bvec = raw[:, [cc[f"c_pl[{k}]"] for k in (1, 2, 3)]]
+    fz1 = np.array([int(i) in frozen_ids for i in raw[:, cc["c_ids[1]"]]])
+    fz2 = np.array([int(i) in frozen_ids for i in raw[:, cc["c_ids[2]"]]])
+    assert not np.any(fz1 & fz2) and np.any(fz1 | fz2)
+    scale = np.where(fz1 | fz2, 0.5, 1.0)
+    virial = np.einsum("ka,kb,k->ab", fvec, bvec, scale)
+    area = (bounds[0, 1] - bounds[0, 0]) * (bounds[1, 1] - bounds[1, 0])
+    vol = area * np.diff(f["edges"])
+    grid = np.einsum("kab,k->ab", f["stress_contact"][0] + f["stress_wall"][0], vol)
+    assert virial[2, 2] > 1e3
+    np.testing.assert_allclose(grid, virial, rtol=1e-9, atol=1e-9 * abs(virial).max())
+
+
+def _read_contacts(path: Path) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """(bounds, columns, data) of the first frame of a LAMMPS ``dump local``."""
+    lines = path.read_text().splitlines()
+    n = int(lines[3])
+    bounds = np.array([[float(v) for v in ln.split()[:2]] for ln in lines[5:8]])
+    return bounds, lines[8].split()[2:], np.loadtxt(lines[9:9 + n], ndmin=2)
+
+
+# --------------------------------------------------------------------------- LIGGGHTS
+LIGGGHTS_SPEC = {
+    "particles": "particles.dump", "units": "si", "dimension": 3, "timestep": 1e-6,
+    "contacts": {"file": "contacts.liggghts.dump", "format": "liggghts"},
+    "axes": {"flow": "x", "depth": "z"},
+    "species": [{"type": 1, "name": "small", "diameter": "from_dump", "density": 2500.0},
+                {"type": 2, "name": "large", "diameter": "from_dump", "density": 2500.0}],
+    "boundaries": {"x": "periodic", "y": "periodic", "z": "periodic"},
+    "engine": {"name": "liggghts", "version": "3.8.0"},
+}
+
+
+def test_liggghts_dump_fixture_exact_contact_stress() -> None:
+    """tests/data/foreign: two LIGGGHTS grains touching across the periodic z face; the
+    box integral of the coarse-grained contact stress is f (x) b of the one contact, with
+    b = x1 - x2 taken with the minimum image (rtol 1e-10), and the grid holds both grains'
+    mass exactly."""
+    f = fields_from_spec(DATA, LIGGGHTS_SPEC, nbins=20, width=0.002)
+    case = case_from_spec(DATA, LIGGGHTS_SPEC)
+    assert [s.diameter for s in case.species] == pytest.approx([0.002, 0.003])
+    vol_bin = 0.01 * 0.01 * np.diff(f.edges)
+    integral = np.einsum("kij,k->ij", f.stress_contact[0], vol_bin)
+    fn = np.array([0.0, 0.0, -1.5])          # on id1 (z = 8.9 mm) from id2 (z = 1.3 mm)
+    ft = np.array([0.25, 0.0, 0.0])
+    b = np.array([0.0, 0.0, 0.0089 - 0.0013 - 0.01])      # minimum image: -2.4 mm
+    expected = np.outer(fn + ft, b)    # compressive positive: a repulsive f is along b
+    assert np.abs(expected).max() > 1e-5
+    np.testing.assert_allclose(integral, expected, rtol=1e-10, atol=1e-16)
+    m = 2500.0 * np.pi / 6 * (0.002**3 + 0.003**3)
+    assert float(np.sum(f.density[0] * vol_bin)) == pytest.approx(m, rel=1e-10)
+
+
+# --------------------------------------------------------------------------- bad specs
+def _bad(spec: dict, folder: Path = DATA) -> str:
+    with pytest.raises(SpecError) as err:
+        case_from_spec(folder, spec)
+    return str(err.value)
+
+
+def test_bad_specs_are_refused_naming_field_value_and_allowed() -> None:
+    base = LIGGGHTS_SPEC
+    msg = _bad({**base, "speces": []})
+    assert "'speces'" in msg and "unknown key" in msg and "species" in msg
+    msg = _bad({**base, "species": [{**base["species"][0], "diameter": -1.0}]})
+    assert "species.0.diameter" in msg and "-1.0" in msg and "greater than 0" in msg
+    msg = _bad({**base, "axes": {"flow": "z", "depth": "z"}})
+    assert "axes" in msg and "'z'" in msg and "must differ" in msg
+    msg = _bad({**base, "boundaries": {"z": "wall"}})
+    assert "boundaries.z" in msg and "'wall'" in msg and "periodic" in msg
+    msg = _bad({**base, "boundaries": {"z": "open", "lees_edwards": {"shear_rate": 1.0}}})
+    assert "lees_edwards" in msg and "'z'" in msg
+    msg = _bad({**base, "columns": {"rad": "radiuss"}})
+    assert "columns.rad" in msg and "'radiuss'" in msg and "allowed" in msg
+    msg = _bad({**base, "particles": "nothere.dump"})
+    assert "'particles'" in msg and "nothere.dump" in msg
+
+
+def test_cli_bad_spec_is_one_line_error_no_traceback(tmp_path: Path) -> None:
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("particles: particles.dump\ntimestep: -1\naxes: {flow: x, depth: z}\n"
+                    "species: [{type: 1, name: a, diameter: 1, density: 1}]\n")
+    r = subprocess.run([sys.executable, "-m", "segflow", "fields", str(DATA), "--spec",
+                        str(spec), "-o", str(tmp_path / "o.h5")], env=_env(),
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    assert "timestep" in r.stderr and "-1" in r.stderr
+    assert not (tmp_path / "o.h5").exists()

@@ -8,6 +8,7 @@
   wall-bounded grid, the per-grain force balance of the contact columns and the overburden.
 * A hand-written LIGGGHTS-format dump (``compute pair/gran/local pos id force_normal
   force_tangential``, a contact across the periodic boundary) with its exact contact stress.
+* A uniformly sheared lattice through a Lees-Edwards spec (exact linear profile).
 * Bad specs refused with the field, the value and what is allowed.
 """
 
@@ -285,3 +286,37 @@ def test_cli_bad_spec_is_one_line_error_no_traceback(tmp_path: Path) -> None:
     assert "Traceback" not in r.stderr
     assert "timestep" in r.stderr and "-1" in r.stderr
     assert not (tmp_path / "o.h5").exists()
+
+
+# --------------------------------------------------------------------------- Lees-Edwards
+def _write_sheared_lattice(path: Path, gdot: float, length: float = 10.0) -> None:
+    """A simple cubic lattice (spacing 1 d, 4 x 4 x 10) in a periodic box with the uniform
+    shear v_x = gdot (z - L/2): the velocity field of a Lees-Edwards cell, dump custom."""
+    g = np.arange(0.5, 4.0, 1.0)
+    gz = np.arange(0.5, length, 1.0)
+    x, y, z = (a.ravel() for a in np.meshgrid(g, g, gz, indexing="ij"))
+    n = x.size
+    rows = [f"{i + 1} 1 0.5 {x[i]} {y[i]} {z[i]} {gdot * (z[i] - length / 2):.15g} 0 0"
+            for i in range(n)]
+    path.write_text(f"ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS pp pp pp\n"
+                    f"0 4\n0 4\n0 {length}\nITEM: ATOMS id type radius x y z vx vy vz\n"
+                    + "\n".join(rows) + "\n")
+
+
+def test_lees_edwards_spec_gives_the_uniform_shear_at_the_boundary(tmp_path: Path) -> None:
+    """With boundaries.lees_edwards the depth-axis images move at gdot L: the profile of a
+    uniformly sheared lattice is V_x = gdot (z - L/2) and dV_x/dz = gdot in every bin, the
+    boundary bins included (rtol 1e-9), with no kinetic stress (1e-12); without it the
+    boundary bins mix the two sides of the velocity jump (errors > 1 gdot d)."""
+    gdot = 0.1
+    _write_sheared_lattice(tmp_path / "lattice.dump", gdot)
+    spec = {"particles": "lattice.dump", "timestep": 1e-3, "axes": {"flow": "x", "depth": "z"},
+            "species": [{"type": 1, "name": "grains", "diameter": 1.0, "density": 1.0}],
+            "boundaries": {"lees_edwards": {"shear_rate": gdot}}}
+    f = fields_from_spec(tmp_path, spec, nbins=10, width=1.0)
+    np.testing.assert_allclose(f.velocity[0, :, 0], gdot * (f.z - 5.0), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(f.shear_rate[0], gdot, rtol=1e-9)
+    assert np.abs(f.stress_kinetic[0]).max() < 1e-12
+    plain = fields_from_spec(tmp_path, {**spec, "boundaries": {}}, nbins=10, width=1.0)
+    err = np.abs(plain.velocity[0, :, 0] - gdot * (plain.z - 5.0))
+    assert err[[0, -1]].min() > gdot * 1.0 and err[4:6].max() < 1e-9

@@ -8,11 +8,11 @@ A segflow case folder carries ``case.json``; dumps written by anyone else's scri
 (``segflow fields FOLDER --spec SPEC -o OUT.h5``). Example (the LAMMPS bench chute)::
 
     particles: particles.dump.gz          # dump custom; .gz is read transparently
-    columns: {diameter: diameter}         # dump header name -> segflow name, where they differ
+    columns: {c_r: radius}                # dump header name -> segflow name, where they differ
     contacts:                             # optional: compute pair/local + property/local
       file: contacts.dump
       format: lammps                      # or liggghts (compute pair/gran/local)
-      columns: {c_ids[1]: id1, c_ids[2]: id2, c_pl[1]: bx, ...}
+      columns: {"c_ids[1]": id1, "c_ids[2]": id2, "c_pl[1]": bx, ...}
     units: lj
     dimension: 3
     timestep: 1.0e-4

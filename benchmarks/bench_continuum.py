@@ -2,8 +2,11 @@
 
 Run:  .venv/bin/python benchmarks/bench_continuum.py [--skip-pypde] [--quick]
 
-1. 1D quadratic-flux segregation to steady state on 400 cells, segflow vs py-pde (same equation,
-   same no-flux boundary condition, errors against the exact S-profile, Gray 2018 eq. 15);
+1. 1D quadratic-flux segregation on 400 cells, segflow vs py-pde's explicit Euler, implicit Euler
+   and scipy (BDF) solvers (same equation, same no-flux boundary condition), errors against the
+   exact Cole-Hopf solution at t = 0.5, CPU time (best of 3, numba compilation excluded), each
+   solver at its best settings and at equal error; segflow to the steady S-profile (Gray 2018
+   eq. 15);
 2. steady NGF annular cell (case of "A three-dimensional continuum model for coupled size
    segregation and flow in bidisperse granular mixtures") on a 100 x 100 (r, z) grid, stress-free
    and fixed (rough) bottom, and the fixed-bottom grid convergence 40^2 -> 320^2 (inner torque,
@@ -36,91 +39,188 @@ def timed(fn, repeat=1):
     return best, out
 
 
-def bench_seg1d(skip_pypde: bool) -> None:
-    S, D, N = 1.0, 0.1, 400
-    z = (np.arange(N) + 0.5) / N
-    ex = exact.s_profile(z, S=S, D=D)
+def cpu_best(fn, repeat=3):
+    """Best-of-``repeat`` CPU time of this process (time.process_time: the machine is shared, so
+    wall-clock times would measure the other jobs' load)."""
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.process_time()
+        out = fn()
+        best = min(best, time.process_time() - t0)
+    return best, out
 
-    def ours():
-        return C.solve_segregation_1d(
+
+def bench_seg1d(skip_pypde: bool) -> None:
+    """Transient 1D quadratic-flux segregation on 400 cells against the exact Cole-Hopf solution
+    (Gray & Chugunov 2006 map to Burgers, Gray 2018 §3.4; ``exact.cole_hopf``) at t = 0.5, so the
+    error includes the time-stepping error; segflow's default step (adaptive BDF2 with local error
+    control) against py-pde's explicit adaptive Euler, implicit Euler and ``scipy`` (BDF) solvers,
+    each at the settings that reach its smallest error, then at equal error."""
+    S, D, N, T = 1.0, 0.05, 400, 0.5
+    kw = {"S": S, "D": D, "a": 1.0, "b": 30.0, "modes": [40.0, 20.0]}
+    z = (np.arange(N) + 0.5) / N
+    c0 = exact.cole_hopf(z, 0.0, **kw)
+    ex = exact.cole_hopf(z, T, **kw)
+    law = C.QuadraticFlux(S=S, D=D)
+
+    def ours(**o):
+        return C.solve_segregation_1d(z, c0, flux=law, t_end=T, t_out=[T], **o)
+
+    t_ours, r = cpu_best(ours)
+    e_ours = np.abs(r.c[-1] - ex).max()
+    rows = [("segflow", "default (adaptive BDF2, time_tol 10 dz^2)", e_ours, t_ours)]
+    print(
+        f"[1] 1D quadratic flux, Pe = {S / D:g}, N = {N}, Cole-Hopf exact solution at t = {T:g} "
+        f"(CPU seconds, best of 3; py-pde's numba compilation excluded by a warm-up solve)"
+    )
+    # steady state on the same grid (Gray 2018 eq. 15), segflow only
+    t_st, rs = cpu_best(
+        lambda: C.solve_segregation_1d(
             z,
             np.full(N, 0.5),
-            flux=C.QuadraticFlux(S=S, D=D),
+            flux=C.QuadraticFlux(S=1.0, D=0.1),
             t_end=40.0,
             t_out=[40.0],
             dt=0.01,
             dt_growth=1.2,
             steady_tol=1e-12,
         )
-
-    t_ours, r = timed(ours, repeat=3)
-    e_ours = np.abs(r.c[-1] - ex).max()
+    )
+    e_st = np.abs(rs.c[-1] - exact.s_profile(z, S=1.0, D=0.1)).max()
     print(
-        f"[1] segflow 1D quadratic flux, N={N}: {t_ours * 1e3:.1f} ms to steady state "
-        f"({r.info['steps']} implicit steps), max error vs eq. 15 = {e_ours:.2e}, "
-        "mass drift = "
-        f"{abs(r.info['mass_final'] - r.info['mass_initial']) / r.info['mass_initial']:.1e}"
+        f"    segflow to steady state (Pe = 10): {t_st:.3f} s CPU, {rs.info['steps']} steps, "
+        f"max error vs eq. 15 {e_st:.1e}"
     )
     if skip_pypde:
+        _table(rows)
         return
     try:
         import pde
     except ImportError:
         print("    py-pde not installed (pip install py-pde): comparison skipped")
+        _table(rows)
         return
+    from pde.solvers.base import ConvergenceError
+
     grid = pde.CartesianGrid([[0, 1]], N)
+    # no flux S c(1-c) - D c_z = 0; py-pde's derivative is along the outward normal
     bc = {
         "x-": {"derivative_expression": f"-{S / D}*value*(1-value)"},
         "x+": {"derivative_expression": f"{S / D}*value*(1-value)"},
     }
     eq = pde.PDE({"c": f"-{S}*d_dx(c - c**2) + {D}*laplace(c)"}, bc=bc)
-    t0 = time.perf_counter()
-    eq.solve(
-        pde.ScalarField(grid, 0.5),
-        t_range=1e-3,
-        dt=1e-6,
-        solver="euler",
-        adaptive=True,
-        tracker=None,
-    )
+    f0 = pde.ScalarField(grid, c0)
+    candidates = {
+        "euler": [{"adaptive": True, "dt": 1e-6, "tolerance": 1e-3}],
+        # py-pde's implicit Euler solves each step by fixed-point iteration, which converges only
+        # for dt below about the explicit stability limit dz^2 / (2 D) = 3e-5
+        "implicit": [{"dt": 2e-5}],  # dt = 4e-5 does not converge
+        "scipy": [{"method": "BDF", "rtol": rt, "atol": rt * 1e-3} for rt in (1e-2, 1e-3, 1e-4)],
+    }
+    t0 = time.process_time()
+    for solver, opts in candidates.items():
+        o = dict(opts[-1])
+        eq.solve(f0.copy(), t_range=1e-4, solver=solver, tracker=None, **o)
     print(
-        f"    py-pde {pde.__version__}: numba compilation (excluded below) "
-        f"{time.perf_counter() - t0:.1f} s"
+        f"    py-pde {pde.__version__}: warm-up (numba compilation, excluded) "
+        f"{time.process_time() - t0:.1f} s CPU"
     )
-    best = None
-    for T in (2.0, 4.0, 6.0, 8.0):
-        t, res = timed(
-            lambda T=T: eq.solve(
-                pde.ScalarField(grid, 0.5),
-                t_range=T,
-                dt=1e-5,
-                solver="euler",
-                adaptive=True,
-                tracker=None,
+    best_p = []
+    for solver, opts in candidates.items():
+        runs = []
+        for o in opts:
+            try:
+                t, res = cpu_best(
+                    lambda o=o, s=solver: eq.solve(
+                        f0.copy(), t_range=T, solver=s, tracker=None, **o
+                    ),
+                    1,
+                )
+            except ConvergenceError:
+                print(f"    py-pde {solver} {o}: did not converge")
+                continue
+            runs.append((np.abs(res.data - ex).max(), t, o))
+        floor = min(e for e, _, _ in runs)
+        # the cheapest setting within 2 % of this solver's smallest error, timed best of 3
+        e, _, o = min((x for x in runs if x[0] <= 1.02 * floor), key=lambda x: x[1])
+        t, _ = cpu_best(
+            lambda o=o, s=solver: eq.solve(f0.copy(), t_range=T, solver=s, tracker=None, **o)
+        )
+        label = {
+            "euler": "py-pde explicit Euler",
+            "implicit": "py-pde implicit Euler",
+            "scipy": "py-pde scipy",
+        }[solver]
+        rows.append(
+            (
+                label,
+                ", ".join(
+                    f"{k}={v:g}" if not isinstance(v, str) else f"{k}={v}"
+                    for k, v in o.items()
+                    if k != "adaptive"
+                ),
+                e,
+                t,
             )
         )
-        err = np.abs(res.data - ex).max()
-        print(
-            f"    py-pde adaptive Euler to t={T:g}: {t:.2f} s, max error {err:.2e}, "
-            f"mean c {res.data.mean():.5f}"
-        )
-        if best is None or err < best[1]:
-            best = (t, err, T)
-    t_p, e_p, T_p = best
-    # segflow to the *same* error: the cheapest run whose error is <= py-pde's best error
-    t_same, r2 = timed(
-        lambda: C.solve_segregation_1d(
-            z, np.full(N, 0.5), flux=C.QuadraticFlux(S=S, D=D), t_end=T_p, t_out=[T_p], dt=T_p / 40
-        ),
-        repeat=3,
-    )
-    e2 = np.abs(r2.c[-1] - ex).max()
+        best_p.append((t, e, label))
+    t_p, e_p, lab_p = min(best_p)
+    # segflow to py-pde's error: the loosest time tolerance whose error stays <= e_p
+    same = None
+    for tt in (1.0, 0.3, 1e-1, 3e-2, 1e-2):
+        rr = ours(time_tol=tt)
+        if np.abs(rr.c[-1] - ex).max() <= e_p:
+            same = tt
+            break
+    if same is not None:
+        t_same, rr = cpu_best(lambda: ours(time_tol=same))
+        e_same = np.abs(rr.c[-1] - ex).max()
+        rows.append(("segflow", f"time_tol={same:g} (error <= py-pde's)", e_same, t_same))
+    _table(rows, ref=t_ours)
     print(
-        f"    => py-pde's best error {e_p:.2e} (t={T_p:g}, {t_p:.2f} s); "
-        f"segflow to error {e2:.2e}: "
-        f"{t_same * 1e3:.1f} ms -> {t_p / t_same:.0f}x faster; segflow to full steady state "
-        f"(error {e_ours:.1e}): {t_p / t_ours:.0f}x faster"
+        f"    py-pde's smallest error on this grid is {min(r_[2] for r_ in rows[1:4]):.1e} "
+        f"whatever its time settings (its spatial error: the boundary flux), "
+        f"{e_p / e_ours:.0f}x segflow's default error"
     )
+    if same is not None:
+        who = f"segflow {t_p / t_same:.1f}x" if t_p >= t_same else f"py-pde {t_same / t_p:.1f}x"
+        print(
+            f"    => at equal error ({e_p:.1e}): strongest py-pde ({lab_p}) {t_p:.3f} s vs segflow "
+            f"{t_same:.3f} s: "
+            f"{who} faster; segflow's default reaches a "
+            f"{e_p / e_ours:.0f}x smaller error in {t_ours / t_p:.1f}x py-pde's time"
+        )
+    # py-pde under refinement (scipy BDF): the grid it would need for segflow's error
+    errs = []
+    for n in (800,):
+        g = pde.CartesianGrid([[0, 1]], n)
+        zz = g.axes_coords[0]
+        o = {"method": "BDF", "rtol": 1e-4, "atol": 1e-7}
+        res = eq.solve(
+            pde.ScalarField(g, exact.cole_hopf(zz, 0.0, **kw)),
+            t_range=T,
+            solver="scipy",
+            tracker=None,
+            **o,
+        )
+        errs.append(np.abs(res.data - exact.cole_hopf(zz, T, **kw)).max())
+    order = np.log2(e_p / errs[0])
+    print(
+        f"    py-pde scipy on 800 cells: error {errs[0]:.1e} (order {order:.2f}): "
+        f"segflow's default "
+        f"error would need ~{N * (e_p / e_ours) ** (1 / max(order, 0.1)):.0f} cells"
+    )
+
+
+def _table(rows, ref=None):
+    ref = rows[0][3] if ref is None else ref
+    print(
+        f"    {'solver':24s} {'settings':44s} {'max error':>10s} {'CPU s':>8s} "
+        f"{'CPU / segflow default':>22s}"
+    )
+    for name, s, e, t in rows:
+        print(f"    {name:24s} {s:44s} {e:10.2e} {t:8.3f} {t / ref:22.2f}")
 
 
 def poster_annular(nr: int, nz: int, **kw):
@@ -302,6 +402,8 @@ def main() -> None:
         bench_ngf_convergence(a.quick)
         return
     bench_seg1d(a.skip_pypde)
+    if a.only == "seg1d":
+        return
     bench_ngf()
     bench_ngf_convergence(a.quick)
     bench_coupled(a.quick)

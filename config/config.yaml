@@ -7,11 +7,17 @@ calibration_chute: chute
 cases:
   chute:
     preset: chute-coupled-ngf-reduced
-    description: 3D periodic chute, theta = 26 deg, d_l/d_s = 1.5, layered start (large below small, DEM chute segregation paper); the layers invert
+    description: >-
+      3D periodic chute on a rough base, theta = 26 deg, d_l/d_s = 2, 8 d_s deep, started layered
+      (large below small, as in the DEM chute segregation study); the layers mix, then invert
+      (alpha reaches 0.96 by t = 210 sqrt(d/g) and about 1.0 after t = 300) and the flow settles to a steady S-profile;
+      kn/(p d) about 9e3 at the base (rigid limit)
     overrides:
-      cell: {initial: layered}
-      run: {settle_time: 10.0, duration: 200.0}
-      output: {dump_interval: 4.0}
+      grains: {size_ratio: 2.0}
+      contact: {kn: 40000.0}
+      cell: {initial: layered, height_d: 8.0}
+      run: {settle_time: 10.0, duration: 400.0}
+      output: {dump_interval: 5.0}
   annular:
     preset: annular-coupled-ngf-reduced
     description: small annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d)
@@ -22,17 +28,23 @@ cases:
 sweeps:
   shear:
     preset: shear-bancroft-johnson-2021-reduced
-    description: Lees-Edwards buoyancy cell (Bancroft & Johnson 2021), sweep over buoyancy b and solid fraction Phi (sets I)
+    description: >-
+      Lees-Edwards buoyancy cell (Bancroft & Johnson 2021) at three solid fractions (I about 0.38,
+      0.2, 0.1), each at two buoyancies inside the paper's window B-tilde = 4e-3 and 1e-2
     overrides:
-      run: {settle_time: 6.0, duration: 80.0}
+      run: {settle_time: 10.0, duration: 70.0}
       output: {dump_interval: 1.0}
     columns: {buoyancy: cell.buoyancy, solid_fraction: cell.solid_fraction}
     table: config/sweeps/shear.tsv
   chute2d:
     preset: chute2d-large-grains-friction-reduced
-    description: 2D chute of disks (2D large-grains-friction chute paper), two large fractions
+    description: >-
+      2D chute of disks ("How large grains increase bulk friction in bi-disperse granular chute
+      flows": d_L/d_S = 2 with 8 % spread, mu = 0.5, e = 0.25, theta = 24 deg), 30 x 15 d_S,
+      mixed start, at two large fractions; large disks gather at the top within 150 sqrt(d/g)
     overrides:
-      run: {settle_time: 10.0, duration: 100.0}
+      run: {settle_time: 10.0, duration: 150.0}
+      output: {dump_interval: 5.0}
     columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}
     table: config/sweeps/chute2d.tsv
 

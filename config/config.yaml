@@ -10,13 +10,14 @@ cases:
     description: >-
       3D periodic chute on a rough base, theta = 26 deg, d_l/d_s = 2, 8 d_s deep, started layered
       (large below small, as in the DEM chute segregation study); the layers mix, then invert
-      (alpha reaches 0.96 by t = 210 sqrt(d/g) and about 1.0 after t = 300) and the flow settles to a steady S-profile;
+      (alpha reaches 0.96 by t = 210 sqrt(d/g) and about 1.0 after t = 300) and the flow settles to a steady S-profile
+      (production in chunks of 200 until the kinetic energy is steady, at most 600);
       kn/(p d) about 9e3 at the base (rigid limit)
     overrides:
       grains: {size_ratio: 2.0}
       contact: {kn: 40000.0}
       cell: {initial: layered, height_d: 8.0}
-      run: {settle_time: 10.0, duration: 400.0}
+      run: {settle_time: 10.0, duration: 200.0, steady: {max_duration: 600.0}}
       output: {dump_interval: 5.0}
   annular:
     preset: annular-coupled-ngf-reduced
@@ -43,7 +44,7 @@ sweeps:
       flows": d_L/d_S = 2 with 8 % spread, mu = 0.5, e = 0.25, theta = 24 deg), 30 x 15 d_S,
       mixed start, at two large fractions; large disks gather at the top within 150 sqrt(d/g)
     overrides:
-      run: {settle_time: 10.0, duration: 150.0}
+      run: {settle_time: 10.0, duration: 150.0, steady: {max_duration: 300.0}}
       output: {dump_interval: 5.0}
     columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}
     table: config/sweeps/chute2d.tsv

@@ -19,9 +19,10 @@ shear stress) sampled at times ``t`` and returns a :class:`SteadyState`:
    slope_err`` (the drift across the window is within its noise), optionally also when the
    drift is below ``rel_tol`` of the mean, and the window holds at least ``min_independent``
    correlation times.
-3. **Verdict**: ``steady``; ``accelerating`` when the last quarter's slope has the same sign
-   as and is significantly larger in magnitude than the third quarter's (growth without bound,
-   e.g. a chute above the steady angle range); otherwise ``not steady``.
+3. **Verdict**: ``steady``; ``accelerating`` when the last quarter's slope is positive and
+   significantly larger than the third quarter's, which rises too (growth without bound, e.g.
+   a chute above the steady angle range); otherwise ``not steady`` (a decay, however sharp,
+   is a flow slowing down or arresting, not one accelerating).
 
 The window's mean and error come from :func:`postprocess.uncertainty.block_average` (block
 length from the measured autocorrelation time). MSER minimises the mean-squared error, so the
@@ -169,8 +170,8 @@ def detect_steady(t: ArrayLike, y: ArrayLike, *, observable: str = "", n_sigma: 
         if q >= 10:
             s3 = _slope(ta[n - 2 * q:n - q], ya[n - 2 * q:n - q])
             s4 = _slope(ta[n - q:], ya[n - q:])
-            if (s3[0] * s4[0] > 0 and abs(s4[0]) > n_sigma * s4[1]
-                    and abs(s4[0]) - abs(s3[0]) > n_sigma * math.hypot(s3[1], s4[1])):
+            if (s3[0] > 0 and s4[0] > n_sigma * s4[1]
+                    and s4[0] - s3[0] > n_sigma * math.hypot(s3[1], s4[1])):
                 verdict = "accelerating"
                 text += (f"; accelerating: slope of the last quarter {s4[0]:.3g} +- {s4[1]:.2g}"
                          f" exceeds the third quarter's {s3[0]:.3g} +- {s3[1]:.2g}")

@@ -70,6 +70,15 @@ def test_unbounded_growth_is_accelerating(growth):
     assert "accelerating" in res[0].criterion
 
 
+def test_a_collapse_is_not_acceleration():
+    """A kinetic energy that decays ever faster (a flow arresting) is 'not steady', never
+    'accelerating': growth without bound needs a rising observable."""
+    rng = np.random.default_rng(110)
+    res = [detect_steady(T, ar1(rng, 0.8, N) - np.exp(T / 50)) for _ in range(30)]
+    assert all(r.verdict == "not steady" for r in res)
+    assert all(r.slope < 0 for r in res)
+
+
 def test_short_window_is_not_steady_and_noise_free_limits():
     # 40 samples of strongly correlated noise span < 10 correlation times
     rng = np.random.default_rng(113)

@@ -24,7 +24,15 @@ from continuum.fluxes import FlowFields, FluxLaw, simple_shear_N
 from continuum.grids import Grid1D
 from continuum.results import SegregationResult
 from continuum.rheology import DEFAULT_PARAMS, NGFParams
-from continuum.segregation import ImplicitSolver, SegregationPDE, run
+from continuum.segregation import ImplicitSolver, SegregationPDE, output_times, run
+
+
+def _final_flow(flow: Any, direction: str) -> dict[str, tuple[Any, str, str]]:
+    """The result's ``extra`` fields: the last flow solution's velocity and shear rate."""
+    return {
+        "velocity": (flow.velocity, "m/s", f"final {direction} velocity"),
+        "shear_rate": (flow.shear_rate, "1/s", "final shear rate"),
+    }
 
 
 def coupled_inclined_plane(
@@ -73,7 +81,7 @@ def coupled_inclined_plane(
         return FlowFields(gamma_dot=fr.shear_rate, pressure=fr.pressure, N=N, axes3d=(2,))
 
     pde = SegregationPDE(grid=grid, flux=flux, flow=update(c0, 0.0))
-    times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
+    times = output_times(t_out, t_end)
     t, c, info = run(
         pde, c0, t_out=times, dt=dt or t_end / 200, update_flow=update, solver=ImplicitSolver()
     )
@@ -85,10 +93,7 @@ def coupled_inclined_plane(
         units={"z": "m"},
         info=info,
         meta={"flux": type(flux).__name__, "geometry": "inclined_plane"},
-        extra={
-            "velocity": (last.velocity, "m/s", "final downslope velocity"),
-            "shear_rate": (last.shear_rate, "1/s", "final shear rate"),
-        },
+        extra=_final_flow(last, "downslope"),
     )
 
 
@@ -160,7 +165,7 @@ def coupled_axisymmetric(
 
     flow0 = update(c0.ravel(), 0.0)
     pde = SegregationPDE(grid=state["grid"], flux=flux, flow=flow0)
-    times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
+    times = output_times(t_out, t_end)
     if t_scale is None:
         t_scale = 1.0 / float(np.max(flow0.gamma_dot))
     check_positive("t_scale", t_scale)
@@ -199,10 +204,7 @@ def coupled_axisymmetric(
         units={"r": "m", "z": "m"},
         info=info,
         meta={"flux": type(flux).__name__, "geometry": geometry},
-        extra={
-            "velocity": (last.velocity, "m/s", "final azimuthal velocity"),
-            "shear_rate": (last.shear_rate, "1/s", "final shear rate"),
-        },
+        extra=_final_flow(last, "azimuthal"),
     )
 
 

@@ -358,6 +358,13 @@ def _dbar(c: FloatArray, d_large: float, d_small: float) -> FloatArray:
     return c * d_large + (1.0 - c) * d_small
 
 
+def _check_grain_scales(law: Any) -> None:
+    """The grain diameters ``d_large``, ``d_small`` and density ``rho_s`` of a law that needs
+    the mean diameter and the inertial number must be > 0."""
+    for name in ("d_large", "d_small", "rho_s"):
+        check_positive(name, getattr(law, name))
+
+
 def bancroft_johnson_Dz(I: FloatArray) -> FloatArray:
     """:math:`\\mathcal D_z(I) = 0.0275 I^{-1/4} + 0.0275 I^2` (Bancroft & Johnson 2021, eq.
     3.18)."""
@@ -397,9 +404,7 @@ class DragFlux(FluxLaw):
 
     def __post_init__(self) -> None:
         check_positive("kappa", self.kappa)
-        check_positive("d_large", self.d_large)
-        check_positive("d_small", self.d_small)
-        check_positive("rho_s", self.rho_s)
+        _check_grain_scales(self)
 
     def face_terms(self, c: FloatArray, grid: _FaceGrid, flow: FlowFields | None) -> FaceTerms:
         if flow is None:
@@ -491,9 +496,7 @@ class GeneralizedFlux(FluxLaw):
             check_positive(name, getattr(self, name), strict=False)
         check_positive("C_sr", self.C_sr, strict=False)
         check_positive("B2", self.B2)
-        check_positive("d_large", self.d_large)
-        check_positive("d_small", self.d_small)
-        check_positive("rho_s", self.rho_s)
+        _check_grain_scales(self)
         if not (0.0 <= self.alpha <= 1.0):
             raise ParameterError("alpha", self.alpha, "asymmetry must lie in [0, 1]")
 

@@ -312,6 +312,45 @@ class ExplicitSolver:
 # ----------------------------------------------------------------------------------------------
 # controller
 # ----------------------------------------------------------------------------------------------
+def output_times(t_out: ArrayLike | int, t_end: float) -> FloatArray:
+    """The output times of a driver: ``t_out`` equally spaced times in ``[0, t_end]`` when it is
+    a number, else the times given."""
+    return np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
+
+
+def _checked_times(t_out: FloatArray) -> FloatArray:
+    t_out = np.asarray(t_out, dtype=float)
+    if t_out.ndim != 1 or np.any(np.diff(t_out) < 0) or t_out[0] < 0:
+        raise ParameterError("t_out", t_out, "output times must be non-negative and increasing")
+    return t_out
+
+
+def _run_info(
+    pde: SegregationPDE,
+    c: FloatArray,
+    *,
+    steps: int,
+    t_start: float,
+    steady_at: float | None,
+    change: float,
+    history: list[tuple[float, float]],
+    mass0: float,
+    **counts: int,
+) -> dict[str, Any]:
+    """The ``info`` of a controller run (see :func:`run`); ``counts`` follow ``steps``."""
+    return {
+        "steps": steps,
+        **counts,
+        "wall_s": _time.perf_counter() - t_start,
+        "steady_at": steady_at,
+        "stopped_by": "t_end" if steady_at is None else "steady_tol",
+        "rate_final": change,
+        "rate_history": np.asarray(history, dtype=float).reshape(-1, 2),
+        "mass_initial": mass0,
+        "mass_final": float(np.sum(pde.cap_vol * c)),
+    }
+
+
 def run(
     pde: SegregationPDE,
     c0: FloatArray,
@@ -338,9 +377,7 @@ def run(
     after every step, and the initial / final mass.
     """
     solver = solver or ImplicitSolver()
-    t_out = np.asarray(t_out, dtype=float)
-    if t_out.ndim != 1 or np.any(np.diff(t_out) < 0) or t_out[0] < 0:
-        raise ParameterError("t_out", t_out, "output times must be non-negative and increasing")
+    t_out = _checked_times(t_out)
     check_positive("dt", dt)
     c = np.asarray(c0, dtype=float).ravel().copy()
     out = np.empty((t_out.size, c.size))
@@ -368,16 +405,8 @@ def run(
             if steady_tol is not None and change < steady_tol:
                 steady_at = t
         out[k] = c
-    info = {
-        "steps": steps,
-        "wall_s": _time.perf_counter() - t_start,
-        "steady_at": steady_at,
-        "stopped_by": "t_end" if steady_at is None else "steady_tol",
-        "rate_final": change,
-        "rate_history": np.asarray(history, dtype=float).reshape(-1, 2),
-        "mass_initial": mass0,
-        "mass_final": float(np.sum(pde.cap_vol * c)),
-    }
+    info = _run_info(pde, c, steps=steps, t_start=t_start, steady_at=steady_at, change=change,
+                     history=history, mass0=mass0)
     return t_out, out, info
 
 
@@ -405,9 +434,7 @@ def run_adaptive(
     The first two steps (backward Euler, then BDF2) use ``dt0`` (default :math:`10^{-4}
     t_{\\rm end}`). ``info`` as :func:`run`, plus ``rejected``.
     """
-    t_out = np.asarray(t_out, dtype=float)
-    if t_out.ndim != 1 or np.any(np.diff(t_out) < 0) or t_out[0] < 0:
-        raise ParameterError("t_out", t_out, "output times must be non-negative and increasing")
+    t_out = _checked_times(t_out)
     check_positive("tol", tol)
     t_end = float(t_out[-1]) if t_out[-1] > 0 else 1.0
     solver = ImplicitSolver(order=2)
@@ -461,17 +488,8 @@ def run_adaptive(
             if steady_tol is not None and change < steady_tol:
                 steady_at = t
         out[k] = c
-    info = {
-        "steps": steps,
-        "rejected": rejected,
-        "wall_s": _time.perf_counter() - t_start,
-        "steady_at": steady_at,
-        "stopped_by": "t_end" if steady_at is None else "steady_tol",
-        "rate_final": change,
-        "rate_history": np.asarray(history, dtype=float).reshape(-1, 2),
-        "mass_initial": mass0,
-        "mass_final": float(np.sum(pde.cap_vol * c)),
-    }
+    info = _run_info(pde, c, steps=steps, t_start=t_start, steady_at=steady_at, change=change,
+                     history=history, mass0=mass0, rejected=rejected)
     return t_out, out, info
 
 
@@ -551,47 +569,43 @@ def solve_segregation_1d(
         flux = copy.copy(flux)
         check_positive("diffusivity", diffusivity, strict=False)
         flux.D = diffusivity  # type: ignore[attr-defined]
-    times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
+    times = output_times(t_out, t_end)
     pde = SegregationPDE(grid=grid, flux=flux, flow=flow, scheme=scheme)
-    solver: ImplicitSolver | ExplicitSolver
+    solver: ImplicitSolver | ExplicitSolver | None = None
     if explicit:
         solver = ExplicitSolver()
         if dt is None:
             dt = 0.9 * solver.stable_dt(pde, c0)
-    elif dt is None:
+    elif dt is not None:
+        solver = ImplicitSolver(order=order)
+    label: int | str = order
+    if solver is None:  # implicit, step chosen from the error
         H = float(grid.faces[0][-1] - grid.faces[0][0])
         tol = 10.0 * (grid.dz / H) ** 2 if time_tol is None else time_tol
         t, c, info = run_adaptive(
             pde, c0, t_out=times, tol=tol, dt_max=t_end / 10, steady_tol=steady_tol
         )
         info["time_tol"] = tol
-        return SegregationResult(
-            coords={"z": grid.z},
-            t=t,
-            c=c,
-            units={"z": units},
-            info=info,
-            meta={"flux": type(flux).__name__, "scheme": scheme, "order": "adaptive BDF2"},
-        )
+        label = "adaptive BDF2"
     else:
-        solver = ImplicitSolver(order=order)
-    t, c, info = run(
-        pde,
-        c0,
-        t_out=times,
-        dt=dt,
-        solver=solver,
-        steady_tol=steady_tol,
-        dt_growth=dt_growth,
-        dt_max=t_end / 10,
-    )
+        assert dt is not None
+        t, c, info = run(
+            pde,
+            c0,
+            t_out=times,
+            dt=dt,
+            solver=solver,
+            steady_tol=steady_tol,
+            dt_growth=dt_growth,
+            dt_max=t_end / 10,
+        )
     return SegregationResult(
         coords={"z": grid.z},
         t=t,
         c=c,
         units={"z": units},
         info=info,
-        meta={"flux": type(flux).__name__, "scheme": scheme, "order": order},
+        meta={"flux": type(flux).__name__, "scheme": scheme, "order": label},
     )
 
 
@@ -637,7 +651,7 @@ def solve_polydisperse_1d(
     S = np.asarray(flux.S)
     h = grid.dz
     central = scheme == "hybrid" and float(np.abs(S).max()) * h <= 2.0 * flux.D
-    times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
+    times = output_times(t_out, t_end)
     dt = dt or t_end / 400.0
     out = np.empty((times.size, n, N))
     t = 0.0
@@ -762,7 +776,7 @@ def solve_segregation_2d(
     check_concentration("c_in", cin)
     bnd = _chute_boundary(grid, u_in, u_out, cin)
     pde = SegregationPDE(grid=grid, flux=flux, bulk_velocity=un, boundary=bnd, scheme=scheme)
-    times = np.linspace(0.0, t_end, int(t_out)) if np.ndim(t_out) == 0 else np.asarray(t_out, float)
+    times = output_times(t_out, t_end)
     t, c, info = run(
         pde,
         c0.ravel(),

@@ -280,6 +280,25 @@ def _missing(cid: str, source: str, text: str, quantity: str, published: Publish
                  f"no run of this kind in the campaign ({what})")
 
 
+def _contrast(cid: str, source: str, text: str, quantity: str, published: Published,
+              low: tuple[dict[str, Any], tuple[float, float]],
+              high: tuple[dict[str, Any], tuple[float, float]], *, note: str) -> Claim:
+    """A claim on the difference high − low of two runs' ``(value, error)`` measurements
+    (errors added in quadrature)."""
+    (lo, a), (hi, b) = low, high
+    return _claim(cid, source, text, quantity, published, b[0] - a[0], math.hypot(a[1], b[1]),
+                  [lo["info"], hi["info"]], note=note)
+
+
+def _no_pair(cid: str, source: str, text: str, quantity: str, published: Published,
+             runs: Sequence[dict[str, Any]], same: str, different: str) -> Claim:
+    """An unresolved claim that compares two runs alike but for one setting, where the runs
+    hold no such pair."""
+    return _claim(cid, source, text, quantity, published, math.nan, math.nan,
+                  [c["info"] for c in runs], force_unresolved=True,
+                  reason=f"no two layered chutes at the same {same} and different {different}")
+
+
 def _combine(values: Sequence[float], errors: Sequence[float]) -> tuple[float, float, str]:
     """Inverse-variance mean with the Birge inflation (:func:`combine_runs`); a note."""
     v = np.asarray(values, float)
@@ -654,31 +673,26 @@ def chute_claims(chutes: Sequence[Mapping[str, Any]]) -> list[Claim]:
         lo, hi = pair
         r0 = _relaxation_rate(np.asarray(lo["t"]), np.asarray(lo["alpha"]))
         r1 = _relaxation_rate(np.asarray(hi["t"]), np.asarray(hi["alpha"]))
-        out.append(_claim("chute-slope", src, "α(t) rises faster on steeper slopes",
-                          "1/τ of α(t) = α_f + (α_0 − α_f) e^(−t/τ), steep − shallow", P_fast,
-                          r1[0] - r0[0],
-                          math.hypot(r0[1], r1[1]), [lo["info"], hi["info"]],
-                          note=f"θ = {lo['angle']:g}°: {format_value(*r0)}, "
-                               f"θ = {hi['angle']:g}°: {format_value(*r1)} per √(d/g)"))
+        out.append(_contrast("chute-slope", src, "α(t) rises faster on steeper slopes",
+                             "1/τ of α(t) = α_f + (α_0 − α_f) e^(−t/τ), steep − shallow",
+                             P_fast, (lo, r0), (hi, r1),
+                             note=f"θ = {lo['angle']:g}°: {format_value(*r0)}, "
+                                  f"θ = {hi['angle']:g}°: {format_value(*r1)} per √(d/g)"))
     else:
-        out.append(_claim("chute-slope", src, "α(t) rises faster on steeper slopes",
-                          "Δ(dα/dt)", P_fast, math.nan, math.nan, [c["info"] for c in layered],
-                          force_unresolved=True, reason="no two layered chutes at the same "
-                          "friction and different slopes"))
+        out.append(_no_pair("chute-slope", src, "α(t) rises faster on steeper slopes",
+                            "Δ(dα/dt)", P_fast, layered, "friction", "slopes"))
     pair = _pair(layered, "friction", "angle")
     if pair:
         lo, hi = pair
         f0, f1 = finals[lo["info"].case], finals[hi["info"].case]
-        out.append(_claim("chute-friction", src, "final α grows with the friction coefficient",
-                          "final α, high − low friction", P_fric, f1[0] - f0[0],
-                          math.hypot(f0[1], f1[1]), [lo["info"], hi["info"]],
-                          note=f"μ = {lo['friction']:g}: {format_value(*f0)}, "
-                               f"μ = {hi['friction']:g}: {format_value(*f1)}"))
+        out.append(_contrast("chute-friction", src,
+                             "final α grows with the friction coefficient",
+                             "final α, high − low friction", P_fric, (lo, f0), (hi, f1),
+                             note=f"μ = {lo['friction']:g}: {format_value(*f0)}, "
+                                  f"μ = {hi['friction']:g}: {format_value(*f1)}"))
     else:
-        out.append(_claim("chute-friction", src, "final α grows with the friction coefficient",
-                          "Δα_final", P_fric, math.nan, math.nan, [c["info"] for c in layered],
-                          force_unresolved=True, reason="no two layered chutes at the same slope"
-                          " and different frictions"))
+        out.append(_no_pair("chute-friction", src, "final α grows with the friction coefficient",
+                            "Δα_final", P_fric, layered, "slope", "frictions"))
     tracked = [c for c in layered if c.get("contacts_small_sinking") is not None]
     if tracked:
         c = tracked[0]

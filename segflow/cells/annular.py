@@ -9,21 +9,13 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from segflow.cells.base import (
-    Bulk,
-    CellType,
-    Geometry,
-    InitialGrains,
-    Stage,
-    base_species,
-    class_diameters,
-    max_diameter,
-    poured_bed,
-)
+from segflow.cells import _rotating as rot
+from segflow.cells.base import CellType, Geometry, base_species, class_diameters, poured_bed
 from segflow.schema import Model
 
 if TYPE_CHECKING:
     from segflow.case import Case, Derived
+    from segflow.cells.base import Bulk, InitialGrains
 
 
 class AnnularCell(Model):
@@ -52,15 +44,9 @@ class AnnularCell(Model):
         description="'rough': a layer of wall grains centred on each cylinder (the inner layer "
         "turns with the wall) in front of a flat backstop; 'flat': frictional flat cylinders",
     )
-    packing: Annotated[float, Field(gt=0.2, le=0.7)] = Field(
-        default=0.6, description="solid fraction of the settled bed used to count grains [1]"
-    )
-    pour_fraction: Annotated[float, Field(ge=0.05, le=0.45)] = Field(
-        default=0.25, description="solid fraction of the loose random deposit [1]"
-    )
-    initial: Literal["layered", "mixed"] = Field(
-        default="mixed", description="'layered': large grains below small; 'mixed'"
-    )
+    packing: rot.Packing
+    pour_fraction: rot.PourFraction
+    initial: rot.Initial
 
     @model_validator(mode="after")
     def _radii_ordered(self) -> AnnularCell:
@@ -83,12 +69,6 @@ class AnnularGeometry(Geometry):
     wall_grain_diameter: float
 
 
-def inner_wall_species(case: Case, diameter: float) -> dict[str, Any]:
-    """Grains glued to a turning wall: not integrated, moved rigidly by the engine (type 4)."""
-    return {"type": 4, "name": "inner_wall", "frozen": True, "density": case.grains.density,
-            "diameter": diameter, "spread": 0.0, "count": None}
-
-
 class Annular(CellType):
     kind = "annular"
     model = AnnularCell
@@ -100,7 +80,7 @@ class Annular(CellType):
     def geometry(self, case: Case, gravity: float) -> AnnularGeometry:
         cell, ds = case.cell, case.grains.d_small
         Ri = cell.inner_radius_d * ds
-        omega = cell.wall_froude * math.sqrt(gravity * ds) / Ri
+        omega = rot.angular_speed(cell.wall_froude, gravity, ds, Ri)
         return AnnularGeometry(inner_radius=Ri, outer_radius=cell.outer_radius_d * ds,
                                height=cell.height_d * ds, omega=omega, wall_speed=omega * Ri,
                                wall_grain_diameter=ds if cell.walls == "rough" else 0.0)
@@ -113,51 +93,36 @@ class Annular(CellType):
             solid = cell.packing * math.pi * ((Ro - 0.5 * ds) ** 2 - (Ri + 0.5 * ds) ** 2) * H
         else:
             solid = cell.packing * math.pi * (Ro**2 - Ri**2) * H
-        return Bulk(solid=solid, expected_pressure=case.grains.density * cell.packing * gravity * H,
-                    char_velocity=max(geom.omega * Ri, math.sqrt(gravity * ds)))
+        return rot.rotating_bulk(case, solid, H, geom.wall_speed, gravity)
 
     def frozen_species(self, case: Case, geom: Geometry) -> list[dict[str, Any]]:
         rows = [base_species(case, case.grains.d_small)]
         if case.cell.walls == "rough":
-            rows.append(inner_wall_species(case, case.grains.d_small))
+            rows.append(rot.turning_wall_species(case, case.grains.d_small, "inner_wall"))
         return rows
-
-    def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
-        return (Stage("pour", settle_steps), Stage("production", run_steps))
 
     def initial_grains(self, case: Case, derived: Derived,
                        rng: np.random.Generator) -> InitialGrains:
-        from segflow.packing import Footprint, cylinder_layer
+        from segflow.packing import Footprint
 
         geom = derived.geometry
         assert isinstance(geom, AnnularGeometry)
         cell = case.cell
         d_small, d_large = class_diameters(case, rng, derived.n_small, derived.n_large)
         Ri, Ro = geom.inner_radius, geom.outer_radius
-        # wall grains (radial jitter 0.1 d) reach 0.6 d into the cell; keep 2 % clearance
-        face = 0.62 * geom.wall_grain_diameter
+        face = rot.WALL_FACE * geom.wall_grain_diameter
 
         def annulus(xy: np.ndarray, r: float) -> np.ndarray:
             rr = np.hypot(xy[:, 0], xy[:, 1])
             return (rr > Ri + face + r) & (rr < Ro - face - r)
 
         fp = Footprint(lo=(-Ro, -Ro), hi=(Ro, Ro), periodic=False, mask=annulus)
-        parts_pos, parts_d, parts_t, ztop = poured_bed(
-            case, rng, d_small, d_large, fp, d_base=case.grains.d_small,
-            rough=cell.bottom == "rough", dim=3)
+        *parts, ztop = poured_bed(case, rng, d_small, d_large, fp, d_base=case.grains.d_small,
+                                  rough=cell.bottom == "rough", dim=3)
         if cell.walls == "rough":
-            dw = geom.wall_grain_diameter
             for radius, wall_type in ((Ri, 4), (Ro, 3)):
-                layer = cylinder_layer(rng, radius, dw, 0.0, ztop)
-                parts_pos.append(layer)
-                parts_d.append(np.full(len(layer), dw))
-                parts_t.append(np.full(len(layer), wall_type))
-        pad = 2.0 * max_diameter(case) + geom.wall_grain_diameter
-        lo = [-Ro - pad, -Ro - pad, 0.0]
-        hi = [Ro + pad, Ro + pad, ztop]
-        return InitialGrains(pos=np.vstack(parts_pos), diam=np.concatenate(parts_d),
-                             type=np.concatenate(parts_t),
-                             box={"lo": lo, "hi": hi, "tilt": None})
+                rot.add_wall_ring(rng, parts, radius, geom.wall_grain_diameter, ztop, wall_type)
+        return rot.cylinder_grains(case, parts, Ro, geom.wall_grain_diameter, ztop)
 
     def context(self, case: Case, derived: Derived, box: dict[str, Any]) -> dict[str, Any]:
         geom = derived.geometry
@@ -166,9 +131,8 @@ class Annular(CellType):
         return {"inner_radius": geom.inner_radius, "outer_radius": geom.outer_radius,
                 "inner_backstop": geom.inner_radius - backstop,
                 "outer_backstop": geom.outer_radius + backstop,
-                "omega": geom.omega, "period": 2.0 * math.pi / geom.omega,
                 "bottom": case.cell.bottom, "rough_walls": case.cell.walls == "rough",
-                "zhi": 4.0 * box["hi"][2]}  # walls far above any bouncing grain
+                **rot.rotation_context(geom.omega, box)}
 
 
 CELL = Annular()

@@ -183,8 +183,9 @@ class CellType:
         return []
 
     def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
-        """The stages of the engine script and their step counts, in order."""
-        return (Stage("settle", settle_steps), Stage("production", run_steps))
+        """The stages of the engine script and their step counts, in order (default: the
+        gravity cells' pour, then production)."""
+        return (Stage("pour", settle_steps), Stage("production", run_steps))
 
     # ---- rendering
     def initial_grains(self, case: Case, derived: Derived,

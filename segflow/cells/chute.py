@@ -16,7 +16,6 @@ from segflow.cells.base import (
     CellType,
     Geometry,
     InitialGrains,
-    Stage,
     base_species,
     class_diameters,
     poured_bed,
@@ -123,9 +122,6 @@ class Chute(CellType):
     def frozen_species(self, case: Case, geom: Geometry) -> list[dict[str, Any]]:
         assert isinstance(geom, ChuteGeometry)
         return [base_species(case, geom.base_diameter)]
-
-    def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
-        return (Stage("pour", settle_steps), Stage("production", run_steps))
 
     def initial_grains(self, case: Case, derived: Derived,
                        rng: np.random.Generator) -> InitialGrains:

@@ -21,22 +21,13 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from segflow.cells.annular import inner_wall_species
-from segflow.cells.base import (
-    Bulk,
-    CellType,
-    Geometry,
-    InitialGrains,
-    Stage,
-    base_species,
-    class_diameters,
-    max_diameter,
-    poured_bed,
-)
+from segflow.cells import _rotating as rot
+from segflow.cells.base import CellType, Geometry, base_species, class_diameters, poured_bed
 from segflow.schema import Model
 
 if TYPE_CHECKING:
     from segflow.case import Case, Derived
+    from segflow.cells.base import Bulk, InitialGrains
 
 
 class SplitBottomCell(Model):
@@ -55,15 +46,9 @@ class SplitBottomCell(Model):
     wall_froude: Annotated[float, Field(gt=0.0, le=20.0)] = Field(
         default=0.5, description="outer-wall speed R Omega / sqrt(g d_small) [1]"
     )
-    packing: Annotated[float, Field(gt=0.2, le=0.7)] = Field(
-        default=0.6, description="solid fraction of the settled bed used to count grains [1]"
-    )
-    pour_fraction: Annotated[float, Field(ge=0.05, le=0.45)] = Field(
-        default=0.25, description="solid fraction of the loose random deposit [1]"
-    )
-    initial: Literal["layered", "mixed"] = Field(
-        default="mixed", description="'layered': large grains below small; 'mixed'"
-    )
+    packing: rot.Packing
+    pour_fraction: rot.PourFraction
+    initial: rot.Initial
 
     @model_validator(mode="after")
     def _split_inside(self) -> SplitBottomCell:
@@ -130,7 +115,7 @@ class SplitBottom(CellType):
     def geometry(self, case: Case, gravity: float) -> SplitBottomGeometry:
         cell, ds = case.cell, case.grains.d_small
         R = cell.radius_d * ds
-        omega = cell.wall_froude * math.sqrt(gravity * ds) / R
+        omega = rot.angular_speed(cell.wall_froude, gravity, ds, R)
         return SplitBottomGeometry(radius=R, split_radius=cell.split_radius_d * ds,
                                    height=cell.height_d * ds, omega=omega, wall_speed=omega * R,
                                    wall_grain_diameter=ds)
@@ -140,27 +125,21 @@ class SplitBottom(CellType):
         cell, ds = case.cell, case.grains.d_small
         # the wall grains' front faces bound the flowing cylinder
         solid = cell.packing * math.pi * (geom.radius - 0.5 * ds) ** 2 * geom.height
-        return Bulk(solid=solid,
-                    expected_pressure=case.grains.density * cell.packing * gravity * geom.height,
-                    char_velocity=max(geom.wall_speed, math.sqrt(gravity * ds)))
+        return rot.rotating_bulk(case, solid, geom.height, geom.wall_speed, gravity)
 
     def frozen_species(self, case: Case, geom: Geometry) -> list[dict[str, Any]]:
-        turning = inner_wall_species(case, case.grains.d_small)
-        turning["name"] = "turning_wall"
-        return [base_species(case, case.grains.d_small), turning]
-
-    def stages(self, settle_steps: int, run_steps: int) -> tuple[Stage, ...]:
-        return (Stage("pour", settle_steps), Stage("production", run_steps))
+        return [base_species(case, case.grains.d_small),
+                rot.turning_wall_species(case, case.grains.d_small, "turning_wall")]
 
     def initial_grains(self, case: Case, derived: Derived,
                        rng: np.random.Generator) -> InitialGrains:
-        from segflow.packing import Footprint, cylinder_layer
+        from segflow.packing import Footprint
 
         geom = derived.geometry
         assert isinstance(geom, SplitBottomGeometry)
         d_small, d_large = class_diameters(case, rng, derived.n_small, derived.n_large)
         R = geom.radius
-        face = 0.62 * geom.wall_grain_diameter  # wall grains reach 0.6 d into the cell
+        face = rot.WALL_FACE * geom.wall_grain_diameter
 
         def disc(xy: np.ndarray, r: float) -> np.ndarray:
             return np.hypot(xy[:, 0], xy[:, 1]) < R - face - r
@@ -168,28 +147,18 @@ class SplitBottom(CellType):
         fp = Footprint(lo=(-R, -R), hi=(R, R), periodic=False, mask=disc)
         base, turning = split_base(rng, geom.split_radius, R - face - 0.5 * case.grains.d_small,
                                    case.grains.d_small)
-        parts_pos, parts_d, parts_t, ztop = poured_bed(
-            case, rng, d_small, d_large, fp, d_base=case.grains.d_small, rough=True, dim=3,
-            base=base)
-        parts_t[0] = np.where(turning, 4, 3)
-        dw = geom.wall_grain_diameter
-        layer = cylinder_layer(rng, R, dw, 0.0, ztop)
-        parts_pos.append(layer)
-        parts_d.append(np.full(len(layer), dw))
-        parts_t.append(np.full(len(layer), 4))
-        pad = 2.0 * max_diameter(case) + dw
-        return InitialGrains(pos=np.vstack(parts_pos), diam=np.concatenate(parts_d),
-                             type=np.concatenate(parts_t),
-                             box={"lo": [-R - pad, -R - pad, 0.0], "hi": [R + pad, R + pad, ztop],
-                                  "tilt": None})
+        *parts, ztop = poured_bed(case, rng, d_small, d_large, fp, d_base=case.grains.d_small,
+                                  rough=True, dim=3, base=base)
+        parts[2][0] = np.where(turning, 4, 3)
+        rot.add_wall_ring(rng, parts, R, geom.wall_grain_diameter, ztop, 4)
+        return rot.cylinder_grains(case, parts, R, geom.wall_grain_diameter, ztop)
 
     def context(self, case: Case, derived: Derived, box: dict[str, Any]) -> dict[str, Any]:
         geom = derived.geometry
         assert isinstance(geom, SplitBottomGeometry)
         return {"radius": geom.radius, "split_radius": geom.split_radius,
                 "outer_backstop": geom.radius + 0.5 * geom.wall_grain_diameter,
-                "omega": geom.omega, "period": 2.0 * math.pi / geom.omega,
-                "zhi": 4.0 * box["hi"][2]}  # walls far above any bouncing grain
+                **rot.rotation_context(geom.omega, box)}
 
 
 CELL = SplitBottom()

@@ -1,0 +1,86 @@
+"""What the two turning-cylinder cells (:mod:`~segflow.cells.annular`,
+:mod:`~segflow.cells.split_bottom`) share: the poured-bed fields of their case sections, the
+wall speed and bulk numbers, the species of grains moved rigidly with a turning wall, the ring
+of wall grains on a cylinder, the box around the cylinder and the rotation's template context.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Annotated, Any, Literal
+
+import numpy as np
+from pydantic import Field
+
+from segflow.cells.base import Bulk, InitialGrains, max_diameter
+
+if TYPE_CHECKING:
+    from segflow.case import Case
+
+#: the case-section fields of a bed poured into a cylinder
+Packing = Annotated[float, Field(gt=0.2, le=0.7, default=0.6,
+                                 description="solid fraction of the settled bed used to count "
+                                 "grains [1]")]
+PourFraction = Annotated[float, Field(ge=0.05, le=0.45, default=0.25,
+                                      description="solid fraction of the loose random deposit "
+                                      "[1]")]
+Initial = Annotated[Literal["layered", "mixed"],
+                    Field(default="mixed",
+                          description="'layered': large grains below small; 'mixed'")]
+
+#: how far (in wall-grain diameters) the free grains start from a wall grains' cylinder:
+#: wall grains (radial jitter 0.1 d) reach 0.6 d into the cell; 2 % clearance
+WALL_FACE = 0.62
+
+
+def angular_speed(wall_froude: float, gravity: float, d_small: float, radius: float) -> float:
+    """Angular speed of a wall of ``radius`` turning at the Froude number
+    ``radius Omega / sqrt(g d_small)``."""
+    return wall_froude * math.sqrt(gravity * d_small) / radius
+
+
+def rotating_bulk(case: Case, solid: float, height: float, wall_speed: float,
+                  gravity: float) -> Bulk:
+    """Bulk numbers of a bed of ``height`` under gravity sheared by a wall at ``wall_speed``."""
+    return Bulk(solid=solid,
+                expected_pressure=case.grains.density * case.cell.packing * gravity * height,
+                char_velocity=max(wall_speed, math.sqrt(gravity * case.grains.d_small)))
+
+
+def turning_wall_species(case: Case, diameter: float, name: str) -> dict[str, Any]:
+    """Grains glued to a turning wall: not integrated, moved rigidly by the engine (type 4)."""
+    return {"type": 4, "name": name, "frozen": True, "density": case.grains.density,
+            "diameter": diameter, "spread": 0.0, "count": None}
+
+
+def add_wall_ring(rng: np.random.Generator, parts: Sequence[list[np.ndarray]], radius: float,
+                  d: float, z_top: float, wall_type: int) -> None:
+    """Append a layer of wall grains of diameter ``d`` centred on the cylinder of ``radius``
+    from the floor to ``z_top`` (:func:`segflow.packing.cylinder_layer`) to the
+    ``(positions, diameters, types)`` lists ``parts``."""
+    from segflow.packing import cylinder_layer
+
+    layer = cylinder_layer(rng, radius, d, 0.0, z_top)
+    parts_pos, parts_d, parts_t = parts
+    parts_pos.append(layer)
+    parts_d.append(np.full(len(layer), d))
+    parts_t.append(np.full(len(layer), wall_type))
+
+
+def cylinder_grains(case: Case, parts: Sequence[list[np.ndarray]], radius: float,
+                    wall_grain_diameter: float, z_top: float) -> InitialGrains:
+    """The grains of ``parts`` in a box around the cylinder of ``radius`` (padded by two
+    largest grains and a wall grain), from the floor to ``z_top``."""
+    parts_pos, parts_d, parts_t = parts
+    pad = 2.0 * max_diameter(case) + wall_grain_diameter
+    return InitialGrains(pos=np.vstack(parts_pos), diam=np.concatenate(parts_d),
+                         type=np.concatenate(parts_t),
+                         box={"lo": [-radius - pad, -radius - pad, 0.0],
+                              "hi": [radius + pad, radius + pad, z_top], "tilt": None})
+
+
+def rotation_context(omega: float, box: dict[str, Any]) -> dict[str, Any]:
+    """The rotation's part of the template context."""
+    return {"omega": omega, "period": 2.0 * math.pi / omega,
+            "zhi": 4.0 * box["hi"][2]}  # walls far above any bouncing grain

@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.stamp-install
 CORES  ?= 2
 
-.PHONY: setup liggghts test campaign validation bench lint clean
+.PHONY: setup liggghts test campaign validation bench lint schema clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -48,6 +48,11 @@ lint: setup
 	$(BIN)/ruff check segflow postprocess continuum tests benchmarks
 	$(BIN)/snakemake --lint
 	$(BIN)/snakefmt --check Snakefile workflow
+
+# the JSON schemas of the case-folder contract (docs/schema/; tests/test_contract.py checks them)
+schema: setup
+	for s in case-folder case fields-spec; do \
+	  $(BIN)/segflow schema $$s -o docs/schema/$$s.schema.json || exit 1; done
 
 clean:
 	rm -rf $(VENV) .pytest_cache .snakemake

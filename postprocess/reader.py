@@ -45,6 +45,7 @@ from postprocess.frame import (
     WallContacts,
     axis_index,
 )
+from segflow.contract import CONTACT_ALIASES, CONTACT_COLUMNS
 
 __all__ = [
     "DumpFormatError",
@@ -54,14 +55,10 @@ __all__ = [
     "read_case",
 ]
 
-_CONTACT_ALIASES = {
-    # contract names <- raw LAMMPS names of the contract's dump command (no colname)
-    "c_cprop[1]": "id1", "c_cprop[2]": "id2",
-    "c_cpl[4]": "fnx", "c_cpl[5]": "fny", "c_cpl[6]": "fnz",
-    "c_cpl[7]": "ftx", "c_cpl[8]": "fty", "c_cpl[9]": "ftz",
-    "c_cpl[1]": "bx", "c_cpl[2]": "by", "c_cpl[3]": "bz",
-}
-_CONTACT_REQUIRED = ("id1", "id2", "fnx", "fny", "fnz", "ftx", "fty", "ftz", "bx", "by", "bz")
+# the contract's column names and the raw LAMMPS names of segflow's contact dump command
+# (segflow.contract: one place, exported in the case-folder schema)
+_CONTACT_ALIASES = CONTACT_ALIASES
+_CONTACT_REQUIRED = CONTACT_COLUMNS
 
 
 class DumpFormatError(ValueError):
@@ -81,10 +78,11 @@ def read_case(case_dir: str | Path) -> CaseData:
     axes, the shear cell's buoyancy accelerations and the dump paths. Reads the layout of
     older segflow versions too (``"cell": "chute2d"``; no buoyancy accelerations, which are
     then computed from the species table as the engine script did).
-    Raises ``FileNotFoundError`` / :class:`DumpFormatError` naming the file when something
-    the contract requires is missing.
+    Raises ``FileNotFoundError`` / :class:`DumpFormatError` naming the file and the key when
+    something the contract requires is missing or malformed (the contract:
+    :mod:`segflow.contract`, exported by ``segflow schema case-folder``).
     """
-    from segflow.cells import CellFacts, cell_type
+    from segflow.cells import CELLS, CellFacts, cell_type
 
     case_dir = Path(case_dir)
     path = case_dir / "case.json"
@@ -94,26 +92,40 @@ def read_case(case_dir: str | Path) -> CaseData:
         raw = json.loads(path.read_text())
     except json.JSONDecodeError as exc:
         raise DumpFormatError(f"{path}: not valid JSON ({exc})") from exc
+    if not isinstance(raw, dict):
+        raise DumpFormatError(f"{path}: a JSON object is required, got {type(raw).__name__}")
     for key in ("species", "dimension", "timestep"):
         if key not in raw:
             raise DumpFormatError(f"{path}: missing key {key!r} (data contract of segflow run)")
-    species = []
-    for row in raw["species"]:
-        try:
-            species.append(Species(
-                type=int(row["type"]), name=str(row["name"]), diameter=float(row["diameter"]),
-                density=float(row["density"]), frozen=bool(row.get("frozen", False)),
-                rising=row.get("rising"),
-            ))
-        except KeyError as exc:
-            raise DumpFormatError(f"{path}: species entry {row} lacks {exc}") from exc
-    dim = int(raw["dimension"])
-    if dim not in (2, 3):
-        raise DumpFormatError(f"{path}: dimension={dim}; allowed 2 or 3")
+    species = _species_table(raw["species"], path)
+    dim = raw["dimension"]
+    if isinstance(dim, bool) or dim not in (2, 3):
+        raise DumpFormatError(f"{path}: dimension={dim!r}; allowed 2 or 3")
+    dim = int(dim)
+    timestep = raw["timestep"]
+    if isinstance(timestep, bool) or not isinstance(timestep, int | float) or not (
+            0.0 < timestep < float("inf")):
+        raise DumpFormatError(f"{path}: timestep={timestep!r}; a positive finite number "
+                              "[time] is required")
+    units = raw.get("units", "lj")
+    if units not in ("si", "lj"):
+        raise DumpFormatError(f"{path}: units={units!r}; allowed 'si', 'lj'")
     try:
         facts = CellFacts.from_case_json(raw)
     except (KeyError, TypeError, ValueError) as exc:
         raise DumpFormatError(f"{path}: cell facts unreadable ({exc})") from exc
+    layout = "cell.kind" if isinstance(raw.get("cell"), dict) else "cell"
+    if "cell" in raw and facts.kind not in CELLS:
+        raise DumpFormatError(f"{path}: {layout}={facts.kind!r}: unknown cell kind; allowed "
+                              f"{', '.join(CELLS)} (or no 'cell' key for a generic box)")
+    if layout == "cell.kind" and facts.dimension != dim:
+        raise DumpFormatError(f"{path}: cell.dimension={facts.dimension!r} but "
+                              f"dimension={dim}; they must agree")
+    flow_axis = axis_index(facts.flow_axis, name=f"{path}: flow_axis")
+    depth_axis = axis_index(facts.depth_axis, name=f"{path}: depth_axis")
+    if flow_axis == depth_axis:
+        raise DumpFormatError(f"{path}: flow_axis = depth_axis = {facts.flow_axis!r}; the "
+                              "flow and depth axes must differ")
     derived = raw.get("derived", {})
     geometry = None
     if "geometry" in derived:
@@ -124,15 +136,14 @@ def read_case(case_dir: str | Path) -> CaseData:
                                   f"{facts.kind!r} ({exc})") from exc
     particles = case_dir / "particles.dump"
     contacts = case_dir / "contacts.dump"
-    thermo = case_dir / "thermo.csv"
+    thermo = case_dir / "thermo.tsv"
     gdot = raw.get("shear_rate")
     return CaseData(
         path=case_dir, raw=raw, species=species, kind=facts.kind,
-        dimension=dim, units=str(raw.get("units", "lj")), timestep=float(raw["timestep"]),
+        dimension=dim, units=units, timestep=float(timestep),
         gravity=np.asarray(facts.gravity, dtype=float),
         shear_rate=None if gdot is None else float(gdot),
-        flow_axis=axis_index(facts.flow_axis, name=f"{path}: flow_axis"),
-        depth_axis=axis_index(facts.depth_axis, name=f"{path}: depth_axis"),
+        flow_axis=flow_axis, depth_axis=depth_axis,
         engine=dict(raw.get("engine", {})),
         particles_path=particles,
         contacts_path=contacts if contacts.is_file() else None,
@@ -142,6 +153,36 @@ def read_case(case_dir: str | Path) -> CaseData:
         buoyancy_acceleration=_buoyancy_acceleration(raw, facts.kind),
         disks=dim == 2 and raw.get("grain_shape") == "disk",
     )
+
+
+def _species_table(rows: Any, path: Path) -> list[Species]:
+    """The species table of case.json: a non-empty list, each type once, d and rho > 0."""
+    if not isinstance(rows, list) or not rows:
+        raise DumpFormatError(f"{path}: species={rows!r}: a non-empty list of species "
+                              "entries is required")
+    species = []
+    for row in rows:
+        try:
+            sp = Species(
+                type=int(row["type"]), name=str(row["name"]), diameter=float(row["diameter"]),
+                density=float(row["density"]), frozen=bool(row.get("frozen", False)),
+                rising=row.get("rising"),
+            )
+        except KeyError as exc:
+            raise DumpFormatError(f"{path}: species entry {row} lacks {exc}") from exc
+        except (TypeError, ValueError, AttributeError) as exc:
+            raise DumpFormatError(f"{path}: species entry {row!r} unreadable ({exc})") from exc
+        for key in ("diameter", "density"):
+            value = getattr(sp, key)
+            if not 0.0 < value < float("inf"):
+                raise DumpFormatError(f"{path}: species type {sp.type}: {key}={value!r}; a "
+                                      "positive finite number is required")
+        species.append(sp)
+    types = [s.type for s in species]
+    if len(set(types)) != len(types):
+        raise DumpFormatError(f"{path}: species: atom types {types} repeat; give each type "
+                              "once")
+    return species
 
 
 def _buoyancy_acceleration(raw: dict[str, Any], kind: str) -> dict[str, float] | None:

@@ -238,9 +238,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=_positive, default=None,
                    help="kernel width (default: mean flowing diameter)")
 
+    p = sub.add_parser("schema", help="print a JSON schema of segflow's files (draft "
+                       "2020-12; README 'The case-folder contract')")
+    p.add_argument("name", nargs="?", default="case-folder",
+                   choices=("case-folder", "case", "fields-spec"),
+                   help="case-folder: case.json and the folder's dumps (default); case: the "
+                   "case description; fields-spec: the YAML spec of segflow fields")
+    p.add_argument("-o", "--out", type=_folder, default=None,
+                   help="write the schema to this file instead of standard output")
+
     args = parser.parse_args(argv)
     if args.command == "fields":
         return _fields(args)
+    if args.command == "schema":
+        return _schema(args)
     try:
         return _dispatch(args)
     except KeyboardInterrupt:  # Ctrl-C outside a run (during validation or rendering)
@@ -318,6 +329,21 @@ def _fields(args: argparse.Namespace) -> int:
         return 128 + signal.SIGINT
     print(f"{args.out}: {len(f.t)} windows x {f.settings['n_bins']} bins along "
           f"{f.settings['axis']}")
+    return 0
+
+
+def _schema(args: argparse.Namespace) -> int:
+    """``segflow schema``: the JSON schema of case.json, the case or the fields spec."""
+    from segflow.contract import schema_text, write_schema
+
+    if args.out is None:
+        print(schema_text(args.name), end="")
+        return 0
+    try:
+        print(write_schema(args.name, args.out))
+    except OSError as err:
+        print(f"segflow: error: cannot write {args.out}: {err}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from segflow import __version__
 from segflow.case import Case, Derived, LinearContact, case_to_dict, derive
 from segflow.cells import InitialGrains
+from segflow.contract import validate_case_json
 from segflow.h5io import write_text_atomic
 
 
@@ -222,19 +223,18 @@ def case_json(case: Case, derived: Derived, grains: InitialGrains) -> dict[str, 
 
     ``cell`` holds the cell's facts (kind, dimension, flow and depth axes, gravity vector);
     the top-level ``dimension``, ``gravity``, ``flow_axis`` and ``depth_axis`` repeat them
-    for readers of older folders.
+    for readers of older folders. The result follows the case-folder contract
+    (:mod:`segflow.contract`; checked here, so a writer bug fails before anything is written).
     """
     d = derived.to_json()
     d["n_base"] = int(np.sum(grains.type == 3))
     d["n_wall_moving"] = int(np.sum(grains.type == 4))
     d["n_atoms"] = len(grains.type)
     for sp in d["species"]:
-        if sp["name"] == "base":
-            sp["count"] = d["n_base"]
-        if sp["name"] == "inner_wall":
-            sp["count"] = d["n_wall_moving"]
+        if sp["frozen"]:  # frozen grains are placed here: count them (bases, wall grains)
+            sp["count"] = int(np.sum(grains.type == sp["type"]))
     facts = derived.cell.facts(case, derived)
-    return {
+    out = {
         "segflow_version": __version__,
         "case": case_to_dict(case),
         "derived": d,
@@ -250,3 +250,5 @@ def case_json(case: Case, derived: Derived, grains: InitialGrains) -> dict[str, 
         "flow_axis": facts.flow_axis,
         "depth_axis": facts.depth_axis,
     }
+    validate_case_json(out, f"case.json of case {case.name}")  # the contract, by construction
+    return out

@@ -65,7 +65,7 @@ def test_pair_local_sign_convention_two_grains(tmp_path):
                               "fty", "ftz", "bx", "by", "bz"]
     (tmp_path / "case.json").write_text(
         '{"species": [{"type": 1, "name": "small", "diameter": 1.0, "density": 1.0}],'
-        ' "dimension": 3, "timestep": 0.001, "cell": "test"}')
+        ' "dimension": 3, "timestep": 0.001}')
     frames = list(pp.iter_frames(tmp_path))
     assert len(frames) == 3
     for fr in frames:

@@ -83,17 +83,32 @@ End = Literal["wall", "open"]
 
 
 class SpeciesSpec(_Model):
-    type: Annotated[int, Field(ge=1, le=1000)]
-    name: Annotated[str, Field(pattern=_NAME)]
-    diameter: Positive | Literal["from_dump"]
-    density: Positive
-    frozen: bool = False
+    """One atom type of the dumps."""
+
+    type: Annotated[int, Field(ge=1, le=1000)] = Field(
+        description="atom type in the dump's 'type' column [1]")
+    name: Annotated[str, Field(pattern=_NAME)] = Field(
+        description="species name ('small'/'large' name the classes of a bidisperse mixture)")
+    diameter: Positive | Literal["from_dump"] = Field(
+        description="mean diameter [length], or 'from_dump': the mean of the first frame's "
+        "radius/diameter column for this type")
+    density: Positive = Field(description="intrinsic grain density [mass/length^3]")
+    frozen: bool = Field(default=False, description="grains that are not integrated (bases, "
+                         "wall grains)")
 
 
 class ContactsSpec(_Model):
-    file: Annotated[str, Field(min_length=1)]
-    format: Literal["lammps", "liggghts"] = "lammps"
-    columns: dict[Column, Column] = Field(default_factory=dict)
+    """The contact dump (optional)."""
+
+    file: Annotated[str, Field(min_length=1)] = Field(
+        description="contact dump file in the folder (dump local; .gz read as is)")
+    format: Literal["lammps", "liggghts"] = Field(
+        default="lammps", description="lammps: compute property/local patom1 patom2 + "
+        "pair/local dx dy dz fx fy fz p1 p2 p3; liggghts: compute pair/gran/local pos id "
+        "force_normal force_tangential (15 columns, fixed order)")
+    columns: dict[Column, Column] = Field(
+        default_factory=dict, description="dump header name -> segflow contact column "
+        "(id1 id2 fnx fny fnz ftx fty ftz bx by bz), where they differ")
 
     @model_validator(mode="after")
     def _targets(self) -> ContactsSpec:
@@ -106,8 +121,10 @@ class ContactsSpec(_Model):
 
 
 class Axes(_Model):
-    flow: Literal["x", "y", "z"]
-    depth: Literal["x", "y", "z"]
+    """Which box axes the flow and the profiles run along (they must differ)."""
+
+    flow: Literal["x", "y", "z"] = Field(description="axis of the mean flow")
+    depth: Literal["x", "y", "z"] = Field(description="axis the profiles run along")
 
     @model_validator(mode="after")
     def _distinct(self) -> Axes:
@@ -117,14 +134,26 @@ class Axes(_Model):
 
 
 class LeesEdwards(_Model):
-    shear_rate: float
+    """A sheared periodic box (fix deform ... remap v): the image across depth moves."""
+
+    shear_rate: float = Field(description="imposed shear rate dV_flow/d(depth) [1/time]")
+
+
+_END_DOC = ("periodic, wall (the kernel is mirrored back: mass conserved) or open (the part "
+            "beyond is lost), or [lower, upper]; must agree with the dump's box flags")
 
 
 class Boundaries(_Model):
-    x: Literal["periodic", "wall", "open"] | tuple[End, End] = "periodic"
-    y: Literal["periodic", "wall", "open"] | tuple[End, End] = "periodic"
-    z: Literal["periodic", "wall", "open"] | tuple[End, End] = "periodic"
-    lees_edwards: LeesEdwards | None = None
+    """Boundaries of the box along each axis."""
+
+    x: Literal["periodic", "wall", "open"] | tuple[End, End] = Field(
+        default="periodic", description=_END_DOC)
+    y: Literal["periodic", "wall", "open"] | tuple[End, End] = Field(
+        default="periodic", description=_END_DOC)
+    z: Literal["periodic", "wall", "open"] | tuple[End, End] = Field(
+        default="periodic", description=_END_DOC)
+    lees_edwards: LeesEdwards | None = Field(
+        default=None, description="sheared periodic box (flow and depth axes periodic)")
 
     def periodic(self, axis: int) -> bool:
         return getattr(self, "xyz"[axis]) == "periodic"
@@ -138,22 +167,38 @@ class Boundaries(_Model):
 
 
 class EngineSpec(_Model):
-    name: Literal["lammps", "liggghts", "other"] = "other"
-    version: Annotated[str, Field(max_length=80, pattern=r"^[\w .:+()/-]*$")] = ""
+    """The engine that wrote the dumps (recorded in the provenance)."""
+
+    name: Literal["lammps", "liggghts", "other"] = Field(default="other",
+                                                         description="engine name")
+    version: Annotated[str, Field(max_length=80, pattern=r"^[\w .:+()/-]*$")] = Field(
+        default="", description="engine version string")
 
 
 class ForeignSpec(_Model):
-    particles: Annotated[str, Field(min_length=1)]
-    columns: dict[Column, Column] = Field(default_factory=dict)
-    contacts: ContactsSpec | None = None
-    species: Annotated[list[SpeciesSpec], Field(min_length=1)]
-    units: Literal["lj", "si"] = "lj"
-    dimension: Literal[2, 3] = 3
-    disks: bool = False
-    timestep: Positive
-    axes: Axes
-    boundaries: Boundaries = Field(default_factory=Boundaries)
-    engine: EngineSpec = Field(default_factory=EngineSpec)
+    """What segflow would otherwise read from case.json, for dumps it did not write."""
+
+    particles: Annotated[str, Field(min_length=1)] = Field(
+        description="particle dump file in the folder (dump custom; .gz read as is); "
+        "columns id type radius (or diameter) x y z and/or xu yu zu, vx vy vz")
+    columns: dict[Column, Column] = Field(
+        default_factory=dict, description="dump header name -> segflow particle column, "
+        "where they differ (e.g. c_r: radius)")
+    contacts: ContactsSpec | None = Field(default=None, description="the contact dump; "
+                                          "absent: no contact stresses")
+    species: Annotated[list[SpeciesSpec], Field(min_length=1)] = Field(
+        description="one entry per atom type, each type once, at least one flowing")
+    units: Literal["lj", "si"] = Field(default="lj", description="unit system: lj (reduced) "
+                                       "or si (m, kg, s)")
+    dimension: Literal[2, 3] = Field(default=3, description="2 or 3")
+    disks: bool = Field(default=False, description="2D grains are disks (mass rho pi d^2 / 4 "
+                        "per unit thickness); needs dimension 2")
+    timestep: Positive = Field(description="timestep [time]: a frame's time is step times this")
+    axes: Axes = Field(description="flow and depth axes")
+    boundaries: Boundaries = Field(default_factory=Boundaries,
+                                   description="box boundaries along x, y, z")
+    engine: EngineSpec = Field(default_factory=EngineSpec, description="the engine that "
+                               "wrote the dumps")
 
     @model_validator(mode="after")
     def _check(self) -> ForeignSpec:

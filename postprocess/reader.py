@@ -110,6 +110,12 @@ def read_case(case_dir: str | Path) -> CaseData:
     units = raw.get("units", "lj")
     if units not in ("si", "lj"):
         raise DumpFormatError(f"{path}: units={units!r}; allowed 'si', 'lj'")
+    if raw.get("grain_shape") not in (None, "sphere", "disk"):
+        raise DumpFormatError(f"{path}: grain_shape={raw['grain_shape']!r}; allowed 'sphere', "
+                              "'disk'")
+    for key in ("derived", "engine", "case"):
+        if not isinstance(raw.get(key, {}), dict):
+            raise DumpFormatError(f"{path}: {key}={raw[key]!r}; a JSON object is required")
     try:
         facts = CellFacts.from_case_json(raw)
     except (KeyError, TypeError, ValueError) as exc:
@@ -172,6 +178,9 @@ def _species_table(rows: Any, path: Path) -> list[Species]:
             raise DumpFormatError(f"{path}: species entry {row} lacks {exc}") from exc
         except (TypeError, ValueError, AttributeError) as exc:
             raise DumpFormatError(f"{path}: species entry {row!r} unreadable ({exc})") from exc
+        if sp.type < 1:
+            raise DumpFormatError(f"{path}: species entry {row!r}: type={sp.type}; atom types "
+                                  "are 1 or more")
         for key in ("diameter", "density"):
             value = getattr(sp, key)
             if not 0.0 < value < float("inf"):

@@ -80,7 +80,7 @@ class SpeciesEntry(_Open):
     type: Annotated[int, Field(ge=1)] = Field(
         description="atom type of these grains in the dumps (the dump's 'type' column) [1]; "
         "every type of the dumps has one entry, each type once")
-    name: Annotated[str, Field(min_length=1)] = Field(
+    name: str = Field(
         description="species name; 'small' and 'large' name the two flowing classes of a "
         "bidisperse mixture (else the smallest and largest diameter are taken), frozen "
         "species are e.g. 'base', 'inner_wall', 'turning_wall'")
@@ -102,7 +102,7 @@ class SpeciesEntry(_Open):
     count: Annotated[int, Field(ge=0)] | None = Field(
         default=None, description="number of grains of this species [1] (informational; "
         "older shear-cell folders need it to recompute the buoyancy)")
-    spread: Annotated[float, Field(ge=0.0, lt=0.5)] | SkipJsonSchema[None] = Field(
+    spread: Annotated[float, Field(ge=0.0)] | SkipJsonSchema[None] = Field(
         default=None, description="relative half-width of the uniform diameter distribution "
         "[1] (informational)")
     mass: Annotated[float, Field(gt=0.0)] | SkipJsonSchema[None] = Field(
@@ -181,7 +181,9 @@ class CaseFolder(_Open):
         default=None, description="version of segflow that wrote the folder (provenance)")
     case: Case | SkipJsonSchema[None] = Field(
         default=None, description="the validated case description (schema 'case', "
-        "segflow.case.Case; segflow run's input); readers take the continuum set-up from it")
+        "segflow.case.Case; segflow run's input); the campaign's continuum and plotting "
+        "steps take their set-up from it, the coarse-graining does not read it; other tools "
+        "leave it out")
     derived: DerivedRecord | SkipJsonSchema[None] = Field(
         default=None, description="quantities derived from the case (segflow.case.Derived)")
     engine: EngineRecord | SkipJsonSchema[None] = Field(
@@ -206,9 +208,10 @@ class CaseFolder(_Open):
     gravity: Vec3 | SkipJsonSchema[None] = Field(
         default=None, description="gravity vector [length/time^2] (repeats cell.gravity for "
         "readers of older folders); absent: zero")
-    shear_rate: Annotated[float, Field(ge=0.0)] | None = Field(
+    shear_rate: float | None = Field(
         default=None, description="imposed shear rate of the Lees-Edwards shear cell "
-        "[1/time]; null for cells driven by gravity or walls")
+        "[1/time] (the periodic image across the depth axis moves at shear_rate * L_depth "
+        "along the flow axis); null for cells driven by gravity or walls")
     flow_axis: Axis | SkipJsonSchema[None] = Field(
         default=None, description="older layout of cell.flow_axis (repeated for its readers)")
     depth_axis: Axis | SkipJsonSchema[None] = Field(
@@ -354,11 +357,23 @@ def validate_case_json(data: dict[str, Any], source: str = "case.json") -> CaseF
             raise ContractError(f"{source}: not JSON-able ({exc})") from exc
         lines = [f"{source} breaks the case-folder contract:"]
         for e in exc.errors():
-            loc = ".".join(str(p) for p in e["loc"]) or "(top level)"
+            loc = ".".join(str(p) for p in e["loc"] if not _BRANCH.match(str(p)))
+            msg = str(e["msg"]).removeprefix("Value error, ")
             shown = repr(e.get("input"))
             shown = shown if len(shown) < 80 else shown[:77] + "..."
-            lines.append(f"  key '{loc}' = {shown}: {e['msg']}")
+            if not loc:
+                line = f"  {msg}"
+            elif e["type"] == "missing":
+                line = f"  key '{loc}': missing; it is required"
+            else:
+                line = f"  key '{loc}' = {shown}: {msg}"
+            if line not in lines:
+                lines.append(line)
         raise ContractError("\n".join(lines)) from None
+
+
+#: pydantic's names of union branches in an error location (not keys of case.json)
+_BRANCH = re.compile(r"^([A-Z]|literal\[|none$|function-|tuple\[|list\[|dict\[)")
 
 
 # --------------------------------------------------------------------------- export

@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import functools
 import json
+import re
 import warnings
 from pathlib import Path
 
@@ -242,6 +243,9 @@ MALFORMED = {
     "unknown units": (_with(("units",), "cgs"), r"units='cgs'; allowed 'si', 'lj'"),
     "cell without dimension": (_with(("cell",), {"kind": "chute"}),
                                r"cell facts unreadable \('dimension'\)"),
+    "unknown grain shape": (_with(("grain_shape",), "cube"), r"grain_shape='cube'"),
+    "engine as text": (_with(("engine",), "lammps"), r"engine='lammps'; a JSON object"),
+    "atom type 0": (_with(("species", 0, "type"), 0), r"type=0; atom types are 1 or more"),
     "shear cell geometry without box": (
         {**_with(("cell",), {"kind": "shear_cell", "dimension": 3}),
          "derived": {"geometry": {"side": 7.0}}},
@@ -249,11 +253,27 @@ MALFORMED = {
 }
 
 
+#: what validate_case_json's message names (literal text)
+KEY = {
+    "missing timestep": "key 'timestep': missing", "missing species": "key 'species': missing",
+    "missing dimension": "key 'dimension': missing", "dimension 4": "key 'dimension' = 4",
+    "dimension as text": "key 'dimension' = '3'", "unknown cell kind": "key 'cell.kind' = 'hopper'",
+    "unknown legacy cell": "key 'cell' = 'hopper'",
+    "species without density": "key 'species.1.density': missing",
+    "empty species": "key 'species' = []", "negative diameter": "key 'species.0.diameter'",
+    "zero timestep": "key 'timestep' = 0.0", "unknown units": "key 'units' = 'cgs'",
+    "cell without dimension": "key 'cell.dimension': missing",
+    "unknown grain shape": "key 'grain_shape' = 'cube'", "engine as text": "key 'engine'",
+    "atom type 0": "key 'species.0.type' = 0",
+    "shear cell geometry without box": "derived.geometry lacks ['box']",
+}
+
+
 @pytest.mark.parametrize("name", sorted(MALFORMED))
 def test_malformed_case_json_is_refused_by_schema_and_reader(name, tmp_path):
     raw, message = MALFORMED[name]
     assert list(_validator("case-folder").iter_errors(raw)), f"{name}: the schema accepts it"
-    with pytest.raises(ContractError):
+    with pytest.raises(ContractError, match=re.escape(KEY[name])):
         validate_case_json(raw)
     _hand_written_folder(tmp_path, raw)
     with pytest.raises(pp.DumpFormatError, match=message):

@@ -11,7 +11,8 @@ under ``docs/schema/`` (``make schema`` regenerates the copies; a test checks th
 what this module exports):
 
 * ``case-folder`` -- ``case.json`` (:class:`CaseFolder`), with the folder's files and the
-  dump columns the reader needs under the annotation ``x-segflow-files``;
+  dump columns the reader needs under the annotation ``x-segflow-files`` and the unit
+  vocabulary under ``x-segflow-units``;
 * ``case`` -- the case description (:class:`segflow.case.Case`), the ``case`` key of
   ``case.json`` and the input of ``segflow run``;
 * ``fields-spec`` -- the YAML spec of ``segflow fields`` for dumps without ``case.json``
@@ -436,7 +437,18 @@ def _case_folder() -> dict[str, Any]:
     doc.update(body)
     doc["allOf"] = _geometry_rules()
     doc["x-segflow-files"] = [f.to_json() for f in FILES]
+    doc["x-segflow-units"] = _units()
     return doc
+
+
+def _units() -> dict[str, Any]:
+    """The unit vocabulary: what ``[length]``, ``[time]``, ... mean in each unit system."""
+    from segflow.h5io import unit_table
+
+    return {"description": "unit words used in the descriptions ([word]) and their CF/UDUNITS "
+                           "strings in each 'units' system (3D; in 2D volume is area, "
+                           "density mass per area, stress force per length)",
+            **{system: unit_table(system, 3) for system in ("si", "lj")}}
 
 
 def _case() -> dict[str, Any]:

@@ -96,6 +96,9 @@ def test_case_folder_schema_documents_required_keys_and_dump_columns():
     assert files["particles.dump"]["columns"]["required"] == list(PARTICLE_REQUIRED)
     assert files["contacts.dump"]["columns"]["required"] == list(CONTACT_COLUMNS)
     assert "2D" in files["particles.dump"]["description"]
+    units = doc["x-segflow-units"]
+    assert (units["si"]["length"], units["si"]["acceleration"], units["lj"]["time"]) == (
+        "m", "m s-2", "tau")
 
 
 # --------------------------------------------------------------------------- the presets

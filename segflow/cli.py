@@ -8,6 +8,7 @@ Examples::
     segflow render --preset chute-coupled-ngf-reduced -o results/dem/chute
     segflow run --preset shear-bancroft-johnson-2021-reduced -o results/dem/shear --np 2
     segflow run --preset shear-bancroft-johnson-2021-reduced -o results/dem/shear --resume
+    segflow schema case-folder -o case-folder.schema.json          # the case.json contract
 
 ``--set KEY=VALUE`` changes one field of the case (a dotted path, the value read as a YAML 1.2
 scalar: ``2e4`` is a number, ``true`` a boolean); an unknown path is refused naming the fields

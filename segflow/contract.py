@@ -21,9 +21,9 @@ what this module exports):
 Required keys are exactly those that :func:`postprocess.read_case` requires (``species``,
 ``dimension``, ``timestep``; ``type``, ``name``, ``diameter``, ``density`` in every species
 entry; ``kind`` and ``dimension`` in a ``cell`` object). Everything else is optional, with the
-default the reader applies. The reader also checks what a JSON schema cannot say: the
-``cell`` dimension equals the top-level ``dimension``, species types are unique, the flow and
-depth axes differ.
+default the reader applies. :func:`validate_case_json` and the reader also check what a JSON
+schema cannot say: the ``cell`` dimension equals the top-level ``dimension``, species types
+are unique, the flow and depth axes differ.
 
 Units: ``units: "si"`` -- metre, kilogram, second; ``units: "lj"`` -- the case's reduced
 units (``sigma``, ``m_lj``, ``tau``; usually the small grain diameter is 1). Each field's

@@ -42,9 +42,11 @@ sweeps:
     description: >-
       2D chute of disks ("How large grains increase bulk friction in bi-disperse granular chute
       flows": d_L/d_S = 2 with 8 % spread, mu = 0.5, e = 0.25, theta = 24 deg), 30 x 15 d_S,
-      mixed start, at two large fractions; large disks gather at the top within 150 sqrt(d/g)
+      mixed start, at two large fractions; large disks rise towards the top for about
+      200 sqrt(d/g) and the kinetic energy rises with them (chunks of 150 until it is steady, at
+      most 600)
     overrides:
-      run: {settle_time: 10.0, duration: 150.0, steady: {max_duration: 300.0}}
+      run: {settle_time: 10.0, duration: 150.0, steady: {max_duration: 600.0}}
       output: {dump_interval: 5.0}
     columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}
     table: config/sweeps/chute2d.tsv

@@ -23,14 +23,14 @@ sweeps:
       run: {settle_time: 6.0, duration: 120.0}
       output: {dump_interval: 1.0}
     # near jamming (Phi = 0.58, p ~ 1/(Phi_c - Phi)^2) the grains are made 10x stiffer so that
-    # kn/(p d) stays in the hundreds (the time step follows the contact time: 3.2x the steps)
+    # kn/(p d) stays in the hundreds (the time step follows the contact time: 3.2x the steps);
+    # at that cost (2.2e9 atom-steps a run, a fifth of the campaign) Phi = 0.58 has one buoyancy
     columns: {buoyancy: cell.buoyancy, solid_fraction: cell.solid_fraction, kn: contact.kn}
     rows:
       - {buoyancy: 0.26, solid_fraction: 0.525, kn: 200000.0}
       - {buoyancy: 0.78, solid_fraction: 0.525, kn: 200000.0}
       - {buoyancy: 1.1, solid_fraction: 0.56, kn: 200000.0}
       - {buoyancy: 3.3, solid_fraction: 0.56, kn: 200000.0}
-      - {buoyancy: 12.0, solid_fraction: 0.58, kn: 2000000.0}
       - {buoyancy: 35.0, solid_fraction: 0.58, kn: 2000000.0}
   shear_rising:
     preset: shear-bancroft-johnson-2021-reduced

@@ -16,6 +16,18 @@ communication, walls and a contact dump add work):
   ratio 0.49 granular / gran/hooke/history measured on one chute case run with both pair
   styles in one process (``benchmarks/bench_pair_styles.py``).
 
+Small systems run slower per atom: every step has a fixed cost (fixes, neighbour-list
+bookkeeping, the thermo and watchdog computes, the Lees-Edwards remap) that a few hundred
+grains do not amortise. The time of one step is modelled as
+``t_step = PER_STEP_OVERHEAD_S + grains / THROUGHPUT[pair_style]``, so the rate tends to the
+measured large-system throughput above a few thousand grains. ``PER_STEP_OVERHEAD_S`` =
+1.0e-4 s is the median over the reduced shear cells and chutes of the default campaign (283 to
+380 grains, gran/hooke/history), from LAMMPS's own loop rate divided by its "% CPU use" (so per
+CPU second, whatever the machine's load). Against those runs the model is within a factor of
+about 1.6 either way: dense shear cells near jamming (more contacts per grain) run up to 1.5x
+slower than estimated, 2D chutes (fewer contacts) up to 1.6x faster; the annular cell's wall
+grains (not counted in ``grains``) make it about 2x slower than estimated.
+
 The dump volume is frames x flowing grains x bytes per grain and frame (particles + contacts
 dumps), measured per cell by ``benchmarks/bench_scaling.py`` on its runs (README "Scaling up";
 split-bottom cells take the annular figure: the same wall columns).
@@ -31,6 +43,8 @@ THROUGHPUT: dict[str, float] = {
     "gran/hooke/history": 8.74e6,
     "granular": 8.74e6 * 0.49,
 }
+#: fixed cost of one time step [s per CPU] (median of the default campaign's reduced runs)
+PER_STEP_OVERHEAD_S = 1.0e-4
 #: bytes per flowing grain and dump frame, particles + contacts (bench_scaling.py)
 DUMP_BYTES_PER_GRAIN_FRAME: dict[tuple[str, int], float] = {
     ("shear_cell", 3): 304.0,
@@ -53,7 +67,7 @@ class Cost:
     steps: int
     atom_steps: float
     pair_style: str
-    throughput: float
+    throughput: float  # the effective rate at this size [atom-steps/s]
     core_hours: float
     frames: int
     dump_bytes: float
@@ -92,6 +106,14 @@ def _size(n: float) -> str:
     return f"{n:.0f} B"
 
 
+def effective_throughput(grains: int, pair_style: str) -> float:
+    """One-rank rate [atom-steps/s] of a system of ``grains`` grains: ``grains / t_step`` with
+    ``t_step = PER_STEP_OVERHEAD_S + grains / THROUGHPUT[pair_style]`` (module docstring)."""
+    large = THROUGHPUT.get(pair_style, min(THROUGHPUT.values()))
+    n = max(int(grains), 1)
+    return n / (PER_STEP_OVERHEAD_S + n / large)
+
+
 def estimate(case: Any, derived: Any | None = None) -> Cost:
     """The cost of ``case`` (a validated :class:`segflow.case.Case`)."""
     from segflow.case import derive
@@ -99,7 +121,7 @@ def estimate(case: Any, derived: Any | None = None) -> Cost:
     d = derived if derived is not None else derive(case)
     grains, steps = int(d.n_flowing), int(d.total_steps)
     pair_style = str(d.contact["pair_style"])
-    rate = THROUGHPUT.get(pair_style, min(THROUGHPUT.values()))
+    rate = effective_throughput(grains, pair_style)
     atom_steps = float(grains) * steps
     frames = int(d.run_steps // d.dump_every + 1)
     per = DUMP_BYTES_PER_GRAIN_FRAME.get((d.cell.kind, int(d.dimension)), DEFAULT_DUMP_BYTES)

@@ -16,7 +16,7 @@ from continuum import calibration as cal
 from continuum.fluxes import ShearRateFlux
 from segflow.case import CaseError, CaseWarning, case_to_dict, derive, load_case
 from segflow.cli import main as cli
-from segflow.cost import THROUGHPUT, estimate
+from segflow.cost import PER_STEP_OVERHEAD_S, THROUGHPUT, effective_throughput, estimate
 from segflow.presets import ALIASES, INFO, PRESETS, preset, resolve
 
 
@@ -141,14 +141,25 @@ def test_cost_numbers_follow_the_derived_counts_and_the_measured_rates():
         d, c = derive(case), estimate(case)
         assert c.grains == d.n_flowing and c.steps == d.total_steps
         assert c.atom_steps == d.n_flowing * d.total_steps
-        rate = THROUGHPUT[d.contact["pair_style"]]
-        assert math.isclose(c.core_hours, c.atom_steps / rate / 3600, rel_tol=1e-12)
+        large = THROUGHPUT[d.contact["pair_style"]]
+        t_step = PER_STEP_OVERHEAD_S + d.n_flowing / large
+        assert math.isclose(c.core_hours, d.total_steps * t_step / 3600, rel_tol=1e-12)
         assert c.frames == d.run_steps // d.dump_every + 1
     # the example: ~2.2e12 atom-steps and several GB of dumps for the annular cell
     big = estimate(_quiet_load(PRESETS["annular-coupled-ngf"]))
     assert 2.2e12 < big.atom_steps < 2.3e12
     assert 4e9 < big.dump_bytes < 8e9
     assert big.too_big() is not None
+
+
+def test_small_systems_pay_the_per_step_cost_and_large_ones_reach_the_measured_rate():
+    for style, large in THROUGHPUT.items():
+        # a few hundred grains: well below the large-system rate (the per-step cost dominates)
+        assert effective_throughput(350, style) < 0.5 * large
+        # 20,000 grains (the benchmark's size): within 10 % of the rate measured there
+        assert 0.9 * large < effective_throughput(20000, style) < large
+        rates = [effective_throughput(n, style) for n in (10, 100, 1000, 10**4, 10**5)]
+        assert rates == sorted(rates)
 
 
 def test_validate_prints_the_cost(capsys):

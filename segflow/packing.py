@@ -32,13 +32,16 @@ class Footprint:
 
     ``lo``/``hi``: bounds of the horizontal coordinates, shape (dim - 1,); ``periodic``: the
     lattice spacing is adjusted so that it tiles a periodic axis exactly; ``mask``: optional
-    test on candidate centres (shape (n, dim - 1)) and radii, e.g. an annulus.
+    test on candidate centres (shape (n, dim - 1)) and radii, e.g. an annulus;
+    ``jitter_inside``: a deposit grain whose jitter would take it out of the mask stays on its
+    lattice site (else it may start up to the jitter beyond the mask, into a wall's grains).
     """
 
     lo: tuple[float, ...]
     hi: tuple[float, ...]
     periodic: bool = True
     mask: Callable[[np.ndarray, float], np.ndarray] | None = None
+    jitter_inside: bool = False
 
 
 def draw_diameters(rng: np.random.Generator, d: float, spread: float, n: int) -> np.ndarray:
@@ -129,6 +132,9 @@ def pour_deposit(
         cell = _cell_size(footprint, a)
         room = np.clip(0.5 * (cell[None, :] - d[:, None]), 0.0, None) * 0.98
         horiz = sites[take] + rng.uniform(-1.0, 1.0, size=(n, dim - 1)) * room
+        if footprint.mask is not None and footprint.jitter_inside:
+            out = ~footprint.mask(horiz, 0.5 * d_max)
+            horiz[out] = sites[take][out]
         vroom = np.clip(0.5 * (a - d), 0.0, None) * 0.98
         vert = z + 0.5 * a + rng.uniform(-1.0, 1.0, size=n) * vroom
         positions.append(np.column_stack([horiz, vert]))

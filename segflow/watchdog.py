@@ -11,14 +11,16 @@ LAMMPS runs and once more after it ended, and stops the run when
   deposit height ``H_0`` (the poured deposit is ``packing / pour_fraction`` times the bed
   height), plus the kinetic energy at the wall or shear velocity scale ``v`` (``R_i Omega``,
   ``gamma_dot L``), plus the buoyancy work ``b L`` across the cell;
-* the largest overlap exceeds ``OVERLAP_LIMIT`` of the small diameter (``OVERLAP_LIMIT_RIGID_WALLS``
-  where wall grains turn rigidly: annular rough walls, split bottom). The table's ``dmin`` is
-  the smallest centre distance over the contacts between flowing grains (``compute pair/local
-  dist`` on types 1 and 2, reduced by ``min``), so ``(d_min - dmin) / d_s`` with ``d_min`` the
-  smallest flowing grain diameter is a lower bound on the largest overlap: the watchdog never
-  overestimates it. Contacts with wall and base grains are left out: those grains move
-  rigidly (``fix move``) or not at all, and a grain caught between a turning wall grain and
-  its neighbours can overlap it by ~0.1 d in a sound run (the reduced annular preset does).
+* the largest overlap exceeds ``OVERLAP_LIMIT`` of the small diameter. The table's ``dmin``
+  is the smallest centre distance over the contacts between flowing grains (``compute
+  pair/local dist`` on types 1 and 2, reduced by ``min``), so ``(d_min - dmin) / d_s`` with
+  ``d_min`` the smallest flowing grain diameter is a lower bound on the largest overlap: the
+  watchdog never overestimates it. Contacts with wall and base grains are left out: those
+  grains move rigidly (``fix move``) or not at all. The turning cells lay their bases on
+  concentric circles, so that turning and fixed grains pass each other across gaps of
+  constant width that no grain enters (:mod:`segflow.cells._rotating`): while the walls turn,
+  flowing grains in the reduced annular and split-bottom presets overlap each other by at
+  most 0.04 d and 0.03 d.
 
 The likely cause comes from the case: overlaps from the first contact times of the first
 stage point at the insertion, ``dt / t_c`` above 0.05 at the timestep, a stiffness ratio
@@ -37,10 +39,6 @@ KE_FACTOR = 100.0
 #: largest overlap allowed, in small diameters: single impacts of the presets' pours overlap
 #: ~0.02-0.045 d (v sqrt(m_eff / kn)), the fast compression of a 5 d test shear cell 0.055 d
 OVERLAP_LIMIT = 0.10
-#: ... and where grains are turned rigidly (annular ``walls: rough``, split bottom): a grain pinched
-#: between a kinematically driven wall grain and its neighbours reaches 0.088 d in the reduced
-#: preset within 10 time units of shear (sampled at the thermo cadence)
-OVERLAP_LIMIT_RIGID_WALLS = 0.20
 
 
 class WatchdogTrip(RuntimeError):
@@ -94,11 +92,7 @@ class Limits:
             energy = m_l * (g * (deposit + H) + v**2)
             forcing = f"gravity {g:g}" + (f", wall speed {v:g}" if v else "")
         tc_steps = derived["contact_time"] / derived["timestep"]
-        # grains moved rigidly by the engine (type 4: the turning rough wall of the annular
-        # cell, the turning part of the split-bottom cell's base)
-        rigid = any(s.get("type") == 4 for s in derived["species"])
-        return cls(ke_per_grain=KE_FACTOR * max(energy, 1e-300),
-                   overlap=OVERLAP_LIMIT_RIGID_WALLS if rigid else OVERLAP_LIMIT,
+        return cls(ke_per_grain=KE_FACTOR * max(energy, 1e-300), overlap=OVERLAP_LIMIT,
                    d_min=d_min, d_small=ds, n_flowing=int(derived["n_flowing"]),
                    dt_over_tc=derived["dt_over_tc"], stiffness_ratio=ratio, forcing=forcing,
                    first_stage_steps=int(20 * tc_steps))

@@ -250,19 +250,20 @@ def decay_length(profile: np.ndarray) -> float:
 
 @pytest.mark.slow
 def test_annular_vtheta_decay_same_on_liggghts(tmp_path: Path) -> None:
-    """Measured (2 seeds each): LAMMPS rings 0.307/0.088/0.033 and 0.301/0.083/0.037, LIGGGHTS
-    0.321/0.066/0.022 and 0.274/0.087/0.034 (v_theta / R_i Omega); decay lengths 0.93 d and
-    0.85 d. Tolerance: 0.04 per ring on the seed means (LIGGGHTS's own seeds differ by 0.047
-    in the first ring) and 20 % on the decay length."""
+    """Measured (2 seeds each, base on concentric circles): LAMMPS rings 0.276/0.081/0.022 and
+    0.261/0.077/0.035, LIGGGHTS 0.250/0.070/0.036 and 0.275/0.106/0.036 (v_theta / R_i Omega);
+    decay lengths 0.89 d and 1.00 d. Tolerance: 0.04 per ring on the seed means (LIGGGHTS's
+    own seeds differed by 0.047 in the first ring) and 20 % on the decay length."""
     jobs = [(eng, s) for s in (5000, 5001) for eng in ("lammps", "liggghts")]
 
     def one(job: tuple[str, int]) -> tuple[str, np.ndarray]:
         eng, seed = job
         folder = run_rendered(annular_case(eng, seed), tmp_path / f"{eng}-{seed}")
-        # grains reach the floor through the rough base's holes (199-255 contacts in all
-        # frames, measured): the floor touches them at z = 0 and pushes them up (but for the
-        # viscoelastic pull at the end of a contact: 2-3 % of them, in both engines) -- on
-        # LIGGGHTS through the renamed store_force columns and the added contact points
+        # grains reach the floor through the rough base's holes (256-274 contacts in all
+        # frames, measured; 199-255 on the former Cartesian base): the floor touches them at
+        # z = 0 and pushes them up (but for the viscoelastic pull at the end of a contact:
+        # 2-3 % of them, in both engines) -- on LIGGGHTS through the renamed store_force
+        # columns and the added contact points
         n, up, z_max = floor_contacts(folder)
         assert n > 50 and up > 0.9 and z_max < 1e-12, (eng, seed, n, up, z_max)
         return eng, annular_profile(folder)

@@ -34,6 +34,37 @@ Initial = Annotated[Literal["layered", "mixed"],
 WALL_FACE = 0.62
 
 
+def circle(rng: np.random.Generator, rho: float, d: float) -> np.ndarray | None:
+    """Grains of diameter ``d`` at equal angles on the circle of radius ``rho`` about the z
+    axis, at least ``1.1 d`` apart, with a random phase, at ``z = 0``: centres ``(n, 3)``, or
+    ``None`` where fewer than 3 fit."""
+    n = int(2.0 * np.pi * rho // (1.1 * d))
+    if n < 3:
+        return None
+    th = rng.uniform(0.0, 2.0 * np.pi) + 2.0 * np.pi * np.arange(n) / n
+    return np.column_stack([rho * np.cos(th), rho * np.sin(th), np.zeros(n)])
+
+
+def base_heights(rng: np.random.Generator, xyz: np.ndarray, d: float) -> np.ndarray:
+    """``xyz`` with the base grains' heights drawn in ``[d/2, 3d/4]`` (a bumpy monolayer)."""
+    xyz[:, 2] = d * (0.5 + 0.25 * rng.uniform(0.0, 1.0, len(xyz)))
+    return xyz
+
+
+def annulus_base(rng: np.random.Generator, r_in: float, r_out: float, d: float) -> np.ndarray:
+    """A base of grains of diameter ``d`` on concentric circles every ``1.1 d`` outward from
+    ``r_in`` up to ``r_out`` (grains along each circle as :func:`circle`, heights as
+    :func:`base_heights`): centres ``(n, 3)``.
+
+    A wall turning past the circles keeps its gap to them whatever its angle: no grain falls
+    into a hole next to the turning wall to be ground between a turning wall grain and a
+    fixed base grain, as in a Cartesian lattice cut along the wall.
+    """
+    radii = r_in + 1.1 * d * np.arange(max(int((r_out - r_in) // (1.1 * d)), 0) + 1)
+    rings = [c for c in (circle(rng, rho, d) for rho in radii) if c is not None]
+    return base_heights(rng, np.vstack(rings), d)
+
+
 def angular_speed(wall_froude: float, gravity: float, d_small: float, radius: float) -> float:
     """Angular speed of a wall of ``radius`` turning at the Froude number
     ``radius Omega / sqrt(g d_small)``."""

@@ -1,4 +1,15 @@
-"""Cylindrical Couette cell with gravity: rotating inner wall, fixed outer wall, free top."""
+"""Cylindrical Couette cell with gravity: rotating inner wall, fixed outer wall, free top.
+
+Rough walls are a layer of wall grains centred on each cylinder (the inner layer turns
+rigidly with the wall, type 4; the outer one is fixed, type 3) in front of flat backstops. A
+rough bottom is a fixed monolayer of grains on concentric circles 1.1 d apart
+(:func:`~segflow.cells._rotating.annulus_base`), the innermost touching the inner wall grains
+at their largest radial jitter, so the turning wall passes the base across a gap of at most
+0.2 d that no grain enters, whatever its angle. A Cartesian base cut along the walls left
+holes next to the turning wall where a grain was ground against a fixed base grain (overlaps
+of 0.17-0.19 d within a few time units of turning, below 0.05 d now;
+``tests/test_annular_walls.py``).
+"""
 
 from __future__ import annotations
 
@@ -37,7 +48,8 @@ class AnnularCell(Model):
         "three-dimensional continuum model for coupled size segregation and flow': 1)",
     )
     bottom: Literal["rough", "flat"] = Field(
-        default="rough", description="'rough': frozen grains on a flat floor; 'flat': floor only"
+        default="rough", description="'rough': frozen grains on concentric circles on a flat "
+        "floor; 'flat': floor only"
     )
     walls: Literal["rough", "flat"] = Field(
         default="rough",
@@ -116,9 +128,17 @@ class Annular(CellType):
             rr = np.hypot(xy[:, 0], xy[:, 1])
             return (rr > Ri + face + r) & (rr < Ro - face - r)
 
-        fp = Footprint(lo=(-Ro, -Ro), hi=(Ro, Ro), periodic=False, mask=annulus)
-        *parts, ztop = poured_bed(case, rng, d_small, d_large, fp, d_base=case.grains.d_small,
-                                  rough=cell.bottom == "rough", dim=3)
+        fp = Footprint(lo=(-Ro, -Ro), hi=(Ro, Ro), periodic=False, mask=annulus,
+                       jitter_inside=True)
+        ds = case.grains.d_small
+        base = None
+        if cell.bottom == "rough":
+            # circles from where they touch the wall grains at their largest radial jitter
+            # (0.1 d): a gap of at most 0.2 d that no grain enters, whatever the wall's angle
+            off = 0.6 * geom.wall_grain_diameter + 0.5 * ds
+            base = rot.annulus_base(rng, Ri + off, Ro - off, ds)
+        *parts, ztop = poured_bed(case, rng, d_small, d_large, fp, d_base=ds,
+                                  rough=base is not None, dim=3, base=base)
         if cell.walls == "rough":
             for radius, wall_type in ((Ri, 4), (Ro, 3)):
                 rot.add_wall_ring(rng, parts, radius, geom.wall_grain_diameter, ztop, wall_type)

@@ -87,21 +87,15 @@ def split_base(rng: np.random.Generator, split_radius: float, outer: float, d: f
         max(int((split_radius - 0.55 * d) // (1.1 * d)) + 1, 0))
     pos, turning = [], []
     for rho, moving in [(r, False) for r in radii_in] + [(r, True) for r in radii_out]:
-        if rho < 0.55 * d:
-            continue
-        n = int(2.0 * np.pi * rho // (1.1 * d))
-        if n < 3:
-            continue
-        th = rng.uniform(0.0, 2.0 * np.pi) + 2.0 * np.pi * np.arange(n) / n
-        pos.append(np.column_stack([rho * np.cos(th), rho * np.sin(th), np.zeros(n)]))
-        turning.append(np.full(n, moving))
+        ring = rot.circle(rng, rho, d) if rho >= 0.55 * d else None
+        if ring is not None:
+            pos.append(ring)
+            turning.append(np.full(len(ring), moving))
     inner = min((r for r in radii_in if r >= 0.55 * d), default=split_radius)
     if inner > 1.6 * d or not len(radii_in):  # close the hole on the axis
         pos.append(np.zeros((1, 3)))
         turning.append(np.zeros(1, bool))
-    xyz = np.vstack(pos)
-    xyz[:, 2] = d * (0.5 + 0.25 * rng.uniform(0.0, 1.0, len(xyz)))
-    return xyz, np.concatenate(turning)
+    return rot.base_heights(rng, np.vstack(pos), d), np.concatenate(turning)
 
 
 class SplitBottom(CellType):

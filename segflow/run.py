@@ -407,10 +407,13 @@ def _is_row(line: str) -> bool:
     return bool(line) and line.split("\t")[0].isdigit()
 
 
-def _trim_thermo(path: Path, last_good_step: int) -> None:
-    """Drop thermo rows of the production stage written after ``last_good_step``.
+def _trim_thermo(path: Path, resume_step: int) -> None:
+    """Drop thermo rows of the production stage at or after ``resume_step`` (the checkpoint's).
 
-    A last line cut by the kill (no newline) goes too, and header rows after the first.
+    The resumed run's ``fix print`` writes the row of the checkpoint's own step again at its
+    set-up when that step is a multiple of its interval, as ``dump`` rewrites that frame (cut
+    by ``_trim_dump`` for the same reason), so keeping it would leave it twice. A last line cut
+    by the kill (no newline) goes too, and header rows after the first.
     """
     if not path.exists():
         return
@@ -426,7 +429,7 @@ def _trim_thermo(path: Path, last_good_step: int) -> None:
                 start = i
             prev = st
     keep = [ln for i, (ln, st) in enumerate(zip(lines, steps, strict=True))
-            if (i < start or st is None or st <= last_good_step)
+            if (i < start or st is None or st < resume_step)
             and (st is not None or i == 0 or ln != lines[0])]
     write_text_atomic(path, "".join(keep))
 

@@ -265,6 +265,7 @@ def test_bad_cli_arguments_are_refused_before_anything_is_written(name, tmp_path
 
 # --------------------------------------------------------------------------- campaign configs
 CONFIG_NUMBERS = ["mpi.atom_steps_per_second", "mpi.runtime_safety", "mpi.mem_mb_per_kgrain",
+                  "mpi.retry_runtime_factor",
                   "mpi.max_tasks", "mpi.atoms_per_task", "postprocess.min_phi",
                   "postprocess.nbins", "continuum.steps", "report.dpi"] + [
     f"paper.{k}" for k in ("kappa", "kappa_err", "D_a", "D_b", "S_r", "mu_s", "mu_2", "I_0",
@@ -332,6 +333,8 @@ CONFIG_ERRORS = {
                       "mpi.atom_steps_per_second"),
     "mpi 1e308 rate": (lambda c: c.update(mpi={"atom_steps_per_second": 1e308}), ConfigError,
                        "mpi.atom_steps_per_second"),
+    "mpi retry factor below 1": (lambda c: c.update(mpi={"retry_runtime_factor": 0.5}),
+                                 ConfigError, "mpi.retry_runtime_factor"),
     "bad launcher": (lambda c: c.update(mpi={"launcher": "ssh"}), ConfigError, "mpi.launcher"),
     "paper negative kappa": (lambda c: c.update(paper={"kappa": -0.17}), ConfigError,
                              "paper.kappa"),

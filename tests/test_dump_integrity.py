@@ -64,13 +64,19 @@ def test_trim_thermo_drops_a_cut_row_and_repeated_headers(tmp_path):
     stage1 = "".join(f"{s}\t{s}\t10\t1.0\n" for s in (0, 100, 200))
     stage2 = "".join(f"{s}\t{s}\t10\t2.0\n" for s in (0, 50, 100, 150))
     p.write_text(head + stage1 + stage2 + "200\t2")  # killed while writing step 200
-    _trim_thermo(p, last_good_step=100)
-    assert p.read_text() == head + stage1 + "".join(f"{s}\t{s}\t10\t2.0\n" for s in (0, 50, 100))
+    # resumed from a checkpoint at step 100: its row goes too (the resumed run writes it again)
+    _trim_thermo(p, resume_step=100)
+    assert p.read_text() == head + stage1 + "".join(f"{s}\t{s}\t10\t2.0\n" for s in (0, 50))
     # the resumed run's fix print appends its title again: only the first header remains
-    p.write_text(p.read_text() + head + "150\t150\t10\t2.0\n")
+    p.write_text(p.read_text() + head + "100\t100\t10\t2.0\n150\t150\t10\t2.0\n")
     _dedupe_thermo_header(p)
     text = p.read_text()
-    assert text.count(head) == 1 and text.endswith("100\t100\t10\t2.0\n150\t150\t10\t2.0\n")
+    assert text.count(head) == 1 and text.endswith(
+        "50\t50\t10\t2.0\n100\t100\t10\t2.0\n150\t150\t10\t2.0\n")
+    # a checkpoint between two rows keeps the rows before it
+    p.write_text(head + stage1 + stage2)
+    _trim_thermo(p, resume_step=120)
+    assert p.read_text() == head + stage1 + "".join(f"{s}\t{s}\t10\t2.0\n" for s in (0, 50, 100))
 
 
 @pytest.mark.parametrize("bad", ["nan", "-nan", "inf", "-inf"])

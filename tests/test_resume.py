@@ -14,7 +14,7 @@ import pytest
 import yaml
 from dumpio import frames
 
-from segflow.case import load_case
+from segflow.case import derive, load_case
 from segflow.presets import preset
 from segflow.run import run_case, thermo_table
 
@@ -29,7 +29,12 @@ def test_killed_run_resumes_from_checkpoint(preset_name, tmp_path):
                   output={"dump_interval": 0.25, "thermo_interval": 0.05})
     if preset_name.startswith("shear"):
         spec["cell"]["box_d"] = 5.0
+    # checkpoints on thermo rows (every 10th): the resumed run's fix print writes the row at
+    # the checkpoint step again at its set-up, so the trimmed table must not keep it
+    d = derive(load_case(spec))
+    spec["run"]["restart_interval"] = 10 * d.thermo_every * d.timestep
     case = load_case(spec)
+    assert case.run.restart_interval and derive(case).restart_every == 10 * d.thermo_every
     reference = run_case(case, tmp_path / "reference")
 
     # a job killed by the scheduler: SIGKILL once two checkpoints exist

@@ -5,14 +5,22 @@ with their key, configuration, state, spool, logs and sockets in one temporary f
 = this host with the CPUs and memory ``slurmd -C`` reports, and stops exactly the daemons it
 started (by their process ids). Needs root (slurmd starts job steps as the submitting user).
 
-Two facts of the real stack shape it:
+Three facts of the real stack shape it:
 
 * the Snakemake jobstep plugin removes every ``SLURM_*`` variable (``SLURM_CONF`` too) before it
   runs a job, so an ``srun`` inside a job only finds the configuration at the default path
   ``/etc/slurm/slurm.conf``: the cluster writes its file there when none exists and removes it
   on stop (a machine with its own ``/etc/slurm/slurm.conf`` is not touched: start() refuses);
+* so that path is one per machine, and two test clusters at once hijack each other: the
+  second one's file sends the first one's in-job ``srun`` to the wrong controller and munged
+  (seen as ``munged: Info: Unauthorized credential for client UID=0 GID=0`` in the first
+  cluster's log and ``srun: error: ... Invalid job id specified`` in the job). A cluster
+  therefore holds an exclusive lock (``LOCK``, an ``flock``: released when its process ends,
+  however it ends) from start to stop; a second one waits for it (``lock_wait`` seconds) and
+  otherwise refuses to start, and a second one in the same process refuses at once;
 * ``MpiDefault`` is a parameter: ``pmi2`` (what the mpich wheel needs) or ``none`` (SLURM's
-  default, under which ``srun -n 2`` starts two serial copies).
+  default, under which ``srun -n 2`` starts two serial copies), and can be switched on a
+  running cluster (``set_mpi_default``: both files rewritten + ``scontrol reconfigure``).
 
 Without accounting (no slurmdbd) job records come from the job-completion log
 (``JobCompType=jobcomp/filetxt``) and the slurmctld log; Snakemake must query states with
@@ -27,6 +35,7 @@ By hand::
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import re
 import shutil
@@ -40,10 +49,17 @@ from pathlib import Path
 DAEMONS = ("munged", "slurmctld", "slurmd")
 ETC_CONF = Path("/etc/slurm/slurm.conf")
 MARK = "# written by segflow tests/cluster/onenode.py"
+LOCK = Path("/run/lock/segflow-onenode.lock") if Path("/run/lock").is_dir() else Path(
+    "/tmp/segflow-onenode.lock")
+_LIVE: dict[int, OneNodeSlurm] = {}  # clusters of this process that hold LOCK
 
 
 class ClusterUnavailable(RuntimeError):
     """SLURM or munge is not installed here, or this machine cannot host the test cluster."""
+
+
+class ClusterBusy(ClusterUnavailable):
+    """Another one-node test cluster holds /etc/slurm/slurm.conf (``LOCK``)."""
 
 
 def missing_tools() -> list[str]:
@@ -63,6 +79,17 @@ def unavailable_reason() -> str | None:
     if ETC_CONF.exists() and MARK not in ETC_CONF.read_text(errors="replace"):
         return f"{ETC_CONF} belongs to a real SLURM installation; not touching it"
     return None
+
+
+def _check_mpi_default(value: str) -> None:
+    if value not in ("pmi2", "none"):
+        raise ValueError(f"mpi_default = {value!r}: allowed pmi2, none")
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def _free_port() -> int:
@@ -88,11 +115,13 @@ class OneNodeSlurm:
     """
 
     def __init__(self, root: str | Path, mpi_default: str = "pmi2",
-                 partition: str = "compute") -> None:
-        if mpi_default not in ("pmi2", "none"):
-            raise ValueError(f"mpi_default = {mpi_default!r}: allowed pmi2, none")
+                 partition: str = "compute", lock_wait: float = 600.0) -> None:
+        _check_mpi_default(mpi_default)
         self.root = Path(root).resolve()
         self.mpi_default = mpi_default
+        self.lock_wait = float(lock_wait)
+        self._lock_fd: int | None = None
+        self.ports: tuple[int, int] | None = None
         self.partition = partition
         self.host = socket.gethostname().split(".")[0]
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
@@ -114,16 +143,17 @@ class OneNodeSlurm:
                 f"--key-file={key}", f"--pid-file={d / 'munged.pid'}",
                 f"--log-file={d / 'munged.log'}", f"--seed-file={d / 'munged.seed'}"]
 
-    def _write_conf(self) -> str:
-        cpus, mem = node_resources()
-        for sub in ("state", "spool"):
-            (self.root / sub).mkdir(parents=True, exist_ok=True)
+    def _conf_text(self) -> str:
+        if self.ports is None:
+            self.ports = (_free_port(), _free_port())
+            self.node = node_resources()
+        cpus, mem = self.node
         r = self.root
-        text = f"""{MARK}
+        return f"""{MARK}
 ClusterName=segflowtest
 SlurmctldHost={self.host}
-SlurmctldPort={_free_port()}
-SlurmdPort={_free_port()}
+SlurmctldPort={self.ports[0]}
+SlurmdPort={self.ports[1]}
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -156,24 +186,70 @@ JobAcctGatherType=jobacct_gather/none
 NodeName={self.host} CPUs={cpus} RealMemory={mem} State=UNKNOWN
 PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE State=UP
 """
-        self.conf.write_text(text)
+
+    def _write_conf(self) -> str:
+        """Write the configuration, here and at /etc/slurm/slurm.conf (which we hold)."""
+        for sub in ("state", "spool"):
+            (self.root / sub).mkdir(parents=True, exist_ok=True)
+        text = self._conf_text()
+        _write_atomic(self.conf, text)
+        if not ETC_CONF.exists():
+            ETC_CONF.parent.mkdir(parents=True, exist_ok=True)
+        elif MARK not in ETC_CONF.read_text(errors="replace"):
+            raise ClusterUnavailable(f"{ETC_CONF} belongs to a real SLURM installation; "
+                                     "not touching it")
+        # absent, or one of ours that a killed run left behind (we hold LOCK: no live one)
+        _write_atomic(ETC_CONF, text)
+        self.wrote_etc = True
         return text
+
+    # ------------------------------------------------------------------ the lock
+    def _acquire(self) -> None:
+        """Hold LOCK (an exclusive flock) for this cluster's life, or raise ClusterBusy."""
+        if _LIVE:
+            other = next(iter(_LIVE.values()))
+            raise ClusterBusy(
+                f"this process already runs a one-node cluster ({other.root}); stop it first: "
+                f"both would use {ETC_CONF}, which an srun inside a job reads")
+        LOCK.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        t0 = time.monotonic()
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() - t0 >= self.lock_wait:
+                    holder = os.pread(fd, 500, 0).decode(errors="replace").strip()
+                    os.close(fd)
+                    raise ClusterBusy(
+                        f"another one-node test cluster has held {LOCK} for more than "
+                        f"{self.lock_wait:.0f} s ({holder or 'holder unknown'}); two at once "
+                        f"would share {ETC_CONF}, so jobs of one would reach the other's "
+                        "controller (munge: Unauthorized credential)") from None
+                time.sleep(2.0)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()}, cluster {self.root}\n".encode(), 0)
+        self._lock_fd = fd
+        _LIVE[id(self)] = self
+
+    def _release(self) -> None:
+        _LIVE.pop(id(self), None)
+        if self._lock_fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._lock_fd, 0)
+            os.close(self._lock_fd)  # closing the descriptor drops the flock
+            self._lock_fd = None
 
     def start(self, timeout: float = 60.0) -> OneNodeSlurm:
         reason = unavailable_reason()
         if reason:
             raise ClusterUnavailable(reason)
-        self.root.mkdir(parents=True, exist_ok=True)
-        munged = self._write_munge()
-        text = self._write_conf()
+        self._acquire()
         try:
-            if not ETC_CONF.exists():
-                ETC_CONF.parent.mkdir(parents=True, exist_ok=True)
-                ETC_CONF.write_text(text)
-                self.wrote_etc = True
-            elif MARK in ETC_CONF.read_text(errors="replace"):  # a stale one of ours
-                ETC_CONF.write_text(text)
-                self.wrote_etc = True
+            self.root.mkdir(parents=True, exist_ok=True)
+            munged = self._write_munge()
+            self._write_conf()
             log = open(self.root / "daemons.out", "ab")  # noqa: SIM115 - kept for the daemons
             self.procs["munged"] = subprocess.Popen(munged, stdout=log, stderr=log)
             self._wait(lambda: self.munge_socket.exists(), timeout, "munged socket")
@@ -190,10 +266,27 @@ PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE St
             raise
         return self
 
-    def _ok(self, cmd: list[str], needle: str) -> bool:
+    def set_mpi_default(self, mpi_default: str, timeout: float = 60.0) -> None:
+        """Switch ``MpiDefault`` of the running cluster (srun reads it from the file)."""
+        _check_mpi_default(mpi_default)
+        if self._lock_fd is None:
+            raise RuntimeError("set_mpi_default needs a started cluster")
+        self.mpi_default = mpi_default
+        self._write_conf()
+        subprocess.run(["scontrol", "reconfigure"], env=self.env, capture_output=True,
+                       text=True, timeout=30, check=True)
+        self._wait(lambda: self._ok(["scontrol", "show", "config"],
+                                    f"= {mpi_default}\n", line="MpiDefault"),
+                   timeout, f"MpiDefault={mpi_default}")
+        self._wait(lambda: self._ok(["sinfo", "-h", "-o", "%T"], "idle"), timeout,
+                   "the node to become idle")
+
+    def _ok(self, cmd: list[str], needle: str, line: str | None = None) -> bool:
         out = subprocess.run(cmd, capture_output=True, text=True, env=self.env, timeout=30,
-                             check=False)
-        return needle in out.stdout
+                             check=False).stdout
+        if line is not None:
+            out = "".join(ln + "\n" for ln in out.splitlines() if ln.startswith(line))
+        return needle in out
 
     def _wait(self, cond, timeout: float, what: str) -> None:
         t0 = time.monotonic()
@@ -258,6 +351,7 @@ PartitionName={self.partition} Nodes={self.host} Default=YES MaxTime=INFINITE St
         if self.wrote_etc and ETC_CONF.exists() and MARK in ETC_CONF.read_text(errors="replace"):
             ETC_CONF.unlink()
             self.wrote_etc = False
+        self._release()
 
     def __enter__(self) -> OneNodeSlurm:
         return self.start()
@@ -274,6 +368,9 @@ def _main(argv: list[str]) -> int:  # pragma: no cover - manual use
     if argv[1] == "up":
         c = OneNodeSlurm(root, mpi_default=argv[3] if len(argv) > 3 else "pmi2").start()
         pids = {n: p.pid for n, p in c.procs.items()}
+        # a child that inherits the lock's descriptor keeps LOCK held after we exit
+        pids["lock"] = subprocess.Popen(["sleep", "infinity"], pass_fds=(c._lock_fd,),
+                                        start_new_session=True).pid
         (root / "pids").write_text(" ".join(f"{n}={pid}" for n, pid in pids.items()))
         print(f"export SLURM_CONF={c.conf}   # daemons: {pids}")
         os._exit(0)  # leave the daemons running
@@ -288,6 +385,9 @@ def _main(argv: list[str]) -> int:  # pragma: no cover - manual use
     time.sleep(2)
     if ETC_CONF.exists() and MARK in ETC_CONF.read_text(errors="replace"):
         ETC_CONF.unlink()
+    if "lock" in pids:  # last: the /etc file is gone before another cluster may start
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(int(pids["lock"]), signal.SIGTERM)
     return 0
 
 

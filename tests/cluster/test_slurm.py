@@ -2,14 +2,16 @@
 profile: 1-rank and 2-rank DEM jobs, a non-MPI job, the parallel-layout guard under
 ``MpiDefault=none``, and a DEM job resubmitted after its time limit.
 
-Skipped, with the reason, where SLURM and munge are not installed or the test is not root
+One cluster serves the whole module (a second one at the same time would share
+/etc/slurm/slurm.conf with it: see onenode.py); the ``MpiDefault=none`` test switches it and
+switches it back. Skipped, with the reason, where SLURM and munge are not installed, the test
+is not root, or another test cluster holds the machine for longer than ``LOCK_WAIT``
 (``.ci/run`` installs ``slurm-wlm`` and ``munge`` when apt can).
 """
 
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -24,12 +26,13 @@ from segflow.parallel import read_layout
 from segflow.presets import preset
 from segflow.run import run_case, thermo_table
 
-from .onenode import OneNodeSlurm, unavailable_reason
+from .onenode import ClusterBusy, OneNodeSlurm, unavailable_reason
 
 ROOT = Path(__file__).resolve().parents[2]
 CAMPAIGN = Path(__file__).with_name("campaign.yaml")
 PROFILE = ROOT / "profiles" / "slurm"
 SNAKEMAKE = Path(sys.executable).with_name("snakemake")
+LOCK_WAIT = 600.0  # s: how long to wait for another one-node test cluster to finish
 
 pytestmark = [pytest.mark.cluster, pytest.mark.dem]
 
@@ -46,15 +49,22 @@ def _skip_reason() -> str | None:
 
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory):
-    """A running one-node cluster with MpiDefault=pmi2 and the profile's partition name."""
+    """The module's running one-node cluster: MpiDefault=pmi2, the profile's partition name."""
     reason = _skip_reason()
     if reason:
         pytest.skip(f"cluster test skipped: {reason}")
     partition = yaml.safe_load((PROFILE / "config.yaml").read_text())[
         "default-resources"]["slurm_partition"]
-    with OneNodeSlurm(tmp_path_factory.mktemp("slurm"), mpi_default="pmi2",
-                      partition=partition) as c:
+    c = OneNodeSlurm(tmp_path_factory.mktemp("slurm"), mpi_default="pmi2",
+                     partition=partition, lock_wait=LOCK_WAIT)
+    try:
+        c.start()
+    except ClusterBusy as err:
+        pytest.skip(f"cluster test skipped: {err}")
+    try:
         yield c
+    finally:
+        c.stop()
 
 
 def run_snakemake(cluster, workdir, *args, campaign=CAMPAIGN, timeout=600):
@@ -102,7 +112,9 @@ def test_campaign_jobs_run_through_slurm_and_match_a_local_run(cluster, tmp_path
     records = {r["JobId"]: r for r in cluster.records()}
     for jid, rule in jobs.items():
         assert records[jid]["JobState"] == "COMPLETED", (rule, records[jid])
-        assert re.search(rf"sched: Allocate JobId={jid}\b", cluster.controller_log())
+        # started by the main scheduler or by the backfill one (a job queued behind another)
+        assert re.search(rf"(sched: Allocate|sched/backfill: _start_job: Started) JobId={jid}\b",
+                         cluster.controller_log()), jid
     procs = sorted(int(records[j]["ProcCnt"]) for j, r in jobs.items() if r == "dem")
     assert procs == [1, 2]
 
@@ -125,14 +137,15 @@ def test_campaign_jobs_run_through_slurm_and_match_a_local_run(cluster, tmp_path
         assert (folder / "particles.dump").read_bytes() == (local / "particles.dump").read_bytes()
 
 
-@pytest.fixture(scope="module")
-def cluster_mpi_none(tmp_path_factory):
-    """A one-node cluster with SLURM's default MpiDefault=none (no PMI for bare srun)."""
-    reason = _skip_reason()
-    if reason:
-        pytest.skip(f"cluster test skipped: {reason}")
-    with OneNodeSlurm(tmp_path_factory.mktemp("slurm-none"), mpi_default="none") as c:
-        yield c
+@pytest.fixture
+def cluster_mpi_none(cluster):
+    """The module's cluster switched to SLURM's default MpiDefault=none (no PMI for bare
+    srun), and back to pmi2 afterwards."""
+    cluster.set_mpi_default("none")
+    try:
+        yield cluster
+    finally:
+        cluster.set_mpi_default("pmi2")
 
 
 def test_srun_without_pmi_is_refused_and_nothing_is_marked_done(cluster_mpi_none, tmp_path):
@@ -160,51 +173,83 @@ def _dump_steps(path: Path) -> list[int]:
     return [int(lines[i + 1]) for i, ln in enumerate(lines) if ln.startswith("ITEM: TIMESTEP")]
 
 
+# The time-limit test. SLURM keeps limits in whole minutes and slurmctld checks them every
+# 30 s, so attempt 1 (a 1-minute limit) is killed 60-90 s after it starts. The case is sized in
+# CPU seconds, not wall seconds: a 1-rank, 1-thread LAMMPS cannot do C CPU-seconds of work in
+# less than C wall seconds however idle the machine becomes, while its wall time per step on
+# a shared machine changes with the load from one minute to the next (110-230 us/step measured
+# here within minutes, CPU time per step 67-111 us). CPU_WORK / CPU_SPREAD + the job's own
+# start-up stays above the 90 s worst case; attempt 2 gets RETRY_FACTOR x the limit, which
+# finishes the rest even at a quarter of a core.
+KILL_WORST = 90.0  # s after the job starts: 1-minute limit + one 30 s check interval
+CPU_WORK = 150.0  # CPU-seconds of production, at the probe's CPU time per step
+CPU_SPREAD = 1.66  # largest ratio of CPU time per step between two probes seen here
+RETRY_FACTOR = 8  # mpi.retry_runtime_factor: attempt 2 gets 8 minutes
+
+
+def _cpu_seconds_per_step(folder: Path) -> float:
+    """CPU seconds per step of the last run in ``folder``'s LAMMPS log (its Loop time x its
+    "% CPU use"; the rank runs one thread, so CPU time is the work however loaded the node)."""
+    log = (folder / "log.lammps").read_text()
+    loops = re.findall(r"Loop time of ([\d.eE+-]+) on \d+ procs for (\d+) steps", log)
+    cpu = re.findall(r"([\d.]+)% CPU use with 1 MPI tasks x 1 OpenMP threads", log)
+    assert loops and len(cpu) == len(loops), log[-2000:]
+    (wall, steps), pct = loops[-1], float(cpu[-1])
+    return float(wall) * pct / 100.0 / int(steps)
+
+
+def _seconds(rec: dict[str, str]) -> float:
+    from datetime import datetime
+
+    return (datetime.fromisoformat(rec["EndTime"])
+            - datetime.fromisoformat(rec["StartTime"])).total_seconds()
+
+
 @pytest.mark.slow
-@pytest.mark.skipif(
-    os.environ.get("SEGFLOW_SLURM_TIMEOUT_TEST") != "1",
-    reason="opt-in (SEGFLOW_SLURM_TIMEOUT_TEST=1): the case is sized from a speed probe, so "
-    "the kill at the 1-minute limit depends on the machine staying as fast as the probe saw "
-    "it; on a shared machine the run finished inside the limit (no TIMEOUT) or its jobs were "
-    "refused by munge, so it is not reliable as a CI gate")
 def test_dem_job_killed_at_its_time_limit_is_resubmitted_and_resumes(cluster, tmp_path):
-    """Attempt 1 gets 1 minute (mpi.min_runtime), the case needs ~2 min of LAMMPS here:
-    SLURM kills it (TIMEOUT), the plugin resubmits it (retries) with 2 minutes, and the driver
-    resumes from its newest checkpoint: continuous frames, one thermo header."""
+    """Attempt 1 gets 1 minute (mpi.min_runtime); the case needs CPU_WORK CPU-seconds of LAMMPS,
+    so SLURM kills it at its limit (TIMEOUT, 60-90 s after it started); the plugin resubmits it
+    (retries) with RETRY_FACTOR minutes (mpi.retry_runtime_factor), and the driver resumes from
+    its newest checkpoint: continuous frames, one thermo header."""
     from segflow.case import derive
 
+    assert CPU_WORK / CPU_SPREAD > KILL_WORST  # the margin holds before the job's start-up
     base = yaml.safe_load(CAMPAIGN.read_text())
     spec = base["cases"]["one"]
-    # this machine's speed for the case (1 rank): a short local run
+    # this machine's CPU time per step for the case (1 rank), measured right before
     probe = load_case(preset(spec["preset"], name="probe", **dict(
-        spec["overrides"], run={"settle_time": 0.1, "duration": 1.5})))  # ~20k steps
-    out = run_case(probe, tmp_path / "probe")
-    sec, _, steps = re.findall(r"Loop time of ([\d.eE+-]+) on (\d+) procs for (\d+) steps",
-                                  (out / "log.lammps").read_text())[-1]
-    s_per_time = float(sec) / (int(steps) * derive(probe).timestep)  # wall s per unit time
-    duration = round(120.0 / s_per_time, 3)  # ~2 min of production here
+        spec["overrides"], run={"settle_time": 0.1, "duration": 2.0})))  # ~28k steps
+    cpu_per_step = _cpu_seconds_per_step(run_case(probe, tmp_path / "probe"))
+    timestep = derive(probe).timestep
+    duration = round(CPU_WORK / cpu_per_step * timestep, 3)
     spec["overrides"]["run"] = {"settle_time": 0.1, "duration": duration,
-                                "restart_interval": round(duration / 30, 4)}
+                                "restart_interval": round(duration / 50, 4)}
     spec["overrides"]["output"] = {"dump_interval": round(duration / 40, 4),
                                    "thermo_interval": round(duration / 200, 4)}
     base["cases"] = {"one": spec, "chute": base["cases"]["chute"]}
-    base["mpi"].update(min_runtime=1, atom_steps_per_second=1.0e12)  # 1 min x attempt
+    base["mpi"].update(min_runtime=1, atom_steps_per_second=1.0e12,  # the limit: 1 minute
+                       retry_runtime_factor=RETRY_FACTOR)
     campaign = tmp_path / "timeout.yaml"
     campaign.write_text(yaml.safe_dump(base))
     work = tmp_path / "campaign"
     work.mkdir()
-    proc = run_snakemake(cluster, work, "--retries", "3", "--", "results/dem/one",
-                         campaign=campaign, timeout=900)
+    proc = run_snakemake(cluster, work, "--retries", "2", "--", "results/dem/one",
+                         campaign=campaign, timeout=60 * (2 + RETRY_FACTOR) + 120)
     text = proc.stdout + proc.stderr
     assert proc.returncode == 0, text[-4000:] + cluster.log_tail()
 
-    states = [r["JobState"] for r in cluster.records() if r["JobId"] in submitted_jobs(text)]
-    assert states[0] == "TIMEOUT" and states[-1] == "COMPLETED", states
-    limits = [r["TimeLimit"] for r in cluster.records() if r["JobId"] in submitted_jobs(text)]
-    assert limits[:2] == ["1", "2"], limits  # minutes: attempt n asks n x the limit
+    recs = [r for r in cluster.records() if r["JobId"] in submitted_jobs(text)]
+    sized = (f"case sized for {CPU_WORK:.0f} CPU-s at the probe's {cpu_per_step * 1e6:.1f} "
+             f"us/step: {derive(load_case(work / 'results' / 'cases' / 'one.yaml')).run_steps} "
+             "steps")
+    assert [r["JobState"] for r in recs] == ["TIMEOUT", "COMPLETED"], (sized, recs)
+    # a genuine time-limit kill: a 1-minute limit ends the job 60 s to one check interval later
+    assert 60.0 <= _seconds(recs[0]) <= KILL_WORST + 30.0, (sized, recs[0])
+    assert [r["TimeLimit"] for r in recs] == ["1", str(RETRY_FACTOR)], recs  # minutes
     folder = work / "results" / "dem" / "one"
-    resumed = (folder / "resumed.log").read_text()
-    assert re.search(r"resumed from restart\.[ab] at step \d+", resumed)
+    resumed = re.findall(r"resumed from restart\.[ab] at step (\d+)",
+                         (folder / "resumed.log").read_text())
+    assert len(resumed) == 1 and int(resumed[0]) > 0, resumed  # from a production checkpoint
     lines = (folder / "thermo.tsv").read_text().splitlines()
     headers = [ln for ln in lines if not ln.split("\t")[0].isdigit()]
     assert len(headers) == 1, headers
@@ -212,7 +257,8 @@ def test_dem_job_killed_at_its_time_limit_is_resubmitted_and_resumes(cluster, tm
     # every production frame exactly once, in order, across the kill and the resume
     assert _dump_steps(folder / "particles.dump") == list(range(0, d.run_steps + 1, d.dump_every))
     t = thermo_table(folder)
-    resets = np.flatnonzero(np.diff(t["step"]) < 0)  # the step counter restarts per stage
-    last = t["step"][resets[-1] + 1:] if resets.size else t["step"]
-    # the production stage's thermo rows: every multiple of thermo_every exactly once
+    # the production stage starts at step 0 (reset_timestep) after the set-up stages, whose
+    # rows may end below thermo_every (then no decrease marks the restart): its rows start at
+    # the last step-0 row, and hold every multiple of thermo_every exactly once
+    last = t["step"][np.flatnonzero(t["step"] == 0)[-1]:]
     assert np.array_equal(last, np.arange(0, d.run_steps + 1, d.thermo_every)), last

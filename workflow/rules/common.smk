@@ -208,8 +208,9 @@ def dem_tasks(wildcards):
 
 
 def dem_runtime(wildcards, attempt=1):
-    """Minutes: grains * steps / (rate * tasks) * safety, at least mpi.min_runtime, times the
-    attempt (a job killed at its time limit is resubmitted with a longer one and resumes).
+    """Minutes: grains * steps / (rate * tasks) * safety, at least mpi.min_runtime, times
+    mpi.retry_runtime_factor ** (attempt - 1): a job killed at its time limit is resubmitted
+    with a longer one and resumes from its checkpoint.
     """
     rec, m = CASES[wildcards.case], config["mpi"]
     seconds = (
@@ -217,9 +218,8 @@ def dem_runtime(wildcards, attempt=1):
         * rec["steps"]
         / (m["atom_steps_per_second"] * dem_tasks(wildcards))
     )
-    return attempt * max(
-        m["min_runtime"], math.ceil(seconds * m["runtime_safety"] / 60)
-    )
+    base = max(m["min_runtime"], math.ceil(seconds * m["runtime_safety"] / 60))
+    return math.ceil(base * m["retry_runtime_factor"] ** (attempt - 1))
 
 
 def dem_mem_mb(wildcards):

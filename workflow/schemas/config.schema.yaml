@@ -198,9 +198,16 @@ properties:
         type: integer
         minimum: 1
         maximum: 1000000
-        description: shortest DEM time limit requested; attempt n of a job asks n times its limit
+        description: shortest DEM time limit requested (attempt 1; later attempts multiply it by retry_runtime_factor)
         units: min
         default: 5
+      retry_runtime_factor:
+        type: number
+        minimum: 1
+        maximum: 100
+        description: "growth of the DEM time limit per resubmission: attempt n of a job (after a time-limit kill; it resumes from its checkpoint) asks retry_runtime_factor ** (n - 1) times the attempt-1 limit, rounded up to whole minutes; 2 doubles it, 1 keeps it"
+        units: "1"
+        default: 2.0
       runtime_safety:
         type: number
         minimum: 1

@@ -12,6 +12,7 @@ is not root, or another test cluster holds the machine for longer than ``LOCK_WA
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -168,6 +169,29 @@ def test_srun_without_pmi_is_refused_and_nothing_is_marked_done(cluster_mpi_none
     assert rec["JobState"] == "FAILED" and rec["ProcCnt"] == "2"
 
 
+def test_a_second_cluster_waits_and_refuses_instead_of_taking_over_the_config(cluster,
+                                                                           tmp_path):
+    """Two clusters at once would share /etc/slurm/slurm.conf (the in-job srun of one would
+    reach the other's controller: munge "Unauthorized credential"): a second one, in this
+    process or another, refuses while the first holds the lock, and leaves its file alone."""
+    from .onenode import ETC_CONF, LOCK
+
+    before = ETC_CONF.read_text()
+    with pytest.raises(ClusterBusy, match="already runs a one-node cluster"):
+        OneNodeSlurm(tmp_path / "same", lock_wait=0).start()
+    code = ("import sys; from tests.cluster.onenode import OneNodeSlurm, ClusterBusy\n"
+            "try:\n    OneNodeSlurm(sys.argv[1], lock_wait=1).start()\n"
+            "except ClusterBusy as e:\n    print('BUSY', e); sys.exit(3)\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "other")], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert f"pid {os.getpid()}" in proc.stdout and str(LOCK) in proc.stdout, proc.stdout
+    assert ETC_CONF.read_text() == before == cluster.conf.read_text()
+    assert not (tmp_path / "same").exists() and not (tmp_path / "other").exists()
+    assert subprocess.run(["scontrol", "ping"], env=cluster.env, capture_output=True,
+                          text=True, timeout=30).stdout.count("UP") == 1
+
+
 def _dump_steps(path: Path) -> list[int]:
     lines = path.read_text().splitlines()
     return [int(lines[i + 1]) for i, ln in enumerate(lines) if ln.startswith("ITEM: TIMESTEP")]
@@ -178,12 +202,15 @@ def _dump_steps(path: Path) -> list[int]:
 # CPU seconds, not wall seconds: a 1-rank, 1-thread LAMMPS cannot do C CPU-seconds of work in
 # less than C wall seconds however idle the machine becomes, while its wall time per step on
 # a shared machine changes with the load from one minute to the next (110-230 us/step measured
-# here within minutes, CPU time per step 67-111 us). CPU_WORK / CPU_SPREAD + the job's own
-# start-up stays above the 90 s worst case; attempt 2 gets RETRY_FACTOR x the limit, which
-# finishes the rest even at a quarter of a core.
+# here within minutes). CPU time per step varies less, and only upwards (a busy neighbour
+# shares caches and memory bandwidth): 56-111 us in single probes here. So the probe takes the
+# least of PROBES short runs, and CPU_WORK / CPU_SPREAD still exceeds the 90 s worst case before
+# the job's own start-up; attempt 2 gets RETRY_FACTOR x the limit, which finishes the rest even
+# at a quarter of a core.
 KILL_WORST = 90.0  # s after the job starts: 1-minute limit + one 30 s check interval
-CPU_WORK = 150.0  # CPU-seconds of production, at the probe's CPU time per step
-CPU_SPREAD = 1.66  # largest ratio of CPU time per step between two probes seen here
+CPU_WORK = 150.0  # CPU-seconds of production, at the probes' least CPU time per step
+CPU_SPREAD = 1.66  # margin on that least value (single probes here spread 2.0x, minima less)
+PROBES = 3
 RETRY_FACTOR = 8  # mpi.retry_runtime_factor: attempt 2 gets 8 minutes
 
 
@@ -218,8 +245,9 @@ def test_dem_job_killed_at_its_time_limit_is_resubmitted_and_resumes(cluster, tm
     spec = base["cases"]["one"]
     # this machine's CPU time per step for the case (1 rank), measured right before
     probe = load_case(preset(spec["preset"], name="probe", **dict(
-        spec["overrides"], run={"settle_time": 0.1, "duration": 2.0})))  # ~28k steps
-    cpu_per_step = _cpu_seconds_per_step(run_case(probe, tmp_path / "probe"))
+        spec["overrides"], run={"settle_time": 0.1, "duration": 1.0})))  # ~14k steps
+    cpu_per_step = min(_cpu_seconds_per_step(run_case(probe, tmp_path / f"probe{i}"))
+                       for i in range(PROBES))
     timestep = derive(probe).timestep
     duration = round(CPU_WORK / cpu_per_step * timestep, 3)
     spec["overrides"]["run"] = {"settle_time": 0.1, "duration": duration,
@@ -239,7 +267,7 @@ def test_dem_job_killed_at_its_time_limit_is_resubmitted_and_resumes(cluster, tm
     assert proc.returncode == 0, text[-4000:] + cluster.log_tail()
 
     recs = [r for r in cluster.records() if r["JobId"] in submitted_jobs(text)]
-    sized = (f"case sized for {CPU_WORK:.0f} CPU-s at the probe's {cpu_per_step * 1e6:.1f} "
+    sized = (f"case sized for {CPU_WORK:.0f} CPU-s at the probes' {cpu_per_step * 1e6:.1f} "
              f"us/step: {derive(load_case(work / 'results' / 'cases' / 'one.yaml')).run_steps} "
              "steps")
     assert [r["JobState"] for r in recs] == ["TIMEOUT", "COMPLETED"], (sized, recs)

@@ -19,7 +19,8 @@ executor: slurm
 jobs: 100
 latency-wait: 60
 rerun-incomplete: true
-retries: 1                       # a DEM job killed at its time limit resumes from its checkpoint
+retries: 1                       # a DEM job killed at its time limit resumes from its checkpoint,
+                                 # with mpi.retry_runtime_factor (default 2) x its time limit
 printshellcmds: true
 slurm-status-command: squeue
 config:

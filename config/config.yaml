@@ -3,6 +3,9 @@
 campaign: default-reduced
 parameters: calibrated
 calibration_chute: chute
+# disks segregate differently from spheres: the 2D chutes take S_r from the one at c = 0.3 and
+# the c = 0.5 chute is predicted out of sample
+calibration_chute_2d: chute2d/large~0.3_small~0.7
 
 cases:
   chute:

@@ -55,6 +55,7 @@ UNITS: dict[str, tuple[str, str]] = {
     "D_a": ("1", "D_z / (d_bar^2 gdot) = D_a I^-1/4 + D_b I^2 (Bancroft & Johnson 2021 eq. 3.18)"),
     "D_b": ("1", "see D_a"),
     "S_r": ("1", "segregation rate S = S_r d_bar |gdot|"),
+    "S_r_2d": ("1", "S_r of 2D disks, fitted on calibration_chute_2d (used by 2D cases)"),
     "mu_s": ("1", "static friction of mu(I)"), "mu_2": ("1", "limiting friction of mu(I)"),
     "I_0": ("1", "inertial-number scale of mu(I)"),
     "A": ("1", "NGF nonlocal amplitude"),
@@ -329,12 +330,28 @@ def _steady_of(meas: Mapping[str, Any], key: str = "ke") -> dict[str, Any]:
             "criterion": st.get("criterion", "no steady-state test recorded")}
 
 
+def segregation_parameters(params: Mapping[str, float], dimension: int
+                           ) -> tuple[dict[str, float], str]:
+    """The parameter set a case of ``dimension`` solves with, and where its ``S_r`` came from.
+
+    A 2D case takes ``S_r_2d`` when the calibration has one (``calibration_chute_2d``);
+    otherwise, and in 3D, ``S_r`` (``"S_r"`` or ``"S_r_2d"`` is returned as the source).
+    """
+    out = dict(params)
+    if int(dimension) == 2 and "S_r_2d" in out and math.isfinite(float(out["S_r_2d"])):
+        out["S_r"] = float(out["S_r_2d"])
+        out["S_r_err"] = float(out.get("S_r_2d_err", math.nan))
+        return out, "S_r_2d"
+    return out, "S_r"
+
+
 def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
               shear_fields: Mapping[str, Mapping[str, np.ndarray]],
               chute_fields: Mapping[str, Mapping[str, np.ndarray]],
               chute_measurements: Mapping[str, Mapping[str, Any]],
               calibration_chute: str, paper: Mapping[str, float], fit_points: int = 13,
-              steps: int = 200, xatol: float = 1e-3) -> dict[str, Any]:
+              steps: int = 200, xatol: float = 1e-3,
+              calibration_chute_2d: str | None = None) -> dict[str, Any]:
     """The campaign's calibration record from its measurement records and field arrays.
 
     kappa and the D_z law from the shear runs (their steady windows); mu(I) from the
@@ -342,14 +359,19 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
     (``chute_measurements[...]["steady"]["ke"]``) plus each shear run's steady-window mean
     (each weighted like the chute's bins of one window);
     S_r from the calibration chute's whole concentration history with flow profiles of its
-    steady windows. Returns ``calibrated`` (floats; fixed parameters with ``*_err = nan``),
+    steady windows. With ``calibration_chute_2d`` (a 2D chute of disks), ``S_r_2d`` is fitted the
+    same way on that chute: disks pack, collide and segregate differently from spheres (the
+    3D chute's S_r overshot the 2D chutes' segregation in the default campaign), so 2D cases
+    take their own segregation rate; kappa, the D_z law and mu(I) stay shared. Returns
+    ``calibrated`` (floats; fixed parameters with ``*_err = nan``),
     ``formatted`` (significant digits), ``units``, ``uncertainty`` (how each error came
     about), ``steady`` (per run), ``not_steady`` (runs used although not steady), and the
     tables the plots need (``shear_runs``, ``mu_I_fit``, ``S_r_scan``).
     """
-    if calibration_chute not in chute_fields:
-        raise KeyError(f"calibration_chute={calibration_chute!r} is not among the chute cases "
-                       f"{sorted(chute_fields)}")
+    for key, cid in (("calibration_chute", calibration_chute),
+                     ("calibration_chute_2d", calibration_chute_2d)):
+        if cid is not None and cid not in chute_fields:
+            raise KeyError(f"{key}={cid!r} is not among the chute cases {sorted(chute_fields)}")
     rows = [shear_run(m, name) for name, m in shear_measurements.items()]
     if rows:
         kap = combine_kappa(rows)
@@ -393,6 +415,16 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                               d_bar=dbar, D_a=dz["D_a"], D_b=dz["D_b"], steps=steps,
                               fit_points=fit_points, xatol=xatol)
 
+    sr2 = None
+    if calibration_chute_2d is not None:
+        f2 = chute_fields[calibration_chute_2d]
+        m2 = steady_windows(f2["t"], steady.get(calibration_chute_2d, {}).get("t_start"))
+        gd2, in2, db2 = flow_profiles(f2, m2)
+        sr2 = fit_segregation_rate(f2["z"], np.stack([fill_nan(c) for c in f2["c_large"]]),
+                                   f2["t"] - f2["t"][0], gamma_dot=gd2, inertial=in2,
+                                   d_bar=db2, D_a=dz["D_a"], D_b=dz["D_b"], steps=steps,
+                                   fit_points=fit_points, xatol=xatol)
+
     calibrated = {"kappa": kap["value"], "kappa_err": kap["err"], "D_a": dz["D_a"],
                   "D_a_err": dz["D_a_err"], "D_b": dz["D_b"], "D_b_err": dz["D_b_err"],
                   "S_r": sr["S_r"], "S_r_err": sr["S_r_err"], "S_r_rms": sr["rms"],
@@ -400,17 +432,25 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                   "mu_2": mu_fit["mu_2"], "mu_2_err": mu_fit["mu_2_err"],
                   "I_0": mu_fit["I_0"], "I_0_err": mu_fit["I_0_err"],
                   "A": float(paper["A"]), "A_err": float("nan")}
+    if sr2 is not None:
+        calibrated |= {"S_r_2d": sr2["S_r"], "S_r_2d_err": sr2["S_r_err"],
+                       "S_r_2d_rms": sr2["rms"]}
     calibrated = {k: float(v) for k, v in calibrated.items()}
-    formatted = {k: format_value(calibrated[k], calibrated.get(k + "_err")) for k in UNITS}
-    used = set(steady) & ({r["file"] for r in rows} | {calibration_chute} | set(shear_fields))
+    formatted = {k: format_value(calibrated[k], calibrated.get(k + "_err"))
+                 for k in UNITS if k in calibrated}
+    used = set(steady) & ({r["file"] for r in rows} | {calibration_chute, calibration_chute_2d}
+                          | set(shear_fields))
     not_steady = sorted(k for k in used if steady[k]["verdict"] != "steady")
     return {
         "calibrated": calibrated, "formatted": formatted,
-        "units": {k: {"units": u, "meaning": d} for k, (u, d) in UNITS.items()},
+        "units": {k: {"units": u, "meaning": d} for k, (u, d) in UNITS.items()
+                  if k in calibrated},
         "uncertainty": {"kappa": kap, "D_z": dz,
                         "mu_I": {k: v for k, v in mu_fit.items()
                                  if k not in ("points", "shear_points")},
                         "S_r": {k: v for k, v in sr.items() if k != "scan"},
+                        **({"S_r_2d": {k: v for k, v in sr2.items() if k != "scan"}}
+                           if sr2 is not None else {}),
                         "A": "not calibrated (paper value, fixed)"},
         "notes": {
             "kappa": (f"{kap['method']}; chi2/dof = {kap['chi2']:.3g}/{kap['dof']}, Birge "
@@ -419,6 +459,8 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
             "D_z": dz["method"],
             "S_r": f"{sr['method']} ({calibration_chute}, S = S_r d_bar |gdot|, flow profiles "
                    "of its steady windows)",
+            **({"S_r_2d": f"{sr2['method']} ({calibration_chute_2d}, 2D disks; used by the "
+                          "2D cases)"} if sr2 is not None else {}),
             "mu_I": f"{mu_fit['method']}; points: {calibration_chute} (windows after its "
                     "kinetic energy became steady, interior bins) and the shear runs' steady "
                     "windows",

@@ -281,3 +281,56 @@ def test_annular_prediction_columns_conserve_mass_and_ngf_turns_with_the_wall():
     assert info["ngf"] == "ok", info
     om = data["omega"].data                       # angular velocity falls away from the wall
     assert np.all(np.isfinite(om)) and om[0].mean() > om[-1].mean() >= -1e-12
+
+
+def test_2d_chutes_get_their_own_segregation_rate():
+    """Two chute histories made by the model, a 3D one with S_r = 0.2 and a 2D one with
+    S_r = 0.05 (same D_z law as the synthetic shear sweep, D_a = D_b = 0.03): the calibration
+    finds each (within 3 quoted errors and 5 %) and a 2D case solves with S_r_2d, a 3D case
+    with S_r; without calibration_chute_2d there is no S_r_2d and 2D cases take S_r."""
+    nz, nt = 16, 6
+    z = np.linspace(0.25, 7.75, nz)
+    t = np.linspace(0.0, 40.0, nt)
+    gd, inertial, dbar = np.full(nz, 0.4), np.full(nz, 0.2), np.ones(nz)
+
+    def chute(S_r):
+        flux = ShearRateFlux(gamma_dot=gd, inertial=inertial, d_bar=dbar, S_r=S_r,
+                             D_a=0.03, D_b=0.03)
+        c = cal.solve_1d(z, np.where(z < 4, 0.9, 0.1), t - t[0], flux, steps=30)
+        return {"t": t, "z": z, "c_large": c, "shear_rate": np.tile(gd, (nt, 1)),
+                "inertial_number": np.tile(inertial, (nt, 1)),
+                "mean_diameter": np.tile(dbar, (nt, 1)),
+                "mu": np.tile(cal.mu_I(inertial, 0.3, 0.8, 0.4), (nt, 1))}
+
+    meas = {}
+    for k, I_run in enumerate((0.05, 0.15, 0.4)):
+        meas[f"shear/run{k}.json"] = {
+            "drag": {"I": I_run, "I_err": 0.002, "B": 0.01, "kappa": 0.17, "kappa_err": 0.01,
+                     "w_p": 0.01, "w_p_err": 0.001, "d_bar": 1.0, "gdot": 0.5, "n_frames": 40,
+                     "n_blocks": 8, "steady_state": {"verdict": "steady", "t_start": 0.0,
+                                                     "observable": "shear_stress",
+                                                     "criterion": "synthetic"}},
+            "diffusivity": {"D_z": 0.5 * (0.03 * I_run**-0.25 + 0.03 * I_run**2),
+                            "D_z_err": 1e-4}}
+    sfields = {n: {"t": np.arange(4.0), "inertial_number": np.full((4, 3), m["drag"]["I"]),
+                   "mu": np.full((4, 3), 0.4)} for n, m in meas.items()}
+    steady = {"steady": {"ke": {"verdict": "steady", "t_start": 0.0, "observable": "ke",
+                                "criterion": "synthetic"}}}
+    kw = {"shear_measurements": meas, "shear_fields": sfields,
+          "chute_fields": {"chute": chute(0.2), "chute2d": chute(0.05)},
+          "chute_measurements": {"chute": steady, "chute2d": steady},
+          "calibration_chute": "chute", "paper": PAPER, "fit_points": 7, "steps": 30,
+          "xatol": 0.002}
+    out = cal.calibrate(**kw, calibration_chute_2d="chute2d")
+    c_ = out["calibrated"]
+    assert c_["D_a"] == pytest.approx(0.03, rel=0.02) and c_["D_b"] == pytest.approx(0.03, rel=0.1)
+    for key, true in (("S_r", 0.2), ("S_r_2d", 0.05)):
+        assert abs(c_[key] - true) < max(3 * c_[key + "_err"], 0.05 * true), (key, c_[key])
+    assert "±" in out["formatted"]["S_r_2d"] and "chute2d" in out["notes"]["S_r_2d"]
+    p2, src2 = cal.segregation_parameters(c_, 2)
+    p3, src3 = cal.segregation_parameters(c_, 3)
+    assert (src2, p2["S_r"]) == ("S_r_2d", c_["S_r_2d"]) and (src3, p3["S_r"]) == ("S_r", c_["S_r"])
+    plain = cal.calibrate(**kw)["calibrated"]
+    assert "S_r_2d" not in plain and cal.segregation_parameters(plain, 2)[1] == "S_r"
+    with pytest.raises(KeyError, match="calibration_chute_2d='nope'"):
+        cal.calibrate(**kw, calibration_chute_2d="nope")

@@ -16,6 +16,7 @@ rule calibrate:
     params:
         chute_ids=ids("chute"),
         calibration_chute=config["calibration_chute"],
+        calibration_chute_2d=config.get("calibration_chute_2d"),
         paper=config["paper"],
         selected=config["parameters"],
         fit_points=config["continuum"]["fit_points"],

@@ -187,6 +187,17 @@ def build_cases(cfg):
             f"config key 'calibration_chute' = {cal!r}: must name a chute case; chute cases: "
             f"{[c for c, r in table.items() if r['kind'] == 'chute']}"
         )
+    cal2 = cfg.get("calibration_chute_2d")
+    if cal2 is not None and (
+        cal2 not in table
+        or table[cal2]["kind"] != "chute"
+        or table[cal2]["dimension"] != 2
+    ):
+        raise WorkflowError(
+            f"config key 'calibration_chute_2d' = {cal2!r}: must name a 2D chute case or be "
+            f"null; 2D chute cases: "
+            f"{[c for c, r in table.items() if r['kind'] == 'chute' and r['dimension'] == 2]}"
+        )
     return table
 
 

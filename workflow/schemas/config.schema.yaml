@@ -134,6 +134,11 @@ properties:
     description: id of the chute case whose concentration history fixes the segregation-rate coefficient S_r
     units: "-"
     default: chute
+  calibration_chute_2d:
+    type: ["string", "null"]
+    description: id of a 2D chute case (disks) whose concentration history fixes S_r_2d, the segregation-rate coefficient the 2D cases use; null - the 2D cases use S_r
+    units: "-"
+    default: null
   cases:
     type: object
     description: single cases, id -> {preset | file, overrides, description}

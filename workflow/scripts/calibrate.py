@@ -20,7 +20,8 @@ chute_meas = {c: json.loads(Path(p).read_text())
               for c, p in zip(P.chute_ids, inp.chute_measurements)}
 out = calibrate(shear_measurements=meas, shear_fields=shear_fields, chute_fields=chute_fields,
                 chute_measurements=chute_meas, calibration_chute=P.calibration_chute,
-                paper=dict(P.paper), fit_points=P.fit_points, steps=P.steps)
+                paper=dict(P.paper), fit_points=P.fit_points, steps=P.steps,
+                calibration_chute_2d=P.calibration_chute_2d)
 out = {"selected": P.selected, **out, "paper": {k: float(v) for k, v in P.paper.items()},
        "provenance": provenance(stage="calibration", inputs={"shear": list(inp.shear),
                                 "chutes": dict(zip(P.chute_ids, inp.chute_fields))})}

@@ -14,7 +14,7 @@ import yaml
 
 import postprocess as pp
 from continuum import ConvergenceError, ParameterError
-from continuum.calibration import read_profile_fields
+from continuum.calibration import read_profile_fields, segregation_parameters
 from continuum.coupled_dem import coupled_prediction
 from continuum.from_dem import annular_prediction, chute_prediction
 from segflow.h5io import write_h5
@@ -27,6 +27,7 @@ par = cal[which]
 dem = pp.read_case(snakemake.input.dem)
 steady = cal.get("steady", {}).get(case_id, {})
 fields = read_profile_fields(snakemake.input.fields)
+par, sr_from = segregation_parameters(par, dem.dimension)
 if dem.kind == "chute":
     data, info = chute_prediction(fields, dem, par, steps=snakemake.params.steps,
                                   t_start=steady.get("t_start"))
@@ -39,6 +40,7 @@ else:
                                         t_start=steady.get("t_start"))
         info |= {"model": "column", "coupled": f"failed: {err}"}
 info["steady"] = steady.get("verdict", "unknown")
+info["S_r_from"] = sr_from
 write_h5(snakemake.output[0], data, kind="continuum",
          provenance=provenance(case=dem.description, stage="continuum",
                                inputs={"fields": snakemake.input.fields, "parameters": which,

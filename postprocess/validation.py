@@ -143,11 +143,15 @@ class RunInfo:
 
 
 def run_info(case_id: str, case: Mapping[str, Any], n_grains: int, *,
-             steady: bool | None = None, steady_note: str = "") -> RunInfo:
+             steady: bool | None = None, steady_note: str = "",
+             meas: Mapping[str, Any] | None = None) -> RunInfo:
     """:class:`RunInfo` of a validated case mapping: shear cells in strains ``gdot T``,
-    gravity-driven cells in ``T / sqrt(d_s / g)``."""
+    gravity-driven cells in ``T / sqrt(d_s / g)``. ``T`` is the production time the run
+    really had: with ``meas`` from a run continued in chunks until steady (``run.steady``),
+    ``meas["steady"]["run"]["duration_run"]``; otherwise the case's ``run.duration``."""
     cell, run = case["cell"], case["run"]
-    T = float(run["duration"])
+    ran = ((meas or {}).get("steady") or {}).get("run") or {}
+    T = float(ran.get("duration_run") or run["duration"])
     if cell["kind"] == "shear_cell":
         return RunInfo(case_id, int(n_grains), T * float(cell["shear_rate"]), "strains",
                        steady, steady_note)
@@ -967,7 +971,8 @@ def shear_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
     phic = phi_critical(min(max(s, 1.0), 2.0))
     scale_p = dr["rho_star"] * d**2 * gd**2
     scale_d = d**2 * gd
-    return {"info": run_info(case_id, case, n_grains, steady=steady, steady_note=note),
+    return {"info": run_info(case_id, case, n_grains, steady=steady, steady_note=note,
+                             meas=meas),
             "kappa": dr["kappa"], "kappa_err": dr["kappa_err"], "I": dr["I"],
             "I_err": dr["I_err"], "B": dr["B"],
             "B_tilde": dr["B"] * max(phic - dr["phi"], 0.0) ** 1.75,
@@ -991,7 +996,7 @@ def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
     bed depth (the field's bin edges span the bed); ``margin`` bins at each end are left out
     of the mu(I) points.
     """
-    info0 = run_info(case_id, case, n_grains)
+    info0 = run_info(case_id, case, n_grains, meas=meas)
     tau = math.sqrt(float(case["grains"]["d_small"]) / _gravity(case))
     t = np.asarray(fields["t"], float)
     ke = kinetic_energy_series(fields)
@@ -1051,7 +1056,7 @@ def annular_records(fields: Mapping[str, Any], continuum_c: np.ndarray | None,
     t = np.asarray(fields["t"], float)
     steady, note, idx = steadiness(meas or {}, t, thermo=thermo,
                                    series=kinetic_energy_series(fields), ignore=("alpha",))
-    info0 = run_info(case_id, case, n_grains)
+    info0 = run_info(case_id, case, n_grains, meas=meas)
     info = RunInfo(case_id, info0.grains, info0.duration, info0.unit, steady, note)
     first = idx if (steady and idx is not None) else t.size // 2
     bed = phi[-1] > 0.5 * phi[-1].max()

@@ -203,13 +203,14 @@ def _dump_steps(path: Path) -> list[int]:
 # less than C wall seconds however idle the machine becomes, while its wall time per step on
 # a shared machine changes with the load from one minute to the next (110-230 us/step measured
 # here within minutes). CPU time per step varies less, and only upwards (a busy neighbour
-# shares caches and memory bandwidth): 56-111 us in single probes here. So the probe takes the
-# least of PROBES short runs, and CPU_WORK / CPU_SPREAD still exceeds the 90 s worst case before
-# the job's own start-up; attempt 2 gets RETRY_FACTOR x the limit, which finishes the rest even
-# at a quarter of a core.
+# shares caches and memory bandwidth): 53 us at load 2, 56-111 us in single probes at load
+# 3.5-5.5. So the probe takes the least of PROBES short runs (69.6 us at load 4-5, 1.32x the
+# load-2 value), and CPU_WORK / CPU_SPREAD still exceeds the 90 s worst case before the job's
+# own start-up; attempt 2 gets RETRY_FACTOR x the limit, which finishes the rest even at a
+# quarter of a core.
 KILL_WORST = 90.0  # s after the job starts: 1-minute limit + one 30 s check interval
 CPU_WORK = 150.0  # CPU-seconds of production, at the probes' least CPU time per step
-CPU_SPREAD = 1.66  # margin on that least value (single probes here spread 2.0x, minima less)
+CPU_SPREAD = 1.66  # the least probe may be this much above the run's CPU time per step
 PROBES = 3
 RETRY_FACTOR = 8  # mpi.retry_runtime_factor: attempt 2 gets 8 minutes
 

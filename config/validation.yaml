@@ -6,6 +6,9 @@
 campaign: validation
 parameters: calibrated
 calibration_chute: chute3d/angle_deg~25.0_friction~0.4
+# the 2D cases take their own segregation rate, fitted on the middle large fraction at the
+# lower slope; the other five 2D chutes are predicted out of sample
+calibration_chute_2d: chute2d/large~0.45_small~0.55_angle_deg~23.0
 
 cases:
   annular:

@@ -451,37 +451,37 @@ def _units() -> dict[str, Any]:
             **{system: unit_table(system, 3) for system in ("si", "lj")}}
 
 
-def _case() -> dict[str, Any]:
-    body = Case.model_json_schema()
-    doc = _header(
-        "case", "segflow case description",
-        "A DEM case (segflow run's input; the 'case' key of case.json): cell, grains, "
-        "contact law, run, output, engine. Lengths ending in _d are multiples of the small "
-        "grain diameter. segflow validate checks more than this schema can: volume "
-        "fractions sum to 1, the timestep against the contact time, the stiffness against "
-        "the expected pressure, the engine's capabilities.")
+def _from_model(model: Any, name: str, title: str, description: str) -> dict[str, Any]:
+    """The header of ``name`` over ``model``'s own JSON schema (its title/description replaced)."""
+    body = model.model_json_schema()
+    doc = _header(name, title, description)
     body.pop("title", None)
     body.pop("description", None)
     doc.update(body)
     return doc
 
 
+def _case() -> dict[str, Any]:
+    return _from_model(
+        Case, "case", "segflow case description",
+        "A DEM case (segflow run's input; the 'case' key of case.json): cell, grains, "
+        "contact law, run, output, engine. Lengths ending in _d are multiples of the small "
+        "grain diameter. segflow validate checks more than this schema can: volume "
+        "fractions sum to 1, the timestep against the contact time, the stiffness against "
+        "the expected pressure, the engine's capabilities.")
+
+
 def _fields_spec() -> dict[str, Any]:
     from postprocess.foreign import ForeignSpec
 
-    body = ForeignSpec.model_json_schema()
-    doc = _header(
-        "fields-spec", "segflow fields spec (dumps without case.json)",
+    return _from_model(
+        ForeignSpec, "fields-spec", "segflow fields spec (dumps without case.json)",
         "The YAML spec of 'segflow fields FOLDER --spec SPEC' (postprocess.foreign): the "
         "particle and contact dumps, column renaming, species, units, axes and boundaries "
         "that case.json would otherwise give. Checked by the reader beyond this schema: "
         "column targets are segflow names, species types unique and at least one flowing, "
         "disks only in 2D, Lees-Edwards flow and depth axes periodic, flow and depth "
         "differ, periodicity agrees with the dump's box flags.")
-    body.pop("title", None)
-    body.pop("description", None)
-    doc.update(body)
-    return doc
 
 
 #: the exported schemas: name -> builder

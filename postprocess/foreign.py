@@ -51,6 +51,7 @@ from postprocess.reader import (
     DumpFormatError,
     _contacts_from_block,
     _frame_from_block,
+    frame_selector,
     iter_dump_blocks,
 )
 
@@ -416,13 +417,7 @@ def iter_spec_frames(folder: str | Path, spec: Any, start: int = 0, stop: int | 
     """
     sp = spec if isinstance(spec, ForeignSpec) else read_spec(spec)
     case = case if case is not None else case_from_spec(folder, sp)
-    if step < 1 or start < 0 or (stop is not None and stop < start):
-        raise ValueError(f"frame selection start={start}, stop={stop}, step={step}: need "
-                         "start >= 0, stop >= start (or None), step >= 1")
-
-    def select(k: int) -> bool:
-        return k >= start and (stop is None or k < stop) and (k - start) % step == 0
-
+    select = frame_selector(start, stop, step)
     ppath = case.particles_path
     cpath = case.contacts_path if contacts else None
     cblocks = iter_dump_blocks(cpath, select=select) if cpath is not None else None

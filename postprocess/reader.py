@@ -29,7 +29,7 @@ import io
 import json
 import re
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from itertools import islice
 from pathlib import Path
 from typing import Any
@@ -458,6 +458,19 @@ def _contacts_from_block(frame: Frame, path: Path, step: int, columns: list[str]
 
 
 # --------------------------------------------------------------------------- frames
+def frame_selector(start: int, stop: int | None, step: int) -> Callable[[int], bool]:
+    """The test ``select(k)`` for frame index ``k`` of ``range(start, stop, step)`` (``stop``
+    None: to the end); raises ``ValueError`` for a selection that is not such a range."""
+    if step < 1 or start < 0 or (stop is not None and stop < start):
+        raise ValueError(f"frame selection start={start}, stop={stop}, step={step}: need "
+                         "start >= 0, stop >= start (or None), step >= 1")
+
+    def select(k: int) -> bool:
+        return k >= start and (stop is None or k < stop) and (k - start) % step == 0
+
+    return select
+
+
 def iter_frames(
     case_dir: str | Path | CaseData,
     start: int = 0,
@@ -475,13 +488,7 @@ def iter_frames(
     the particle dump through MDAnalysis instead (slower; see the module docstring).
     """
     case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
-    if step < 1 or start < 0 or (stop is not None and stop < start):
-        raise ValueError(f"frame selection start={start}, stop={stop}, step={step}: need "
-                         "start >= 0, stop >= start (or None), step >= 1")
-
-    def select(k: int) -> bool:
-        return k >= start and (stop is None or k < stop) and (k - start) % step == 0
-
+    select = frame_selector(start, stop, step)
     ppath = case.particles_path
     if reader == "native":
         pblocks = iter_dump_blocks(ppath, select=select)

@@ -5,12 +5,15 @@
 
 Runs ``snakemake`` (unless ``--analyse-only``) in ``workdir`` and reads back the per-job
 benchmark files (``results/benchmarks/**.tsv``) and the LAMMPS wall time of every DEM run
-(``results/dem/<case>/run.json``). Reports:
+(``results/dem/<case>/run.json``: summed over the chunks of a run continued to its steady
+state). Reports:
 
 * ``wall_s``: the campaign's wall time (measured here, or from the snakemake log when analysing);
 * ``job_s``: the summed job time; ``lammps_s``: the summed LAMMPS time;
-* ``outside_lammps_share``: 1 - lammps_s / job_s (rendering, post-processing, calibration,
-  continuum, plots, report; Snakemake's own start-up is in wall_s only).
+* ``outside_lammps_share``: 1 - lammps_s / job_s (the driver's own work in the DEM jobs --
+  start-up, packing, the steady-state test between chunks -- plus post-processing,
+  calibration, continuum, plots, report; Snakemake's own start-up is in wall_s only);
+* ``outside_dem_jobs_share``: the share of job time in jobs other than the DEM runs.
 """
 
 from __future__ import annotations
@@ -41,8 +44,10 @@ def analyse(work: Path) -> dict[str, float]:
     lammps_s = sum(
         json.loads(p.read_text())["run"]["wall_s"] for p in (res / "dem").rglob("run.json")
     )
+    nan = float("nan")
     return {"job_s": job_s, "lammps_s": lammps_s, "per_rule_s": per_rule,
-            "outside_lammps_share": 1.0 - lammps_s / job_s if job_s else float("nan")}
+            "outside_lammps_share": 1.0 - lammps_s / job_s if job_s else nan,
+            "outside_dem_jobs_share": 1.0 - per_rule.get("dem", 0.0) / job_s if job_s else nan}
 
 
 def main() -> int:

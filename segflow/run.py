@@ -645,7 +645,15 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
              checkpoint: tuple[str, int] | None, base: dict[str, Any], lock: RunLock,
              sig: _Signals, limits: Limits, *, nprocs: int, launcher: str, version: str,
              overwrite: bool, progress: ProgressFn | None, progress_interval: float,
-             timeout: float | None, grace: float) -> Path:
+             timeout: float | None, grace: float,
+             segments: list[dict[str, Any]] | None = None) -> Path:
+    """Run the engine on ``work`` (from ``checkpoint`` if given) and finish the case folder.
+
+    ``segments`` collects one entry per engine invocation of this driver call: a
+    ``run.steady`` case runs chunk after chunk, each resumed from ``final.restart``, and
+    ``run.json`` reports the whole call (summed engine wall time, every segment), not the
+    last chunk alone."""
+    segments = [] if segments is None else segments
     total = _total_steps(derived, case)
     script = "in.segflow"
     if checkpoint is not None:
@@ -691,10 +699,15 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
         finally:
             sig.pgid = None
     wall = time.perf_counter() - t0
+    segments.append({"resumed_from": None if checkpoint is None
+                     else {"file": checkpoint[0], "step": checkpoint[1]},
+                     "steps": total, "wall_s": wall, "duration": case.run.duration})
     try:  # the whole table once more: a blow-up between two polls is caught here
         watch.poll()
     except WatchdogTrip as trip:
         _fail(work, base, trip.detail)
+    segments[-1] |= {"max_ke_per_grain": watch.worst_ke,
+                     "max_overlap_lower_bound_d": watch.worst_overlap}
     try:  # a wrong layout explains a failure better than the log's tail
         guard.final(rc)
     except ParallelLayoutError as err:
@@ -724,21 +737,26 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
                         derived["run_steps"]), base, lock, sig, limits, nprocs=nprocs,
                         launcher=launcher, version=version, overwrite=overwrite,
                         progress=progress, progress_interval=progress_interval,
-                        timeout=timeout, grace=grace)
+                        timeout=timeout, grace=grace, segments=segments)
+    resumed = segments[0]["resumed_from"]  # where this driver call began (None: step 0)
     record = provenance(
         json.loads((work / "case.json").read_text())["case"],
         engine={"name": case.engine, "version": version, "command": cmd, "nprocs": nprocs},
         stage="dem",
     )
-    record["run"] = {"wall_s": wall, "total_steps": total,
+    engine_wall = sum(seg["wall_s"] for seg in segments)
+    record["run"] = {"wall_s": engine_wall, "total_steps": _total_steps(derived, case),
+                     "steps_run": sum(seg["steps"] for seg in segments),
+                     "segments": segments,
                      "atoms": derived["n_flowing"], "status": "finished",
                      "case_hash": base["case_hash"],
-                     "watchdog": {"max_ke_per_grain": watch.worst_ke,
+                     "watchdog": {"max_ke_per_grain": max(
+                                      seg["max_ke_per_grain"] for seg in segments),
                                   "ke_per_grain_limit": limits.ke_per_grain,
-                                  "max_overlap_lower_bound_d": watch.worst_overlap,
+                                  "max_overlap_lower_bound_d": max(
+                                      seg["max_overlap_lower_bound_d"] for seg in segments),
                                   "overlap_limit_d": limits.overlap},
-                     "resumed_from": (None if checkpoint is None
-                                      else {"file": checkpoint[0], "step": checkpoint[1]})}
+                     "resumed_from": resumed}
     if steady is not None:
         record["run"]["steady"] = steady["record"]
     write_text_atomic(work / "run.json", to_json(record))
@@ -757,7 +775,7 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
     work.rename(final)
     if progress is not None:
         progress({"name": case.name, "stage": "finished", "done": total, "total": total,
-                  "fraction": 1.0, "rate": total / wall, "eta_s": 0.0})
+                  "fraction": 1.0, "rate": total / wall if wall > 0 else 0.0, "eta_s": 0.0})
     return final
 
 

@@ -57,6 +57,20 @@ def test_unsteady_run_continues_in_chunks_and_matches_a_straight_run(tmp_path):
     moved = np.abs(fs[k + 1]["xu"] - fs[k]["xu"]).mean()
     dev = np.abs(fc[k + 1]["xu"] - fs[k + 1]["xu"]).mean()
     assert dev < 0.05 * 1.0 and dev < 0.2 * moved
+    # run.json reports the whole driver call: both engine invocations, their summed wall
+    # time, the whole run's step count (as the straight run's), and no resume of its own
+    run_c = json.loads((chunked / "run.json").read_text())["run"]
+    run_s = json.loads((straight / "run.json").read_text())["run"]
+    segs = run_c["segments"]
+    assert [s["resumed_from"] for s in segs] == [None, {"file": "final.restart",
+                                                       "step": end1}]
+    assert run_c["resumed_from"] is None and run_s["resumed_from"] is None
+    assert run_c["wall_s"] == pytest.approx(sum(s["wall_s"] for s in segs), rel=1e-12)
+    assert all(s["wall_s"] > 0 for s in segs)
+    assert run_c["total_steps"] == run_s["total_steps"] == run_c["steps_run"]
+    assert sum(s["steps"] for s in segs) == run_s["steps_run"] == run_s["total_steps"]
+    assert run_c["watchdog"]["max_overlap_lower_bound_d"] == max(
+        s["max_overlap_lower_bound_d"] for s in segs)
     th_c, th_s = thermo_table(chunked), thermo_table(straight)
     assert np.array_equal(th_c["step"], th_s["step"])
     assert th_c["time"][-1] == pytest.approx(2.0, rel=0.02)

@@ -19,32 +19,34 @@ exact        exact solutions used in the tests
 
 from __future__ import annotations
 
-from continuum import exact
-from continuum.errors import ConvergenceError, ParameterError
-from continuum.fluxes import (
-    CubicFlux,
-    CubicShape,
-    DragFlux,
-    FlowFields,
-    FluxLaw,
-    GajjarGrayFlux,
-    GeneralizedFlux,
-    PolydisperseFlux,
-    QuadraticFlux,
-    ShearRateFlux,
-    gajjar_gray_normalisation,
-    k_invariant,
-    simple_shear_N,
-)
-from continuum.grids import AxisymmetricGrid, CartesianGrid2D, Grid1D
-from continuum.results import FlowResult, SegregationResult
-from continuum.segregation import (
-    SegregationPDE,
-    solve_polydisperse_1d,
-    solve_segregation_1d,
-    solve_segregation_2d,
-    steady_chute,
-)
+_LAZY = {  # public name -> the submodule that defines it (imported on first use)
+    "exact": "continuum",
+    "ConvergenceError": "continuum.errors",
+    "ParameterError": "continuum.errors",
+    "CubicFlux": "continuum.fluxes",
+    "CubicShape": "continuum.fluxes",
+    "DragFlux": "continuum.fluxes",
+    "FlowFields": "continuum.fluxes",
+    "FluxLaw": "continuum.fluxes",
+    "GajjarGrayFlux": "continuum.fluxes",
+    "GeneralizedFlux": "continuum.fluxes",
+    "PolydisperseFlux": "continuum.fluxes",
+    "QuadraticFlux": "continuum.fluxes",
+    "ShearRateFlux": "continuum.fluxes",
+    "gajjar_gray_normalisation": "continuum.fluxes",
+    "k_invariant": "continuum.fluxes",
+    "simple_shear_N": "continuum.fluxes",
+    "AxisymmetricGrid": "continuum.grids",
+    "CartesianGrid2D": "continuum.grids",
+    "Grid1D": "continuum.grids",
+    "FlowResult": "continuum.results",
+    "SegregationResult": "continuum.results",
+    "SegregationPDE": "continuum.segregation",
+    "solve_polydisperse_1d": "continuum.segregation",
+    "solve_segregation_1d": "continuum.segregation",
+    "solve_segregation_2d": "continuum.segregation",
+    "steady_chute": "continuum.segregation",
+}
 
 __all__ = [
     "AxisymmetricGrid",
@@ -74,3 +76,23 @@ __all__ = [
     "solve_segregation_2d",
     "steady_chute",
 ]
+
+
+def __getattr__(name: str):
+    """Import a public name's submodule on first use (PEP 562): ``import continuum`` stays cheap,
+    so a job that needs one module does not pay for SciPy, MDAnalysis and the rest."""
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    if mod == __name__:  # a submodule itself (``from continuum import exact``)
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        value = getattr(importlib.import_module(mod), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

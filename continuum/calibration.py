@@ -32,7 +32,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize_scalar
 
 from continuum.fluxes import ShearRateFlux
 from continuum.segregation import solve_segregation_1d
@@ -304,6 +303,8 @@ def fit_segregation_rate(z: np.ndarray, c_dem: np.ndarray, t_out: np.ndarray, *,
     vals = np.array([misfit(g) for g in grid])
     j = int(np.argmin(vals))
     lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, grid.size - 1)]
+    from scipy.optimize import minimize_scalar  # imported on first use (start-up cost)
+
     best = minimize_scalar(misfit, bounds=(lo, hi), method="bounded", options={"xatol": xatol})
     x0, f0 = float(best.x), float(best.fun)
     resid = (model(x0) - c_dem).ravel()

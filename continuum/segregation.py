@@ -205,16 +205,23 @@ class SegregationPDE:
         return div + bd, J
 
 
+    def banded_jacobian_of_divergence(self, c: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`jacobian_of_divergence` of a 1D grid without open boundaries, as the
+        ``(3, N)`` banded matrix of :func:`scipy.linalg.solve_banded` (``ab[1 + i - j, j] =
+        J[i, j]``), built without a sparse matrix: face ``f`` joins cells ``f`` and ``f + 1``."""
+        n = self.grid.n_cells
+        div, aL, aR, _ = self.flux_divergence(c)
+        ab = np.zeros((3, n))
+        ab[0, 1:] = aR                    # J[f, f+1]
+        ab[1, :-1] += aL                  # J[f, f]
+        ab[1, 1:] -= aR                   # J[f+1, f+1]
+        ab[2, :-1] = -aL                  # J[f+1, f]
+        return div, ab
+
+
 # ----------------------------------------------------------------------------------------------
 # solvers
 # ----------------------------------------------------------------------------------------------
-def _to_banded(J: sp.csr_matrix) -> FloatArray:
-    n = J.shape[0]
-    ab = np.zeros((3, n))
-    ab[0, 1:] = J.diagonal(1)
-    ab[1, :] = J.diagonal(0)
-    ab[2, :-1] = J.diagonal(-1)
-    return ab
 
 
 @dataclass
@@ -254,13 +261,15 @@ class ImplicitSolver:
         banded = pde.grid.ndim == 1 and pde.boundary is None
         hist_res = []
         for _ in range(self.max_iter):
-            div, J = pde.jacobian_of_divergence(x)
-            res = V * (a0 * x + hist) / dt + div
-            Jt = J + sp.diags(V * a0 / dt)
-            if banded:
-                dx = solve_banded((1, 1), _to_banded(Jt.tocsr()), -res)
+            if banded:  # tridiagonal: no sparse matrix (it cost 3/4 of a 1D step)
+                div, ab = pde.banded_jacobian_of_divergence(x)
+                res = V * (a0 * x + hist) / dt + div
+                ab[1] += V * a0 / dt
+                dx = solve_banded((1, 1), ab, -res, overwrite_ab=True)
             else:
-                dx = spla.spsolve(Jt.tocsc(), -res)
+                div, J = pde.jacobian_of_divergence(x)
+                res = V * (a0 * x + hist) / dt + div
+                dx = spla.spsolve((J + sp.diags(V * a0 / dt)).tocsc(), -res)
             x = x + dx
             err = float(np.max(np.abs(dx)))
             hist_res.append(err)

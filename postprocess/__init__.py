@@ -20,48 +20,47 @@ Modules
   Birge-ratio combination of runs, fits with correlated residuals, significant-digit printing.
 """
 
-from postprocess.fields import (
-    AnnularFields,
-    BoxFields,
-    ProfileFields,
-    annular_fields,
-    box_fields,
-    profile_fields,
-    read_fields,
-)
-from postprocess.foreign import fields_from_spec
-from postprocess.frame import Box, CaseData, Contacts, Frame, Species, WallContacts
-from postprocess.measure import (
-    Segregation,
-    block_average,
-    contact_class_stress,
-    contact_counts,
-    degree_of_segregation,
-    detect_steady_state,
-    diffusivity,
-    fit_mu_I,
-    fit_mu_I_affine,
-    global_stress,
-    kinetic_energy,
-    measurement_units,
-    percolation_and_drag,
-    rheology_points,
-    steady_state,
-    write_measurements,
-)
-from postprocess.reader import (
-    DumpFormatError,
-    TruncatedFrameWarning,
-    iter_dump_blocks,
-    iter_frames,
-    read_case,
-)
-from postprocess.uncertainty import (
-    combine_runs,
-    fit_correlated,
-    format_value,
-    integrated_autocorr_time,
-)
+_LAZY = {  # public name -> the submodule that defines it (imported on first use)
+    "AnnularFields": "postprocess.fields",
+    "BoxFields": "postprocess.fields",
+    "ProfileFields": "postprocess.fields",
+    "annular_fields": "postprocess.fields",
+    "box_fields": "postprocess.fields",
+    "profile_fields": "postprocess.fields",
+    "read_fields": "postprocess.fields",
+    "fields_from_spec": "postprocess.foreign",
+    "Box": "postprocess.frame",
+    "CaseData": "postprocess.frame",
+    "Contacts": "postprocess.frame",
+    "Frame": "postprocess.frame",
+    "Species": "postprocess.frame",
+    "WallContacts": "postprocess.frame",
+    "Segregation": "postprocess.measure",
+    "block_average": "postprocess.measure",
+    "contact_class_stress": "postprocess.measure",
+    "contact_counts": "postprocess.measure",
+    "degree_of_segregation": "postprocess.measure",
+    "detect_steady_state": "postprocess.measure",
+    "diffusivity": "postprocess.measure",
+    "fit_mu_I": "postprocess.measure",
+    "fit_mu_I_affine": "postprocess.measure",
+    "global_stress": "postprocess.measure",
+    "kinetic_energy": "postprocess.measure",
+    "measurement_units": "postprocess.measure",
+    "percolation_and_drag": "postprocess.measure",
+    "rheology_points": "postprocess.measure",
+    "steady_state": "postprocess.measure",
+    "write_measurements": "postprocess.measure",
+    "DumpFormatError": "postprocess.reader",
+    "TruncatedFrameWarning": "postprocess.reader",
+    "iter_dump_blocks": "postprocess.reader",
+    "iter_frames": "postprocess.reader",
+    "read_case": "postprocess.reader",
+    "combine_runs": "postprocess.uncertainty",
+    "fit_correlated": "postprocess.uncertainty",
+    "format_value": "postprocess.uncertainty",
+    "integrated_autocorr_time": "postprocess.uncertainty",
+}
 
 __all__ = [
     "AnnularFields", "Box", "BoxFields", "CaseData", "Contacts", "DumpFormatError", "Frame",
@@ -76,3 +75,23 @@ __all__ = [
     "profile_fields", "read_case", "read_fields", "rheology_points", "steady_state",
     "write_measurements",
 ]
+
+
+def __getattr__(name: str):
+    """Import a public name's submodule on first use (PEP 562): ``import postprocess`` stays cheap,
+    so a job that needs one module does not pay for SciPy, MDAnalysis and the rest."""
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    if mod == __name__:  # a submodule itself (``from postprocess import exact``)
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        value = getattr(importlib.import_module(mod), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

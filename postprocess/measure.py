@@ -32,11 +32,11 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from scipy.optimize import curve_fit
 
 from postprocess.fields import unit_table
 from postprocess.frame import CaseData, Frame
 from postprocess.reader import iter_dump_blocks, iter_frames, read_case
+from postprocess.uncertainty import curve_fit
 
 __all__ = [
     "Segregation", "block_average", "contact_class_stress", "contact_counts",

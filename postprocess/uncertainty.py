@@ -34,8 +34,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import stats
-from scipy.optimize import curve_fit
 
 __all__ = [
     "BlockAverage", "Combined", "FitResult", "autocorrelation", "block_average",
@@ -45,6 +43,14 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- autocorrelation
+
+def curve_fit(*args, **kwargs):
+    """:func:`scipy.optimize.curve_fit`, imported on the first call: SciPy's optimize and stats
+    cost a short post-processing job about a second to import."""
+    from scipy.optimize import curve_fit as _curve_fit
+
+    return _curve_fit(*args, **kwargs)
+
 def _as_series(x: ArrayLike, name: str = "x", min_len: int = 4) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.ndim != 1:
@@ -245,6 +251,8 @@ def combine_runs(values: ArrayLike, errors: ArrayLike) -> Combined:
     chi2 = float(np.sum(w * (x - mean) ** 2))
     if dof > 0:
         birge = math.sqrt(chi2 / dof)
+        from scipy import stats  # SciPy on first use: it costs a job ~1 s to import
+
         p = float(stats.chi2.sf(chi2, dof))
         scatter = float(x.std(ddof=1) / math.sqrt(n))
     else:

@@ -41,10 +41,9 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
 import numpy as np
-from scipy.optimize import curve_fit
 
 from postprocess.measure import fit_mu_I_affine
-from postprocess.uncertainty import combine_runs, format_value
+from postprocess.uncertainty import combine_runs, curve_fit, format_value
 
 __all__ = [
     "AGREES",

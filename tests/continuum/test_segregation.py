@@ -138,6 +138,34 @@ def test_mass_and_bounds_every_law(law, rng):
     assert r.c.min() >= -1e-12 and r.c.max() <= 1 + 1e-12
 
 
+@pytest.mark.parametrize("law", sorted(LAWS))
+def test_banded_jacobian_is_the_sparse_jacobian_every_law(law, rng):
+    """The 1D solver's tridiagonal Jacobian (built without a sparse matrix) is entry for entry
+    the general sparse one, on a random state with both central and upwinded faces; and it is
+    the derivative of the divergence (central differences, every column)."""
+    from continuum.segregation import SegregationPDE
+
+    n = 24
+    H = 50.0 if law in ("drag", "generalized") else 1.0
+    grid = C.Grid1D(z0=0.0, z1=H, n=n)
+    flow = _flow(n) if law in ("drag", "generalized") else None
+    pde = SegregationPDE(grid=grid, flux=LAWS[law](rng, n), flow=flow)
+    c = rng.uniform(0.05, 0.95, n)
+    pde.update_coefficients(c)
+    div_s, J = pde.jacobian_of_divergence(c)
+    div_b, ab = pde.banded_jacobian_of_divergence(c)
+    dense = np.zeros((n, n))
+    for i in range(n):
+        for j in range(max(0, i - 1), min(n, i + 2)):
+            dense[i, j] = ab[1 + i - j, j]
+    assert_allclose(div_b, div_s, rtol=0, atol=0)
+    assert_allclose(dense, J.toarray(), rtol=1e-14, atol=1e-14 * np.abs(dense).max())
+    h = 1e-6
+    fd = np.column_stack([(pde.flux_divergence(c + h * e)[0] - pde.flux_divergence(c - h * e)[0])
+                          / (2 * h) for e in np.eye(n)])
+    assert_allclose(dense, fd, rtol=0, atol=1e-6 * max(1.0, np.abs(dense).max()))
+
+
 def test_polydisperse_conservation_bounds_and_order(rng):
     S = np.array(
         [[0, 1.0, 0.125], [-1.0, 0, 0.375], [-0.125, -0.375, 0]]

@@ -16,7 +16,6 @@ from collections.abc import Callable
 
 import numpy as np
 from scipy import sparse
-from scipy.interpolate import RegularGridInterpolator
 
 from postprocess.coarse import (
     Axis,
@@ -233,6 +232,8 @@ def velocity_at_grid(axes: list[Axis], rho: np.ndarray, momentum: np.ndarray,
             c = np.array([c[0] - 1.0, c[0] + 1.0])
         points.append(c)
     assert len(points) == ndim and shape == rho.shape
+    from scipy.interpolate import RegularGridInterpolator  # on first use: 0.4 s to import
+
     f_num = RegularGridInterpolator(points, num, bounds_error=False, fill_value=None)
     f_den = RegularGridInterpolator(points, den, bounds_error=False, fill_value=None)
     vn, dn = f_num(xg), f_den(xg)

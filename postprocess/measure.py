@@ -33,10 +33,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from postprocess.fields import unit_table
 from postprocess.frame import CaseData, Frame
 from postprocess.reader import iter_dump_blocks, iter_frames, read_case
 from postprocess.uncertainty import curve_fit
+from segflow.h5io import unit_table
 
 __all__ = [
     "Segregation", "block_average", "contact_class_stress", "contact_counts",

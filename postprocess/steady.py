@@ -150,7 +150,7 @@ def detect_steady(t: ArrayLike, y: ArrayLike, *, observable: str = "", n_sigma: 
     tw, yw = ta[i0:], ya[i0:]
     tm = float(tw.mean())
     fit = fit_correlated(lambda x, a, b: a + b * (x - tm), tw, yw,
-                         p0=[float(yw.mean()), 0.0], names=["a", "slope"])
+                         p0=[float(yw.mean()), 0.0], names=["a", "slope"], linear=True)
     slope, slope_err = fit["slope"]
     span = float(tw[-1] - tw[0])
     ba = block_average(yw)
@@ -213,7 +213,7 @@ def steady_window(t: ArrayLike, y: ArrayLike, *, observable: str = "",
 def _slope(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     tm = float(t.mean())
     f = fit_correlated(lambda x, a, b: a + b * (x - tm), t, y, p0=[float(y.mean()), 0.0],
-                       names=["a", "b"])
+                       names=["a", "b"], linear=True)
     return f["b"]
 
 

@@ -42,8 +42,6 @@ __all__ = [
 ]
 
 
-# --------------------------------------------------------------------------- autocorrelation
-
 def curve_fit(*args, **kwargs):
     """:func:`scipy.optimize.curve_fit`, imported on the first call: SciPy's optimize and stats
     cost a short post-processing job about a second to import."""
@@ -51,6 +49,28 @@ def curve_fit(*args, **kwargs):
 
     return _curve_fit(*args, **kwargs)
 
+
+def _linear_fit(f: Callable[..., np.ndarray], x: np.ndarray, y: np.ndarray,
+                sigma: np.ndarray | None, absolute_sigma: bool, npar: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """``(popt, pcov)`` of a model linear in its parameters, in closed form: the optimum and
+    the covariance :func:`curve_fit` converges to (``inv(J^T W J)``, scaled by the reduced
+    chi^2 unless ``sigma`` are absolute errors). The design matrix comes from the model
+    itself: column ``k`` is ``f(x, e_k) - f(x, 0)``."""
+    zero = np.zeros(npar)
+    f0 = np.asarray(f(x, *zero), dtype=float) * np.ones(y.size)
+    J = np.column_stack([np.asarray(f(x, *e), dtype=float) - f0 for e in np.eye(npar)])
+    w = np.ones(y.size) if sigma is None else 1.0 / sigma
+    Jw, rw = J * w[:, None], (y - f0) * w
+    popt, *_ = np.linalg.lstsq(Jw, rw, rcond=None)
+    pcov = np.linalg.inv(Jw.T @ Jw)
+    if not (sigma is not None and absolute_sigma):
+        dof = y.size - npar
+        pcov = pcov * (float(np.sum((rw - Jw @ popt) ** 2)) / dof if dof > 0 else np.inf)
+    return popt, pcov
+
+
+# --------------------------------------------------------------------------- autocorrelation
 def _as_series(x: ArrayLike, name: str = "x", min_len: int = 4) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.ndim != 1:
@@ -308,7 +328,8 @@ def fit_correlated(f: Callable[..., np.ndarray], x: ArrayLike, y: ArrayLike, *,
                    bounds: Any = (-np.inf, np.inf),
                    method: str = "tau", order: ArrayLike | None = None,
                    block_len: int | None = None, n_boot: int = 300,
-                   rng: np.random.Generator | int | None = None) -> FitResult:
+                   rng: np.random.Generator | int | None = None,
+                   linear: bool = False) -> FitResult:
     """Least-squares fit of ``y = f(x, *p)`` with errors that respect correlated residuals.
 
     Neighbouring points of a coarse-grained profile or of a time series share grains and
@@ -321,7 +342,9 @@ def fit_correlated(f: Callable[..., np.ndarray], x: ArrayLike, y: ArrayLike, *,
     the fit counts ``N_eff = N / tau`` independent points. ``method="bootstrap"``: a moving
     block bootstrap (blocks of ``block_len`` consecutive points, default ``ceil(4 tau)``) of
     the refit; the covariance is that of the resampled parameters.
-    NaN points are dropped; needs more points than parameters.
+    NaN points are dropped; needs more points than parameters. ``linear=True`` declares the
+    model linear in its parameters (a line, a polynomial): it is then solved in closed form,
+    the same optimum without an iterative fit (``bounds`` do not apply).
     """
     if method not in ("tau", "bootstrap"):
         raise ValueError(f"fit_correlated: method={method!r}; allowed: 'tau', 'bootstrap'")
@@ -354,6 +377,8 @@ def fit_correlated(f: Callable[..., np.ndarray], x: ArrayLike, y: ArrayLike, *,
 
     def _fit(xx: np.ndarray, yy: np.ndarray, sg: np.ndarray | None,
              start: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+        if linear:
+            return _linear_fit(f, xx, yy, sg, absolute_sigma, npar)
         return curve_fit(f, xx, yy, p0=list(start), sigma=sg,
                          absolute_sigma=sg is not None and absolute_sigma, bounds=bounds,
                          maxfev=20000)

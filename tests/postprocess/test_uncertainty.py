@@ -126,6 +126,26 @@ def test_fit_errors_account_for_correlated_residuals():
         u.fit_correlated(_line, [0, 1, np.nan], [0, 1, 2], p0=[0, 1])
 
 
+@pytest.mark.parametrize("weights", ["none", "absolute", "relative"])
+def test_closed_form_linear_fit_is_the_iterative_fit(weights):
+    """``linear=True`` (closed-form least squares, used by the steady-state test) gives the
+    optimum and covariance of the iterative fit, for a line and a quadratic, with no weights,
+    absolute errors and relative weights; correlated residuals inflate both the same way."""
+    rng = np.random.default_rng(5)
+    x = np.linspace(-1.0, 3.0, 400)
+    sigma = None if weights == "none" else rng.uniform(0.01, 0.05, x.size)
+    absolute = weights != "relative"
+    for model, p0 in ((_line, [0.0, 1.0]),
+                      (lambda x, a, b, c: a + b * x + c * x**2, [0.0, 0.0, 0.0])):
+        y = 0.3 + 0.5 * x - 0.1 * x**2 + 0.03 * ar1(rng, 0.7, x.size, mu=0.0)
+        it = u.fit_correlated(model, x, y, p0=p0, sigma=sigma, absolute_sigma=absolute)
+        cf = u.fit_correlated(model, x, y, p0=p0, sigma=sigma, absolute_sigma=absolute,
+                              linear=True)
+        np.testing.assert_allclose(cf.params, it.params, rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(cf.cov, it.cov, rtol=1e-6, atol=1e-14)
+        assert cf.tau == pytest.approx(it.tau, rel=1e-6) and cf.tau > 1.5
+
+
 @pytest.mark.parametrize(("value", "err", "text"), [
     (0.1401, 0.0047, "0.140 ± 0.005"),
     (0.1401, 0.002328, "0.1401 ± 0.0023"),

@@ -34,7 +34,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from continuum.fluxes import ShearRateFlux
-from continuum.segregation import solve_segregation_1d
 from postprocess.uncertainty import (
     combine_runs,
     fit_correlated,
@@ -122,6 +121,8 @@ def solve_1d(z: np.ndarray, c0: np.ndarray, t_out: np.ndarray, flux: ShearRateFl
     """Concentration ``(n_t, n_z)`` of the 1D model from ``c0`` at the times ``t_out``
     (implicit steps of ``t_out[-1] / steps``)."""
     t_out = np.asarray(t_out, dtype=float)
+    from continuum.segregation import solve_segregation_1d  # SciPy's sparse: on first use
+
     res = solve_segregation_1d(z, np.clip(c0, 0.0, 1.0), flux=flux, t_end=float(t_out[-1]),
                                t_out=t_out, dt=float(t_out[-1]) / steps, units="d")
     return np.asarray(res.c)

@@ -435,7 +435,11 @@ def measured_steady(meas: Mapping[str, Any], t: Sequence[float], *,
               if k not in set(ignore) and isinstance(v, Mapping) and "verdict" in v}
     if not states:
         return None
-    bad = [f"{v.get('observable') or k} {v['verdict']}" for k, v in states.items()
+    def label(k: str, v: Mapping[str, Any]) -> str:  # the driver's record: what it tested
+        obs = str(v.get("observable") or k)
+        return f"run.steady {obs}" if k == "run" else obs
+
+    bad = [f"{label(k, v)} {v['verdict']}" for k, v in states.items()
            if v["verdict"] != "steady"]
     if bad:
         return False, "; ".join(bad), None
@@ -444,7 +448,8 @@ def measured_steady(meas: Mapping[str, Any], t: Sequence[float], *,
     t0 = max(starts) if starts else -math.inf
     ta = np.asarray(t, float)
     idx = int(np.searchsorted(ta, t0)) if ta.size else 0
-    return (True, f"steady from t = {t0:.4g} ({', '.join(sorted(states))})",
+    return (True, f"steady from t = {t0:.4g} "
+            f"({', '.join(sorted(label(k, v) for k, v in states.items()))})",
             min(idx, max(ta.size - 1, 0)))
 
 

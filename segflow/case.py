@@ -49,8 +49,8 @@ from segflow.schema import Model as _Model
 from segflow.schema import check as _check
 
 __all__ = [
-    "RCP_2D", "RCP_3D", "AnnularCell", "Case", "CaseError", "ChuteCell", "Derived",
-    "ShearCell", "case_to_dict", "derive", "load_case",
+    "OBSERVABLES", "RCP_2D", "RCP_3D", "AnnularCell", "Case", "CaseError", "ChuteCell",
+    "Derived", "ShearCell", "case_to_dict", "derive", "load_case",
 ]
 
 #: Largest timestep allowed, as a fraction of the binary contact time.
@@ -165,19 +165,33 @@ class Steady(_Model):
     """Run to a steady state instead of a guessed duration (:mod:`postprocess.steady`).
 
     The production stage runs in chunks of ``run.duration``: after each, the ``observable``
-    of the production thermo table is tested (MSER-5 start, slope within ``n_sigma`` of its
-    noise over a window of at least ``min_independent`` correlation times); the run goes on
+    column of the production thermo table (``ke``, or ``com_large``: the large grains'
+    centre of mass along the bed normal, which goes on rising while a segregating chute's
+    kinetic energy is already steady) is tested (MSER-5 start, slope within ``n_sigma`` of
+    its noise over a window of at least ``min_independent`` correlation times); the run goes on
     from ``final.restart`` until it is steady, accelerates without bound, or reaches
     ``max_duration`` (then it is marked ``not steady``).
     """
 
-    observable: Literal["ke"] = Field(
-        default="ke", description="thermo column tested: ke (kinetic energy)")
+    observable: Literal["ke", "com_large"] = Field(
+        default="ke",
+        description="thermo column tested: 'ke' (the thermo kinetic energy; every cell); "
+        "'com_large' (mass-weighted mean height of the large grains, their centre of mass "
+        "along the bed normal, measured from the box floor (0 on that axis): z in the 3D chute, "
+        "the annular and the split-bottom cells, y in the 2D chute; refused in the shear "
+        "cell, which has no bed normal, and in a case without large grains)")
     max_duration: Time = Field(description="longest production time [time]")
     n_sigma: Annotated[float, Field(ge=1.0, le=10.0)] = Field(
         default=3.0, description="slope test threshold in standard errors, 1 .. 10")
     min_independent: Annotated[float, Field(ge=1.0, le=1e9)] = Field(
         default=10.0, description="least correlation times the steady window spans, >= 1")
+
+
+#: what each ``run.steady.observable`` is, in words (criteria and reports name it)
+OBSERVABLES = {
+    "ke": "kinetic energy",
+    "com_large": "height of the large grains' centre of mass along the bed normal",
+}
 
 
 class Run(_Model):
@@ -584,6 +598,16 @@ def derive(case: Case) -> Derived:
     n_small = round(fs * bulk.solid / vs)
     _check(n_large + n_small >= 2, "cell", cell.kind,
            "the cell holds fewer than 2 grains; enlarge it")
+    steady = case.run.steady
+    if steady is not None and steady.observable == "com_large":
+        _check(cell_type.bed_normal(case) is not None, "run.steady.observable",
+               steady.observable,
+               f"cell kind '{cell.kind}' has no bed normal (no gravity, periodic in every "
+               "direction), so the large grains' centre of mass is no height; allowed here: "
+               "'ke' ('com_large' needs a chute, annular or split_bottom cell)")
+        _check(n_large > 0, "run.steady.observable", steady.observable,
+               f"the case has no large grains to track (grains.volume_fractions.large = "
+               f"{fl:g} gives {n_large}); allowed here: 'ke'")
     _check(n_large + n_small <= 5_000_000, "cell", cell.kind,
            f"{n_large + n_small} grains exceeds the 5,000,000 supported")
 

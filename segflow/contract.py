@@ -331,10 +331,13 @@ FILES: tuple[FileContract, ...] = (
         "thermo.tsv", False, "postprocess.read_thermo, postprocess.steady",
         "thermo table, tab separated, header line first; stages (pour or compression, then "
         "production) each restart at step 0",
-        {"required": ["step", "time"], "optional": ["atoms", "ke", "dmin", "..."],
+        {"required": ["step", "time"], "optional": ["atoms", "ke", "dmin", "com_large", "..."],
          "meaning": {"step": "timestep number [1]", "time": "time [time]",
                      "ke": "kinetic energy [energy]", "dmin": "smallest centre distance "
-                     "over the sum of radii [1]"}}),
+                     "over the sum of radii [1]",
+                     "com_large": "the large grains' centre of mass along the bed normal, "
+                     "mass-weighted (written when run.steady.observable is com_large) "
+                     "[length]"}}),
     FileContract("run.json", False, "(provenance; not read by the post-processing)",
                  "segflow run's record: case, engine and version, segflow version, timings, "
                  "watchdog extremes, status"),

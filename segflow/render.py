@@ -170,6 +170,7 @@ def template_context(case: Case, derived: Derived, box_info: dict[str, Any],
         "d_max": dmax,
         "density": g.density,
         "resume": restart_file is not None,
+        **_observable_context(case, derived),
     }
     if restart_file is not None:
         if restart_file not in ("restart.a", "restart.b", "final.restart"):  # final: run.steady
@@ -178,6 +179,21 @@ def template_context(case: Case, derived: Derived, box_info: dict[str, Any],
         ctx["restart_file"] = restart_file
     ctx.update(derived.cell.context(case, derived, box_info))
     return ctx
+
+
+def _observable_context(case: Case, derived: Derived) -> dict[str, Any]:
+    """The thermo-table column of ``run.steady.observable: com_large``: ``com_large_axis``
+    (the bed normal as a LAMMPS vector component, 1..3; 0 for no column) and
+    ``large_type`` (the large species' atom type)."""
+    steady = case.run.steady
+    large = next(sp["type"] for sp in derived.species if sp["name"] == "large")
+    if steady is None or steady.observable != "com_large":
+        return {"com_large_axis": 0, "large_type": int(large)}
+    normal = derived.cell.bed_normal(case)
+    if normal is None:  # refused by segflow.case.derive; a guard for a hand-made Case
+        raise RenderError(f"run.steady.observable = 'com_large': cell kind "
+                          f"{case.cell.kind!r} has no bed normal")
+    return {"com_large_axis": "xyz".index(normal) + 1, "large_type": int(large)}
 
 
 def render_script(case: Case, derived: Derived | None = None,

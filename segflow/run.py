@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from segflow import __version__
-from segflow.case import Case, Derived, case_to_dict, derive
+from segflow.case import OBSERVABLES, Case, Derived, case_to_dict, derive
 from segflow.engine import (
     LAUNCHERS,
     EngineError,
@@ -792,17 +792,20 @@ def _steady_chunk(case: Case, work: Path) -> dict[str, Any] | None:
     t, y = read_thermo(work, st.observable)
     res = steady_window(t, y, observable=st.observable, n_sigma=st.n_sigma,
                         min_independent=st.min_independent).to_dict()
+    # the criterion names what was tested: the thermo column and what it is
+    res["criterion"] = f"{st.observable} ({OBSERVABLES[st.observable]}): {res['criterion']}"
     log = work / "steady_chunks.json"
     chunks = json.loads(log.read_text()) if log.exists() else []
-    chunks.append({"duration": case.run.duration, "verdict": res["verdict"],
-                   "t_start": res["t_start"], "criterion": res["criterion"]})
+    chunks.append({"duration": case.run.duration, "observable": st.observable,
+                   "verdict": res["verdict"], "t_start": res["t_start"],
+                   "criterion": res["criterion"]})
     write_text_atomic(log, json.dumps(chunks, indent=1))
     more = res["verdict"] == "not steady" and case.run.duration < st.max_duration * (1 - 1e-12)
     if res["verdict"] == "accelerating":
         _notice(f"{case.name}: {st.observable} grows without bound ({res['criterion']}); "
                 "stopping")
     elif more:
-        _notice(f"{case.name}: not steady after t = {case.run.duration:g} "
+        _notice(f"{case.name}: {st.observable} not steady after t = {case.run.duration:g} "
                 f"({res['criterion']}); continuing from final.restart")
     hit_max = res["verdict"] == "not steady" and not more
     record = {"observable": st.observable, "verdict": res["verdict"],

@@ -199,6 +199,16 @@ class CellType:
     def gravity_vector(self, case: Case, gmag: float) -> tuple[float, float, float]:
         return (0.0, 0.0, -gmag) if self.has_gravity else (0.0, 0.0, 0.0)
 
+    def bed_normal(self, case: Case) -> str | None:
+        """The axis normal to the cell's base along which a grain's coordinate is its height
+        (never wrapped: the box is bounded along it), or ``None`` when the cell has none.
+
+        ``run.steady.observable: com_large`` tracks the large grains' centre of mass along it.
+        Default: ``z`` in the gravity cells (gravity along ``-z``, a floor at ``z = 0``);
+        the gravity-free shear cell has none.
+        """
+        return "z" if self.has_gravity else None
+
     def facts(self, case: Case, derived: Derived) -> CellFacts:
         dim = self.dimension(case.cell)
         return CellFacts(kind=self.kind, dimension=dim, flow_axis="x",

@@ -147,6 +147,10 @@ class Chute(CellType):
     def gravity_vector(self, case: Case, gmag: float) -> tuple[float, float, float]:
         return tilted_gravity(gmag, case.cell.angle_deg, case.cell.dimension)
 
+    def bed_normal(self, case: Case) -> str | None:
+        """z normal to the base in 3D, y in 2D (the box is bounded along it: ``fm``)."""
+        return "z" if case.cell.dimension == 3 else "y"
+
     def context(self, case: Case, derived: Derived, box: dict[str, Any]) -> dict[str, Any]:
         cell = case.cell
         geom = derived.geometry

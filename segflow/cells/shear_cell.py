@@ -167,6 +167,11 @@ class Shear(CellType):
     def flowing_species_extra(self, case: Case, name: str) -> dict[str, Any]:
         return {"rising": name == case.cell.rising}
 
+    def bed_normal(self, case: Case) -> str | None:
+        """None: no gravity, no base; the box is periodic in every direction (z, the shear
+        gradient, wraps), so a centre of mass along it is no height."""
+        return None
+
     def buoyancy(self, case: Case, n_small: int, n_large: int) -> Buoyancy:
         """The buoyancy of the seeded grains (their diameters are the seed's first draws)."""
         cell = case.cell

@@ -304,6 +304,20 @@ def test_measured_steady_reads_detector_records():
     assert V.measured_steady({}, t) is None
 
 
+def test_measured_steady_names_what_the_driver_tested():
+    """The driver's record (``steady.run``) is labelled by the observable it tested, not as
+    "run": a chute run to a steady com_large says so beside the fields stage's ke."""
+    t = np.linspace(0, 10, 11)
+    rec = {"steady": {"ke": {"observable": "ke", "verdict": "steady", "t_start": 2.0},
+                      "run": {"observable": "com_large", "verdict": "not steady",
+                              "t_start": None}}}
+    steady, note, idx = V.measured_steady(rec, t)
+    assert not steady and note == "run.steady com_large not steady" and idx is None
+    rec["steady"]["run"] |= {"verdict": "steady", "t_start": 7.0}
+    steady, note, idx = V.measured_steady(rec, t)
+    assert steady and idx == 7 and note == "steady from t = 7 (ke, run.steady com_large)"
+
+
 def test_run_info_reports_the_production_time_a_chunked_run_really_had():
     """A chute asked for 200 sqrt(d/g) and continued in chunks to 600 until steady: the row
     says 600 (in units of sqrt(d_s/g), g = 2 here, so 600 / sqrt(1/2)); without the steady

@@ -115,6 +115,8 @@ def _check_against_dump(folder, axis: str, d_small: float) -> tuple[int, float, 
     fr = frames(folder / "particles.dump")
     got, want, plain = [], [], []
     for f in fr:
+        if f["step"] not in rows:   # LIGGGHTS's fix print skips the set-up of a run (step 0)
+            continue
         large = f["type"] == 2
         m, h = f["mass"][large], f[axis + "u"][large]   # unwrapped (bounded along it anyway)
         assert np.array_equal(h, f[axis][large])
@@ -126,7 +128,7 @@ def _check_against_dump(folder, axis: str, d_small: float) -> tuple[int, float, 
         assert lo + d_small < want[-1] < hi
     got, want, plain = np.array(got), np.array(want), np.array(plain)
     np.testing.assert_allclose(got, want, rtol=1e-8, atol=0)
-    return len(fr), float(np.max(np.abs(got / want - 1))), float(np.max(np.abs(plain / want - 1)))
+    return len(got), float(np.max(np.abs(got / want - 1))), float(np.max(np.abs(plain / want - 1)))
 
 
 @pytest.mark.dem
@@ -153,6 +155,7 @@ def test_chunked_run_tracks_the_large_grains_centre_of_mass(tmp_path, dim):
     assert steps == sorted(set(steps)) and steps[-1] == max(_production_rows(folder)) > end1
     assert sum(s > end1 for s in steps) >= 3     # frames of the resumed chunk are compared
     n, dev, dev_plain = _check_against_dump(folder, meta["depth_axis"], 1.0)
+    assert n == len(fr)                          # LAMMPS prints a row at every dump step
     print(f"{dim}D: {n} frames, max |com_large / dump - 1| = {dev:.2g}, unweighted mean off "
           f"by up to {dev_plain:.2g}")
     # the weighting matters (size spread 0.1): the unweighted mean misses by far more
@@ -176,4 +179,4 @@ def test_liggghts_column_is_the_large_grains_centre_of_mass(tmp_path):
     n, dev, dev_plain = _check_against_dump(tmp_path, "z", case.grains.d_small)
     print(f"LIGGGHTS: {n} frames, max |com_large / dump - 1| = {dev:.2g}, unweighted mean off "
           f"by up to {dev_plain:.2g}")
-    assert n >= 5 and dev_plain > 1e-6
+    assert n >= 4 and dev_plain > 1e-6          # rows at steps 644, 1288, 1932, 2576

@@ -49,9 +49,12 @@ sweeps:
   chute3d:
     preset: chute-dem-segregation-reduced
     description: LIGGGHTS chute study set-up (Hertz, E = 5 MPa, d_l/d_s = 2) from a layered start (large below small), 16 x 8 x 16 d_s; two slopes at mu = 0.4 and two frictions at 25 deg
+    # run in chunks of 8 s (354 sqrt(d/g)) until the large grains' centre of mass is steady
+    # (run.steady, observable com_large), at most 16 s: the kinetic energy of these beds is
+    # steady long before their segregation is
     overrides:
       cell: {length_d: 16.0, width_d: 8.0, height_d: 16.0, initial: layered}
-      run: {settle_time: 0.5, duration: 8.0}
+      run: {settle_time: 0.5, duration: 8.0, steady: {observable: com_large, max_duration: 16.0}}
       output: {dump_interval: 0.1}
     columns: {angle_deg: cell.angle_deg, friction: contact.friction}
     rows:
@@ -61,9 +64,10 @@ sweeps:
   chute2d:
     preset: chute2d-large-grains-friction-reduced
     description: 2D chute of disks (d_L/d_S = 2, 8 % spread, mu = 0.5, e = 0.25), 40 x 20 d_S, three large fractions at two slopes each (mu_s of the affine mu(I) fit needs two slopes)
+    # chunks of 100 sqrt(d/g) until the large disks' centre of mass is steady, at most 300
     overrides:
       cell: {length_d: 40.0, height_d: 20.0}
-      run: {settle_time: 10.0, duration: 100.0}
+      run: {settle_time: 10.0, duration: 100.0, steady: {observable: com_large, max_duration: 300.0}}
       output: {dump_interval: 2.0, thermo_interval: 0.5}
     columns:
       large: grains.volume_fractions.large

@@ -20,6 +20,8 @@ Modules
   Birge-ratio combination of runs, fits with correlated residuals, significant-digit printing.
 """
 
+from segflow.lazy import lazy_exports
+
 _LAZY = {  # public name -> the submodule that defines it (imported on first use)
     "AnnularFields": "postprocess.fields",
     "BoxFields": "postprocess.fields",
@@ -76,22 +78,4 @@ __all__ = [
     "write_measurements",
 ]
 
-
-def __getattr__(name: str):
-    """Import a public name's submodule on first use (PEP 562): ``import postprocess`` stays cheap,
-    so a job that needs one module does not pay for SciPy, MDAnalysis and the rest."""
-    mod = _LAZY.get(name)
-    if mod is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    if mod == __name__:  # a submodule itself (``from postprocess import exact``)
-        value = importlib.import_module(f"{__name__}.{name}")
-    else:
-        value = getattr(importlib.import_module(mod), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, __all__)

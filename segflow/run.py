@@ -779,11 +779,18 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
     return final
 
 
+#: observables whose accelerating rise means a flow with no steady state (the run stops);
+#: any other observable that rises faster and faster is merely not steady yet
+RUNAWAY_OBSERVABLES = frozenset({"ke"})
+
+
 def _steady_chunk(case: Case, work: Path) -> dict[str, Any] | None:
     """After a production chunk of a ``run.steady`` case: test the observable of the whole
     production stage so far (:func:`postprocess.steady.steady_window`), append the verdict to
     ``steady_chunks.json`` and say whether to run another chunk (not steady, not
-    accelerating, ``max_duration`` not reached). ``None`` for a case without ``run.steady``."""
+    accelerating, ``max_duration`` not reached). Only the kinetic energy can stop a run as
+    ``accelerating`` (:data:`RUNAWAY_OBSERVABLES`). ``None`` for a case without
+    ``run.steady``."""
     st = case.run.steady
     if st is None:
         return None
@@ -794,6 +801,13 @@ def _steady_chunk(case: Case, work: Path) -> dict[str, Any] | None:
                         min_independent=st.min_independent).to_dict()
     # the criterion names what was tested: the thermo column and what it is
     res["criterion"] = f"{st.observable} ({OBSERVABLES[st.observable]}): {res['criterion']}"
+    if res["verdict"] == "accelerating" and st.observable not in RUNAWAY_OBSERVABLES:
+        # a flow whose kinetic energy grows without bound has no steady state and stops; a
+        # segregation observable rising faster (large grains reaching the surface) is only
+        # not steady yet: the run goes on
+        res["verdict"] = "not steady"
+        res["criterion"] += (f"; a quickening {st.observable} is no runaway flow (only "
+                             f"{', '.join(sorted(RUNAWAY_OBSERVABLES))} stops a run): going on")
     log = work / "steady_chunks.json"
     chunks = json.loads(log.read_text()) if log.exists() else []
     chunks.append({"duration": case.run.duration, "observable": st.observable,

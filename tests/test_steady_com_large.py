@@ -180,3 +180,33 @@ def test_liggghts_column_is_the_large_grains_centre_of_mass(tmp_path):
     print(f"LIGGGHTS: {n} frames, max |com_large / dump - 1| = {dev:.2g}, unweighted mean off "
           f"by up to {dev_plain:.2g}")
     assert n >= 4 and dev_plain > 1e-6          # rows at steps 644, 1288, 1932, 2576
+
+
+@pytest.mark.parametrize(("observable", "goes_on"), [("com_large", True), ("ke", False)])
+def test_a_quickening_segregation_is_not_a_runaway_flow(tmp_path, observable, goes_on):
+    """The same accelerating rise (quadratic in t, plus noise) in the thermo column: in the
+    kinetic energy it is a flow with no steady state and the run stops (``accelerating``); in
+    the large grains' centre of mass it is segregation speeding up as the large grains reach
+    the surface, and the run goes on to its next chunk (the validation campaign's 2D chute at
+    c = 0.15 and 26 deg stopped at t = 200 of 300 before this)."""
+    from segflow.run import _steady_chunk
+
+    case = load_case(_chute(2, observable=observable, max_duration=3.0))
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 1.0, 400)
+    rise = 5.0 + 40.0 * t**2 + rng.normal(0.0, 0.05, t.size)
+    noise = 100.0 + rng.normal(0.0, 0.5, t.size)
+    ke, com = (rise, noise) if observable == "ke" else (noise, rise)
+    rows = ["step\ttime\tatoms\tke\tdmin\tcom_large"]
+    rows += [f"{i}\t{ti:.6f}\t500\t{k:.6f}\t0.99\t{c:.6f}"
+             for i, (ti, k, c) in enumerate(zip(t, ke, com, strict=True))]
+    (tmp_path / "thermo.tsv").write_text("\n".join(rows) + "\n")
+    out = _steady_chunk(case, tmp_path)
+    rec = out["record"]
+    assert out["continue"] is goes_on
+    assert rec["verdict"] == ("not steady" if goes_on else "accelerating")
+    assert rec["observable"] == observable and rec["hit_max_duration"] is False
+    assert ("no runaway flow" in rec["criterion"]) is goes_on
+    assert "accelerating: slope of the last quarter" in rec["criterion"]
+    log = json.loads((tmp_path / "steady_chunks.json").read_text())
+    assert [c["verdict"] for c in log] == [rec["verdict"]]

@@ -55,7 +55,9 @@ for cid in P.ids["chute"] + P.ids["chute2d"]:
 comparisons = []
 for cid in P.ids["chute"] + P.ids["chute2d"] + P.ids["annular"]:
     cmp_ = json.loads(Path(f"results/comparison/{cid}.json").read_text())
-    info = V.run_info(cid, P.cases[cid]["case"], P.cases[cid]["n_flowing"])
+    meas = json.loads(Path(f"results/measurements/{cid}.json").read_text())
+    # meas: the production time the run really had (continued in chunks to max_duration)
+    info = V.run_info(cid, P.cases[cid]["case"], P.cases[cid]["n_flowing"], meas=meas)
     comparisons.append({"info": info, "rms_c": cmp_["rms_c"], "rms_c_static": cmp_["rms_c_static"]})
 annular = []
 for cid in P.ids["annular"]:

@@ -1,5 +1,5 @@
 # Validation campaign: the runs behind the validation table (README, "Validation campaign"),
-# as large and long as 2 cores allow in about an hour:
+# as large and long as 2 cores allow in about an hour and a half:
 #   make validation          (= snakemake --configfile config/validation.yaml --cores 2)
 # Every case reruns from scratch in its own results folder (results/ of the working directory).
 # Claims that need more than this get their paper-scale runs in config/paper.yaml.

@@ -13,7 +13,9 @@ state). Reports:
 * ``outside_lammps_share``: 1 - lammps_s / job_s (the driver's own work in the DEM jobs --
   start-up, packing, the steady-state test between chunks -- plus post-processing,
   calibration, continuum, plots, report; Snakemake's own start-up is in wall_s only);
-* ``outside_dem_jobs_share``: the share of job time in jobs other than the DEM runs.
+* ``outside_dem_jobs_share``: the share of job time in jobs other than the DEM runs;
+* ``dem_driver_s``: the DEM jobs' time outside LAMMPS (Python start-up, packing, the
+  steady-state test between chunks).
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ def analyse(work: Path) -> dict[str, float]:
     )
     nan = float("nan")
     return {"job_s": job_s, "lammps_s": lammps_s, "per_rule_s": per_rule,
+            "dem_driver_s": per_rule.get("dem", 0.0) - lammps_s,
             "outside_lammps_share": 1.0 - lammps_s / job_s if job_s else nan,
             "outside_dem_jobs_share": 1.0 - per_rule.get("dem", 0.0) / job_s if job_s else nan}
 

@@ -204,7 +204,6 @@ class SegregationPDE:
         J = sp.csr_matrix((vals, (rows, cols)), shape=(g.n_cells, g.n_cells))
         return div + bd, J
 
-
     def banded_jacobian_of_divergence(self, c: FloatArray) -> tuple[FloatArray, FloatArray]:
         """:meth:`jacobian_of_divergence` of a 1D grid without open boundaries, as the
         ``(3, N)`` banded matrix of :func:`scipy.linalg.solve_banded` (``ab[1 + i - j, j] =
@@ -222,8 +221,6 @@ class SegregationPDE:
 # ----------------------------------------------------------------------------------------------
 # solvers
 # ----------------------------------------------------------------------------------------------
-
-
 @dataclass
 class ImplicitSolver:
     """Backward Euler (``order=1``, bounded) or variable-step BDF2 (``order=2``) with Newton.

@@ -699,15 +699,15 @@ def _execute(case: Case, derived: dict[str, Any], final: Path, work: Path,
         finally:
             sig.pgid = None
     wall = time.perf_counter() - t0
-    segments.append({"resumed_from": None if checkpoint is None
-                     else {"file": checkpoint[0], "step": checkpoint[1]},
-                     "steps": total, "wall_s": wall, "duration": case.run.duration})
     try:  # the whole table once more: a blow-up between two polls is caught here
         watch.poll()
     except WatchdogTrip as trip:
         _fail(work, base, trip.detail)
-    segments[-1] |= {"max_ke_per_grain": watch.worst_ke,
-                     "max_overlap_lower_bound_d": watch.worst_overlap}
+    segments.append({"resumed_from": None if checkpoint is None
+                     else {"file": checkpoint[0], "step": checkpoint[1]},
+                     "steps": total, "wall_s": wall, "duration": case.run.duration,
+                     "max_ke_per_grain": watch.worst_ke,
+                     "max_overlap_lower_bound_d": watch.worst_overlap})
     try:  # a wrong layout explains a failure better than the log's tail
         guard.final(rc)
     except ParallelLayoutError as err:

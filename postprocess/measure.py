@@ -12,8 +12,6 @@
 * :func:`fit_mu_I` — ``mu = mu_s + (mu_2 - mu_s) / (I_0 / I + 1)`` (GDR MiDi 2004; the 2D
   chute study
   eq. 3) and :func:`fit_mu_I_affine` — the 2D chute study's affine ``mu = mu_s + a I``;
-* :func:`steady_state` — first time after which a series (kinetic energy, a concentration
-  profile) stays constant within its noise;
 * :func:`contact_counts` — contacts per tracked grain along its trajectory (the LIGGGHTS
   chute study § 4);
 * :func:`write_measurements` — an HDF5 file with units and descriptions.
@@ -35,15 +33,13 @@ import numpy as np
 
 from postprocess.frame import CaseData, Frame
 from postprocess.reader import iter_dump_blocks, iter_frames, read_case
-from postprocess.uncertainty import curve_fit
+from postprocess.uncertainty import block_average, curve_fit
 from segflow.h5io import unit_table
 
 __all__ = [
-    "Segregation", "block_average", "contact_class_stress", "contact_counts",
-    "degree_of_segregation",
-    "detect_steady_state", "diffusivity",
-    "fit_mu_I", "fit_mu_I_affine", "global_stress", "kinetic_energy", "percolation_and_drag",
-    "rheology_points", "steady_state", "write_measurements",
+    "Segregation", "contact_class_stress", "contact_counts", "degree_of_segregation",
+    "diffusivity", "fit_mu_I", "fit_mu_I_affine", "global_stress", "kinetic_energy",
+    "percolation_and_drag", "rheology_points", "write_measurements",
 ]
 
 
@@ -61,12 +57,10 @@ def _case_and_frames(case_dir: Any, frames_iter: Iterable[Frame] | None,
     return case, frames_iter
 
 
-def block_average(x: np.ndarray, n_blocks: int) -> tuple[float, float]:
-    """Mean and standard error of ``x (n_blocks,)`` block values: ``std(ddof=1)/sqrt(n)``."""
-    x = np.asarray(x, dtype=float)
-    if x.size < 2:
-        raise ValueError(f"n_blocks={n_blocks}: need at least 2 blocks for an uncertainty")
-    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size))
+def _mean_err(block_values: Iterable[float]) -> tuple[float, float]:
+    """Mean and standard error of independent per-block estimates (one block each)."""
+    b = block_average(np.asarray(list(block_values), dtype=float), block_len=1)
+    return b.mean, b.err
 
 
 def _blocks(n: int, n_blocks: int, name: str = "n_blocks") -> list[slice]:
@@ -305,7 +299,7 @@ def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
         out |= {"t_start": float(ta[0]), "first_frame": int(i0), "n_frames_run": int(n_all),
                 "steady_state": st.to_dict()}
     for name, vals in (("w_p", w), ("w_p_falling", wf), ("p", pb), ("I", ib), ("kappa", kb)):
-        out[name], out[f"{name}_err"] = block_average(vals, n_blocks)
+        out[name], out[f"{name}_err"] = _mean_err(vals)
     out["w_p_scaled"] = out["w_p"] / (dbar * gdot)
     out["w_p_scaled_err"] = out["w_p_err"] / (dbar * gdot)
     out["flux_balance"] = phi_r * out["w_p"] + (1 - phi_r) * out["w_p_falling"]
@@ -388,7 +382,7 @@ def diffusivity(case_dir: str | Path | CaseData | None = None, *,
     for a_i, a in enumerate(axes):
         dvals = [0.5 * np.polyfit(lags[sel], msd[b, sel, a_i], 1)[0] for b in range(n_blocks)]
         name = "D_" + "xyz"[a]
-        out[name], out[name + "_err"] = block_average(np.asarray(dvals), n_blocks)
+        out[name], out[name + "_err"] = _mean_err(dvals)
         out["msd_" + "xyz"[a]] = msd[:, 1:, a_i].mean(0)
     return out
 
@@ -457,85 +451,6 @@ def fit_mu_I_affine(I: np.ndarray, mu: np.ndarray) -> tuple[float, float, np.nda
 
 
 # --------------------------------------------------------------------------- steady state
-def steady_state(t: np.ndarray, series: np.ndarray, *, reference: float = 0.25,
-                 window: int | None = None, n_sigma: float = 3.0) -> int | None:
-    """Index of the first frame from which ``series`` stays constant within its noise.
-
-    ``series (T,)`` or ``(T, K)`` (e.g. kinetic energy, or a concentration profile per
-    frame). The last ``reference`` fraction of the run defines the steady mean ``m`` and
-    noise ``s`` (per component). It must itself be steady: a linear trend across it larger
-    than ``s`` returns ``None``. Otherwise the answer is the first index ``i`` such that
-    every running mean over ``window`` frames (default ``max(3, T/20)``) from ``i`` on lies
-    within ``m +- n_sigma s``, for every component; ``None`` if none.
-    """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(series, dtype=float)
-    if y.ndim == 1:
-        y = y[:, None]
-    if y.shape[0] != t.size:
-        raise ValueError(f"steady_state: t has {t.size} frames, series {y.shape[0]}")
-    n = t.size
-    nref = max(3, round(reference * n))
-    if n < nref + 2:
-        raise ValueError(f"steady_state: {n} frames are too few (reference={reference})")
-    ref = y[-nref:]
-    tr = t[-nref:]
-    m = ref.mean(0)
-    coef = np.polyfit(tr - tr.mean(), ref, 1)[0]
-    resid = ref - (m + np.outer(tr - tr.mean(), coef))
-    s = resid.std(0, ddof=1)
-    floor = 1e-12 * np.maximum(np.abs(m), 1e-300)
-    s = np.maximum(s, floor)
-    if np.any(np.abs(coef) * (tr[-1] - tr[0]) > 2.0 * s):
-        return None
-    w = max(3, n // 20) if window is None else int(window)
-    kern = np.ones(w) / w
-    run = np.stack([np.convolve(y[:, k], kern, mode="valid") for k in range(y.shape[1])], 1)
-    ok = np.all(np.abs(run - m) <= n_sigma * s, axis=1)           # (n - w + 1,)
-    bad = np.flatnonzero(~ok)
-    first = 0 if bad.size == 0 else int(bad[-1]) + 1
-    if first >= ok.size:
-        return None
-    return first
-
-
-def detect_steady_state(case_dir: str | Path | CaseData | None = None, *,
-                        frames_iter: Iterable[Frame] | None = None,
-                        case: CaseData | None = None, nbins: int = 20,
-                        width: float | None = None, **kwargs: Any) -> dict[str, Any]:
-    """Steady state of a run: kinetic energy *and* concentration profile constant (the LIGGGHTS
-    chute study).
-
-    Streams the frames once: per frame the translational kinetic energy of the flowing grains
-    and the large-grain concentration profile ``c_large(z)`` (:func:`profile_fields` with
-    ``nbins``, ``width``). Applies :func:`steady_state` (``kwargs`` passed on) to both and
-    returns ``index_ke``, ``index_concentration``, ``index`` (the later of the two, ``None``
-    if either never settles) and ``t_steady``, with the series ``t``, ``ke``, ``c_large``.
-    """
-    from postprocess.fields import profile_fields
-
-    case, stream = _case_and_frames(case_dir, frames_iter, case, None, contacts=False)
-    t: list[float] = []
-    ke: list[float] = []
-
-    def tap(frames: Iterable[Frame]) -> Iterable[Frame]:
-        for fr in frames:
-            flow = fr.species >= 0
-            ke.append(0.5 * float(np.sum(fr.mass[flow] * np.sum(fr.v[flow] ** 2, axis=1))))
-            t.append(fr.time)
-            yield fr
-
-    prof = profile_fields(case=case, frames_iter=tap(stream), nbins=nbins, width=width)
-    ta, kea = np.asarray(t), np.asarray(ke)
-    c = np.nan_to_num(prof.c_large, nan=0.0)
-    i_ke = steady_state(ta, kea, **kwargs)
-    i_c = steady_state(ta, c, **kwargs)
-    idx = None if i_ke is None or i_c is None else max(i_ke, i_c)
-    return {"index_ke": i_ke, "index_concentration": i_c, "index": idx,
-            "t_steady": None if idx is None else float(ta[idx]), "t": ta, "ke": kea,
-            "c_large": prof.c_large, "z": prof.z}
-
-
 def kinetic_energy(case_dir: str | Path | CaseData, *, frames: slice | None = None
                    ) -> tuple[np.ndarray, np.ndarray]:
     """``(t (T,), KE (T,))`` translational kinetic energy of the flowing grains per frame."""

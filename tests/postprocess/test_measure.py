@@ -147,21 +147,6 @@ def test_fit_mu_I_recovers_parameters(rng):
         pp.fit_mu_I(I, mu[:-1])
 
 
-def test_steady_state_detection(rng):
-    t = np.arange(400.0)
-    ke = 1 + 5 * np.exp(-t / 30) + rng.normal(0, 0.02, t.size)
-    i = pp.steady_state(t, ke)
-    # the transient falls below the 3-sigma band (0.06) at t = 30 ln(5/0.06) = 133
-    assert i is not None and 100 <= i <= 160
-    assert pp.steady_state(t, 1 + 0.01 * t + rng.normal(0, 0.02, t.size)) is None
-    # a concentration profile (T, K): each component must have settled
-    prof = 0.5 + np.outer(np.exp(-t / 50), np.linspace(-0.4, 0.4, 8)) \
-        + rng.normal(0, 0.01, (t.size, 8))
-    j = pp.steady_state(t, prof)
-    # the largest component settles into its 3-sigma band at t = 50 ln(0.4/0.03) = 130
-    assert j is not None and 100 <= j <= 160
-
-
 def test_contact_counts_on_a_chain():
     case = make_case([Species(1, "small", 1.0, 1.0), Species(2, "large", 1.0, 1.0)])
     x = np.array([[1.0, 1, 1], [1.95, 1, 1], [2.9, 1, 1], [8, 8, 8]])
@@ -192,36 +177,11 @@ def test_write_measurements(tmp_path, rng):
     assert not (tmp_path / "x.h5").exists()
 
 
-def test_block_average():
-    m, e = pp.block_average(np.array([1.0, 2.0, 3.0, 4.0]), 4)
-    assert m == 2.5
-    assert e == pytest.approx(np.std([1, 2, 3, 4], ddof=1) / 2)
-
-
-def test_detect_steady_state_needs_energy_and_profile(rng):
-    """KE settles at t ~ 30 ln(4/0.06) = 126; the profile (a decaying linear segregation ramp,
-    outer-bin amplitude 0.375 exp(-t/90), binomial noise 0.016 per bin) at
-    ~ 90 ln(0.375/0.047) = 187: the run is steady from the later one."""
-    case = make_case([Species(1, "small", 1.0, 1.0), Species(2, "large", 1.5, 1.0)])
-    n, t_frames = 4000, 400
-    frames = []
-    for k in range(t_frames):
-        amp = 0.5 * np.exp(-k / 90.0)
-        z = rng.uniform(0, L, n)
-        p_large = np.clip(0.5 + amp * (z / L - 0.5) * 2, 0, 1)
-        types = np.where(rng.uniform(size=n) < p_large, 2, 1)
-        x = np.c_[rng.uniform(0, L, (n, 2)), z]
-        fr = make_frame(case, x, types, _box(), step=k, time=float(k))
-        scale = np.sqrt((1 + 4 * np.exp(-k / 30.0) + rng.normal(0, 0.02)) / 1.0)
-        v = rng.normal(size=(n, 3))
-        v *= scale / np.sqrt(0.5 * np.sum(fr.mass[:, None] * v**2) / 1.0)
-        fr.v[:] = v
-        frames.append(fr)
-    out = pp.detect_steady_state(case=case, frames_iter=frames, nbins=4, width=2.0)
-    assert 90 <= out["index_ke"] <= 150
-    assert 140 <= out["index_concentration"] <= 230
-    assert out["index"] == out["index_concentration"]
-    assert out["t_steady"] == pytest.approx(out["index"])
+def test_block_values_give_mean_and_standard_error():
+    """Per-block estimates (one value a block): mean and ``std(ddof=1)/sqrt(n)``."""
+    b = pp.block_average(np.array([1.0, 2.0, 3.0, 4.0]), block_len=1)
+    assert b.mean == 2.5
+    assert b.err == pytest.approx(np.std([1, 2, 3, 4], ddof=1) / 2)
 
 
 def test_rheology_points_drop_surface_and_base():

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal
 
@@ -60,6 +61,9 @@ class ShearCell(Model):
 #: mixtures, friction 0.5 (Bancroft & Johnson 2021, table 2)
 PHI_C_TABLE = ((1.0, 0.587), (1.05, 0.588), (1.11, 0.589), (1.25, 0.591), (1.43, 0.596),
                (1.67, 0.603), (2.0, 0.612))
+#: uncertainty of a table 2 entry: the paper states none and prints three decimals, so the
+#: rounding (half the last digit) is the least it carries
+PHI_C_ERR = 0.0005
 #: I ~ (Phi_c - Phi) / I_SLOPE (Bancroft & Johnson 2021 eq. 3.6, figure 3a); the slope is
 #: the one this project's shear cell measured (I = 0.58 at Phi = 0.50, monodisperse, mu 0.5)
 I_SLOPE = 0.15
@@ -72,11 +76,25 @@ B_TILDE_MAX = 1.0
 
 
 def critical_fraction(size_ratio: float) -> float:
-    """Phi_c of Bancroft & Johnson 2021 table 2 (linear in s between its entries; s > 2 is
-    beyond the table and takes its last value)."""
-    s = max(size_ratio, 1.0 / size_ratio)
+    """Phi_c of Bancroft & Johnson 2021 table 2, linear in s between its entries.
+
+    ``size_ratio`` is d_r/d_f or its inverse (an equal-volume mixture is symmetric in the two).
+    The table covers 1 <= s <= 2; outside it Phi_c is unknown and a ``ValueError`` names the
+    range (no extrapolation: a guessed Phi_c would move every B~ and the pressure exponent).
+    """
+    s = max(size_ratio, 1.0 / size_ratio) if size_ratio > 0 else size_ratio
     xs, ys = zip(*PHI_C_TABLE, strict=True)
+    if not (math.isfinite(s) and xs[0] <= s <= xs[-1]):
+        raise ValueError(f"size ratio {size_ratio:g}: Phi_c of Bancroft & Johnson 2021 "
+                         f"table 2 is known for {xs[0]:g} <= s <= {xs[-1]:g} only")
     return float(np.interp(s, xs, ys))
+
+
+def scaled_buoyancy(B: float, solid_fraction: float, phi_c: float) -> float | None:
+    """B~ = B (Phi_c - Phi)^(7/4) (Bancroft & Johnson 2021 eq. 3.4); None at or above Phi_c,
+    where the scaling is undefined."""
+    gap = phi_c - solid_fraction
+    return B * gap**1.75 if gap > 0 else None
 
 
 def inertial_number_estimate(solid_fraction: float, size_ratio: float) -> float:
@@ -150,6 +168,10 @@ class Shear(CellType):
         cell, g = case.cell, case.grains
         check(cell.solid_fraction <= RCP_3D, "cell.solid_fraction", cell.solid_fraction,
               f"must not exceed random close packing of spheres ({RCP_3D})")
+        s_max = PHI_C_TABLE[-1][0]
+        check(g.size_ratio <= s_max, "grains.size_ratio", g.size_ratio,
+              f"the shear cell needs Phi_c, which Bancroft & Johnson 2021 table 2 gives for "
+              f"1 <= s <= {s_max:g}")
         check(cell.box_d * g.d_small >= 4.0 * g.d_large, "cell.box_d", cell.box_d,
               f"the box must be at least 4 large diameters wide (>= {4 * g.size_ratio:g})")
         return ShearGeometry(box=cell.box_d * g.d_small)
@@ -187,9 +209,8 @@ class Shear(CellType):
         d_bar = phi_r * d[cell.rising] + (1.0 - phi_r) * d[falling]
         B = b.acceleration[cell.rising] / (d_bar * cell.shear_rate**2)
         phi_c = critical_fraction(g.size_ratio)
-        gap = phi_c - cell.solid_fraction
         return dataclasses.replace(b, B=B, phi_c=phi_c,
-                                   B_tilde=B * gap**1.75 if gap > 0 else None)
+                                   B_tilde=scaled_buoyancy(B, cell.solid_fraction, phi_c))
 
     def extra(self, case: Case, n_small: int, n_large: int) -> dict[str, Any]:
         b = self.buoyancy(case, n_small, n_large)

@@ -117,9 +117,15 @@ def test_bagnold_exponent_fit():
 
 
 def test_phi_critical_table():
+    """One Phi_c (the shear cell's): table 2 interpolated, symmetric in s and 1/s, refused
+    outside the table; the validation name is the same function."""
+    from segflow.cells.shear_cell import critical_fraction
+
+    assert V.phi_critical is critical_fraction
     assert V.phi_critical(1.0) == 0.587 and V.phi_critical(2.0) == 0.612
     assert V.phi_critical(1.5) == pytest.approx(0.596 + (0.603 - 0.596) * 0.07 / 0.24)
-    with pytest.raises(ValueError, match="size_ratio"):
+    assert V.phi_critical(0.5) == V.phi_critical(2.0)
+    with pytest.raises(ValueError, match="size ratio 3: .* 1 <= s <= 2"):
         V.phi_critical(3.0)
 
 
@@ -192,34 +198,61 @@ def test_chute_claims_slope_friction_inversion():
     assert rows["chute-slope"].verdict == V.AGREES
 
 
+def _chute2d(phi, angle, I, rng, *, mu_s=None):
+    """A 2D chute record whose bulk flow gives exactly ``I_Phi = I`` (section 4's formula):
+    V = I H sqrt(P/rho) / ((5/3) <d>)."""
+    T, Z = 8, 10
+    H, P, rho, d = 20.0, 9.0, 0.8, 1.0 + phi
+    return {"info": V.RunInfo(f"{phi}-{angle}", 4000, 300.0, "t/sqrt(d/g)", True),
+            "large_fraction": phi, "angle": angle, "c_large": np.full((T, Z), phi),
+            "qp_large": 0.30 + 0.01 * rng.standard_normal((T, Z)),
+            "qp_small": 0.25 + 0.01 * rng.standard_normal((T, Z)),
+            "H": H, "P": P, "rho": rho, "d_mean": d,
+            "V": I * H * math.sqrt(P / rho) / (5.0 / 3.0 * d),
+            "qp_contacts": {"large": 0.31 + 0.01 * rng.standard_normal(40),
+                            "small_small": 0.24 + 0.01 * rng.standard_normal(40)}}
+
+
 def test_chute2d_claims():
+    """Per-run points mu = tan(theta) on the affine mu_s(Phi) + 0.5 I: the fit through each
+    fraction's three slopes recovers mu_s exactly, and dmu_s/dPhi = 0.0556."""
     rng = np.random.default_rng(3)
     runs = []
     for phi in (0.15, 0.45, 0.75):
         mu_s = 0.295 + 0.0556 * phi
-        for angle, I0 in ((22, 0.05), (25, 0.15)):
-            T, Z = 8, 10
-            I = I0 * (1 + 0.2 * rng.standard_normal((T, Z)))
-            mu = mu_s + 0.5 * I + 0.002 * rng.standard_normal((T, Z))
-            c = np.full((T, Z), phi)
-            runs.append({"info": V.RunInfo(f"{phi}-{angle}", 4000, 300.0, "t/sqrt(d/g)", True),
-                         "large_fraction": phi, "angle": angle, "c_large": c,
-                         "qp_large": 0.30 + 0.01 * rng.standard_normal((T, Z)),
-                         "qp_small": 0.25 + 0.01 * rng.standard_normal((T, Z)),
-                         "I": I, "mu": mu, "steady": 2,
-                         "qp_contacts": {"large": 0.31 + 0.01 * rng.standard_normal(40),
-                                         "small_small": 0.24 + 0.01 * rng.standard_normal(40)}})
+        for angle in (22.0, 24.0, 26.0):
+            I = (math.tan(math.radians(angle)) - mu_s) / 0.5
+            runs.append(_chute2d(phi, angle, I, rng))
+    assert V.run_point(runs[0]) == pytest.approx(
+        ((math.tan(math.radians(22.0)) - 0.295 - 0.0556 * 0.15) / 0.5,
+         math.tan(math.radians(22.0))), rel=1e-12)
     rows = {c.id: c for c in V.chute2d_claims(runs)}
     qp = rows["chute2d-qp"]
     assert qp.verdict == V.AGREES and qp.value == pytest.approx(0.05, abs=0.005)
     ss = rows["chute2d-qp-contacts"]
     assert ss.verdict == V.AGREES and ss.value == pytest.approx(0.07, abs=0.005)
-    assert len(ss.runs) == 4                     # the 0.75 runs are above the 0.7 limit
+    assert len(ss.runs) == 6                     # the 0.75 runs are above the 0.7 limit
     mu = rows["chute2d-mu_s"]
-    assert mu.verdict == V.AGREES and mu.value == pytest.approx(0.0556, abs=0.01)
-    one_slope = [r for r in runs if r["angle"] == 22]
-    mu1 = {c.id: c for c in V.chute2d_claims(one_slope)}["chute2d-mu_s"]
-    assert mu1.verdict == V.UNRESOLVED and "one slope" in mu1.reason
+    assert mu.verdict == V.AGREES and mu.value == pytest.approx(0.0556, rel=1e-9)
+    assert "μ_s(0.15) = 0.303" in mu.note
+    two_slopes = [r for r in runs if r["angle"] != 26.0]
+    mu2 = {c.id: c for c in V.chute2d_claims(two_slopes)}["chute2d-mu_s"]
+    assert mu2.verdict == V.UNRESOLVED
+    assert "needs ≥ 3 slopes per fraction (have 2)" in mu2.reason
+
+
+def test_whole_run_rows_are_not_gated_on_a_steady_verdict():
+    """q/p and the contact classes are measured over the whole run (the 2D study, section 3),
+    so a run that is not steady still enters them; mu_s (steady bulk flow) is blocked."""
+    rng = np.random.default_rng(5)
+    runs = [_chute2d(phi, a, (math.tan(math.radians(a)) - 0.3) / 0.5, rng)
+            for phi in (0.15, 0.45) for a in (22.0, 24.0, 26.0)]
+    runs[0]["info"] = V.RunInfo("unsteady", 4000, 300.0, "t/sqrt(d/g)", False, "KE drifting")
+    rows = {c.id: c for c in V.chute2d_claims(runs)}
+    assert rows["chute2d-qp"].verdict == V.AGREES
+    assert rows["chute2d-qp-contacts"].verdict == V.AGREES
+    assert rows["chute2d-mu_s"].verdict == V.UNRESOLVED
+    assert "KE drifting" in rows["chute2d-mu_s"].reason
 
 
 def test_continuum_and_annular_claims():
@@ -229,9 +262,31 @@ def test_continuum_and_annular_claims():
                                {"info": info, "rms_c": 0.02, "rms_c_static": 0.02}])
     assert [r.verdict for r in rows] == [V.AGREES, V.DISAGREES, V.UNRESOLVED]
     assert "barely segregated" in rows[2].reason and "baseline" in rows[1].reason
-    ann = V.annular_claims([{"info": info, "which": "DEM", "top_inner": [0.6, 0.62, 0.61],
-                             "top_outer": [0.5, 0.51, 0.5]}])
-    assert ann[0].verdict == V.AGREES and ann[0].value == pytest.approx(0.1067, abs=1e-3)
+    assert rows[0].verdict_text == ("agrees with segflow's bound < 0.5 (the paper gives "
+                                    "none)")
+    assert "no prediction band" in rows[0].note
+
+
+def test_annular_row_is_the_change_since_the_first_window():
+    """Inner - outer at the top: 0.10 at the first window (the packing), then 0.10, 0.15,
+    0.17, 0.16 with the steady part from window 2: the change is mean(0.15, 0.17, 0.16) -
+    0.10 = 0.06; its error the window scatter (0.01) over sqrt(3) and once more for the
+    first window: hypot(0.01/sqrt(3), 0.01)."""
+    rec = {"info": INFO, "which": "DEM", "first": 2,
+           "top_inner": [0.60, 0.61, 0.66, 0.68, 0.66], "top_outer": [0.5, 0.51, 0.51, 0.51, 0.5]}
+    (row,) = V.annular_claims([rec])
+    assert row.value == pytest.approx(0.06, abs=1e-12)
+    assert row.err == pytest.approx(math.hypot(0.01 / math.sqrt(3), 0.01), rel=1e-9)
+    assert row.verdict == V.AGREES                            # 0.06 > 2 x 0.0115
+    # a packing difference that the flow does not change is no gathering
+    flat = dict(rec, top_inner=[0.6, 0.6, 0.61, 0.59, 0.6], top_outer=[0.5] * 5)
+    (row,) = V.annular_claims([flat])
+    assert row.value == pytest.approx(0.0, abs=1e-12) and row.verdict == V.UNRESOLVED
+    # the continuum sampled at its own times: first and last state, no noise
+    cont = {"info": INFO, "which": "continuum", "first": 1, "top_inner": [0.6, 0.64],
+            "top_outer": [0.5, 0.5]}
+    (row,) = V.annular_claims([cont])
+    assert (row.value, row.err) == (pytest.approx(0.04), 0.0)
 
 
 def test_claims_serialise_without_nan_text():
@@ -322,11 +377,13 @@ def test_run_info_reports_the_production_time_a_chunked_run_really_had():
     """A chute asked for 200 sqrt(d/g) and continued in chunks to 600 until steady: the row
     says 600 (in units of sqrt(d_s/g), g = 2 here, so 600 / sqrt(1/2)); without the steady
     record, the case's duration; a shear cell in strains gdot T."""
-    assert V._gravity({"run": {"gravity": 2.0}}) == 2.0
+    from postprocess.validation.records import _gravity
+
+    assert _gravity({"run": {"gravity": 2.0}}) == 2.0
     case = {"cell": {"kind": "chute", "angle_deg": 26.0},
             "run": {"duration": 200.0, "gravity": 2.0}, "grains": {"d_small": 1.0}}
     meas = {"steady": {"run": {"duration_run": 600.0, "chunks": 3, "verdict": "steady"}}}
-    g = V._gravity(case)
+    g = _gravity(case)
     tau = math.sqrt(1.0 / g)
     assert V.run_info("c", case, 10, meas=meas).duration == pytest.approx(600.0 / tau)
     assert V.run_info("c", case, 10).duration == pytest.approx(200.0 / tau)

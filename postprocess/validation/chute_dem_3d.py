@@ -1,0 +1,168 @@
+"""The LIGGGHTS chute study: "Discrete element modelling of grain size segregation in
+bi-disperse granular flows down chute" (3D DEM, Hertz, d_l/d_s = 2, layered starts).
+
+Records (:func:`~postprocess.validation.records.chute_record`): ``info`` (time in
+``sqrt(d/g)``), ``angle``, ``friction``, ``initial`` (``layered``/``mixed``), ``t`` (scaled),
+``alpha`` (eq. 5), and for tracked runs ``contacts_small_sinking``, ``contacts_large_rising``
+(mean contacts per tracked grain, arrays over the tracked grains).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from postprocess.uncertainty import curve_fit, format_value
+from postprocess.validation.core import BOUND, Claim, Published, Spec, combine, missing, row
+
+SOURCE = ("Discrete element modelling of grain size segregation in bi-disperse granular "
+          "flows down chute")
+SHORT = "“Grain size segregation … down chute” (LIGGGHTS DEM)"
+Run = Mapping[str, Any]
+#: the friction coefficients the study varies (table 1, group II: 0.1–0.5)
+FRICTION_RANGE = (0.1, 0.5)
+
+INVERTS = Spec(
+    "chute-inverts", SOURCE, "a layered bed (large below small) mixes, then inverts",
+    "final α (mean of the last quarter), every layered run combined",
+    Published("above", 0.5, text="inverts: α → > 0.5 (large on top)", tolerance=BOUND,
+              cite="section 3.1, eq. 5, figures 2–3 (α_∞ > 0.5 in all cases)"),
+    "α(t) of eq. 5 from the species' centres of mass; final α = mean of the last quarter "
+    "(error from 4 blocks); every layered run enters, combined with the Birge inflation")
+SLOPE = Spec(
+    "chute-slope", SOURCE, "α(t) rises faster on steeper slopes",
+    "1/τ of α(t) = α_f + (α_0 − α_f) e^(−t/τ), steep − shallow",
+    Published("above", 0.0, text="faster rise (1/τ) on the steeper slope (> 0)",
+              tolerance=BOUND, cite="section 3.1, figure 2 (group I, μ = 0.4)"),
+    "relaxation rate of α(t) over the whole run, two layered runs at one friction")
+FRICTION = Spec(
+    "chute-friction", SOURCE, "final α grows with the friction coefficient (0.1 ≤ μ ≤ 0.5)",
+    "final α, high − low friction",
+    Published("above", 0.0, text="final α larger for the larger friction (> 0)",
+              tolerance=BOUND, cite="section 3.1, figures 3–4 (group II, μ = 0.1–0.5)"),
+    "difference of final α of two layered runs at one slope, frictions inside 0.1–0.5")
+CONTACTS = Spec(
+    "chute-contacts", SOURCE,
+    "tracked small grains sink with fewer contacts than rising large ones",
+    "mean contacts, rising large − sinking small",
+    Published("above", 0.0, text="rising large grains have more contacts (> 0)",
+              tolerance=BOUND, cite="section 4, figures 6–7 (≈ 3 against ≈ 8 contacts)"),
+    "contacts per frame over the whole run of the small grains that sank most and the large "
+    "grains that rose most, every tracked run combined")
+SPECS = (INVERTS, SLOPE, FRICTION, CONTACTS)
+
+
+def final_alpha(t: np.ndarray, a: np.ndarray, frac: float = 0.25) -> tuple[float, float]:
+    """Mean of the last ``frac`` of a series and its error (4 blocks)."""
+    a = np.asarray(a, float)
+    tail = a[-max(4, round(frac * a.size)):]
+    means = np.array([b.mean() for b in np.array_split(tail, 4) if b.size])
+    return float(tail.mean()), float(means.std(ddof=1) / math.sqrt(means.size))
+
+
+def relaxation_rate(t: np.ndarray, a: np.ndarray) -> tuple[float, float]:
+    """``(1/tau, err)`` of ``a(t) = a_f + (a_0 - a_f) exp(-t/tau)`` fitted to a series; the
+    covariance is scaled by the residuals (``curve_fit``'s default)."""
+    t, a = np.asarray(t, float) - float(t[0]), np.asarray(a, float)
+    ok = np.isfinite(a)
+    if ok.sum() < 4 or np.ptp(t) == 0:
+        return math.nan, math.nan
+
+    def model(tt: np.ndarray, a0: float, af: float, rate: float) -> np.ndarray:
+        return af + (a0 - af) * np.exp(-rate * tt)
+
+    span = float(np.ptp(t))
+    try:
+        popt, pcov = curve_fit(model, t[ok], a[ok], p0=[a[ok][0], a[ok][-1], 3.0 / span],
+                               bounds=([-1, -1, 0.01 / span], [2, 2, 1e3 / span]),
+                               maxfev=20000)
+    except RuntimeError:
+        return math.nan, math.nan
+    err = float(np.sqrt(pcov[2, 2])) if np.isfinite(pcov[2, 2]) else math.nan
+    return float(popt[2]), err
+
+
+def pair(runs: Sequence[Run], key: str, same: str) -> tuple[Run, Run] | None:
+    """Two runs with equal ``same`` and the most different ``key`` (low, high), or None."""
+    best = None
+    for a in runs:
+        for b in runs:
+            wider = best is None or b[key] - a[key] > best[1][key] - best[0][key]
+            if a[same] == b[same] and b[key] > a[key] and wider:
+                best = (a, b)
+    return best
+
+
+def inverts_claim(layered: Sequence[Run]) -> Claim:
+    """Every layered run's final α, combined (no best-of-N)."""
+    finals = [final_alpha(c["t"], c["alpha"]) for c in layered]
+    v, e, note = combine([f for f, _ in finals], [s for _, s in finals])
+    each = "; ".join(f"{c['info'].case}: α_end = {format_value(*f)}"
+                     for c, f in zip(layered, finals, strict=True))
+    return row(INVERTS, v, e, [c["info"] for c in layered], note=f"{note}; {each}")
+
+
+def slope_claim(layered: Sequence[Run]) -> Claim:
+    """α(t) over the whole run (not gated on a steady state: the paper compares the rise)."""
+    p = pair(layered, "angle", "friction")
+    if p is None:
+        return row(SLOPE, math.nan, math.nan, [c["info"] for c in layered], unresolved=True,
+                   reason="no two layered chutes at the same friction and different slopes")
+    lo, hi = p
+    r0, r1 = (relaxation_rate(c["t"], c["alpha"]) for c in p)
+    return row(SLOPE, r1[0] - r0[0], math.hypot(r0[1], r1[1]), [lo["info"], hi["info"]],
+               gated=False, note=f"θ = {lo['angle']:g}°: {format_value(*r0)}, "
+                                 f"θ = {hi['angle']:g}°: {format_value(*r1)} per √(d/g)")
+
+
+def friction_claim(layered: Sequence[Run]) -> Claim:
+    """Final α against friction, only the runs inside the study's friction range."""
+    lo_mu, hi_mu = FRICTION_RANGE
+    inside = [c for c in layered if lo_mu <= c["friction"] <= hi_mu]
+    out = [c["info"].case for c in layered if c not in inside]
+    left = (f"{len(out)} run(s) outside the study's μ = {lo_mu:g}–{hi_mu:g} left out "
+            f"({', '.join(out)})" if out else "")
+    p = pair(inside, "friction", "angle")
+    if p is None:
+        why = "no two layered chutes at the same slope and different frictions inside " \
+              f"μ = {lo_mu:g}–{hi_mu:g}"
+        return row(FRICTION, math.nan, math.nan, [c["info"] for c in layered],
+                   unresolved=True, reason=f"{why}; {left}" if left else why)
+    lo, hi = p
+    f0, f1 = (final_alpha(c["t"], c["alpha"]) for c in p)
+    note = f"μ = {lo['friction']:g}: {format_value(*f0)}, μ = {hi['friction']:g}: " \
+           f"{format_value(*f1)}"
+    return row(FRICTION, f1[0] - f0[0], math.hypot(f0[1], f1[1]), [lo["info"], hi["info"]],
+               note=f"{note}; {left}" if left else note)
+
+
+def contacts_claim(layered: Sequence[Run]) -> Claim:
+    """Every tracked run's contact difference, combined; over the whole run (not gated)."""
+    tracked = [c for c in layered if c.get("contacts_small_sinking") is not None]
+    if not tracked:
+        return missing(CONTACTS, "tracked grains of a layered 3D chute")
+    diffs, notes = [], []
+    for c in tracked:
+        s = np.asarray(c["contacts_small_sinking"], float)
+        lg = np.asarray(c["contacts_large_rising"], float)
+        if s.size < 2 or lg.size < 2:
+            continue
+        e = math.hypot(lg.std(ddof=1) / math.sqrt(lg.size), s.std(ddof=1) / math.sqrt(s.size))
+        diffs.append((float(lg.mean() - s.mean()), e))
+        notes.append(f"{c['info'].case}: {lg.size} large, {s.size} small tracked, "
+                     f"{lg.mean():.2f} vs {s.mean():.2f} contacts")
+    v, e, note = combine([d for d, _ in diffs], [s for _, s in diffs])
+    return row(CONTACTS, v, e, [c["info"] for c in tracked], gated=False,
+               note="; ".join([note, *notes]))
+
+
+def chute_claims(chutes: Sequence[Run]) -> list[Claim]:
+    """Every row of the study from the campaign's layered 3D chutes."""
+    layered = [c for c in chutes if c.get("initial") == "layered"]
+    if not layered:
+        return [missing(s, "3D chute from a layered start") for s in SPECS]
+    return [inverts_claim(layered), slope_claim(layered), friction_claim(layered),
+            contacts_claim(layered)]

@@ -1,0 +1,172 @@
+"""The poster "A three-dimensional continuum model for coupled size segregation and flow in
+bidisperse granular mixtures" (coupled segregation + nonlocal granular fluidity): the
+continuum against the DEM, the Bagnold profile of its inclined plane, and the annular cell.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from postprocess.validation.core import (
+    BOUND,
+    FIT,
+    SEGFLOW,
+    Claim,
+    Published,
+    Spec,
+    combine,
+    fit_bagnold_exponent,
+    missing,
+    row,
+)
+
+SOURCE = ("A three-dimensional continuum model for coupled size segregation and flow in "
+          "bidisperse granular mixtures")
+SHORT = "“3D continuum model for coupled size segregation and flow” (poster)"
+Run = Mapping[str, Any]
+#: a DEM that changed by less than this rms from its first window has nothing to predict
+MIN_CHANGE = 0.05
+
+# segflow's bound: the poster shows profiles side by side without an error measure; beating a
+# model that does not segregate at all twofold is the least that "follows the model" can mean
+CONTINUUM = Spec(
+    "continuum-profiles", SOURCE, "DEM concentration profiles follow the coupled continuum "
+    "model", "rms_c / rms_c(no segregation)",
+    Published("below", 0.5, text="rms_c / rms_c(no segregation) < 0.5", tolerance=SEGFLOW,
+              cite="validation cases (inclined plane, annular shear): profiles compared "
+                   "by eye"),
+    "rms concentration error of the continuum over the sample windows after the first, over "
+    "that of the first window carried forward; a prediction's error is its band")
+# segflow's band: Bagnold's 3/2 is a theory value; ±0.15 (10 %) is segflow's reading of how
+# far a bed of a few tens of grains, with a base layer and a dilute surface, may depart from it
+BAGNOLD = Spec(
+    "poster-bagnold", SOURCE, "Bagnold velocity profile at steady state",
+    "n of v = v_b + (v_s − v_b)[1 − (1 − ζ)^n]",
+    Published("value", 1.5, 0.15, text="3/2 (Bagnold)", tolerance=SEGFLOW,
+              cite="inclined-plane case (H/d = 50, θ = 26°): Bagnold profile; no error "
+                   "stated"),
+    "exponent of a Bagnold-form fit to each steady chute's mean downslope velocity, runs "
+    "combined")
+ANNULAR = Spec(
+    "annular-inner-top", SOURCE, "large grains gather at the top near the inner wall",
+    "change of c_large(top, inner) − c_large(top, outer) since the first window",
+    Published("above", 0.0, text="Δc(top, inner − outer) grows (> 0)", tolerance=BOUND,
+              cite="annular shear with gravity case (R_i = 20 d, R_o = 40 d, H = 30 d)"),
+    "top-half inner–outer difference of c_large per window, mean over the steady windows "
+    "minus the first window (the initial packing's difference is not the flow's doing)")
+
+
+def _is_fit(c: Run) -> bool:
+    case = c["info"].case
+    return c.get("role") == "calibration" or case in (c.get("fitted_on") or ())
+
+
+def _ratio_err(c: Run, ratio: float) -> tuple[float, str]:
+    """The ratio's error: ``ratio_err``, or the prediction's band on rms_c (``band`` or
+    ``err``) with the baseline's error (``rms_c_static_err``) in quadrature."""
+    if c.get("ratio_err") is not None:
+        return float(c["ratio_err"]), ""
+    band = c.get("band", c.get("err"))
+    if band is None:
+        return 0.0, "no prediction band: the row carries no parameter uncertainty"
+    rel_c = float(band) / float(c["rms_c"]) if c["rms_c"] > 0 else 0.0
+    rel_b = float(c.get("rms_c_static_err") or 0.0) / float(c["rms_c_static"])
+    return abs(ratio) * math.hypot(rel_c, rel_b), ""
+
+
+def continuum_claims(comparisons: Sequence[Run]) -> list[Claim]:
+    """One row per compared case: calibration runs as fits, the others as predictions.
+
+    Record: ``info``, ``rms_c``, ``rms_c_static``; optional ``role`` (``calibration`` /
+    ``prediction``), ``fitted_on`` (case ids), ``band`` or ``err`` (on rms_c), ``ratio_err``,
+    ``rms_c_static_err``. A run the model was fitted on is a :data:`FIT`, never agreement.
+    """
+    if not comparisons:
+        return [missing(CONTINUUM, "compared case")]
+    out = []
+    for c in comparisons:
+        case = c["info"].case
+        base = float(c["rms_c_static"])
+        ratio = float(c["rms_c"]) / base if base > 0 else math.nan
+        err, no_band = _ratio_err(c, ratio)
+        spec = Spec(f"continuum-{case}", SOURCE, f"{CONTINUUM.claim} ({case})",
+                    CONTINUUM.quantity, CONTINUUM.published, CONTINUUM.estimator)
+        note = f"rms_c = {c['rms_c']:.3g}, no-segregation baseline {base:.3g}"
+        if c.get("fitted_on"):
+            note += f"; fitted on {', '.join(c['fitted_on'])}"
+        if _is_fit(c):
+            out.append(row(spec, ratio, err, [c["info"]], note=note, verdict_as=FIT,
+                           reason="the continuum was fitted on this run: a calibration fit, "
+                                  "not a test"))
+            continue
+        small = base < MIN_CHANGE
+        out.append(row(spec, ratio, err, [c["info"]], note="; ".join(x for x in (note, no_band)
+                                                                      if x),
+                       unresolved=small,
+                       reason=f"the DEM barely segregated (rms change {base:.3g} < "
+                              f"{MIN_CHANGE:g}): nothing to predict" if small else
+                              "the continuum does not beat the no-segregation baseline "
+                              "twofold"))
+    return out
+
+
+def bagnold_claim(chutes: Sequence[Run]) -> Claim:
+    """Every chute with a velocity profile, the exponents combined (no best-of-N).
+
+    Record: ``info``, ``zeta`` (height above the base / flow depth), ``v`` (steady mean
+    downslope velocity), ``H`` and ``d_mean`` (the bed the row names)."""
+    fits, used, beds = [], [], []
+    for c in chutes:
+        try:
+            n, ne = fit_bagnold_exponent(c["zeta"], c["v"])
+        except (ValueError, RuntimeError):
+            continue
+        fits.append((n, max(ne, 1e-9)))
+        used.append(c["info"])
+        if c.get("H") and c.get("d_mean"):
+            beds.append(f"{c['info'].case}: H = {c['H'] / c['d_mean']:.3g} d̄")
+    if not fits:
+        return missing(BAGNOLD, "chute with a velocity profile")
+    n, ne, note = combine([f for f, _ in fits], [e for _, e in fits])
+    return row(BAGNOLD, n, ne, used, note="; ".join([note, *beds]),
+               reason="the poster's plane is H = 50 d̄; a thinner bed's base layer and free "
+                      "surface take a larger share of the depth")
+
+
+def _change(ti: Sequence[float], to: Sequence[float], first: int, *, noisy: bool = True
+            ) -> tuple[float, float, int]:
+    """``(mean of the difference over windows first.. minus the first window's, error, n)``;
+    the error adds the window scatter as the first window's own noise. A deterministic
+    series (``noisy=False``: the continuum) has no error; a noisy one with a single window
+    has no error estimate (``nan``)."""
+    d = np.asarray(ti, float) - np.asarray(to, float)
+    ref, tail = d[0], d[max(int(first), 1):]
+    tail = tail[np.isfinite(tail)]
+    if not math.isfinite(ref) or tail.size == 0:
+        return math.nan, math.nan, 0
+    if tail.size == 1 or not noisy:
+        return float(tail.mean() - ref), (math.nan if noisy else 0.0), int(tail.size)
+    s = float(tail.std(ddof=1))
+    return float(tail.mean() - ref), math.hypot(s / math.sqrt(tail.size), s), int(tail.size)
+
+
+def annular_claims(runs: Sequence[Run]) -> list[Claim]:
+    """The annular cell: the change since the first window, per model (DEM, continuum).
+
+    Record: ``info``, ``which`` (``DEM`` / ``continuum``), ``top_inner``, ``top_outer``
+    (per window over the whole run) and ``first`` (first steady window)."""
+    if not runs:
+        return [missing(ANNULAR, "annular cell")]
+    out = []
+    for r in runs:
+        v, e, n = _change(r["top_inner"], r["top_outer"], int(r.get("first", 1)),
+                          noisy=r["which"] == "DEM")
+        spec = Spec(f"annular-inner-top-{r['which']}", SOURCE,
+                    f"{ANNULAR.claim} ({r['which']})", ANNULAR.quantity, ANNULAR.published,
+                    ANNULAR.estimator)
+        out.append(row(spec, v, e, [r["info"]], note=f"{n} windows against the first"))
+    return out

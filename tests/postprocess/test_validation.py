@@ -125,7 +125,7 @@ def test_phi_critical_table():
     assert V.phi_critical(1.0) == 0.587 and V.phi_critical(2.0) == 0.612
     assert V.phi_critical(1.5) == pytest.approx(0.596 + (0.603 - 0.596) * 0.07 / 0.24)
     assert V.phi_critical(0.5) == V.phi_critical(2.0)
-    with pytest.raises(ValueError, match="size ratio 3: .* 1 <= s <= 2"):
+    with pytest.raises(ValueError, match=r"size ratio 3: .* 1 <= s <= 2"):
         V.phi_critical(3.0)
 
 
@@ -392,3 +392,160 @@ def test_run_info_reports_the_production_time_a_chunked_run_really_had():
              "grains": {"d_small": 1.0}}
     info = V.run_info("s", shear, 10, meas={"steady": {"ke": {"verdict": "steady"}}})
     assert (info.duration, info.unit) == (35.0, "strains")
+
+
+# --------------------------------------------------------------------------- the papers' estimators
+def _dz_run(I, factor, *, rel=0.02, I_err=0.0, name=None):
+    law = 0.0275 * I**-0.25 + 0.0275 * I**2
+    r = _shear(0.52, 3e-3, I, 0.17)
+    r |= {"info": V.RunInfo(name or f"I{I}", 366, 80.0, "strains", True), "I_err": I_err,
+          "Dz_scaled": factor * law, "Dz_scaled_err": rel * factor * law}
+    return r
+
+
+def test_dz_is_a_ratio_to_eq_3_18_at_each_runs_own_I():
+    """Runs at 0.9 of eq. 3.18 (each +- 2 %) at I = 0.05, 0.2, 0.4: the combined ratio is
+    0.9 +- 0.018/sqrt(3) (no scatter, no Birge inflation); a run at I = 0.9, outside the
+    law's 0.01-0.8, is left out; the verdict names segflow's band."""
+    assert V.dz_law(0.2) == pytest.approx(0.0275 * 0.2**-0.25 + 0.0275 * 0.04, rel=1e-15)
+    runs = [_dz_run(I, 0.9) for I in (0.05, 0.2, 0.4)] + [_dz_run(0.9, 2.0)]
+    rows = {c.id: c for c in V.shear_cell_claims(runs)}
+    dz = rows["bj-Dz"]
+    assert dz.value == pytest.approx(0.9, rel=1e-12)
+    assert dz.err == pytest.approx(0.018 / math.sqrt(3), rel=1e-9)
+    assert len(dz.runs) == 3 and "1 run(s) outside 0.01 ≤ I ≤ 0.8" in dz.note
+    assert dz.verdict == V.AGREES and dz.own_tolerance
+    assert dz.verdict_text == "agrees within segflow's ±0.2 (the paper gives none)"
+    # runs scattered beyond their errors: the Birge ratio inflates the combined error
+    scattered = [_dz_run(0.1, 0.8, name="a"), _dz_run(0.1, 1.0, name="b")]
+    dz2 = {c.id: c for c in V.shear_cell_claims(scattered)}["bj-Dz"]
+    w = 1 / (0.02 * np.array([0.8, 1.0])) ** 2
+    mean = float(np.sum(w * [0.8, 1.0]) / w.sum())
+    birge = math.sqrt(float(np.sum(w * (np.array([0.8, 1.0]) - mean) ** 2)))
+    assert dz2.value == pytest.approx(mean, rel=1e-12)
+    assert dz2.err == pytest.approx(birge / math.sqrt(w.sum()), rel=1e-9)
+    assert "error inflated" in dz2.note
+
+
+def test_dz_ratio_propagates_the_I_error_through_the_law():
+    I, eI = 0.1, 0.01
+    q, e = V.dz_ratio(_dz_run(I, 1.0, rel=0.0, I_err=eI))
+    law = V.dz_law
+    slope = (law(I + 1e-7) - law(I - 1e-7)) / 2e-7                 # numerical derivative
+    assert q == pytest.approx(1.0, rel=1e-12)
+    assert e == pytest.approx(abs(slope) * eI / law(I), rel=1e-6)
+
+
+def test_pressure_exponent_error_includes_the_phi_c_uncertainty():
+    """p = (Phi_c - Phi)^-2 exactly (2 % errors) at Phi = 0.50, 0.54, 0.56: n = -2; the error
+    adds in quadrature to the fit error the larger shift of refits at Phi_c +- 0.0005."""
+    phis = (0.50, 0.54, 0.56)
+    runs = [_shear(phi, 3e-3, 0.2, 0.17) for phi in phis]
+    row = {c.id: c for c in V.shear_cell_claims(runs)}["bj-pressure"]
+    lp = np.log([r["p_scaled"] for r in runs])
+
+    def slope(phic):
+        lx = np.log(phic - np.array(phis))
+        return np.polyfit(lx, lp, 1)[0], lx
+
+    n0, lx = slope(0.587)
+    fit_err = 0.02 / math.sqrt(np.sum((lx - lx.mean()) ** 2))       # equal relative weights
+    shift = max(abs(slope(0.587 + s)[0] - n0) for s in (-0.0005, 0.0005))
+    assert row.value == pytest.approx(-2.0, abs=1e-9)
+    assert row.err == pytest.approx(math.hypot(fit_err, shift), rel=1e-6)
+    assert shift > 0.5 * fit_err > 0 and "Φ_c = 0.587 ± 0.0005" in row.note
+    assert row.verdict_text.startswith("agrees within segflow's ±0.2")
+
+
+def test_every_row_names_where_its_band_comes_from():
+    """Each Published row carries its band's source and a citation; the rows the issue lists as
+    invented bands say 'segflow' and their verdict text says the paper gives none."""
+    rows = V.campaign_claims()
+    assert all(r.published.tolerance in V.TOLERANCES and r.published.cite for r in rows)
+    assert all(r.estimator for r in rows)
+    tol = {r.id: r.published.tolerance for r in rows}
+    for cid in ("bj-Dz", "bj-pressure", "bj-linear-B", "poster-bagnold"):
+        assert tol[cid] == V.SEGFLOW, cid
+    assert tol["bj-kappa"] == tol["bj-drag-exponent"] == V.PAPER
+    assert tol["gray-peclet"] == V.PAPER_DATA
+    with pytest.raises(ValueError, match="tolerance"):
+        V.Published("value", 1.0, 0.1, tolerance="guess")
+    # a paper's own band never reads as segflow's
+    k = {c.id: c for c in V.shear_cell_claims([_shear(0.52, 3e-3, 0.2, 0.17)])}["bj-kappa"]
+    assert k.verdict == V.AGREES and k.verdict_text == V.AGREES and not k.own_tolerance
+
+
+def _layered(name, angle, mu, tau, fin, steady=True):
+    t = np.linspace(0, 400, 101)
+    return {"info": V.RunInfo(name, 2000, 400.0, "t/sqrt(d/g)", steady), "angle": angle,
+            "friction": mu, "initial": "layered", "t": t, "alpha": _alpha(t, tau, fin)}
+
+
+def test_inversion_uses_every_run_and_friction_stays_in_the_papers_range():
+    """Final alpha 0.8, 0.7 and 0.3 (each exact, block error 0 -> floor): every run enters the
+    inversion row, so the run that did not invert pulls the combined value; the mu = 0.6 run
+    (outside 0.1-0.5) does not enter the friction row, which says so."""
+    runs = [_layered("a25-m04", 25, 0.4, 20, 0.8), _layered("a25-m02", 25, 0.2, 20, 0.7),
+            _layered("a25-m06", 25, 0.6, 20, 0.9)]
+    rows = {c.id: c for c in V.chute_claims(runs)}
+    inv = rows["chute-inverts"]
+    assert len(inv.runs) == 3 and "3 runs" in inv.note
+    finals = [float(r["alpha"][-25:].mean()) for r in runs]
+    assert min(finals) < inv.value < max(finals)
+    fr = rows["chute-friction"]
+    assert {r.case for r in fr.runs} == {"a25-m04", "a25-m02"}
+    assert fr.value == pytest.approx(finals[0] - finals[1], abs=1e-9)
+    assert "outside the study's μ = 0.1–0.5 left out (a25-m06)" in fr.note
+    only_out = [runs[0], runs[2]]
+    fr2 = {c.id: c for c in V.chute_claims(only_out)}["chute-friction"]
+    assert fr2.verdict == V.UNRESOLVED and "inside μ = 0.1–0.5" in fr2.reason
+
+
+def test_slope_row_is_not_gated_but_final_alpha_is():
+    runs = [_layered("a24", 24, 0.4, 80, 0.8, steady=False), _layered("a27", 27, 0.4, 30, 0.8)]
+    rows = {c.id: c for c in V.chute_claims(runs)}
+    assert rows["chute-slope"].verdict == V.AGREES           # alpha(t) over the whole run
+    assert rows["chute-inverts"].verdict == V.UNRESOLVED     # a final state needs steadiness
+
+
+def test_peclet_is_not_comparable_and_gives_the_depth_independent_form():
+    from continuum import exact
+
+    z = np.linspace(0.03, 0.97, 16)
+    recs = [{"info": INFO, "zeta": z, "c": exact.s_profile(z, S=6.0, D=1.0, c_mean=0.4),
+             "c_err": np.full(16, 0.01), "H": 16.0, "d_mean": 1.4}]
+    row = V.peclet_claim(recs)
+    assert row.verdict == V.NOT_COMPARABLE and "grows with the bed depth" in row.reason
+    assert row.value == pytest.approx(6.0, rel=1e-3)
+    assert f"q d̄/D = {6.0 * 1.4 / 16.0:.3g}" in row.note
+
+
+def test_continuum_rows_fitted_on_a_run_are_fits_and_predictions_carry_their_band():
+    fit_info = V.RunInfo("chute", 1000, 200.0, "t/sqrt(d/g)", True)
+    pred_info = V.RunInfo("chute-b", 1000, 200.0, "t/sqrt(d/g)", True)
+    rows = V.continuum_claims([
+        {"info": fit_info, "rms_c": 0.02, "rms_c_static": 0.1, "fitted_on": ["chute"]},
+        {"info": pred_info, "rms_c": 0.04, "rms_c_static": 0.1, "role": "prediction",
+         "fitted_on": ["chute"], "band": 0.01, "rms_c_static_err": 0.005}])
+    assert rows[0].verdict == V.FIT and "fitted on this run" in rows[0].reason
+    # 0.4 +- 0.4 hypot(0.25, 0.05) = 0.102: 0.98 sigma below the bound, so not resolved
+    assert rows[1].err == pytest.approx(0.4 * math.hypot(0.01 / 0.04, 0.005 / 0.1), rel=1e-12)
+    assert rows[1].verdict == V.UNRESOLVED
+    tight = V.continuum_claims([{"info": pred_info, "rms_c": 0.04, "rms_c_static": 0.1,
+                                 "band": 0.002, "rms_c_static_err": 0.005}])
+    assert tight[0].verdict == V.AGREES                  # 0.4 +- 0.028: 3.5 sigma below
+    role = V.continuum_claims([{"info": pred_info, "rms_c": 0.01, "rms_c_static": 0.1,
+                                "role": "calibration"}])
+    assert role[0].verdict == V.FIT
+
+
+def test_records_round_trip_through_json():
+    import json
+
+    rec = _layered("a25", 25, 0.4, 20, 0.8)
+    rec |= {"c_err": None, "nan_value": math.nan, "grid": np.arange(6.0).reshape(2, 3)}
+    back = V.record_from_json(json.loads(json.dumps(V.record_to_json(rec))))
+    assert back["info"] == rec["info"] and back["c_err"] is None
+    assert math.isnan(back["nan_value"]) and back["grid"].shape == (2, 3)
+    np.testing.assert_array_equal(back["alpha"], rec["alpha"])
+    assert V.chute_claims([back])[0].value == V.chute_claims([rec])[0].value

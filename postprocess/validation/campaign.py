@@ -44,8 +44,10 @@ def campaign_claims(*, shear: Sequence[Mapping[str, Any]] = (),
                     annular: Sequence[Mapping[str, Any]] = ()) -> list[Claim]:
     """Every paper's rows from one campaign's records, in a fixed order; claims without a run
     of their kind come back ``not resolved`` saying so. The profile rows (Bagnold, Péclet)
-    take every steady chute, 3D and 2D."""
-    steady = [c for c in (*chutes, *chutes2d) if c["info"].steady is not False]
+    take every steady chute, 3D and 2D; when none is steady, every chute (and the rows then
+    say which runs are not steady)."""
+    steady = [c for c in (*chutes, *chutes2d) if c["info"].steady is not False] or \
+        [*chutes, *chutes2d]
     return [*bancroft_johnson_2021.shear_cell_claims(shear),
             *chute_dem_3d.chute_claims(chutes),
             *chute_2d_friction.chute2d_claims(chutes2d),

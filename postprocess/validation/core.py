@@ -271,7 +271,7 @@ def combine(values: Sequence[float], errors: Sequence[float]) -> tuple[float, fl
     if not ok.any():
         return math.nan, math.nan, "no run with a finite error"
     c = combine_runs(v[ok], e[ok])
-    note = f"{c.n_runs} runs"
+    note = f"{c.n_runs} run{'s' if c.n_runs != 1 else ''}"
     if c.dof > 0:
         note += f", Birge ratio {c.birge:.2g}" + (" (error inflated)" if c.inflated else "")
         note += f", largest weight {c.max_weight:.0%}"

@@ -42,8 +42,8 @@ PECLET = Spec(
     "least-squares fit of eq. 15 to each steady chute's mean c_large(ζ), ζ = height over "
     "bed depth; every steady chute enters, combined")
 
-WHY = ("not comparable as it stands: Pe = qH/D grows with the bed depth H, and the quoted "
-       "experiments' depth in grain diameters (or their q d̄/D) is not in the source")
+WHY = ("Pe = qH/D grows with the bed depth H, and the quoted experiments' depth in grain "
+       "diameters (or their q d̄/D) is not in the source")
 
 
 def peclet_claim(chutes: Sequence[Run]) -> Claim:

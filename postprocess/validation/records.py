@@ -171,7 +171,7 @@ def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
     layered start, alpha(t) too (``segregation.steady_index``). Profiles are averaged over the
     steady windows (the last half when none); ``zeta`` is the height above the base over the
     bed depth (the field's bin edges span the bed); ``margin`` bins at each end are left out
-    of the mu(I) points.
+    of the q/p layers (the base and surface layers are no bulk).
     """
     info0 = run_info(case_id, case, n_grains, meas=meas)
     tau = math.sqrt(float(case["grains"]["d_small"]) / _gravity(case))
@@ -211,9 +211,7 @@ def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any], case: Mappi
         inner = slice(margin, -margin if margin else None)
         rec.update({"steady": first, "c_large": np.asarray(fields["c_large"])[:, inner],
                     "qp_large": qp[_species_index(fields, "large")][:, inner],
-                    "qp_small": qp[_species_index(fields, "small")][:, inner],
-                    "I": np.asarray(fields["inertial_number"])[:, inner],
-                    "mu": np.asarray(fields["mu"])[:, inner]})
+                    "qp_small": qp[_species_index(fields, "small")][:, inner]})
     return rec
 
 

@@ -515,7 +515,7 @@ def test_peclet_is_not_comparable_and_gives_the_depth_independent_form():
     recs = [{"info": INFO, "zeta": z, "c": exact.s_profile(z, S=6.0, D=1.0, c_mean=0.4),
              "c_err": np.full(16, 0.01), "H": 16.0, "d_mean": 1.4}]
     row = V.peclet_claim(recs)
-    assert row.verdict == V.NOT_COMPARABLE and "grows with the bed depth" in row.reason
+    assert row.verdict == V.NOT_COMPARABLE and "grows with the bed depth H" in row.reason
     assert row.value == pytest.approx(6.0, rel=1e-3)
     assert f"q d̄/D = {6.0 * 1.4 / 16.0:.3g}" in row.note
 

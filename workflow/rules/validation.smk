@@ -2,7 +2,8 @@
 
 
 rule validate:
-    """Validation rows: each source paper's claim against this campaign's runs (claims.json)."""
+    """Per-run records (records.json), the claims built from them (claims.json, .tsv) and
+    their Markdown table (claims.md): postprocess.validation."""
     input:
         measurements=expand("results/measurements/{case}.json", case=list(CASES)),
         fields=expand("results/fields/{case}.h5", case=list(CASES)),
@@ -12,7 +13,9 @@ rule validate:
         continuum=expand("results/continuum/{case}.h5", case=ids("annular")),
         dem=expand("results/dem/{case}", case=list(CASES)),
     output:
+        records="results/validation/records.json",
         claims="results/validation/claims.json",
+        markdown="results/validation/claims.md",
         table=report(
             "results/validation/claims.tsv",
             caption="../report/validation.rst",
@@ -32,5 +35,13 @@ rule validate:
         ids=validation_ids(),
         tracked=tracked_chutes(),
         n_track=config["validation"]["n_track"],
+        campaign=config["campaign"],
+        records_from=f"the segflow campaign '{config['campaign']}'",
+        # the continuum's calibration runs: their rows are fits, never agreement
+        calibration=[
+            c
+            for c in (config["calibration_chute"], config.get("calibration_chute_2d"))
+            if c
+        ],
     script:
         "../scripts/validate.py"

@@ -1,4 +1,6 @@
-"""Validation rows of one campaign (claims.json, claims.tsv): glue over postprocess.validation."""
+"""Validation of one campaign: the per-run records (records.json), the claims built from them
+(claims.json, claims.tsv) and their Markdown table (claims.md). Glue over postprocess.validation:
+the claims come from records.json through the same function the regeneration test calls."""
 
 import json
 import sys
@@ -9,25 +11,24 @@ import h5py
 from postprocess import read_fields
 from postprocess import validation as V
 from postprocess.steady import read_thermo
+from segflow import __version__
 from segflow.h5io import write_text_atomic
-from segflow.provenance import provenance
+from segflow.provenance import software_versions, to_json
 
 sys.stderr = open(snakemake.log[0], "w")
-P, inp = snakemake.params, snakemake.input
+P, out = snakemake.params, snakemake.output
 
 
 def fields(path):
     """Field datasets; profiles get their depth coordinate as ``z`` (``y`` in 2D files)."""
-    out = read_fields(path)
-    if "depth" in out:
-        out.setdefault("z", out["depth"])
-    return out
+    f = read_fields(path)
+    if "depth" in f:
+        f.setdefault("z", f["depth"])
+    return f
 
 
-def load(cid):
-    rec = P.cases[cid]
-    return (json.loads(Path(f"results/measurements/{cid}.json").read_text()),
-            fields(f"results/fields/{cid}.h5"), rec["case"], rec["n_flowing"])
+def meas(cid):
+    return json.loads(Path(f"results/measurements/{cid}.json").read_text())
 
 
 def thermo(cid):
@@ -39,40 +40,64 @@ def thermo(cid):
         return None
 
 
-shear = [V.shear_record(*load(c)[:3], c, P.cases[c]["n_flowing"], thermo=thermo(c))
-         for c in P.ids["shear"]]
+def info(cid):
+    """The production time the run really had (continued in chunks to max_duration)."""
+    return V.run_info(cid, P.cases[cid]["case"], P.cases[cid]["n_flowing"], meas=meas(cid))
+
+
+def engine(cid):
+    """``name version`` of the engine that ran a case (its run.json provenance)."""
+    eng = json.loads(Path(f"results/dem/{cid}/run.json").read_text()).get("engine") or {}
+    return f"{eng.get('name', '?')} {eng.get('version', '?')}"
+
+
+def comparison(cid):
+    """A continuum record: the comparison's numbers, and its role, band and fitted-on cases
+    where the comparison records them; a configured calibration run is a calibration."""
+    c = json.loads(Path(f"results/comparison/{cid}.json").read_text())
+    rec = {"info": info(cid), "rms_c": c["rms_c"], "rms_c_static": c["rms_c_static"]}
+    rec |= {k: c[k] for k in ("role", "band", "err", "ratio_err", "rms_c_static_err",
+                              "fitted_on") if c.get(k) is not None}
+    if cid in P.calibration:
+        rec["role"] = "calibration"
+    return rec
+
+
+ids = P.ids
+shear = [V.shear_record(meas(c), fields(f"results/fields/{c}.h5"), P.cases[c]["case"], c,
+                        P.cases[c]["n_flowing"], thermo=thermo(c)) for c in ids["shear"]]
 chutes, chutes2d = [], []
-for cid in P.ids["chute"] + P.ids["chute2d"]:
-    m, f, case, n = load(cid)
-    rec = V.chute_record(m, f, case, cid, n, thermo=thermo(cid))
+for cid in ids["chute"] + ids["chute2d"]:
+    rec = V.chute_record(meas(cid), fields(f"results/fields/{cid}.h5"), P.cases[cid]["case"],
+                         cid, P.cases[cid]["n_flowing"], thermo=thermo(cid))
     if cid in P.tracked:
         rec.update(V.tracked_contacts(f"results/dem/{cid}", n_track=P.n_track))
-    if cid in P.ids["chute2d"]:
-        # contact classes over the steady frames (the whole second half when not steady)
-        t0 = f["t"][rec["steady"]] if rec.get("steady") is not None else None
-        rec["qp_contacts"] = V.contact_class_series(f"results/dem/{cid}", start_time=t0)
-    (chutes if cid in P.ids["chute"] else chutes2d).append(rec)
-comparisons = []
-for cid in P.ids["chute"] + P.ids["chute2d"] + P.ids["annular"]:
-    cmp_ = json.loads(Path(f"results/comparison/{cid}.json").read_text())
-    meas = json.loads(Path(f"results/measurements/{cid}.json").read_text())
-    # meas: the production time the run really had (continued in chunks to max_duration)
-    info = V.run_info(cid, P.cases[cid]["case"], P.cases[cid]["n_flowing"], meas=meas)
-    comparisons.append({"info": info, "rms_c": cmp_["rms_c"], "rms_c_static": cmp_["rms_c_static"]})
+    if cid in ids["chute2d"]:
+        # the 2D study's contact classes: over the whole run (its section 3)
+        rec["qp_contacts"] = V.contact_class_series(f"results/dem/{cid}")
+    (chutes if cid in ids["chute"] else chutes2d).append(rec)
+comparisons = [comparison(c) for c in ids["chute"] + ids["chute2d"] + ids["annular"]]
 annular = []
-for cid in P.ids["annular"]:
+for cid in ids["annular"]:
     with h5py.File(f"results/continuum/{cid}.h5") as fh:
         cc = fh["c"][()]
-    meas = json.loads(Path(f"results/measurements/{cid}.json").read_text())
     annular += V.annular_records(fields(f"results/fields/{cid}.h5"), cc, P.cases[cid]["case"],
-                                 cid, P.cases[cid]["n_flowing"], meas, thermo=thermo(cid))
-claims = V.campaign_claims(shear=shear, chutes=chutes, chutes2d=chutes2d,
-                           comparisons=comparisons, annular=annular)
-V.write_claims(snakemake.output.claims, claims,
-               provenance(stage="validation", inputs={"cases": sorted(P.cases)}))
-rows = V.claims_table(claims)
+                                 cid, P.cases[cid]["n_flowing"], meas(cid), thermo=thermo(cid))
+
+engines = {cid: engine(cid) for cid in sorted(P.cases)}
+prov = {"stage": "validation", "campaign": P.campaign, "records_from": P.records_from,
+        "segflow_version": __version__, "software": software_versions(),
+        "engine": ", ".join(sorted(set(engines.values()))), "engines": engines,
+        "cases": {cid: P.cases[cid]["case"] for cid in sorted(P.cases)}}
+records = {"shear": shear, "chutes": chutes, "chutes2d": chutes2d, "comparisons": comparisons,
+           "annular": annular}
+write_text_atomic(out.records, to_json(V.records_document(records, prov)))
+claims = V.claims_from_records(out.records)
+V.write_claims(out.claims, claims, prov)
 head = ["source", "claim", "published", "segflow", "grains", "duration", "verdict", "why"]
-write_text_atomic(snakemake.output.table,
-                  "\n".join("\t".join(r) for r in [head, *rows]) + "\n")
+write_text_atomic(out.table, "\n".join("\t".join(r) for r in [head, *V.claims_table(claims)])
+                  + "\n")
+write_text_atomic(out.markdown,
+                  V.render_markdown(json.loads(Path(out.claims).read_text())) + "\n")
 for c in claims:
-    print(f"{c.id}: {c.value_text} -> {c.verdict} {c.reason}", file=sys.stderr)
+    print(f"{c.id}: {c.value_text} -> {c.verdict_text} {c.reason}", file=sys.stderr)

@@ -6,8 +6,9 @@
 campaign: validation
 parameters: calibrated
 calibration_chute: chute3d/angle_deg~25.0_friction~0.4
-# the 2D cases take their own segregation rate, fitted on the middle large fraction at the
-# lower slope; the other five 2D chutes are predicted out of sample
+# the 2D cases take their own segregation rate, fitted on the larger fraction at the
+# lower slope; the other five 2D chutes are predicted out of sample (the validation table
+# reports the calibration runs as fits, never as agreement)
 calibration_chute_2d: chute2d/large~0.45_small~0.55_angle_deg~23.0
 
 cases:
@@ -48,7 +49,7 @@ sweeps:
       - {large: 0.75, small: 0.25}
   chute3d:
     preset: chute-dem-segregation-reduced
-    description: LIGGGHTS chute study set-up (Hertz, E = 5 MPa, d_l/d_s = 2) from a layered start (large below small), 16 x 8 x 16 d_s; two slopes at mu = 0.4 and two frictions at 25 deg
+    description: LIGGGHTS chute study set-up (Hertz, E = 5 MPa, d_l/d_s = 2) from a layered start (large below small), 16 x 8 x 16 d_s; two slopes at mu = 0.4 and two frictions at 25 deg, both inside the study's mu = 0.1-0.5
     # run in chunks of 8 s (354 sqrt(d/g)) until the large grains' centre of mass is steady
     # (run.steady, observable com_large), at most 16 s: the kinetic energy of these beds is
     # steady long before their segregation is
@@ -60,10 +61,10 @@ sweeps:
     rows:
       - {angle_deg: 25.0, friction: 0.4}
       - {angle_deg: 27.0, friction: 0.4}
-      - {angle_deg: 25.0, friction: 0.6}
+      - {angle_deg: 25.0, friction: 0.2}
   chute2d:
     preset: chute2d-large-grains-friction-reduced
-    description: 2D chute of disks (d_L/d_S = 2, 8 % spread, mu = 0.5, e = 0.25), 40 x 20 d_S, three large fractions at two slopes each (mu_s of the affine mu(I) fit needs two slopes)
+    description: 2D chute of disks (d_L/d_S = 2, 8 % spread, mu = 0.5, e = 0.25), 40 x 20 d_S, two large fractions at three slopes each inside the study's 22-26 deg (its mu_s estimator is one point per run, mu = tan theta, so an affine mu(I) fit per fraction needs three slopes)
     # chunks of 100 sqrt(d/g) until the large disks' centre of mass is steady, at most 300
     overrides:
       cell: {length_d: 40.0, height_d: 20.0}
@@ -75,11 +76,11 @@ sweeps:
       angle_deg: cell.angle_deg
     rows:
       - {large: 0.15, small: 0.85, angle_deg: 23.0}
+      - {large: 0.15, small: 0.85, angle_deg: 24.5}
       - {large: 0.15, small: 0.85, angle_deg: 26.0}
       - {large: 0.45, small: 0.55, angle_deg: 23.0}
+      - {large: 0.45, small: 0.55, angle_deg: 24.5}
       - {large: 0.45, small: 0.55, angle_deg: 26.0}
-      - {large: 0.75, small: 0.25, angle_deg: 23.0}
-      - {large: 0.75, small: 0.25, angle_deg: 26.0}
 
 mpi:
   launcher: mpirun

@@ -115,6 +115,9 @@ class Claim:
     note: str = ""
     #: where the paper defines the estimator (section / equation), and how segflow applies it
     estimator: str = ""
+    #: whether a run that is not steady blocks the verdict (False: the paper measured the
+    #: quantity over the whole run)
+    gated: bool = True
 
     @property
     def grains(self) -> str:
@@ -142,9 +145,11 @@ class Claim:
 
     @property
     def own_tolerance(self) -> bool:
-        """The verdict rests on a band segflow chose (the paper gives none)."""
-        return (self.published.tolerance == SEGFLOW
-                and self.verdict in (AGREES, DISAGREES))
+        """The verdict rests on a band segflow chose (the paper gives none): it agrees or
+        disagrees by that band, or is not resolved because the error bar is wider than it."""
+        if self.published.tolerance != SEGFLOW:
+            return False
+        return self.verdict in (AGREES, DISAGREES) or "than the published" in self.reason
 
     @property
     def verdict_text(self) -> str:
@@ -253,7 +258,7 @@ def row(spec: Spec, value: float, err: float, runs: Sequence[RunInfo], *, note: 
         if reason and v != AGREES:
             why = f"{why}; {reason}" if why else reason
     return Claim(spec.id, spec.source, spec.claim, quantity or spec.quantity, spec.published,
-                 float(value), float(err), list(runs), v, why, note, spec.estimator)
+                 float(value), float(err), list(runs), v, why, note, spec.estimator, gated)
 
 
 def missing(spec: Spec, what: str) -> Claim:

@@ -155,14 +155,14 @@ def test_validation_rows_from_the_tiny_runs(tiny_campaign):
     assert doc["provenance"]["stage"] == "validation"
     assert sum(doc["counts"].values()) == len(rows)
     for r in rows.values():
-        assert r["verdict"] in (V.AGREES, V.DISAGREES, V.UNRESOLVED), r
+        assert r["verdict"] in V.VERDICTS, r
         if r["verdict"] != V.AGREES:
             assert r["reason"], r                      # a row that does not agree says why
-        if r["verdict"] != V.UNRESOLVED:
+        if r["verdict"] in (V.AGREES, V.DISAGREES):
             assert math.isfinite(r["value"]) and math.isfinite(r["err"]) and r["err"] >= 0, r
             # the verdict follows from the published claim, the value and the steadiness
             pub = V.Published(**r["published"])
-            steady = not any(run["steady"] is False for run in r["runs"])
+            steady = not (r["gated"] and any(run["steady"] is False for run in r["runs"]))
             assert V.verdict(pub, r["value"], r["err"], steady=steady)[0] == r["verdict"], r
         assert r["runs"] or "no run" in r["reason"], r
         for run in r["runs"]:
@@ -170,8 +170,9 @@ def test_validation_rows_from_the_tiny_runs(tiny_campaign):
     # measured in every campaign with a shear sweep and a layered chute: finite numbers
     for cid in ("bj-kappa", "bj-Dz", "bj-Dy", "chute-inverts", "chute-contacts"):
         assert math.isfinite(rows[cid]["value"]) and math.isfinite(rows[cid]["err"]), rows[cid]
-    # same order as Bancroft & Johnson (D_z/(d^2 gdot) ~ 0.05); the tiny runs are short
-    assert 0.01 < rows["bj-Dz"]["value"] < 0.2
+    # D_z over Bancroft & Johnson's eq. 3.18 at each run's I: the same order (the tiny runs
+    # are short)
+    assert 0.3 < rows["bj-Dz"]["value"] < 3.0
     # two tiny shear runs span I by less than a decade: the drag exponent cannot be resolved
     assert rows["bj-drag-exponent"]["verdict"] == V.UNRESOLVED
     # the tiny campaign has one 3D chute: slope and friction trends are not testable

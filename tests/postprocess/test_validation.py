@@ -129,6 +129,20 @@ def test_phi_critical_table():
         V.phi_critical(3.0)
 
 
+def test_shear_cell_beyond_table_2_is_refused_naming_the_field():
+    """The one Phi_c raises beyond s = 2, so the shear cell refuses such a case at validation
+    (one line naming grains.size_ratio) instead of clamping Phi_c; s = 2 still derives B~."""
+    from segflow.case import CaseError, derive, load_case
+    from segflow.presets import preset
+
+    with pytest.raises(CaseError, match=r"'grains.size_ratio' = 2.5: .*1 <= s <= 2"):
+        derive(load_case(preset("shear-bancroft-johnson-2021", grains={"size_ratio": 2.0 + 0.5})))
+    d = derive(load_case(preset("shear-bancroft-johnson-2021", grains={"size_ratio": 2.0})))
+    assert d["critical_fraction"] == 0.612
+    assert d["buoyancy_B_tilde"] == pytest.approx(
+        d["buoyancy_B"] * (0.612 - 0.56) ** 1.75, rel=1e-12)
+
+
 # --------------------------------------------------------------------------- claim builders
 def _shear(phi, b_tilde, I, kappa, phi_r=0.5, dz=0.05, rng=None):
     """A shear-cell record obeying Bancroft & Johnson's laws exactly (w_p/b ~ kappa I^1.75)."""

@@ -46,9 +46,10 @@ KAPPA_RISING = Spec(
     Published("value", 0.0, 0.03, text="0 (independent of φ_r) ± 0.03", tolerance=PAPER,
               cite="section 3.2, figure 4; the band is κ's stated ± 0.03"),
     "difference of the combined κ at the highest and lowest φ_r")
-# segflow's band: the paper shows the linearity on figure 2a without a fitted exponent; ±0.1
-# is the spread a factor-of-two buoyancy range can resolve with percolation velocities known
-# to a few per cent, so a tighter band would be decided by run noise alone
+# segflow's band: the paper shows the linearity on figure 2a without a fitted exponent. ±0.1
+# is what a factor-of-three buoyancy range resolves with percolation velocities known to a
+# few per cent (an exponent error of about 0.03–0.05): a tighter band would be decided by
+# run noise, a wider one could not tell w_p ∝ B̃ from w_p ∝ B̃^(3/4)
 LINEAR_B = Spec(
     "bj-linear-B", SOURCE, "percolation velocity linear in B̃ in 1e-3 ≤ B̃ ≤ 1e-2",
     "exponent of w_p/(d γ̇) against B̃",
@@ -63,9 +64,11 @@ DRAG = Spec(
     Published("value", 1.74, 0.11, text="1.74 ± 0.11 over ≥ a decade of I < 0.5",
               tolerance=PAPER, cite="section 3.2, eq. 3.8 (I^(1.74 ± 0.11))"),
     "power-law exponent of w_p/(d γ̇ B) against I over the runs with I ≤ 0.5 (eq. 3.7–3.8)")
-# segflow's band: eq. 3.18 is an empirical curve through figure 7b whose scatter the paper
-# does not state; ±0.2 (20 %) is the spread of figure 7b's points about the curve as far as
-# the figure can be read, and wide enough that the table's I error does not decide it
+# segflow's band: eq. 3.18 is an empirical curve through figure 7b and the paper states no
+# scatter about it. ±0.2 (20 %) is about the curve's own variation over the I the cells run
+# (0.066 at I = 0.03 to 0.040 at I = 0.5, ±25 % about its middle): a narrower band would claim a
+# precision of the fit that the paper does not state, a wider one could not tell eq. 3.18
+# from a constant 0.05
 DZ = Spec(
     "bj-Dz", SOURCE, "D_z/(d² γ̇) = 0.0275 I^−1/4 + 0.0275 I² (eq. 3.18) at each run's I",
     "D_z/(d̄² γ̇) ÷ eq. 3.18 at the run's I",
@@ -78,8 +81,9 @@ DY = Spec("bj-Dy", SOURCE, "D_y below D_z", "D_y/D_z",
                     cite="section 3.4, eq. 3.17–3.18 (\"D_z > D_y\")"),
           "per run D_y/D_z, combined")
 # segflow's band: eq. 3.5 is a scaling (p ~ (Φ − Φ_c)^-2, after da Cruz et al. 2005) with no
-# fitted exponent; ±0.2 (10 %) is about the shift that a 0.001 change of Φ_c makes near
-# jamming, the size of the table's last digit, which the row also propagates
+# fitted exponent. ±0.2 (10 % of the exponent) is about twice the shift that a 0.001 change
+# of Φ_c (table 2's last digit) makes at the Φ_c − Φ ≈ 0.03–0.09 the cells run, so that
+# Φ_c's rounding, which the row propagates into its error, cannot decide the verdict alone
 PRESSURE = Spec(
     "bj-pressure", SOURCE, "p ∝ (Φ_c − Φ)^−2",
     "exponent of p/(ρ d² γ̇²) against Φ_c − Φ",

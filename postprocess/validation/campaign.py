@@ -29,6 +29,8 @@ from postprocess.validation import (
 )
 from postprocess.validation.core import FIT, Claim, claims_table, counts
 from postprocess.validation.records import record_from_json, record_to_json
+from segflow.h5io import write_text_atomic
+from segflow.provenance import to_json
 
 #: short citations (title key words) for table cells, by full source
 SHORT = {m.SOURCE: getattr(m, "SHORT", m.SOURCE)
@@ -91,9 +93,6 @@ def claims_document(claims: Sequence[Claim], provenance: Mapping[str, Any]) -> d
 
 def write_claims(path: Any, claims: Sequence[Claim], provenance: Mapping[str, Any]) -> None:
     """``claims.json`` (:func:`claims_document`), written atomically."""
-    from segflow.h5io import write_text_atomic
-    from segflow.provenance import to_json
-
     write_text_atomic(path, to_json(claims_document(claims, provenance)))
 
 

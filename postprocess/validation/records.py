@@ -16,6 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from postprocess.measure import contact_class_stress, contact_counts
+from postprocess.reader import iter_frames, read_case
+from postprocess.steady import steady_window
 from postprocess.validation.core import RunInfo
 from segflow.cells.shear_cell import critical_fraction, scaled_buoyancy
 
@@ -42,8 +45,6 @@ def series_steady(t: Sequence[float], y: Sequence[float], *, observable: str = "
     """``(steady, note, first_index)`` of a time series by the project's steady-state detector
     (:func:`postprocess.steady.steady_window`: MSER start, slope within its correlated noise);
     a series too short to test counts as not steady, and says so."""
-    from postprocess.steady import steady_window
-
     t, y = np.asarray(t, float), np.asarray(y, float)
     ok = np.isfinite(t) & np.isfinite(y)
     if ok.sum() < 4:
@@ -284,9 +285,6 @@ def contact_class_series(case_dir: Any, *, start_time: float | None = None
     """Box-wide q/p of the contact classes of :func:`postprocess.measure.contact_class_stress`
     for every frame from ``start_time`` on: ``{"t", "large", "small", "small_small"}``
     (arrays over frames), for the 2D chute study's comparison of the phases."""
-    from postprocess.measure import contact_class_stress
-    from postprocess.reader import iter_frames, read_case
-
     case = read_case(case_dir)
     out: dict[str, list[float]] = {"t": [], "large": [], "small": [], "small_small": []}
     for fr in iter_frames(case, contacts=True):
@@ -304,9 +302,6 @@ def tracked_contacts(case_dir: Any, *, n_track: int = 10) -> dict[str, np.ndarra
     """Mean contacts per frame of the ``n_track`` small grains that sank most and the
     ``n_track`` large grains that rose most over the run (the chute study's tracked
     trajectories): ``{"contacts_small_sinking": (K,), "contacts_large_rising": (K,)}``."""
-    from postprocess.measure import contact_counts
-    from postprocess.reader import iter_frames, read_case
-
     case = read_case(case_dir)
     ax = case.depth_axis
     first = last = None

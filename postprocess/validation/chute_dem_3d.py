@@ -10,13 +10,22 @@ Records (:func:`~postprocess.validation.records.chute_record`): ``info`` (time i
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from postprocess.uncertainty import curve_fit, format_value
-from postprocess.validation.core import BOUND, Claim, Published, Spec, combine, missing, row
+from postprocess.validation.core import (
+    BOUND,
+    Claim,
+    Published,
+    Spec,
+    combine,
+    fit_line,
+    missing,
+    row,
+)
 
 SOURCE = ("Discrete element modelling of grain size segregation in bi-disperse granular "
           "flows down chute")
@@ -34,16 +43,18 @@ INVERTS = Spec(
     "(error from 4 blocks); every layered run enters, combined with the Birge inflation")
 SLOPE = Spec(
     "chute-slope", SOURCE, "α(t) rises faster on steeper slopes",
-    "1/τ of α(t) = α_f + (α_0 − α_f) e^(−t/τ), steep − shallow",
+    "change of 1/τ of α(t) = α_f + (α_0 − α_f) e^(−t/τ) across the slopes",
     Published("above", 0.0, text="faster rise (1/τ) on the steeper slope (> 0)",
               tolerance=BOUND, cite="section 3.1, figure 2 (group I, μ = 0.4)"),
-    "relaxation rate of α(t) over the whole run, two layered runs at one friction")
+    "relaxation rate of α(t) over the whole run; at each friction a weighted line through "
+    "every run's rate against θ, times the θ range; frictions combined")
 FRICTION = Spec(
     "chute-friction", SOURCE, "final α grows with the friction coefficient (0.1 ≤ μ ≤ 0.5)",
-    "final α, high − low friction",
+    "change of final α across the frictions",
     Published("above", 0.0, text="final α larger for the larger friction (> 0)",
               tolerance=BOUND, cite="section 3.1, figures 3–4 (group II, μ = 0.1–0.5)"),
-    "difference of final α of two layered runs at one slope, frictions inside 0.1–0.5")
+    "final α of every layered run with 0.1 ≤ μ ≤ 0.5; at each slope a weighted line against "
+    "μ, times the μ range; slopes combined")
 CONTACTS = Spec(
     "chute-contacts", SOURCE,
     "tracked small grains sink with fewer contacts than rising large ones",
@@ -85,15 +96,30 @@ def relaxation_rate(t: np.ndarray, a: np.ndarray) -> tuple[float, float]:
     return float(popt[2]), err
 
 
-def pair(runs: Sequence[Run], key: str, same: str) -> tuple[Run, Run] | None:
-    """Two runs with equal ``same`` and the most different ``key`` (low, high), or None."""
-    best = None
-    for a in runs:
-        for b in runs:
-            wider = best is None or b[key] - a[key] > best[1][key] - best[0][key]
-            if a[same] == b[same] and b[key] > a[key] and wider:
-                best = (a, b)
-    return best
+def trend(runs: Sequence[Run], key: str, same: str,
+          measure: Callable[[Run], tuple[float, float]]) -> tuple[float, float, str, list[Run]]:
+    """The change of ``measure`` across the range of ``key`` among runs alike in ``same``:
+    per group of equal ``same`` with >= 2 values of ``key``, a weighted line through every
+    run's ``measure`` times the group's ``key`` range (two runs: exactly their difference,
+    errors in quadrature), then the groups combined. ``(change, err, note, runs used)``."""
+    changes, used, notes = [], [], []
+    for val in sorted({r[same] for r in runs}):
+        grp = sorted((r for r in runs if r[same] == val), key=lambda r: r[key])
+        if len({r[key] for r in grp}) < 2:
+            continue
+        m = [measure(r) for r in grp]
+        if not all(math.isfinite(x) and math.isfinite(e) for x, e in m):
+            continue
+        x = [r[key] for r in grp]
+        coef, cov = fit_line(x, [v for v, _ in m], [max(e, 1e-12) for _, e in m])
+        span = max(x) - min(x)
+        changes.append((float(coef[1]) * span, math.sqrt(cov[1, 1]) * span))
+        used += grp
+        notes += [f"{key} {r[key]:g}: {format_value(*v)}" for r, v in zip(grp, m, strict=True)]
+    if not changes:
+        return math.nan, math.nan, "", used
+    v, e, note = combine([c for c, _ in changes], [max(s, 1e-12) for _, s in changes])
+    return v, e, "; ".join([note, *notes]), used
 
 
 def inverts_claim(layered: Sequence[Run]) -> Claim:
@@ -106,36 +132,33 @@ def inverts_claim(layered: Sequence[Run]) -> Claim:
 
 
 def slope_claim(layered: Sequence[Run]) -> Claim:
-    """α(t) over the whole run (not gated on a steady state: the paper compares the rise)."""
-    p = pair(layered, "angle", "friction")
-    if p is None:
+    """The rise rate of α(t) across the slopes at each friction, every run entering; over
+    the whole run (not gated on a steady state: the paper compares the rise, § 3.1)."""
+    v, e, note, used = trend(layered, "angle", "friction",
+                             lambda c: relaxation_rate(c["t"], c["alpha"]))
+    if not used:
         return row(SLOPE, math.nan, math.nan, [c["info"] for c in layered], unresolved=True,
                    reason="no two layered chutes at the same friction and different slopes")
-    lo, hi = p
-    r0, r1 = (relaxation_rate(c["t"], c["alpha"]) for c in p)
-    return row(SLOPE, r1[0] - r0[0], math.hypot(r0[1], r1[1]), [lo["info"], hi["info"]],
-               gated=False, note=f"θ = {lo['angle']:g}°: {format_value(*r0)}, "
-                                 f"θ = {hi['angle']:g}°: {format_value(*r1)} per √(d/g)")
+    return row(SLOPE, v, e, [c["info"] for c in used], gated=False,
+               note=f"{note} (1/τ per √(d/g))")
 
 
 def friction_claim(layered: Sequence[Run]) -> Claim:
-    """Final α against friction, only the runs inside the study's friction range."""
+    """Final α across the frictions at each slope, only the runs inside the study's friction
+    range (table 1, group II), every one of them entering."""
     lo_mu, hi_mu = FRICTION_RANGE
     inside = [c for c in layered if lo_mu <= c["friction"] <= hi_mu]
     out = [c["info"].case for c in layered if c not in inside]
     left = (f"{len(out)} run(s) outside the study's μ = {lo_mu:g}–{hi_mu:g} left out "
             f"({', '.join(out)})" if out else "")
-    p = pair(inside, "friction", "angle")
-    if p is None:
+    v, e, note, used = trend(inside, "friction", "angle",
+                             lambda c: final_alpha(c["t"], c["alpha"]))
+    if not used:
         why = "no two layered chutes at the same slope and different frictions inside " \
               f"μ = {lo_mu:g}–{hi_mu:g}"
         return row(FRICTION, math.nan, math.nan, [c["info"] for c in layered],
                    unresolved=True, reason=f"{why}; {left}" if left else why)
-    lo, hi = p
-    f0, f1 = (final_alpha(c["t"], c["alpha"]) for c in p)
-    note = f"μ = {lo['friction']:g}: {format_value(*f0)}, μ = {hi['friction']:g}: " \
-           f"{format_value(*f1)}"
-    return row(FRICTION, f1[0] - f0[0], math.hypot(f0[1], f1[1]), [lo["info"], hi["info"]],
+    return row(FRICTION, v, e, [c["info"] for c in used],
                note=f"{note}; {left}" if left else note)
 
 

@@ -563,3 +563,14 @@ def test_records_round_trip_through_json():
     assert math.isnan(back["nan_value"]) and back["grid"].shape == (2, 3)
     np.testing.assert_array_equal(back["alpha"], rec["alpha"])
     assert V.chute_claims([back])[0].value == V.chute_claims([rec])[0].value
+
+
+def test_slope_trend_takes_every_run_not_the_extreme_pair():
+    """Three slopes at one friction with rise rates linear in theta (1/80, mid, 1/30 per
+    sqrt(d/g)): all three runs enter, and the change across the range is 1/30 - 1/80."""
+    r_lo, r_hi = 1 / 80, 1 / 30
+    runs = [_layered(f"a{a}", a, 0.4, 1 / r, 0.8)
+            for a, r in ((24.0, r_lo), (25.5, 0.5 * (r_lo + r_hi)), (27.0, r_hi))]
+    row = {c.id: c for c in V.chute_claims(runs)}["chute-slope"]
+    assert len(row.runs) == 3
+    assert row.value == pytest.approx(r_hi - r_lo, rel=1e-3) and row.verdict == V.AGREES

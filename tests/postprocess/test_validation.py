@@ -472,8 +472,8 @@ def test_pressure_exponent_error_includes_the_phi_c_uncertainty():
 
 
 def test_every_row_names_where_its_band_comes_from():
-    """Each Published row carries its band's source and a citation; the rows the issue lists as
-    invented bands say 'segflow' and their verdict text says the paper gives none."""
+    """Each Published row carries its band's source and a citation; the rows whose band no
+    paper states say 'segflow', and their verdict text says the paper gives none."""
     rows = V.campaign_claims()
     assert all(r.published.tolerance in V.TOLERANCES and r.published.cite for r in rows)
     assert all(r.estimator for r in rows)

@@ -65,24 +65,34 @@ def _is_fit(c: Run) -> bool:
     return c.get("role") == "calibration" or case in (c.get("fitted_on") or ())
 
 
-def _ratio_err(c: Run, ratio: float) -> tuple[float, str]:
-    """The ratio's error: ``ratio_err``, or the prediction's band on rms_c (``band`` or
-    ``err``) with the baseline's error (``rms_c_static_err``) in quadrature."""
-    if c.get("ratio_err") is not None:
-        return float(c["ratio_err"]), ""
-    band = c.get("band", c.get("err"))
+def _finite(x: Any) -> bool:
+    return x is not None and math.isfinite(float(x))
+
+
+def _ratio(c: Run) -> tuple[float, float, float, str]:
+    """``(ratio, error, baseline, note)`` of a comparison record. The comparison's own
+    ``ratio`` / ``ratio_err`` (against its ``baseline_rms``) when it gives them; otherwise
+    rms_c over ``rms_c_static`` with the prediction's band on rms_c (``rms_c_band``, ``band``
+    or ``err``) and the baseline's error (``rms_c_static_err``) in quadrature."""
+    base = float(c["baseline_rms"] if _finite(c.get("baseline_rms")) else c["rms_c_static"])
+    ratio = float(c["ratio"]) if _finite(c.get("ratio")) else \
+        (float(c["rms_c"]) / base if base > 0 else math.nan)
+    if _finite(c.get("ratio_err")):
+        return ratio, float(c["ratio_err"]), base, ""
+    band = next((c[k] for k in ("rms_c_band", "band", "err") if _finite(c.get(k))), None)
     if band is None:
-        return 0.0, "no prediction band: the row carries no parameter uncertainty"
+        return ratio, 0.0, base, "no prediction band: the row carries no parameter uncertainty"
     rel_c = float(band) / float(c["rms_c"]) if c["rms_c"] > 0 else 0.0
-    rel_b = float(c.get("rms_c_static_err") or 0.0) / float(c["rms_c_static"])
-    return abs(ratio) * math.hypot(rel_c, rel_b), ""
+    rel_b = float(c.get("rms_c_static_err") or 0.0) / base if base > 0 else 0.0
+    return ratio, abs(ratio) * math.hypot(rel_c, rel_b), base, ""
 
 
 def continuum_claims(comparisons: Sequence[Run]) -> list[Claim]:
     """One row per compared case: calibration runs as fits, the others as predictions.
 
     Record: ``info``, ``rms_c``, ``rms_c_static``; optional ``role`` (``calibration`` /
-    ``prediction``), ``fitted_on`` (case ids), ``band`` or ``err`` (on rms_c), ``ratio_err``,
+    ``prediction``), ``fitted_on`` (case ids), ``ratio`` / ``ratio_err`` / ``baseline_rms``
+    (the comparison's own), ``rms_c_band`` / ``band`` / ``err`` (the band on rms_c),
     ``rms_c_static_err``. A run the model was fitted on is a :data:`FIT`, never agreement.
     """
     if not comparisons:
@@ -90,9 +100,7 @@ def continuum_claims(comparisons: Sequence[Run]) -> list[Claim]:
     out = []
     for c in comparisons:
         case = c["info"].case
-        base = float(c["rms_c_static"])
-        ratio = float(c["rms_c"]) / base if base > 0 else math.nan
-        err, no_band = _ratio_err(c, ratio)
+        ratio, err, base, no_band = _ratio(c)
         spec = Spec(f"continuum-{case}", SOURCE, f"{CONTINUUM.claim} ({case})",
                     CONTINUUM.quantity, CONTINUUM.published, CONTINUUM.estimator)
         note = f"rms_c = {c['rms_c']:.3g}, no-segregation baseline {base:.3g}"
@@ -104,9 +112,8 @@ def continuum_claims(comparisons: Sequence[Run]) -> list[Claim]:
                                   "not a test"))
             continue
         small = base < MIN_CHANGE
-        out.append(row(spec, ratio, err, [c["info"]], note="; ".join(x for x in (note, no_band)
-                                                                      if x),
-                       unresolved=small,
+        out.append(row(spec, ratio, err, [c["info"]],
+                       note="; ".join(x for x in (note, no_band) if x), unresolved=small,
                        reason=f"the DEM barely segregated (rms change {base:.3g} < "
                               f"{MIN_CHANGE:g}): nothing to predict" if small else
                               "the continuum does not beat the no-segregation baseline "

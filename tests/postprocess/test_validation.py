@@ -574,3 +574,19 @@ def test_slope_trend_takes_every_run_not_the_extreme_pair():
     row = {c.id: c for c in V.chute_claims(runs)}["chute-slope"]
     assert len(row.runs) == 3
     assert row.value == pytest.approx(r_hi - r_lo, rel=1e-3) and row.verdict == V.AGREES
+
+
+def test_continuum_row_reads_the_comparisons_own_ratio_and_baseline():
+    """A comparison that gives its ratio against its own baseline (the prediction's starting
+    state held) with the error of its ensemble band and replica noise: the row takes those;
+    a NaN ratio_err (one member, no band) falls back to the band fields, then to none."""
+    info = V.RunInfo("chute-b", 1000, 200.0, "t/sqrt(d/g)", True)
+    rec = {"info": info, "rms_c": 0.03, "rms_c_static": 0.2, "baseline_rms": 0.12,
+           "ratio": 0.25, "ratio_err": 0.05, "role": "prediction", "fitted_on": ["chute"]}
+    (row,) = V.continuum_claims([rec])
+    assert (row.value, row.err) == (0.25, 0.05) and row.verdict == V.AGREES   # 5 sigma below
+    assert "baseline 0.12" in row.note and "fitted on chute" in row.note
+    (row,) = V.continuum_claims([rec | {"ratio_err": math.nan, "rms_c_band": 0.006}])
+    assert row.err == pytest.approx(0.25 * 0.006 / 0.03, rel=1e-12)
+    (row,) = V.continuum_claims([rec | {"ratio_err": math.nan, "rms_c_band": math.nan}])
+    assert row.err == 0.0 and "no prediction band" in row.note

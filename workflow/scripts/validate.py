@@ -56,8 +56,9 @@ def comparison(cid):
     where the comparison records them; a configured calibration run is a calibration."""
     c = json.loads(Path(f"results/comparison/{cid}.json").read_text())
     rec = {"info": info(cid), "rms_c": c["rms_c"], "rms_c_static": c["rms_c_static"]}
-    rec |= {k: c[k] for k in ("role", "band", "err", "ratio_err", "rms_c_static_err",
-                              "fitted_on") if c.get(k) is not None}
+    rec |= {k: c[k] for k in ("role", "fitted_on", "ratio", "ratio_err", "baseline_rms",
+                              "rms_c_band", "band", "err", "rms_c_static_err")
+            if c.get(k) is not None}
     if cid in P.calibration:
         rec["role"] = "calibration"
     return rec

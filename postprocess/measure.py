@@ -33,7 +33,7 @@ import numpy as np
 
 from postprocess.frame import CaseData, Frame
 from postprocess.reader import iter_dump_blocks, iter_frames, read_case
-from postprocess.uncertainty import block_average, curve_fit
+from postprocess.uncertainty import curve_fit, independent_mean
 from segflow.h5io import unit_table
 
 __all__ = [
@@ -55,12 +55,6 @@ def _case_and_frames(case_dir: Any, frames_iter: Iterable[Frame] | None,
         frames_iter = iter_frames(case, fs.start or 0, fs.stop, fs.step or 1,
                                   contacts=contacts)
     return case, frames_iter
-
-
-def _mean_err(block_values: Iterable[float]) -> tuple[float, float]:
-    """Mean and standard error of independent per-block estimates (one block each)."""
-    b = block_average(np.asarray(list(block_values), dtype=float), block_len=1)
-    return b.mean, b.err
 
 
 def _blocks(n: int, n_blocks: int, name: str = "n_blocks") -> list[slice]:
@@ -299,7 +293,7 @@ def percolation_and_drag(case_dir: str | Path | CaseData | None = None, *,
         out |= {"t_start": float(ta[0]), "first_frame": int(i0), "n_frames_run": int(n_all),
                 "steady_state": st.to_dict()}
     for name, vals in (("w_p", w), ("w_p_falling", wf), ("p", pb), ("I", ib), ("kappa", kb)):
-        out[name], out[f"{name}_err"] = _mean_err(vals)
+        out[name], out[f"{name}_err"] = independent_mean(vals)
     out["w_p_scaled"] = out["w_p"] / (dbar * gdot)
     out["w_p_scaled_err"] = out["w_p_err"] / (dbar * gdot)
     out["flux_balance"] = phi_r * out["w_p"] + (1 - phi_r) * out["w_p_falling"]
@@ -382,7 +376,7 @@ def diffusivity(case_dir: str | Path | CaseData | None = None, *,
     for a_i, a in enumerate(axes):
         dvals = [0.5 * np.polyfit(lags[sel], msd[b, sel, a_i], 1)[0] for b in range(n_blocks)]
         name = "D_" + "xyz"[a]
-        out[name], out[name + "_err"] = _mean_err(dvals)
+        out[name], out[name + "_err"] = independent_mean(dvals)
         out["msd_" + "xyz"[a]] = msd[:, 1:, a_i].mean(0)
     return out
 

@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike
 
 __all__ = [
     "BlockAverage", "Combined", "FitResult", "autocorrelation", "block_average",
-    "block_bootstrap", "combine_runs", "fit_correlated", "format_value",
+    "block_bootstrap", "combine_runs", "fit_correlated", "format_value", "independent_mean",
     "integrated_autocorr_time", "mean_error", "round_to_error",
 ]
 
@@ -165,8 +165,17 @@ def block_average(x: ArrayLike, block_len: int | None = None, *, blocks_per_tau:
         raise ValueError(f"block_average: block_len={block_len} leaves {nb} blocks of a "
                          f"{a.size}-sample series; need at least 2")
     means = a[: nb * block_len].reshape(nb, block_len).mean(1)
-    return BlockAverage(float(a.mean()), float(means.std(ddof=1) / math.sqrt(nb)), block_len,
-                        nb, tau)
+    return BlockAverage(float(a.mean()), independent_mean(means)[1], block_len, nb, tau)
+
+
+def independent_mean(values: ArrayLike) -> tuple[float, float]:
+    """Mean and standard error ``std(ddof=1) / sqrt(n)`` of ``n >= 2`` independent estimates
+    (block means, or one slope or diffusivity per block of frames)."""
+    v = np.asarray(values, dtype=float).ravel()
+    if v.size < 2:
+        raise ValueError(f"independent_mean: {v.size} estimate(s); need at least 2 for an "
+                         "uncertainty")
+    return float(v.mean()), float(v.std(ddof=1) / math.sqrt(v.size))
 
 
 def block_bootstrap(x: ArrayLike, statistic: Callable[[np.ndarray], Any], *,

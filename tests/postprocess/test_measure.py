@@ -179,9 +179,13 @@ def test_write_measurements(tmp_path, rng):
 
 def test_block_values_give_mean_and_standard_error():
     """Per-block estimates (one value a block): mean and ``std(ddof=1)/sqrt(n)``."""
-    b = pp.block_average(np.array([1.0, 2.0, 3.0, 4.0]), block_len=1)
-    assert b.mean == 2.5
-    assert b.err == pytest.approx(np.std([1, 2, 3, 4], ddof=1) / 2)
+    from postprocess.uncertainty import independent_mean
+
+    m, e = independent_mean(np.array([1.0, 3.0, 2.0]))
+    assert m == 2.0
+    assert e == pytest.approx(1.0 / np.sqrt(3))
+    with pytest.raises(ValueError, match="at least 2"):
+        independent_mean([1.0])
 
 
 def test_rheology_points_drop_surface_and_base():

@@ -115,7 +115,7 @@ def _check_width(case: CaseData, width: float | None) -> float:
         return case.mean_diameter
     if not (np.isfinite(width) and width >= dmin):
         raise ValueError(f"width={width!r}: the kernel width must not be below the grain size "
-                         f"(smallest flowing diameter {dmin:g} in {case.path / 'case.json'})")
+                         f"(smallest flowing diameter {dmin:g} in {case.source})")
     return float(width)
 
 

@@ -48,6 +48,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from postprocess.frame import CaseData, Frame, Species, axis_index
 from postprocess.reader import (
     _CONTACT_ALIASES,
+    ContactStream,
     DumpFormatError,
     _contacts_from_block,
     _frame_from_block,
@@ -420,12 +421,14 @@ def iter_spec_frames(folder: str | Path, spec: Any, start: int = 0, stop: int | 
     select = frame_selector(start, stop, step)
     ppath = case.particles_path
     cpath = case.contacts_path if contacts else None
-    cblocks = iter_dump_blocks(cpath, select=select) if cpath is not None else None
+    cblocks = ContactStream(cpath, select) if cpath is not None else None
     n_atoms = None
-    for k, (tstep, bounds, flags, columns, data) in enumerate(
-            iter_dump_blocks(ppath, select=select)):
-        cblock = next(cblocks, None) if cblocks is not None else None
+    pblocks = iter_dump_blocks(ppath, select=select)
+    for k, (tstep, bounds, flags, columns, data) in enumerate(pblocks):
+        cblock = cblocks.next() if cblocks is not None else None
         if stop is not None and k >= stop:
+            return
+        if cblocks is not None and cblock is None and cblocks.last_frame_cut(k, ppath, pblocks):
             return
         if data is None:
             continue

@@ -276,6 +276,15 @@ class CaseData:
     buoyancy_acceleration: dict[str, float] | None = None
     #: 2D grains are disks (mass rho pi d^2 / 4 per unit thickness), not spheres
     disks: bool = False
+    #: where the species table and axes come from, as messages name it (``None``: the
+    #: folder's ``case.json``; a foreign spec says ``"the spec (FILE)"``)
+    origin: str | None = None
+
+    @property
+    def source(self) -> str:
+        """What refusals name as the source of the species table: ``FOLDER/case.json`` or
+        the foreign-data spec."""
+        return self.origin if self.origin is not None else str(self.path / "case.json")
 
     @property
     def flowing(self) -> list[Species]:
@@ -287,7 +296,7 @@ class CaseData:
         for k, s in enumerate(self.flowing):
             if s.name == name:
                 return k
-        raise KeyError(f"{self.path / 'case.json'}: no flowing species named {name!r}; "
+        raise KeyError(f"{self.source}: no flowing species named {name!r}; "
                        f"have {[s.name for s in self.flowing]}")
 
     @property

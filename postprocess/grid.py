@@ -196,7 +196,9 @@ def velocity_at_grid(axes: list[Axis], rho: np.ndarray, momentum: np.ndarray,
     position ``X_c = first_c / rho_c`` (``first = sum m x W``), not to its centre. A weighted
     least-squares plane through the cell and its ``3^D`` neighbours (cells with mass only;
     periodic neighbours at ``X +- L`` with ``V +- image_velocity[d]``) gives the gradient
-    ``G_c``, and the value at the centre ``V*_c = V_c + G_c (centre_c - X_c)``. ``V`` is the
+    ``G_c``; the node value at the centre is the cell's own velocity carried along that
+    gradient, ``V*_c = V_c + G_c (centre_c - X_c)`` (the plane supplies only the slope, so
+    ``V*_c`` keeps the cell's momentum ``p_c`` where ``X_c`` is the centre). ``V`` is the
     multilinear interpolation of ``V*`` between the centres (linear extrapolation beyond the
     outer centres). A velocity field linear in the grid coordinates is reproduced exactly at
     any positions. Without ``first`` the cell centres serve as ``X_c``. ``rho`` has the grid
@@ -243,8 +245,9 @@ def velocity_at_grid(axes: list[Axis], rho: np.ndarray, momentum: np.ndarray,
 
 def _recentre(axes: list[Axis], ok: np.ndarray, vel: np.ndarray, X: np.ndarray,
               centres: np.ndarray, image_velocity: np.ndarray | None) -> np.ndarray:
-    """``V*_c = V_c + G_c (centre_c - X_c)`` with ``G_c`` from a least-squares plane through
-    the ``3^D`` neighbourhood (see :func:`velocity_at_grid`)."""
+    """``V*_c = V_c + G_c (centre_c - X_c)``: the cell's own velocity ``V_c`` at the centre,
+    with only the gradient ``G_c`` from a least-squares plane through the ``3^D``
+    neighbourhood (see :func:`velocity_at_grid`)."""
     ndim = len(axes)
     okf = ok.astype(float)
     # pad every axis by one cell: periodic wrap (image shift), else empty
@@ -281,9 +284,9 @@ def _recentre(axes: list[Axis], ok: np.ndarray, vel: np.ndarray, X: np.ndarray,
         M[..., 1 + d, 1 + d] += ridge
     M[~ok] = np.eye(ndim + 1)
     B[~ok] = 0.0
-    coef = np.linalg.solve(M, B)                     # (..., D+1, 3): value at X_c, gradient
+    coef = np.linalg.solve(M, B)                     # (..., D+1, 3): plane value, gradient
     grad = coef[..., 1:, :]
-    return coef[..., 0, :] + np.einsum("...d,...dk->...k", centres - X, grad)
+    return vel + np.einsum("...d,...dk->...k", centres - X, grad)
 
 
 class AnnularDeposit(GridDeposit):

@@ -29,6 +29,7 @@ import io
 import json
 import re
 import warnings
+import zlib
 from collections.abc import Callable, Iterator
 from itertools import islice
 from pathlib import Path
@@ -218,81 +219,125 @@ def _buoyancy_acceleration(raw: dict[str, Any], kind: str) -> dict[str, float] |
 
 # --------------------------------------------------------------------------- raw dump blocks
 def iter_dump_blocks(
-    path: str | Path, *, select: Any = None
+    path: str | Path, *, select: Any = None,
+    on_truncated: Callable[[int], None] | None = None,
 ) -> Iterator[tuple[int, np.ndarray, str, list[str], np.ndarray | None]]:
     """Stream the frames of a LAMMPS text dump (``dump custom`` or ``dump local``).
 
     Yields ``(step, bounds (3, 2|3), box_flags, columns, data (n, ncol) | None)``.
     ``select(k) -> bool`` decides, by frame index ``k``, whether the block is parsed
     (unselected blocks are skipped without conversion and yield ``data=None``).
-    A truncated last frame gives a :class:`TruncatedFrameWarning` and ends the stream; a
-    truncated frame followed by more data raises :class:`DumpFormatError`.
+    Gzip-compressed dumps are recognised by their content (the gzip magic bytes), whatever
+    the file is called. A truncated last frame (a run killed while writing; for a gzipped
+    dump also a compressed stream that ends without its end marker) gives a
+    :class:`TruncatedFrameWarning`, calls ``on_truncated(k)`` with its frame index and ends
+    the stream; a truncated frame followed by more data raises :class:`DumpFormatError`, as
+    does a file that cannot be read or decompressed (one line naming the file).
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: dump file not found")
-    opener = gzip.open if path.suffix == ".gz" else open  # gzipped dumps read transparently
-    with opener(path, "rb") as fh:
-        k = -1
-        while True:
-            line = fh.readline()
-            if not line:
-                return
-            if not line.strip():
-                continue
-            if line.startswith((b"ITEM: UNITS", b"ITEM: TIME\n", b"ITEM: TIME\r")):
-                fh.readline()          # dump_modify units/time yes: one value line each
-                continue
-            k += 1
-            if not line.startswith(b"ITEM: TIMESTEP"):
-                raise DumpFormatError(f"{path}: frame {k}: expected 'ITEM: TIMESTEP', got "
-                                      f"{line[:60]!r}")
-            head = [fh.readline() for _ in range(8)]
-            if not head[-1] or not head[-1].endswith(b"\n"):
-                _truncated(path, k, "header", fh)
-                return
-            try:
-                step = int(head[0])
-                n = int(head[2])
-                box_item = head[3].decode().split()
-                bounds = np.array([[float(t) for t in h.split()] for h in head[4:7]])
-            except ValueError as exc:
-                raise DumpFormatError(f"{path}: frame {k}: unreadable header ({exc})") from exc
-            if not head[1].startswith(b"ITEM: NUMBER OF") or head[3][:15] != b"ITEM: BOX BOUND":
-                raise DumpFormatError(f"{path}: frame {k} (step {step}): malformed header")
-            flags = " ".join(t for t in box_item[3:] if t not in ("xy", "xz", "yz"))
-            cols_item = head[7].decode().split()
-            if len(cols_item) < 3 or cols_item[0] != "ITEM:":
-                raise DumpFormatError(f"{path}: frame {k} (step {step}): no column header")
-            columns = cols_item[2:]
-            lines = list(islice(fh, n))
-            complete = len(lines) == n and (n == 0 or lines[-1].endswith(b"\n"))
-            if not complete or any(ln.startswith(b"ITEM:") for ln in lines[-1:]):
-                bad = next((m for m, ln in enumerate(lines) if ln.startswith(b"ITEM:")), None)
-                if bad is not None:
-                    raise DumpFormatError(
-                        f"{path}: frame {k} (step {step}) has {bad} of {n} lines before the "
-                        "next frame: truncated frame inside the file")
-                _truncated(path, k, f"step {step}: {len(lines)} of {n} lines", fh)
-                return
-            if select is not None and not select(k):
-                yield step, bounds, flags, columns, None
-                continue
-            if n == 0:
-                data = np.empty((0, len(columns)))
-            else:
-                try:
-                    data = np.loadtxt(io.BytesIO(b"".join(lines)), ndmin=2)
-                except ValueError as exc:
-                    raise DumpFormatError(
-                        f"{path}: frame {k} (step {step}): bad numbers or a truncated line "
-                        f"({exc})") from exc
-            if data.shape != (n, len(columns)):
-                raise DumpFormatError(
-                    f"{path}: frame {k} (step {step}): data shape {data.shape}, expected "
-                    f"({n}, {len(columns)}) from the header {columns}")
-            _check_finite(path, k, step, columns, data)
-            yield step, bounds, flags, columns, data
+    k = cut = -1
+    try:
+        with _open_dump(path) as fh:
+            while True:
+                cut = k + 1            # the frame a cut here would fall in
+                line = fh.readline()
+                if not line:
+                    return
+                if not line.strip():
+                    continue
+                if line.startswith((b"ITEM: UNITS", b"ITEM: TIME\n", b"ITEM: TIME\r")):
+                    fh.readline()          # dump_modify units/time yes: one value line each
+                    continue
+                k += 1
+                if not line.startswith(b"ITEM: TIMESTEP"):
+                    raise DumpFormatError(f"{path}: frame {k}: expected 'ITEM: TIMESTEP', got "
+                                          f"{line[:60]!r}")
+                head = [fh.readline() for _ in range(8)]
+                if not head[-1] or not head[-1].endswith(b"\n"):
+                    _truncated(path, k, "header", fh, on_truncated)
+                    return
+                step, n, bounds, flags, columns = _header(path, k, head)
+                lines = list(islice(fh, n))
+                complete = len(lines) == n and (n == 0 or lines[-1].endswith(b"\n"))
+                if not complete or any(ln.startswith(b"ITEM:") for ln in lines[-1:]):
+                    bad = next((m for m, ln in enumerate(lines) if ln.startswith(b"ITEM:")),
+                               None)
+                    if bad is not None:
+                        raise DumpFormatError(
+                            f"{path}: frame {k} (step {step}) has {bad} of {n} lines before "
+                            "the next frame: truncated frame inside the file")
+                    _truncated(path, k, f"step {step}: {len(lines)} of {n} lines", fh,
+                               on_truncated)
+                    return
+                if select is not None and not select(k):
+                    yield step, bounds, flags, columns, None
+                    continue
+                data = _block_data(path, k, step, n, columns, lines)
+                yield step, bounds, flags, columns, data
+    except EOFError:
+        # gzip stream without its end marker: the writer was killed; frames before the cut
+        # were read whole, the one being read is the cut last frame
+        warnings.warn(f"{path}: the compressed stream ends early (the file was cut while "
+                      f"being written); frame {cut}, the cut one, was skipped",
+                      TruncatedFrameWarning, stacklevel=2)
+        if on_truncated is not None:
+            on_truncated(cut)
+    except (OSError, zlib.error) as exc:
+        why = getattr(exc, "strerror", None) or str(exc)
+        raise DumpFormatError(f"{path}: cannot be read ({why})") from None
+
+
+def _open_dump(path: Path) -> Any:
+    """The dump opened for reading bytes: through gzip when it starts with gzip's magic."""
+    with open(path, "rb") as fh:
+        magic = fh.read(2)
+    return gzip.open(path, "rb") if magic == b"\x1f\x8b" else open(path, "rb")
+
+
+def _header(path: Path, k: int, head: list[bytes]
+            ) -> tuple[int, int, np.ndarray, str, list[str]]:
+    """``(step, n, bounds, box flags, columns)`` of a frame's eight header lines."""
+    try:
+        step = int(head[0])
+        n = int(head[2])
+        box_item = head[3].decode().split()
+        bounds = np.array([[float(t) for t in h.split()] for h in head[4:7]])
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise DumpFormatError(f"{path}: frame {k}: unreadable header ({exc})") from None
+    if not head[1].startswith(b"ITEM: NUMBER OF") or head[3][:15] != b"ITEM: BOX BOUND":
+        raise DumpFormatError(f"{path}: frame {k} (step {step}): malformed header")
+    if n < 0 or bounds.shape[0] != 3 or bounds.shape[1] not in (2, 3):
+        raise DumpFormatError(f"{path}: frame {k} (step {step}): malformed header")
+    flags = " ".join(t for t in box_item[3:] if t not in ("xy", "xz", "yz"))
+    try:
+        cols_item = head[7].decode().split()
+    except UnicodeDecodeError as exc:
+        raise DumpFormatError(f"{path}: frame {k}: unreadable header ({exc})") from None
+    if len(cols_item) < 3 or cols_item[0] != "ITEM:":
+        raise DumpFormatError(f"{path}: frame {k} (step {step}): no column header")
+    return step, n, bounds, flags, cols_item[2:]
+
+
+def _block_data(path: Path, k: int, step: int, n: int, columns: list[str],
+                lines: list[bytes]) -> np.ndarray:
+    """The numbers of a frame's ``n`` lines, checked for shape and finiteness."""
+    if n == 0:
+        data = np.empty((0, len(columns)))
+    else:
+        try:
+            data = np.loadtxt(io.BytesIO(b"".join(lines)), ndmin=2)
+        except ValueError as exc:
+            raise DumpFormatError(
+                f"{path}: frame {k} (step {step}): bad numbers or a truncated line "
+                f"({exc})") from None
+    if data.shape != (n, len(columns)):
+        raise DumpFormatError(
+            f"{path}: frame {k} (step {step}): data shape {data.shape}, expected "
+            f"({n}, {len(columns)}) from the header {columns}")
+    _check_finite(path, k, step, columns, data)
+    return data
 
 
 def _check_finite(path: Path, k: int, step: int, columns: list[str], data: np.ndarray) -> None:
@@ -314,13 +359,19 @@ def _check_finite(path: Path, k: int, step: int, columns: list[str], data: np.nd
         "up or the dump is corrupt")
 
 
-def _truncated(path: Path, k: int, what: str, fh: Any) -> None:
-    rest = fh.read(1 << 16)
+def _truncated(path: Path, k: int, what: str, fh: Any,
+               on_truncated: Callable[[int], None] | None) -> None:
+    try:
+        rest = fh.read(1 << 16)
+    except EOFError:      # a gzip stream cut inside its last frame: nothing follows
+        rest = b""
     if b"ITEM: TIMESTEP" in rest:
         raise DumpFormatError(f"{path}: frame {k} incomplete ({what}) but followed by more "
                               "frames: corrupt dump")
     warnings.warn(f"{path}: last frame {k} is truncated ({what}); it was skipped",
-                  TruncatedFrameWarning, stacklevel=3)
+                  TruncatedFrameWarning, stacklevel=4)
+    if on_truncated is not None:
+        on_truncated(k)
 
 
 def _box(bounds: np.ndarray, flags: str, case: CaseData, path: Path) -> Box:
@@ -351,10 +402,10 @@ def _col(columns: list[str], names: tuple[str, ...], path: Path, *, required: bo
 
 def _species_maps(case: CaseData, types: np.ndarray, path: Path) -> tuple[np.ndarray, np.ndarray]:
     table = {s.type: s for s in case.species}
-    unknown = sorted(set(np.unique(types).astype(int)) - set(table))
+    unknown = sorted({int(t) for t in np.unique(types)} - set(table))
     if unknown:
         raise DumpFormatError(f"{path}: atom types {unknown} not in the species table of "
-                              f"{case.path / 'case.json'} (types {sorted(table)})")
+                              f"{case.source} (types {sorted(table)})")
     lut_species = np.full(max(table) + 1, -1, dtype=np.int64)
     lut_density = np.zeros(max(table) + 1)
     for k, s in enumerate(case.flowing):
@@ -388,7 +439,7 @@ def _frame_from_block(case: CaseData, path: Path, step: int, bounds: np.ndarray,
             k = int(np.flatnonzero(bad)[0])
             raise DumpFormatError(
                 f"{path}: step {step}: atom {ids[k]} (type {types[k]}) has dumped mass "
-                f"{dumped[k]:g} but {formula} = {mass[k]:g} from case.json; fix the species "
+                f"{dumped[k]:g} but {formula} = {mass[k]:g} from {case.source}; fix the species "
                 "density or the LAMMPS 'set density' / 'set density/disc'")
     xw = _col(columns, ("x", "y", "z"), path, required=False)
     xun = _col(columns, ("xu", "yu", "zu"), path, required=False)
@@ -458,6 +509,40 @@ def _contacts_from_block(frame: Frame, path: Path, step: int, columns: list[str]
 
 
 # --------------------------------------------------------------------------- frames
+class ContactStream:
+    """The blocks of a contact dump, read alongside the particle dump's frames.
+
+    A run killed while writing leaves its last frame cut in one dump or the other. A
+    particle dump cut there loses that frame (:func:`iter_dump_blocks`); a contact dump cut
+    there loses the same frame from the case: :meth:`last_frame_cut` drops the particle
+    frame with a :class:`TruncatedFrameWarning`, so one accident has one answer. A contact
+    dump that ends earlier than that (whole frames missing) stays an error.
+    """
+
+    def __init__(self, path: Path, select: Callable[[int], bool]) -> None:
+        self.path = path
+        self.cut: int | None = None
+        self._blocks = iter_dump_blocks(path, select=select, on_truncated=self._on_cut)
+
+    def _on_cut(self, k: int) -> None:
+        self.cut = k
+
+    def next(self) -> tuple[int, np.ndarray, str, list[str], np.ndarray | None] | None:
+        return next(self._blocks, None)
+
+    def last_frame_cut(self, k: int, ppath: Path, pblocks: Iterator[Any]) -> bool:
+        """True when particle frame ``k`` has no contact frame only because the contact
+        dump's last frame ``k`` is cut and ``k`` is the particle dump's last frame too
+        (consumes the particle stream's next block to find out)."""
+        if self.cut != k or next(pblocks, None) is not None:
+            return False
+        warnings.warn(f"{ppath}: frame {k} skipped: the contact dump {self.path} is cut "
+                      "inside this last frame (a run killed while writing), so the case "
+                      "ends one frame earlier in both dumps", TruncatedFrameWarning,
+                      stacklevel=3)
+        return True
+
+
 def frame_selector(start: int, stop: int | None, step: int) -> Callable[[int], bool]:
     """The test ``select(k)`` for frame index ``k`` of ``range(start, stop, step)`` (``stop``
     None: to the end); raises ``ValueError`` for a selection that is not such a range."""
@@ -498,11 +583,13 @@ def iter_frames(
         raise ValueError(f"reader={reader!r}; allowed 'native', 'mdanalysis'")
     cblocks = None
     if contacts and case.contacts_path is not None:
-        cblocks = iter_dump_blocks(case.contacts_path, select=select)
+        cblocks = ContactStream(case.contacts_path, select)
     n_atoms = None
     for k, (tstep, bounds, flags, columns, data) in enumerate(pblocks):
-        cblock = next(cblocks, None) if cblocks is not None else None
+        cblock = cblocks.next() if cblocks is not None else None
         if stop is not None and k >= stop:
+            return
+        if cblocks is not None and cblock is None and cblocks.last_frame_cut(k, ppath, pblocks):
             return
         nk = None if data is None else data.shape[0]
         if nk is not None:

@@ -17,14 +17,20 @@ A file explains itself:
 Files are written atomically: to a temporary file in the same folder, flushed, fsynced, then
 renamed over the final name, so no half-written file is ever left under the final name. They
 get the permissions of any file the user creates (``0666`` less the umask), not ``mkstemp``'s
-private ``0600``.
+private ``0600``. A writer killed before the rename leaves its hidden temporary file
+(``.NAME.PID-XXXXXXXX.tmp``); the next write of ``NAME`` removes such leftovers
+(:func:`stale_temporaries`): only files of exactly that pattern, last modified before the
+writing process started, whose writer is no longer running on this host (or that have not
+changed for an hour, for writers on other hosts of a shared file system).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
+import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -119,12 +125,67 @@ def _umask() -> int:
     return mask
 
 
+#: when this process started writing anything (a temporary file older than this is not ours)
+_STARTED = time.time()
+#: a temporary file that no writer touches for this long is stale whoever wrote it [s]
+_ABANDONED_S = 3600.0
+
+
+def _writer_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:       # exists, owned by someone else
+        return True
+    return True
+
+
+def stale_temporaries(path: str | os.PathLike[str]) -> list[Path]:
+    """Leftover temporary files of killed writers of ``path`` (see the module docstring).
+
+    Matches only ``.NAME.PID-XXXXXXXX.tmp`` (the pattern :func:`atomic_path` creates, with
+    ``mkstemp``'s eight random characters) and ``.NAME.XXXXXXXX.tmp`` (the same without the
+    writer's pid); a match is stale when it was last modified before this process started
+    and its writer is gone (pid not running here) or it has not changed for an hour.
+    """
+    final = Path(path)
+    pattern = re.compile(rf"^\.{re.escape(final.name)}\.(?:(\d+)-)?[A-Za-z0-9_]{{8}}\.tmp$")
+    out = []
+    now = time.time()
+    try:
+        entries = list(os.scandir(final.parent))
+    except OSError:
+        return []
+    for entry in entries:
+        m = pattern.match(entry.name)
+        if m is None or not entry.is_file(follow_symlinks=False):
+            continue
+        try:
+            mtime = entry.stat(follow_symlinks=False).st_mtime
+        except OSError:
+            continue
+        if mtime >= _STARTED:
+            continue
+        pid = None if m.group(1) is None else int(m.group(1))
+        gone = pid is not None and pid != os.getpid() and not _writer_alive(pid)
+        if gone or now - mtime > _ABANDONED_S:
+            out.append(Path(entry.path))
+    return out
+
+
 @contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success."""
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only on success.
+
+    Leftovers of killed earlier writers of ``path`` (:func:`stale_temporaries`) are removed
+    first."""
     final = Path(path)
     final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
+    for old in stale_temporaries(final):
+        old.unlink(missing_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{final.name}.{os.getpid()}-", suffix=".tmp",
+                               dir=final.parent)
     os.fchmod(fd, 0o666 & ~_umask())  # mkstemp's 0600 would survive the rename
     os.close(fd)
     tmp_path = Path(tmp)

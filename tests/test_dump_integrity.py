@@ -123,3 +123,48 @@ def test_contact_dump_cut_mid_file_is_an_error_not_fewer_frames(tmp_path):
     assert [f.step for f in pp.iter_frames(case, contacts=False)] == [
         0, 1000, 2000, 3000, 4000, 5000]
     assert np.isfinite(next(pp.iter_frames(case, contacts=False)).xu).all()
+
+
+def _cut_inside_last_frame(path: Path) -> None:
+    """Cut a dump in the middle of its last frame's data, as a killed writer leaves it."""
+    text = path.read_bytes()
+    last = text.rindex(b"ITEM: TIMESTEP")
+    path.write_bytes(text[:last + (len(text) - last) // 2])
+
+
+@pytest.mark.parametrize("which", ["particles.dump", "contacts.dump"])
+def test_a_dump_cut_inside_its_last_frame_loses_that_frame_whichever_dump(which, tmp_path):
+    """One accident, one answer: cut inside frame 5, either dump gives frames 0-4 with a
+    TruncatedFrameWarning, and the fields of those 5 frames equal those of an intact case's
+    first 5 frames (rtol 1e-12)."""
+    case = _case(tmp_path)
+    _cut_inside_last_frame(case / which)
+    with pytest.warns(pp.TruncatedFrameWarning, match="last frame|cut inside"):
+        steps = [f.step for f in pp.iter_frames(case)]
+    assert steps == [0, 1000, 2000, 3000, 4000]
+    with pytest.warns(pp.TruncatedFrameWarning):
+        cut = pp.profile_fields(case, nbins=6, width=1.2, window=5)
+    whole = pp.profile_fields(FIXTURE, nbins=6, width=1.2, window=5)
+    assert cut.t.size == whole.t.size == 1
+    np.testing.assert_allclose(cut.stress_contact, whole.stress_contact, rtol=1e-12,
+                               atol=1e-12 * np.abs(whole.stress_contact).max())
+
+
+def test_cut_gzip_and_fake_gzip_dumps(tmp_path):
+    """A gzipped particle dump cut mid-stream (no end marker) keeps its whole frames with a
+    TruncatedFrameWarning naming the file; a plain dump named .gz reads as plain text; a
+    file that starts as gzip but holds garbage is one DumpFormatError naming it."""
+    import gzip
+
+    raw = (FIXTURE / "particles.dump").read_bytes()
+    gz = gzip.compress(raw)
+    p = tmp_path / "p.dump.gz"
+    p.write_bytes(gz[: len(gz) * 2 // 3])
+    with pytest.warns(pp.TruncatedFrameWarning, match=r"p\.dump\.gz"):
+        steps = [b[0] for b in iter_dump_blocks(p)]
+    assert steps == [0, 1000, 2000]            # frame 3 was cut (2/3 of the stream)
+    p.write_bytes(raw)                         # not compressed, whatever the name says
+    assert [b[0] for b in iter_dump_blocks(p)] == [0, 1000, 2000, 3000, 4000, 5000]
+    p.write_bytes(b"\x1f\x8b" + bytes(range(256)) * 4)
+    with pytest.raises(pp.DumpFormatError, match=r"p\.dump\.gz: cannot be read"):
+        list(iter_dump_blocks(p))

@@ -176,3 +176,52 @@ def test_measurement_units_follow_the_vocabulary():
                  "diffusivity": {"D_z": "m2 s-1", "lag_times": "s"},
                  "segregation": {"t": "s", "alpha": "1", "z_com_large": "m"}}
     assert pp.measurement_units({"p": 1.0}, units="lj", dimension=2) == {"p": "m_lj tau-2"}
+
+
+_KILLED_WRITER = """
+import os, signal, sys
+import numpy as np
+from segflow.h5io import Dataset, atomic_path, write_h5
+target = sys.argv[1]
+if sys.argv[2] == "kill":
+    with atomic_path(target) as tmp:
+        tmp.write_bytes(b"half a file")
+        os.kill(os.getpid(), signal.SIGKILL)       # killed before the rename
+else:
+    write_h5(target, {"a": Dataset(np.arange(3.0), "1", "test")}, kind="test",
+             provenance={"stage": "test"})
+"""
+
+
+def test_killed_writers_temporaries_are_removed_by_the_next_write(tmp_path):
+    """Writers SIGKILLed inside atomic_path: each next writer of the same file (a new
+    process) removes the leftover temporary, so three kills leave one and the next write
+    none; a user's dot-file, a temporary of another target and one whose writer is still
+    running stay."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    target = tmp_path / "fields.h5"
+    run = [sys.executable, "-c", _KILLED_WRITER, str(target)]
+    for _ in range(3):
+        r = subprocess.run([*run, "kill"], env=env, capture_output=True, timeout=60)
+        assert r.returncode == -9, r.stderr
+    # each killed writer removed its predecessor's leftover: one remains, not three
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert len(left) == 1 and left[0].startswith(".fields.h5.") and left[0].endswith(".tmp")
+    keep = [tmp_path / ".fields.h5.backup", tmp_path / ".other.h5.12-abcdefgh.tmp",
+            tmp_path / f".fields.h5.{os.getpid()}-abcdefgh.tmp"]      # a live writer
+    for p in keep[:2]:
+        p.write_bytes(b"keep me")
+        os.utime(p, (1e9, 1e9))       # older than any process: only the pattern decides
+    keep[2].write_bytes(b"being written")
+    r = subprocess.run([*run, "write"], env=env, capture_output=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        ["fields.h5", *(p.name for p in keep)])
+    with h5py.File(target) as fh:
+        assert fh["a"][()].tolist() == [0.0, 1.0, 2.0]

@@ -53,8 +53,9 @@ from postprocess.kernels import Kernel, make_kernel
 from postprocess.reader import iter_frames, read_case
 from segflow.h5io import unit_table
 
-__all__ = ["AnnularFields", "BoxFields", "ProfileFields", "annular_fields", "box_fields",
-           "profile_fields", "read_fields", "unit_table"]
+__all__ = ["MAX_WORK", "AnnularFields", "BoxFields", "FieldsWork", "FlowRegion", "ProfileFields",
+           "WorkTooLarge", "annular_fields", "box_fields", "case_fields", "fields_provenance",
+           "flow_region", "profile_fields", "read_fields", "track_frames", "unit_table"]
 
 SPECIES_KEYS = ("phi_species", "concentration", "velocity_species", "stress_partial",
                 "stress_partial_kinetic", "stress_partial_contact", "stress_partial_wall",
@@ -107,6 +108,21 @@ def read_fields(path: str | Path, names: Iterable[str] | None = None) -> dict[st
             name = axis if axis in grp else "z"
             out["depth"] = grp[name][()]
     return out
+
+
+def fields_provenance(case: CaseData, settings: dict[str, Any]) -> dict[str, Any]:
+    """The provenance record of a field file of ``case``
+    (:func:`segflow.provenance.provenance`): the case description (``case.json``'s
+    ``case``, or the foreign-data spec), the engine and its version, segflow's and the
+    scientific packages' versions, host, user and time, and as ``inputs`` the case folder,
+    the dumps read and the coarse-graining ``settings``."""
+    from segflow.provenance import provenance
+
+    inputs = {"case_dir": str(case.path), "particles": str(case.particles_path),
+              "contacts": None if case.contacts_path is None else str(case.contacts_path),
+              "settings": settings}
+    return provenance(case=case.description or None, engine=case.engine, stage="fields",
+                      inputs=inputs)
 
 
 def _check_width(case: CaseData, width: float | None) -> float:
@@ -298,14 +314,21 @@ class ProfileFields:
     def names(self) -> list[str]:
         return sorted(self._data)
 
-    def to_hdf5(self, path: str | Path, provenance: dict[str, Any]) -> Path:
+    def to_hdf5(self, path: str | Path, provenance: dict[str, Any] | None = None) -> Path:
         """Write all fields (units, descriptions, dimension scales) atomically.
 
+        ``provenance`` is the record stored as the file's root attribute ``provenance``
+        (:func:`segflow.provenance.provenance`); by default :func:`fields_provenance` builds
+        it from the case: its description, the engine and its version, the software
+        versions, the dumps read and the coarse-graining settings.
         The profile coordinate is named after its axis (``z``; ``y`` for a 2D chute), also
         recorded as the group attribute ``depth_axis``; :func:`read_fields` reads it (and
         files of layout version 1, where it was always called ``z``) as ``"depth"``.
         """
         from segflow.h5io import Dataset, write_h5
+
+        if provenance is None:
+            provenance = fields_provenance(self.case, self.settings)
 
         dim = self.case.dimension
         u = unit_table(self.case.units, dim)
@@ -468,13 +491,17 @@ class _GridFields:
     def _edges(self) -> list[np.ndarray]:
         raise NotImplementedError
 
-    def to_hdf5(self, path: str | Path, provenance: dict[str, Any], *,
+    def to_hdf5(self, path: str | Path, provenance: dict[str, Any] | None = None, *,
                 xdmf: bool = True) -> Path:
         """Write all fields (units, descriptions, dimension scales) atomically, and beside
         the file an XDMF description (``.xmf``, :func:`segflow.h5io.write_xdmf`) of the cell
         fields on the grid of ``mesh_nodes`` (the cell corners' Cartesian coordinates, for
-        the (r, z) grid ``(r, z)`` pairs), which ParaView opens."""
+        the (r, z) grid ``(r, z)`` pairs), which ParaView opens. ``provenance`` defaults to
+        :func:`fields_provenance` of the case (see :meth:`ProfileFields.to_hdf5`)."""
         from segflow.h5io import Dataset, write_h5, write_xdmf
+
+        if provenance is None:
+            provenance = fields_provenance(self.case, self.settings)
 
         u = unit_table(self.case.units, self.case.dimension)
         coords = self._coordinates()
@@ -722,3 +749,278 @@ def box_fields(
                 "nbins": [int(n) for n in nbins], "n_quad": int(n_quad),
                 "walls": [list(a.walls) for a in axes]}
     return BoxFields(case, [a.edges for a in axes], np.asarray(times), data, settings)
+
+
+# --------------------------------------------------------------------------- work, progress
+#: kernel weights a coarse-graining may evaluate before it asks for confirmation: about
+#: five minutes at the ~1e7 weights per second measured on one loaded core
+MAX_WORK = 3e9
+_RATE = 1e7
+
+
+class WorkTooLarge(ValueError):
+    """The expected work of a coarse-graining is above the bound; confirm to run it."""
+
+
+@dataclass(frozen=True)
+class FieldsWork:
+    """What a coarse-graining will cost, from the first frame, before any of it runs.
+
+    ``frames`` to read (``exact`` False: estimated from the file size), ``grains`` flowing
+    grains and ``contacts`` contacts per frame, ``cells`` grid cells, ``per_grain`` and
+    ``per_contact`` the cells one kernel (one half-contact segment) reaches. ``weights`` is
+    the number of kernel weights evaluated: two passes over the grains (mass and momentum,
+    then the fluctuations) and two halves per contact, ``n_quad`` points each on N-D grids.
+    """
+
+    frames: int
+    exact: bool
+    grains: int
+    contacts: int
+    cells: int
+    per_grain: int
+    per_contact: int
+    n_quad: int = 1
+    columns: int = 16
+
+    @property
+    def weights(self) -> float:
+        return float(self.frames) * (2.0 * self.grains * self.per_grain
+                                     + 2.0 * self.n_quad * self.contacts * self.per_contact)
+
+    @property
+    def memory(self) -> float:
+        """Peak memory estimate [bytes]: one frame's arrays, the deposition chunks (bounded
+        by :data:`postprocess.coarse._ENTRIES`), and the per-window fields."""
+        from postprocess.coarse import _ENTRIES
+
+        frame = 8.0 * (self.grains * (self.columns + 30) + self.contacts * 40)
+        band = 8.0 * 12 * min(_ENTRIES, 8192 * max(self.per_grain, self.per_contact))
+        fields = 8.0 * self.cells * 400 * max(self.frames, 1)
+        return frame + band + fields
+
+    def line(self) -> str:
+        about = "" if self.exact else "about "
+        mins = self.weights / _RATE / 60.0
+        return (f"expected work: {about}{self.frames} frames x {self.grains} grains"
+                + (f" (+ {self.contacts} contacts)" if self.contacts else "")
+                + f" x {self.per_grain} of {self.cells} cells per grain = "
+                f"{self.weights:.3g} kernel weights (about {mins:.2g} min at "
+                f"{_RATE:.0e}/s), peak memory about {self.memory / 2**20:.0f} MB")
+
+    def check(self, max_work: float = MAX_WORK, confirm: bool = False) -> None:
+        """Raise :class:`WorkTooLarge` above ``max_work`` kernel weights unless ``confirm``."""
+        if confirm or self.weights <= max_work:
+            return
+        raise WorkTooLarge(
+            f"{self.line()}; that is above the bound of {max_work:.3g} kernel weights: "
+            "rerun with --yes (or a larger --max-work), or read fewer frames, use fewer "
+            "bins or a narrower kernel")
+
+
+def _reach(span: float, widths: np.ndarray) -> int:
+    """Cells of the given widths that a support of length ``span`` overlaps (at most)."""
+    return int(np.ceil(span / float(np.min(widths)))) + 1
+
+
+def estimate_work(case: CaseData, first: Frame, axes: list[Axis], kernel: Kernel, *,
+                  frames: int, exact: bool, contacts: int, n_quad: int = 1) -> FieldsWork:
+    """:class:`FieldsWork` of coarse-graining ``frames`` frames like ``first`` on ``axes``."""
+    flow = first.species >= 0
+    dmax = float(2.0 * first.radius[flow].max()) if np.any(flow) else 0.0
+    c = kernel.cutoff
+    per_grain = int(np.prod([_reach(2 * c, a.widths) for a in axes]))
+    per_contact = int(np.prod([_reach(2 * c + dmax, a.widths) for a in axes]))
+    return FieldsWork(frames=frames, exact=exact, grains=int(flow.sum()), contacts=contacts,
+                      cells=int(np.prod([a.n for a in axes])), per_grain=per_grain,
+                      per_contact=per_contact, n_quad=n_quad)
+
+
+def track_frames(frames: Iterable[Frame], total: int, report: Any, *,
+                 interval: float = 10.0, exact: bool = True) -> Iterable[Frame]:
+    """Pass ``frames`` through, calling ``report(line)`` at most every ``interval`` seconds
+    with the frames done, the time taken and the time left (a progress tracker)."""
+    import time
+
+    t0 = last = time.monotonic()
+    k = 0
+    for k, fr in enumerate(frames, 1):
+        yield fr
+        now = time.monotonic()
+        if report is not None and now - last >= interval:
+            last = now
+            done = now - t0
+            of = f" of {'' if exact else 'about '}{total}" if total else ""
+            left = (f", about {done * max(total - k, 0) / k:.0f} s left"
+                    if total and k < total else "")
+            report(f"fields: frame {k}{of} done in {done:.0f} s{left}")
+    if report is not None and time.monotonic() - t0 >= interval:
+        report(f"fields: {k} frames in {time.monotonic() - t0:.0f} s")
+
+
+# --------------------------------------------------------------------------- case folders
+@dataclass(frozen=True)
+class FlowRegion:
+    """The part of a cell that the grains flow in: the default grid of its fields.
+
+    ``grid`` is ``"profile"`` (bins along ``axis`` over ``[lo, hi]``, or the whole periodic
+    box when ``periodic``) or ``"annular"`` (``r_range`` x ``[lo, hi]`` in z);
+    ``walls`` the (lower, upper) wall flags along ``axis`` / z (mirror kernel), the radial
+    ends are walls. ``why`` says in words where the region comes from.
+    """
+
+    grid: str
+    axis: int
+    lo: float
+    hi: float
+    walls: tuple[bool, bool]
+    periodic: bool = False
+    r_range: tuple[float, float] | None = None
+    why: str = ""
+
+    @property
+    def length(self) -> float:
+        return self.hi - self.lo
+
+
+def _top(first: Frame, axis: int, margin: float, box_hi: float) -> float:
+    """The bed's free surface along ``axis`` (the highest flowing grain's top) plus
+    ``margin``, capped at the box."""
+    flow = first.species >= 0
+    top = float(np.max(first.x[flow, axis] + first.radius[flow]))
+    return min(top + margin, box_hi)
+
+
+def flow_region(case: CaseData, first: Frame, cutoff: float) -> FlowRegion:
+    """Where the grains of a segflow case flow, from its cell and its first frame.
+
+    * chute: along the bed normal from the rough base's mean top (``1.25 d_base``: the base
+      grains' centres lie in ``[d_base/2, d_base]``), a wall, up to the free surface of the
+      first frame plus the kernel cut-off (open), so every grain's kernel lies on the grid;
+    * shear cell: the whole periodic depth of the Lees-Edwards box;
+    * annular cell: the gap between the cylinders' faces (the wall grains' fronts), walls
+      both; split-bottom cell: from the axis to the outer wall; both in z from the bottom
+      (the rough base's mean top, or the flat floor) to the free surface plus the cut-off;
+    * any other folder: the whole box along the depth axis.
+    """
+    g = case.geometry
+    box = first.box
+    desc = case.description.get("cell", {}) if isinstance(case.description, dict) else {}
+    d_small = min(s.diameter for s in case.flowing)
+    if case.kind == "shear_cell":
+        ax = case.depth_axis
+        return FlowRegion("profile", ax, float(box.lo[ax]), float(box.hi[ax]), (False, False),
+                          periodic=True, why="the periodic depth of the sheared box")
+    if case.kind == "chute" and g is not None:
+        ax = case.depth_axis
+        lo = 1.25 * g.base_diameter
+        hi = _top(first, ax, cutoff, float(box.hi[ax]))
+        return FlowRegion("profile", ax, lo, hi, (True, False),
+                          why=f"the bed: from the rough base's mean top {lo:g} to the free "
+                          f"surface plus the kernel cut-off, {hi:g}")
+    if case.kind in ("annular", "split_bottom") and g is not None:
+        rough = desc.get("bottom", "rough") == "rough" if isinstance(desc, dict) else True
+        bottom = 1.25 * d_small if rough else 0.0
+        face = 0.5 * g.wall_grain_diameter
+        if case.kind == "annular":
+            r_range = (g.inner_radius + face, g.outer_radius - face)
+        else:
+            r_range = (0.0, g.radius - face)
+        hi = _top(first, 2, cutoff, float(box.hi[2]))
+        return FlowRegion("annular", 2, bottom, hi, (True, False), r_range=r_range,
+                          why=f"the gap r in [{r_range[0]:g}, {r_range[1]:g}] from the "
+                          f"bottom {bottom:g} to the free surface plus the cut-off {hi:g}")
+    ax = case.depth_axis
+    periodic = bool(box.periodic[ax])
+    return FlowRegion("profile", ax, float(box.lo[ax]), float(box.hi[ax]),
+                      (not periodic, not periodic), periodic=periodic, why="the whole box")
+
+
+def _default_bins(length: float, d: float) -> int:
+    """One bin per mean grain diameter, 4 to 100 bins."""
+    return int(np.clip(round(length / d), 4, 100))
+
+
+def case_fields(
+    case_dir: str | Path | CaseData,
+    *,
+    nbins: int | tuple[int, int] | None = None,
+    kernel: str = "gaussian",
+    width: float | None = None,
+    window: int = 1,
+    frames: slice | None = None,
+    max_work: float = MAX_WORK,
+    confirm: bool = False,
+    report: Any = None,
+) -> ProfileFields | AnnularFields:
+    """Fields of a segflow case folder (what ``segflow run`` writes) on the default grid of
+    its cell (:func:`flow_region`): depth profiles of chutes and shear cells, (r, z) fields of
+    annular and split-bottom cells (``segflow fields CASE_DIR``).
+
+    ``nbins`` defaults to one bin per mean diameter over the region (4 to 100; a pair
+    ``(nr, nz)`` for (r, z) grids); ``width`` to :attr:`CaseData.mean_diameter`. Before
+    reading more than the first frame the width is checked against the region (its cut-off
+    ``3 width`` must fit in it) and the expected work (:class:`FieldsWork`) is passed to
+    ``report`` and refused above ``max_work`` unless ``confirm``; ``report`` then gets a
+    progress line every 10 s.
+    """
+    from postprocess.reader import count_frames, first_entries
+
+    case = case_dir if isinstance(case_dir, CaseData) else read_case(case_dir)
+    start, stop, step = _frame_selection(frames)
+    w = _check_width(case, width)
+    kern = make_kernel(kernel, w)
+    first = next(iter_frames(case, start, stop, step, contacts=False), None)
+    if first is None:
+        raise ValueError(f"{case.particles_path}: no frames to coarse-grain")
+    region = flow_region(case, first, kern.cutoff)
+    check_width_fits(kern, {("z" if region.grid == "annular" else "xyz"[region.axis]):
+                            region.length}, case)
+    d = case.mean_diameter
+    n_all, exact = count_frames(case.particles_path)
+    n_frames = len(range(start, n_all if stop is None else min(stop, n_all), step))
+    contacts = 0 if case.contacts_path is None else first_entries(case.contacts_path)
+    if region.grid == "annular":
+        assert region.r_range is not None
+        r0, r1 = region.r_range
+        nr, nz = ((nbins, nbins) if isinstance(nbins, int) else nbins) if nbins else (
+            _default_bins(r1 - r0, d), _default_bins(region.length, d))
+        axes = [Axis(edges=np.linspace(r0, r1, int(nr) + 1)),
+                Axis(edges=np.linspace(region.lo, region.hi, int(nz) + 1))]
+        work = estimate_work(case, first, axes, kern, frames=n_frames, exact=exact,
+                             contacts=contacts, n_quad=3)
+    else:
+        if nbins is not None and not isinstance(nbins, int):
+            raise ValueError(f"nbins={nbins!r}: a profile takes one bin count")
+        nb = int(nbins) if nbins else _default_bins(region.length, d)
+        axes = [Axis(edges=np.linspace(region.lo, region.hi, nb + 1))]
+        work = estimate_work(case, first, axes, kern, frames=n_frames, exact=exact,
+                             contacts=contacts)
+    if report is not None:
+        report(f"fields of {case.path}: {region.why}")
+        report(work.line())
+    work.check(max_work, confirm)
+    stream = track_frames(iter_frames(case, start, stop, step), n_frames, report,
+                          exact=exact)
+    if region.grid == "annular":
+        return annular_fields(case=case, frames_iter=stream, nr=len(axes[0].widths),
+                              nz=len(axes[1].widths), r_range=region.r_range,
+                              z_range=(region.lo, region.hi), kernel=kern, width=w,
+                              window=window, walls={"r": (True, True), "z": region.walls})
+    edges = None if region.periodic else axes[0].edges
+    return profile_fields(case=case, frames_iter=stream, axis=region.axis,
+                          nbins=len(axes[0].widths) if region.periodic else None,
+                          bin_edges=edges, kernel=kern, width=w, window=window,
+                          walls=None if region.periodic else region.walls, frames=frames)
+
+
+def check_width_fits(kernel: Kernel, lengths: dict[str, float], case: CaseData) -> None:
+    """Refuse a kernel whose cut-off ``3 width`` exceeds the grid along an axis: every bin
+    would average over the whole region (and the kernel wrap around it many times)."""
+    for name, length in lengths.items():
+        if kernel.cutoff > length:
+            raise ValueError(
+                f"kernel width {kernel.width:g} (cut-off {kernel.cutoff:g}) does not fit the "
+                f"grid along {name} (length {length:g}): it must be at most {length / 3:.3g}; "
+                f"choose a width near the grain diameter ({case.mean_diameter:g}, the mean "
+                f"flowing diameter of {case.source})")

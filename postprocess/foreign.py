@@ -45,6 +45,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from postprocess.coarse import make_axis
 from postprocess.frame import CaseData, Frame, Species, axis_index
 from postprocess.reader import (
     _CONTACT_ALIASES,
@@ -201,6 +202,9 @@ class ForeignSpec(_Model):
                                    description="box boundaries along x, y, z")
     engine: EngineSpec = Field(default_factory=EngineSpec, description="the engine that "
                                "wrote the dumps")
+    diameters_from_spec: bool = Field(
+        default=False, description="the particle dump has no radius or diameter column: "
+        "every grain has its species' diameter (each species then needs a number)")
 
     @model_validator(mode="after")
     def _check(self) -> ForeignSpec:
@@ -298,18 +302,34 @@ def case_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | Forei
     """The reader's :class:`CaseData` for a folder of plain dumps described by ``spec``.
 
     Species with ``diameter: from_dump`` take the mean dumped diameter of their type in the
-    first frame. The first frame's box flags must agree with ``boundaries``.
+    first frame. The spec is checked against that first frame before anything else is read,
+    each refusal a :class:`SpecError` naming the field, the value and the dump: the box
+    flags agree with ``boundaries``; every dump column ``columns`` (``contacts.columns``)
+    renames is in the dump (the contact dump); a ``radius`` or ``diameter`` column is there,
+    or ``diameters_from_spec: true``; every atom type has a species; a species' diameter
+    lies within its type's dumped diameters (to :data:`DIAMETER_TOLERANCE`); the flowing
+    grains' diameters and densities are plausible for ``units`` (:data:`UNIT_RANGES`); a
+    ``mass`` column agrees with the densities; the grains fit in the box.
     """
     folder = Path(folder)
+    source = None if isinstance(spec, dict | ForeignSpec) else str(spec)
     sp = spec if isinstance(spec, ForeignSpec) else read_spec(spec)
     particles = _file(folder, sp.particles, "particles")
     contacts = _file(folder, sp.contacts.file, "contacts.file") if sp.contacts else None
     first = next(iter_dump_blocks(particles, select=lambda k: k == 0), None)
     if first is None:
         raise DumpFormatError(f"{particles}: no frames")
-    _, _, flags, columns, data = first
+    _, bounds, flags, header, data = first
     assert data is not None
-    columns = _rename(columns, sp.columns, particles)
+    _mapped_columns_exist("columns", sp.columns, header, particles)
+    if contacts is not None and sp.contacts is not None:
+        cfirst = next(iter_dump_blocks(contacts, select=lambda k: False), None)
+        if cfirst is not None:
+            _mapped_columns_exist("contacts.columns", sp.contacts.columns, cfirst[3], contacts)
+    columns = _rename(header, sp.columns, particles)
+    if "type" not in columns:
+        raise SpecError(f"the particle dump {particles} has no 'type' column (header "
+                        f"{header}); map the atom-type column onto 'type' in 'columns'")
     for ax in range(3):
         dumped = flags.split()[ax] == "pp"
         if dumped != sp.boundaries.periodic(ax):
@@ -318,6 +338,17 @@ def case_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | Forei
                 f"the dump's box is {'periodic' if dumped else 'not periodic'} along "
                 f"{'xyz'[ax]} (box flags {flags!r} in {particles})")
     diam = _dumped_diameter(columns, data)
+    if diam is None and not sp.diameters_from_spec:
+        raise SpecError(
+            f"the particle dump {particles} has no radius or diameter column (header "
+            f"{header}): map one in 'columns' (e.g. c_r: radius), or set "
+            "'diameters_from_spec: true' to give every grain its species' diameter")
+    types = data[:, columns.index("type")].astype(np.int64)
+    unknown = sorted({int(t) for t in np.unique(types)} - {s.type for s in sp.species})
+    if unknown:
+        raise SpecError(f"field 'species': the particle dump {particles} has atom types "
+                        f"{unknown} that the spec does not list (it lists "
+                        f"{sorted(s.type for s in sp.species)}); add one entry per type")
     species = []
     for s in sp.species:
         d = s.diameter
@@ -331,8 +362,11 @@ def case_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | Forei
                 raise SpecError(f"field 'species' type {s.type}: diameter 'from_dump' but the "
                                 f"first frame of {particles} has no atom of type {s.type}")
             d = float(np.mean(diam[rows]))
+        elif diam is not None:
+            _diameter_matches(s, diam[types == s.type], particles)
         species.append(Species(type=s.type, name=s.name, diameter=float(d),
                                density=s.density, frozen=s.frozen))
+    _check_units(sp, species, columns, data, types, diam, bounds, particles)
     le = sp.boundaries.lees_edwards
     return CaseData(
         path=folder, raw={"foreign_spec": sp.model_dump(mode="json")}, species=species,
@@ -341,8 +375,86 @@ def case_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | Forei
         flow_axis=axis_index(sp.axes.flow), depth_axis=axis_index(sp.axes.depth),
         engine=sp.engine.model_dump(), particles_path=particles, contacts_path=contacts,
         thermo_path=None, description={"foreign_spec": sp.model_dump(mode="json")},
-        disks=sp.disks,
+        disks=sp.disks, origin="the spec" if source is None else f"the spec {source}",
     )
+
+
+def _mapped_columns_exist(field: str, mapping: dict[str, str], header: list[str],
+                          path: Path) -> None:
+    """Every dump column the spec renames must be a column of the dump."""
+    missing = [c for c in mapping if c not in header]
+    if missing:
+        raise SpecError(f"field '{field}': the spec maps {missing} but {path} has no such "
+                        f"column (its header: {' '.join(header)})")
+
+
+#: a spec diameter may lie this far (relative) outside the dumped diameters of its type
+DIAMETER_TOLERANCE = 0.05
+
+
+def _diameter_matches(s: SpeciesSpec, dumped: np.ndarray, path: Path) -> None:
+    """The spec's diameter of a species lies within the size spread the dump gives it."""
+    if dumped.size == 0:
+        return
+    lo, hi = float(dumped.min()), float(dumped.max())
+    d = float(s.diameter)  # type: ignore[arg-type]
+    if (1 - DIAMETER_TOLERANCE) * lo <= d <= (1 + DIAMETER_TOLERANCE) * hi:
+        return
+    spread = f"{lo:.4g}" if hi <= lo * (1 + 1e-9) else f"{lo:.4g} to {hi:.4g}"
+    raise SpecError(
+        f"field 'species' type {s.type} ({s.name}): diameter {d:g} in the spec, but the "
+        f"dump's radius column gives this type diameters {spread} in {path}: the spec "
+        "must use the dump's length unit (or give diameter: from_dump)")
+
+
+#: plausible flowing-grain diameters and densities in each unit system: values outside say
+#: that the spec's units are not the dump's (a metre dump read as lj, or the reverse)
+UNIT_RANGES = {"lj": {"diameter": (1e-2, 1e3), "density": (1e-3, 1e3)},
+               "si": {"diameter": (1e-7, 10.0), "density": (50.0, 5e4)}}
+
+
+def _check_units(sp: ForeignSpec, species: list[Species], columns: list[str],
+                 data: np.ndarray, types: np.ndarray, diam: np.ndarray | None,
+                 bounds: np.ndarray, path: Path) -> None:
+    """The spec's units against the grains' sizes and densities, the dump's masses and the
+    box: refuse what cannot be (grains filling more than the box, masses that disagree with
+    the densities) and sizes or densities far outside what the unit system means."""
+    other = {"lj": "si", "si": "lj"}[sp.units]
+    flowing = [s for s in species if not s.frozen]
+    for what in ("diameter", "density"):
+        lo, hi = UNIT_RANGES[sp.units][what]
+        for s in flowing:
+            value = getattr(s, what)
+            if not lo <= value <= hi:
+                raise SpecError(
+                    f"field 'units' = {sp.units!r}: species type {s.type} ({s.name}) has "
+                    f"{what} {value:g}, outside {lo:g} to {hi:g}, what {sp.units!r} units "
+                    f"give grains; the dump looks like {other!r} units: set units: {other}, "
+                    "or check the spec's numbers")
+    table = {s.type: s for s in species}
+    d = diam if diam is not None else np.array([table[int(t)].diameter for t in types])
+    rho = np.array([table[int(t)].density for t in types])
+    if "mass" in columns:
+        if sp.disks:
+            expect = rho * np.pi * d**2 / 4
+        else:
+            expect = rho * np.pi * d**3 / 6
+        ratio = float(np.median(data[:, columns.index("mass")] / expect))
+        if not abs(ratio - 1.0) < 1e-3:
+            raise SpecError(
+                f"field 'species': the densities of the spec give masses {1 / ratio:.4g} "
+                f"times those of the mass column of {path} (median over the grains); the "
+                f"densities must be in the dump's units ({sp.units!r})")
+    lengths = np.asarray(bounds[:, 1] - bounds[:, 0], dtype=float)
+    if sp.dimension == 2:
+        vol, solid = float(lengths[0] * lengths[1]), float(np.sum(np.pi * d**2 / 4))
+    else:
+        vol, solid = float(np.prod(lengths)), float(np.sum(np.pi * d**3 / 6))
+    if solid > vol:
+        raise SpecError(
+            f"field 'species': the grains' {'area' if sp.dimension == 2 else 'volume'} from "
+            f"their diameters, {solid:.4g}, exceeds the box of {path} ({vol:.4g}): the "
+            "diameters are not in the dump's length unit")
 
 
 def _rename(columns: list[str], mapping: dict[str, str], path: Path) -> list[str]:
@@ -380,7 +492,7 @@ def _particle_block(case: CaseData, sp: ForeignSpec, columns: list[str], data: n
         if t.min() < 0 or t.max() >= lut.size:
             bad = int(t[(t < 0) | (t >= lut.size)][0])
             raise DumpFormatError(f"{path}: atom type {bad} not in the spec's species table "
-                                  f"(types {[s.type for s in case.species]})")
+                                  f"(types {sorted(s.type for s in case.species)})")
         r = lut[t]
     return [*columns, "radius"], np.column_stack([data, r])
 
@@ -467,29 +579,62 @@ def fields_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | For
                      out: str | Path | None = None, *, nbins: int = 50,
                      bin_edges: np.ndarray | None = None, kernel: str = "gaussian",
                      width: float | None = None, window: int = 1,
-                     frames: slice | None = None) -> Any:
+                     frames: slice | None = None, max_work: float | None = None,
+                     confirm: bool = False, report: Any = None) -> Any:
     """Depth profiles (:func:`postprocess.profile_fields`) of a folder of plain dumps.
 
     The grid runs along ``axes.depth``; its ends are walls or open as ``boundaries`` says
-    (a wall end mirrors the kernel, so a wall-bounded grid conserves mass). With ``out`` the
-    fields go to an HDF5 file in the campaign's layout, whose provenance holds the spec.
+    (a wall end mirrors the kernel, so a wall-bounded grid conserves mass). Before any frame
+    beyond the first is read, the spec is checked against the dump (:func:`case_from_spec`:
+    mapped columns, radius column, diameters, units, masses, box), the kernel width against
+    the grid (its cut-off ``3 width`` must fit) and the expected work
+    (:class:`postprocess.fields.FieldsWork`, passed to ``report``) against ``max_work``
+    (default :data:`postprocess.fields.MAX_WORK` kernel weights; ``confirm`` runs it
+    anyway); ``report`` then gets a progress line every 10 s. With ``out`` the fields go
+    to an HDF5 file in the campaign's layout, whose provenance holds the spec.
     Returns the :class:`~postprocess.fields.ProfileFields`.
     """
-    from postprocess.fields import profile_fields
+    from postprocess.fields import (
+        MAX_WORK,
+        _check_width,
+        check_width_fits,
+        estimate_work,
+        profile_fields,
+        track_frames,
+    )
+    from postprocess.kernels import make_kernel
+    from postprocess.reader import count_frames, first_entries
     from segflow.provenance import provenance
 
     if not (isinstance(nbins, int) and nbins >= 1) and bin_edges is None:
         raise ValueError(f"nbins={nbins!r}: need a whole number >= 1")
     folder = Path(folder)
     sp = spec if isinstance(spec, ForeignSpec) else read_spec(spec)
-    case = case_from_spec(folder, sp)
+    case = case_from_spec(folder, sp if isinstance(spec, dict | ForeignSpec) else spec)
     f0, f1, fs = (0, None, 1) if frames is None else (frames.start or 0, frames.stop,
                                                        frames.step or 1)
     g = case.depth_axis
+    kern = make_kernel(kernel, _check_width(case, width))
+    first = next(iter_spec_frames(folder, sp, f0, f1, fs, contacts=False, case=case), None)
+    if first is None:
+        raise DumpFormatError(f"{case.particles_path}: no frames in the selection {frames}")
+    grid = make_axis(first.box, g, nbins=None if bin_edges is not None else nbins,
+                     bin_edges=bin_edges, walls=sp.boundaries.walls(g))
+    check_width_fits(kern, {"xyz"[g]: float(grid.edges[-1] - grid.edges[0])}, case)
+    n_all, exact = count_frames(case.particles_path)
+    n_frames = len(range(f0, n_all if f1 is None else min(f1, n_all), fs))
+    contacts = 0 if case.contacts_path is None else first_entries(case.contacts_path)
+    work = estimate_work(case, first, [grid], kern, frames=n_frames, exact=exact,
+                         contacts=contacts)
+    if report is not None:
+        report(work.line())
+    work.check(MAX_WORK if max_work is None else max_work, confirm)
+    stream = track_frames(iter_spec_frames(folder, sp, f0, f1, fs, case=case), n_frames,
+                          report, exact=exact)
     fields = profile_fields(
-        case=case, frames_iter=iter_spec_frames(folder, sp, f0, f1, fs, case=case),
-        nbins=None if bin_edges is not None else nbins, bin_edges=bin_edges, kernel=kernel,
-        width=width, window=window, frames=frames, walls=sp.boundaries.walls(g))
+        case=case, frames_iter=stream, nbins=None if bin_edges is not None else nbins,
+        bin_edges=bin_edges, kernel=kern, width=kern.width, window=window, frames=frames,
+        walls=sp.boundaries.walls(g))
     if out is not None:
         spec_json = sp.model_dump(mode="json")
         prov = provenance(case={"foreign_spec": spec_json}, engine=case.engine, stage="fields",

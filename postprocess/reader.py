@@ -650,3 +650,54 @@ def _mda_blocks(path: Path, select: Any) -> Iterator[tuple[int, np.ndarray, str,
                 yield step, bounds, flags, out_cols, data
         finally:
             rdr.close()
+
+
+#: dumps up to this size are counted frame by frame; larger ones estimated from the first
+_COUNT_BYTES = 32 * 1024 * 1024
+
+
+def count_frames(path: str | Path) -> tuple[int, bool]:
+    """``(frames, exact)`` of a dump without parsing its numbers.
+
+    Files up to 32 MB are counted (every header read); larger ones are estimated as the file
+    size over the size of the first frame (the atom count is constant, so frames are about
+    equally long; for a gzipped dump both sizes are compressed bytes). Cut last frames are
+    not counted.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    if size <= _COUNT_BYTES:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", TruncatedFrameWarning)
+            return sum(1 for _ in iter_dump_blocks(path, select=lambda k: False)), True
+    try:
+        with open(path, "rb") as raw:
+            gz = raw.read(2) == b"\x1f\x8b"
+            raw.seek(0)
+            fh: Any = gzip.GzipFile(fileobj=raw) if gz else raw
+            line = fh.readline()
+            while line and not line.startswith(b"ITEM: TIMESTEP"):
+                line = fh.readline()
+            head = [fh.readline() for _ in range(8)]
+            n = int(head[2])
+            for _ in range(n):
+                fh.readline()
+            used = raw.tell()
+    except (OSError, EOFError, zlib.error, ValueError, IndexError) as exc:
+        raise DumpFormatError(f"{path}: cannot be read ({exc})") from None
+    return max(1, round(size / max(used, 1))), False
+
+
+def first_entries(path: str | Path) -> int:
+    """The number of entries (atoms, contacts) of a dump's first frame, from its header."""
+    path = Path(path)
+    try:
+        with _open_dump(path) as fh:
+            line = fh.readline()
+            while line and not line.startswith(b"ITEM: TIMESTEP"):
+                line = fh.readline()
+            fh.readline()
+            fh.readline()
+            return int(fh.readline() or 0)
+    except (OSError, EOFError, zlib.error, ValueError) as exc:
+        raise DumpFormatError(f"{path}: cannot be read ({exc})") from None

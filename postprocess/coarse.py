@@ -294,6 +294,9 @@ def _matrix(rows: np.ndarray, w: np.ndarray, n_rows: int) -> sparse.csc_matrix:
 
 
 _CHUNK = 8192
+#: at most this many band entries per chunk: items reaching K bins go ``_ENTRIES // K`` at a
+#: time, so a kernel much wider than the bins costs time, never unbounded memory
+_ENTRIES = 1 << 20
 
 
 def _deposit(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None,
@@ -303,8 +306,9 @@ def _deposit(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None,
              ) -> tuple[np.ndarray, np.ndarray | None]:
     """``sum_items weight * values`` into ``n_rows`` rows (row = ``row0 + bin``).
 
-    Works through the items in chunks of ``_CHUNK`` so the band arrays stay in cache and
-    memory stays ``O(chunk K)``. With ``image_values (M, C')`` it also returns
+    Works through the items in chunks of ``_CHUNK`` (fewer when each reaches many bins:
+    ``_ENTRIES`` band entries at most) so the band arrays stay in cache and memory stays
+    bounded. With ``image_values (M, C')`` it also returns
     ``sum weight * image * image_values`` (the periodic-image position and Lees-Edwards
     velocity corrections). ``keep`` collects the chunks' deposition
     matrices (for a second pass over the same items).
@@ -313,8 +317,11 @@ def _deposit(axis: Axis, kernel: Kernel, x: np.ndarray, arm: np.ndarray | None,
     o1 = None
     if image_values is not None:
         o1 = np.zeros((n_rows, image_values.shape[1]))
-    for start in range(0, x.size, _CHUNK):
-        sl = slice(start, start + _CHUNK)
+    longest = 0.0 if arm is None or arm.size == 0 else float(np.max(np.abs(arm)))
+    reach = int(np.ceil(2 * (2 * kernel.cutoff + longest) / axis.widths.min())) + 2
+    chunk = max(1, min(_CHUNK, _ENTRIES // reach))
+    for start in range(0, x.size, chunk):
+        sl = slice(start, start + chunk)
         b, img, w = band_dense(axis, kernel, x[sl], None if arm is None else arm[sl])
         rows = row0[sl, None] + b
         mat = _matrix(rows, w, n_rows)

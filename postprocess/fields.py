@@ -801,11 +801,12 @@ class FieldsWork:
 
     def line(self) -> str:
         about = "" if self.exact else "about "
-        mins = self.weights / _RATE / 60.0
+        secs = self.weights / _RATE
+        took = f"{secs:.2g} s" if secs < 60 else f"{secs / 60:.2g} min"
         return (f"expected work: {about}{self.frames} frames x {self.grains} grains"
                 + (f" (+ {self.contacts} contacts)" if self.contacts else "")
                 + f" x {self.per_grain} of {self.cells} cells per grain = "
-                f"{self.weights:.3g} kernel weights (about {mins:.2g} min at "
+                f"{self.weights:.3g} kernel weights (about {took} at "
                 f"{_RATE:.0e}/s), peak memory about {self.memory / 2**20:.0f} MB")
 
     def check(self, max_work: float = MAX_WORK, confirm: bool = False) -> None:
@@ -996,10 +997,10 @@ def case_fields(
         axes = [Axis(edges=np.linspace(region.lo, region.hi, nb + 1))]
         work = estimate_work(case, first, axes, kern, frames=n_frames, exact=exact,
                              contacts=contacts)
+    work.check(max_work, confirm)
     if report is not None:
         report(f"fields of {case.path}: {region.why}")
         report(work.line())
-    work.check(max_work, confirm)
     stream = track_frames(iter_frames(case, start, stop, step), n_frames, report,
                           exact=exact)
     if region.grid == "annular":

@@ -435,16 +435,18 @@ def _check_units(sp: ForeignSpec, species: list[Species], columns: list[str],
     d = diam if diam is not None else np.array([table[int(t)].diameter for t in types])
     rho = np.array([table[int(t)].density for t in types])
     if "mass" in columns:
-        if sp.disks:
-            expect = rho * np.pi * d**2 / 4
-        else:
-            expect = rho * np.pi * d**3 / 6
-        ratio = float(np.median(data[:, columns.index("mass")] / expect))
-        if not abs(ratio - 1.0) < 1e-3:
+        expect = rho * np.pi * (d**2 / 4 if sp.disks else d**3 / 6)
+        flow = np.isin(types, [s.type for s in flowing])
+        ratio = data[:, columns.index("mass")] / expect
+        bad = flow & ~(np.abs(ratio - 1.0) < 1e-3)
+        if np.any(bad):
+            k = int(np.flatnonzero(bad)[0])
+            s = table[int(types[k])]
             raise SpecError(
-                f"field 'species': the densities of the spec give masses {1 / ratio:.4g} "
-                f"times those of the mass column of {path} (median over the grains); the "
-                f"densities must be in the dump's units ({sp.units!r})")
+                f"field 'species' type {s.type} ({s.name}): density {s.density:g} in the "
+                f"spec, but the mass column of {path} gives its grains the density "
+                f"{s.density * ratio[k]:.4g} (mass / volume); the densities must be in the "
+                f"dump's units ({sp.units!r})")
     lengths = np.asarray(bounds[:, 1] - bounds[:, 0], dtype=float)
     if sp.dimension == 2:
         vol, solid = float(lengths[0] * lengths[1]), float(np.sum(np.pi * d**2 / 4))
@@ -626,9 +628,9 @@ def fields_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | For
     contacts = 0 if case.contacts_path is None else first_entries(case.contacts_path)
     work = estimate_work(case, first, [grid], kern, frames=n_frames, exact=exact,
                          contacts=contacts)
+    work.check(MAX_WORK if max_work is None else max_work, confirm)
     if report is not None:
         report(work.line())
-    work.check(MAX_WORK if max_work is None else max_work, confirm)
     stream = track_frames(iter_spec_frames(folder, sp, f0, f1, fs, case=case), n_frames,
                           report, exact=exact)
     fields = profile_fields(

@@ -226,18 +226,30 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--progress-interval", type=_seconds, default=10.0,
                    help="seconds between progress lines (default 10)")
 
-    p = sub.add_parser("fields", help="coarse-grain plain LAMMPS/LIGGGHTS dumps described "
-                       "by a YAML spec (no case.json needed; README 'Your own dumps')")
-    p.add_argument("folder", type=_folder, help="folder holding the dumps")
-    p.add_argument("--spec", required=True, type=_folder, help="YAML spec of the dumps")
-    p.add_argument("-o", "--out", required=True, type=_folder, help="HDF5 field file to write")
-    p.add_argument("--nbins", type=_ranks, default=50, help="bins along the depth axis "
-                   "(default 50)")
+    p = sub.add_parser("fields", help="coarse-grained fields of a segflow case folder, or "
+                       "of plain LAMMPS/LIGGGHTS dumps described by a YAML spec "
+                       "(docs/coarse-graining.md)")
+    p.add_argument("folder", type=_folder, help="a case folder written by segflow run, or "
+                   "(with --spec) a folder of dumps")
+    p.add_argument("--spec", type=_folder, default=None,
+                   help="YAML spec of dumps segflow did not write (no case.json needed)")
+    p.add_argument("-o", "--out", type=_folder, default=None,
+                   help="HDF5 field file to write (default FOLDER/fields.h5)")
+    p.add_argument("--nbins", type=_bins, default=None,
+                   help="bins of the grid: N, or NR,NZ for the (r, z) grid of annular and "
+                   "split-bottom cells (default: one per mean grain diameter over the "
+                   "flowing region; 50 with --spec)")
     p.add_argument("--window", type=_ranks, default=1, help="frames per time window "
                    "(default 1)")
     p.add_argument("--kernel", choices=("gaussian", "lucy"), default="gaussian")
     p.add_argument("--width", type=_positive, default=None,
-                   help="kernel width (default: mean flowing diameter)")
+                   help="kernel width (Gaussian standard deviation; default: the unweighted "
+                   "mean of the flowing species' diameters)")
+    p.add_argument("--yes", action="store_true",
+                   help="run a coarse-graining above the work bound without asking")
+    p.add_argument("--max-work", type=_positive, default=None, metavar="WEIGHTS",
+                   help="refuse above this many kernel weights unless --yes (default 3e9, "
+                   "about five minutes)")
 
     p = sub.add_parser("schema", help="print a JSON schema of segflow's files (draft "
                        "2020-12; README 'The case-folder contract')")
@@ -314,22 +326,60 @@ def _dispatch(args: argparse.Namespace) -> int:
     return 1
 
 
-def _fields(args: argparse.Namespace) -> int:
-    """``segflow fields``: profiles of a folder of foreign dumps (postprocess.foreign)."""
-    from postprocess.foreign import SpecError, fields_from_spec
-    from postprocess.reader import DumpFormatError
+def _bins(text: str) -> int | tuple[int, int]:
+    """``N`` or ``NR,NZ``: whole numbers from 1 to 100000."""
+    parts = text.split(",")
+    if len(parts) > 2:
+        raise argparse.ArgumentTypeError(f"{text!r}: give N or NR,NZ")
+    values = tuple(_ranks(p.strip()) for p in parts)
+    return values[0] if len(values) == 1 else (values[0], values[1])
 
+
+def _fields(args: argparse.Namespace) -> int:
+    """``segflow fields``: fields of a case folder (postprocess.fields.case_fields) or of a
+    folder of foreign dumps with a spec (postprocess.foreign.fields_from_spec)."""
+    from postprocess.fields import MAX_WORK, case_fields
+    from postprocess.foreign import SpecError, fields_from_spec
+    from postprocess.reader import DumpFormatError, TruncatedFrameWarning
+    from segflow.safeio import InputError
+
+    def report(line: str) -> None:
+        print(f"segflow: {line}", file=sys.stderr, flush=True)
+
+    out = args.out if args.out is not None else args.folder / "fields.h5"
+    max_work = MAX_WORK if args.max_work is None else args.max_work
     try:
-        f = fields_from_spec(args.folder, args.spec, args.out, nbins=args.nbins,
-                             kernel=args.kernel, width=args.width, window=args.window)
-    except (SpecError, DumpFormatError, FileNotFoundError, ValueError) as err:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", TruncatedFrameWarning)
+            if args.spec is not None:
+                if isinstance(args.nbins, tuple):
+                    raise SpecError(f"--nbins {args.nbins[0]},{args.nbins[1]}: a spec's "
+                                    "profile takes one bin count")
+                f = fields_from_spec(args.folder, args.spec, out,
+                                     nbins=50 if args.nbins is None else args.nbins,
+                                     kernel=args.kernel, width=args.width,
+                                     window=args.window, max_work=max_work,
+                                     confirm=args.yes, report=report)
+            else:
+                if not (args.folder / "case.json").is_file():
+                    raise SpecError(f"{args.folder} has no case.json, so it is not a case "
+                                    "folder written by segflow run; for dumps written by "
+                                    "another script describe them with --spec SPEC")
+                f = case_fields(args.folder, nbins=args.nbins, kernel=args.kernel,
+                                width=args.width, window=args.window, max_work=max_work,
+                                confirm=args.yes, report=report)
+                f.to_hdf5(out)
+        for w in {str(w.message): w for w in caught}.values():
+            print(f"segflow: warning: {w.message}", file=sys.stderr)
+    except (SpecError, DumpFormatError, InputError, ValueError, OSError) as err:
         print(f"segflow: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("segflow: interrupted", file=sys.stderr)
         return 128 + signal.SIGINT
-    print(f"{args.out}: {len(f.t)} windows x {f.settings['n_bins']} bins along "
-          f"{f.settings['axis']}")
+    shape = " x ".join(str(len(e) - 1) for e in (
+        [f.r_edges, f.z_edges] if hasattr(f, "r_edges") else [f.edges]))
+    print(f"{out}: {len(f.t)} windows x {shape} bins")
     return 0
 
 

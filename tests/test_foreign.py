@@ -320,3 +320,155 @@ def test_lees_edwards_spec_gives_the_uniform_shear_at_the_boundary(tmp_path: Pat
     plain = fields_from_spec(tmp_path, {**spec, "boundaries": {}}, nbins=10, width=1.0)
     err = np.abs(plain.velocity[0, :, 0] - gdot * (plain.z - 5.0))
     assert err[[0, -1]].min() > gdot * 1.0 and err[4:6].max() < 1e-9
+
+
+# --------------------------------------------------------------------------- guarded specs
+D_SI, RHO_SI, L_SI = 0.005, 2500.0, 0.04       # 5 mm grains in a 4 cm box, metres
+
+
+def _write_si_dump(path: Path, frames: int = 12, columns: str = "id type radius mass",
+                   types: tuple[int, ...] = (1,)) -> int:
+    """A loose 7 x 7 x 7 lattice of 5 mm grains (SI units) in a 0.04 m box, periodic in x
+    and y, walls in z; grains move at 0.1 m/s downslope plus a seeded jitter. ``columns``
+    picks the id/type/size/mass columns (``radius`` and ``mass`` may be left out)."""
+    rng = np.random.default_rng(7)
+    g = (np.arange(7) + 0.5) * L_SI / 7
+    x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    n = x.shape[0]
+    t = np.resize(np.asarray(types), n)
+    m = RHO_SI * np.pi * D_SI**3 / 6
+    head = columns.split()
+    out = []
+    for k in range(frames):
+        v = np.c_[np.full(n, 0.1), np.zeros(n), np.zeros(n)] + rng.normal(0, 0.01, (n, 3))
+        rows = []
+        for i in range(n):
+            vals = {"id": f"{i + 1}", "type": f"{t[i]}", "radius": f"{D_SI / 2}",
+                    "mass": f"{m:.12g}"}
+            rows.append(" ".join([vals[c] for c in head]
+                                 + [f"{a:.9g}" for a in (*x[i], *v[i])]))
+        out.append(f"ITEM: TIMESTEP\n{1000 * k}\nITEM: NUMBER OF ATOMS\n{n}\n"
+                   f"ITEM: BOX BOUNDS pp pp fm\n0 {L_SI}\n0 {L_SI}\n0 {L_SI}\n"
+                   f"ITEM: ATOMS {columns} x y z vx vy vz\n" + "\n".join(rows) + "\n")
+    path.write_text("".join(out))
+    return n
+
+
+def _si_spec(**over) -> dict:
+    spec = {"particles": "p.dump", "units": "si", "timestep": 1e-5,
+            "axes": {"flow": "x", "depth": "z"},
+            "species": [{"type": 1, "name": "grains", "diameter": D_SI, "density": RHO_SI}],
+            "boundaries": {"z": "wall"}}
+    return {**spec, **over}
+
+
+def _cli(folder: Path, spec: dict, tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
+    import yaml
+
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return subprocess.run([sys.executable, "-m", "segflow", "fields", str(folder), "--spec",
+                           str(path), "-o", str(tmp_path / "out.h5"), *extra], env=_env(),
+                          capture_output=True, text=True, timeout=120)
+
+
+def _one_line_refusal(r: subprocess.CompletedProcess, *needles: str) -> str:
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("segflow: error: "), r.stderr
+    assert "Traceback" not in r.stderr and "case.json" not in r.stderr
+    assert "np." not in r.stderr and "int64" not in r.stderr
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+def test_the_unit_slip_reproducers_end_in_one_line_within_seconds(tmp_path):
+    """The diameter in mm on a dump in metres, and --width 0.5 on a correct spec: each is
+    one 'segflow: error:' line naming both values, exit 2, no output file, in under 20 s
+    (the refusal reads only the first frame)."""
+    import time
+
+    _write_si_dump(tmp_path / "p.dump")
+    t0 = time.monotonic()
+    mm = _si_spec(species=[{"type": 1, "name": "grains", "diameter": 5.0, "density": RHO_SI}])
+    _one_line_refusal(_cli(tmp_path, mm, tmp_path), "diameter 5 in the spec", "0.005",
+                      "species")
+    _one_line_refusal(_cli(tmp_path, _si_spec(), tmp_path, "--width", "0.5"),
+                      "kernel width 0.5", "cut-off 1.5", "length 0.04")
+    assert time.monotonic() - t0 < 20.0
+    assert not (tmp_path / "out.h5").exists()
+    # the correct spec runs: phi of the lattice, (pi/6) (7 d / L)^3 in the bulk, to 1e-9
+    r = _cli(tmp_path, _si_spec(), tmp_path, "--nbins", "8", "--width", "0.005")
+    assert r.returncode == 0, r.stderr
+    assert "expected work: 12 frames x 343 grains" in r.stderr
+    f = read_fields(tmp_path / "out.h5")
+    phi = np.pi / 6 * (7 * D_SI / L_SI) ** 3
+    assert f["phi"].shape == (12, 8)
+    assert np.mean(f["phi"]) == pytest.approx(phi, rel=1e-9)       # walls: mass kept
+    np.testing.assert_allclose(f["velocity"][..., 0].mean(), 0.1, rtol=0.01)
+
+
+def test_spec_checked_against_the_dump_before_reading_frames(tmp_path):
+    """Each mismatch of spec and dump is one SpecError naming the field and both sides."""
+    n = _write_si_dump(tmp_path / "p.dump")
+    msg = _bad(_si_spec(units="lj"), tmp_path)
+    assert "field 'units' = 'lj'" in msg and "diameter 0.005" in msg and "units: si" in msg
+    msg = _bad(_si_spec(columns={"c_r": "radius"}), tmp_path)
+    assert "field 'columns'" in msg and "['c_r']" in msg and "radius mass x y z" in msg
+    msg = _bad(_si_spec(species=[{"type": 1, "name": "g", "diameter": D_SI, "density": 1000.0}]),
+               tmp_path)
+    assert "density 1000 in the spec" in msg and "density 2500 (mass / volume)" in msg
+    _write_si_dump(tmp_path / "p.dump", types=(1, 2))
+    msg = _bad(_si_spec(), tmp_path)
+    assert "atom types [2]" in msg and "lists [1]" in msg
+    # no radius column: refused unless the spec says the diameters are its own
+    _write_si_dump(tmp_path / "p.dump", frames=2, columns="id type")
+    msg = _bad(_si_spec(), tmp_path)
+    assert "no radius or diameter column" in msg and "diameters_from_spec" in msg
+    f = fields_from_spec(tmp_path, _si_spec(diameters_from_spec=True), nbins=8, width=D_SI)
+    assert np.mean(f.phi) == pytest.approx(np.pi / 6 * (7 * D_SI / L_SI) ** 3, rel=1e-9)
+    assert f.density.sum() * np.diff(f.edges)[0] * L_SI**2 / 2 == pytest.approx(
+        n * RHO_SI * np.pi * D_SI**3 / 6, rel=1e-9)                    # mean of 2 frames
+    # ... and then the box must hold them: 5 cm "grains" in a 4 cm box cannot be
+    big = _si_spec(diameters_from_spec=True,
+                   species=[{"type": 1, "name": "g", "diameter": 0.05, "density": RHO_SI}])
+    msg = _bad(big, tmp_path)
+    assert "exceeds the box" in msg
+
+
+def test_work_is_printed_bounded_and_tracked(tmp_path):
+    """The expected work is printed before the frames are read; above --max-work it is one
+    refusal line, --yes runs it; the progress tracker reports frames done and time left."""
+    from postprocess.fields import track_frames
+
+    _write_si_dump(tmp_path / "p.dump")
+    line = _one_line_refusal(_cli(tmp_path, _si_spec(), tmp_path, "--max-work", "1e4"),
+                             "above the bound of 1e+04 kernel weights", "--yes")
+    assert "12 frames x 343 grains" in line
+    r = _cli(tmp_path, _si_spec(), tmp_path, "--max-work", "1e4", "--yes", "--nbins", "8")
+    assert r.returncode == 0 and (tmp_path / "out.h5").is_file(), r.stderr
+    lines: list[str] = []
+    assert list(track_frames(range(5), 5, lines.append, interval=0.0)) == list(range(5))
+    assert lines[0].startswith("fields: frame 1 of 5 done in") and "s left" in lines[0]
+    assert lines[-1].startswith("fields: 5 frames in")
+
+
+def test_damaged_gz_and_unreadable_dumps_are_one_line(tmp_path):
+    """A gzipped dump cut mid-stream still gives its whole frames with one warning line;
+    a dump that is gzip garbage, or a folder where the dump should be, one error line."""
+    _write_si_dump(tmp_path / "p.dump", frames=6)
+    raw = (tmp_path / "p.dump").read_bytes()
+    gz = gzip.compress(raw)
+    (tmp_path / "p.dump.gz").write_bytes(gz[: len(gz) * 3 // 4])
+    r = _cli(tmp_path, _si_spec(particles="p.dump.gz"), tmp_path, "--nbins", "8")
+    assert r.returncode == 0, r.stderr
+    warn = [ln for ln in r.stderr.splitlines() if "warning" in ln]
+    assert len(warn) == 1 and "p.dump.gz" in warn[0] and "Traceback" not in r.stderr
+    assert read_fields(tmp_path / "out.h5")["phi"].shape[0] in (4, 5)
+    (tmp_path / "bad.dump.gz").write_bytes(b"\x1f\x8b\x08\x00" + bytes(range(200)))
+    _one_line_refusal(_cli(tmp_path, _si_spec(particles="bad.dump.gz"), tmp_path),
+                      "bad.dump.gz: cannot be read")
+    (tmp_path / "dir.dump").mkdir()
+    _one_line_refusal(_cli(tmp_path, _si_spec(particles="dir.dump"), tmp_path),
+                      "'dir.dump'", "no such file")

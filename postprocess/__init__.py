@@ -11,7 +11,8 @@ Modules
 * :mod:`postprocess.coarse` — the coarse-graining engine (half contacts, banded deposition);
 * :mod:`postprocess.grid` — the N-D (annular r-z, Cartesian 3D) grid engine;
 * :mod:`postprocess.fields` — :func:`profile_fields`, :func:`annular_fields`,
-  :func:`box_fields`, HDF5 output;
+  :func:`box_fields`, HDF5 output; :func:`case_fields`, the fields of a case folder on its
+  cell's flowing region (``segflow fields CASE_DIR``);
 * :mod:`postprocess.foreign` — plain LAMMPS / LIGGGHTS dumps described by a YAML spec
   instead of ``case.json``: :func:`fields_from_spec` (``segflow fields``);
 * :mod:`postprocess.measure` — segregation, percolation/drag, diffusivity, mu(I) fits,
@@ -28,6 +29,7 @@ _LAZY = {  # public name -> the submodule that defines it (imported on first use
     "ProfileFields": "postprocess.fields",
     "annular_fields": "postprocess.fields",
     "box_fields": "postprocess.fields",
+    "case_fields": "postprocess.fields",
     "profile_fields": "postprocess.fields",
     "read_fields": "postprocess.fields",
     "fields_from_spec": "postprocess.foreign",
@@ -65,7 +67,7 @@ _LAZY = {  # public name -> the submodule that defines it (imported on first use
 __all__ = [
     "AnnularFields", "Box", "BoxFields", "CaseData", "Contacts", "DumpFormatError", "Frame",
     "ProfileFields", "Segregation", "Species", "TruncatedFrameWarning", "WallContacts",
-    "annular_fields", "block_average", "box_fields", "combine_runs", "contact_class_stress",
+    "annular_fields", "block_average", "box_fields", "case_fields", "combine_runs", "contact_class_stress",
     "contact_counts",
     "degree_of_segregation", "diffusivity", "fields_from_spec",
     "fit_correlated", "fit_mu_I",

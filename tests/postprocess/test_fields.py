@@ -406,3 +406,25 @@ def test_geometric_wall_contacts_enter_the_wall_term(tmp_path):
     assert integral == pytest.approx(np.sum(3.0 * arms), rel=1e-10)
     np.testing.assert_allclose(F.stress_partial.sum(0), F.stress_total,
                                atol=1e-12 * np.abs(F.stress_total).max())
+
+
+def test_flow_region_of_the_annular_and_split_bottom_cells():
+    """The default (r, z) grid of `segflow fields CASE_DIR`: between the wall grains' faces
+    (annular) or from the axis to the outer face (split bottom), from the rough bottom's
+    mean top 1.25 d to the free surface plus the cut-off."""
+    from postprocess.fields import flow_region
+    from segflow.cells import AnnularGeometry, SplitBottomGeometry
+
+    case = make_case(two_species(), kind="annular")
+    case.geometry = AnnularGeometry(inner_radius=5.0, outer_radius=15.0, height=8.0,
+                                    omega=0.1, wall_speed=0.5, wall_grain_diameter=1.0)
+    x = np.array([[16.0, 16.0, 2.0], [10.0, 16.0, 6.5]])
+    fr = make_frame(case, x, [1, 2], _box([32, 32, 20], periodic=(False,) * 3))
+    reg = flow_region(case, fr, cutoff=3.0)
+    assert reg.grid == "annular" and reg.r_range == (5.5, 14.5)
+    assert (reg.lo, reg.hi, reg.walls) == (1.25, 6.5 + 0.75 + 3.0, (True, False))
+    case.kind = "split_bottom"
+    case.geometry = SplitBottomGeometry(radius=15.0, split_radius=8.0, height=8.0, omega=0.1,
+                                        wall_speed=1.5, wall_grain_diameter=0.0)
+    reg = flow_region(case, fr, cutoff=30.0)
+    assert reg.r_range == (0.0, 15.0) and reg.hi == 20.0          # capped at the box

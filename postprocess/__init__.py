@@ -67,8 +67,8 @@ _LAZY = {  # public name -> the submodule that defines it (imported on first use
 __all__ = [
     "AnnularFields", "Box", "BoxFields", "CaseData", "Contacts", "DumpFormatError", "Frame",
     "ProfileFields", "Segregation", "Species", "TruncatedFrameWarning", "WallContacts",
-    "annular_fields", "block_average", "box_fields", "case_fields", "combine_runs", "contact_class_stress",
-    "contact_counts",
+    "annular_fields", "block_average", "box_fields", "case_fields", "combine_runs",
+    "contact_class_stress", "contact_counts",
     "degree_of_segregation", "diffusivity", "fields_from_spec",
     "fit_correlated", "fit_mu_I",
     "fit_mu_I_affine", "format_value", "global_stress", "integrated_autocorr_time",

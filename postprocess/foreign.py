@@ -7,7 +7,7 @@ A segflow case folder carries ``case.json``; dumps written by anyone else's scri
 :func:`fields_from_spec` writes the same HDF5 layout as the campaign's fields stage
 (``segflow fields FOLDER --spec SPEC -o OUT.h5``). Example (the LAMMPS bench chute)::
 
-    particles: particles.dump.gz          # dump custom; .gz is read transparently
+    particles: particles.dump.gz          # dump custom; gzip is recognised by its content
     columns: {c_r: radius}                # dump header name -> segflow name, where they differ
     contacts:                             # optional: compute pair/local + property/local
       file: contacts.dump
@@ -30,7 +30,8 @@ or neither when every species gives a diameter), positions ``x y z`` and/or ``xu
 fnx fny fnz ftx fty ftz bx by bz``: the force on ``id1`` (normal and tangential) and the
 branch vector ``x_id1 - x_id2``; with LAMMPS's ``compute pair/local dx dy dz fx fy fz p1 p2
 p3`` these are ``dx dy dz`` -> ``bx by bz``, ``fx fy fz`` -> ``fn*``, ``p1 p2 p3`` -> ``ft*``
-(``pair_style granular``; ``/work/shared/NOTES-dem.md``). ``format: liggghts``: the 15 columns
+(``pair_style granular``, checked on a two-grain LAMMPS run: :class:`postprocess.frame.Contacts`).
+``format: liggghts``: the 15 columns
 of ``compute pair/gran/local pos id force_normal force_tangential`` (LIGGGHTS writes them in
 that fixed order: ``x1 y1 z1 x2 y2 z2 id1 id2 periodic fn ft``); the branch vector is taken
 with the minimum image (as :func:`segflow.engines.liggghts.convert_contacts` does).

@@ -9,7 +9,7 @@ Two readers give the same :class:`~postprocess.frame.Frame` stream:
   ``additional_columns``). MDAnalysis guesses masses as 1.0 and ignores the box tilt when it
   unwraps, and drops the box origin, so masses come from radius and density, positions from
   the dumped ``xu yu zu`` (LAMMPS includes ``ix*Lx + iy*xy + iz*xz``), and the box from the
-  dump header (``/work/shared/NOTES-dem.md``).
+  dump header (MDAnalysis issue #5138 on the tilt).
 
 Masses: ``m = rho * pi * d^3 / 6`` (spheres); 2D cases whose ``case.json`` says
 ``"grain_shape": "disk"`` have disks, ``m = rho * pi * d^2 / 4`` per unit thickness (older 2D

@@ -378,7 +378,8 @@ def profile_fields(
         Uniform bins over the box (periodic) or explicit edges (non-periodic: inside the box).
     kernel, width
         ``"gaussian"`` (std ``width``, cut-off ``3 width``) or ``"lucy"`` (cut-off ``3 width``);
-        ``width`` defaults to the mean species diameter and may not be below the smallest.
+        ``width`` defaults to the unweighted mean of the flowing species' diameters
+        (:attr:`CaseData.mean_diameter`) and may not be below the smallest.
     frames, window
         Frame slice of the dump, and the number of consecutive frames per time window
         (a trailing incomplete window is dropped).

@@ -16,10 +16,13 @@ Masses: ``m = rho * pi * d^3 / 6`` (spheres); 2D cases whose ``case.json`` says
 folders carried sphere masses and are read as such). When the dump has a ``mass`` column it
 must agree (rtol 1e-3).
 
-Bad input raises :class:`DumpFormatError` naming the file; a truncated *last* frame is reported
-with a :class:`TruncatedFrameWarning` and skipped. NaN or inf in a frame is an error naming the
-frame and the atom; a contact dump that ends before the particle dump is an error (the fields
-and measurements of a case must cover the same frames).
+Bad input raises :class:`DumpFormatError` naming the file (unreadable files and garbled gzip
+streams included); a truncated *last* frame (a run killed while writing; for a gzipped dump
+also a stream cut without its end marker) is reported with a :class:`TruncatedFrameWarning`
+and skipped, in the particle dump and the contact dump alike (a contact dump cut in its last
+frame drops that frame from the case, :class:`ContactStream`). NaN or inf in a frame is an
+error naming the frame and the atom; a contact dump that ends earlier than that before the
+particle dump is an error (the fields and measurements of a case must cover the same frames).
 """
 
 from __future__ import annotations

@@ -885,12 +885,24 @@ class FlowRegion:
         return self.hi - self.lo
 
 
-def _top(first: Frame, axis: int, margin: float, box_hi: float) -> float:
-    """The bed's free surface along ``axis`` (the highest flowing grain's top) plus
-    ``margin``, capped at the box."""
+#: a slab one mean diameter thick belongs to the bed when its solid fraction exceeds this
+#: fraction of the densest slab's (grains flying above the bed do not move its surface)
+SURFACE_FRACTION = 0.05
+
+
+def _top(first: Frame, axis: int, lo: float, d: float, margin: float, box_hi: float) -> float:
+    """The bed's free surface along ``axis`` plus ``margin``, capped at the box: the top of
+    the highest slab (one diameter ``d`` thick, from ``lo`` up) whose solid fraction exceeds
+    :data:`SURFACE_FRACTION` of the densest slab's, and never above the highest grain's top."""
     flow = first.species >= 0
-    top = float(np.max(first.x[flow, axis] + first.radius[flow]))
-    return min(top + margin, box_hi)
+    x = first.x[flow, axis]
+    top = float(np.max(x + first.radius[flow]))
+    n = max(1, int(np.ceil((top - lo) / d)))
+    edges = lo + d * np.arange(n + 1)
+    solid, _ = np.histogram(x, bins=edges, weights=first.volume[flow])
+    dense = np.flatnonzero(solid > SURFACE_FRACTION * solid.max())
+    surface = min(float(edges[dense[-1] + 1]), top) if dense.size else top
+    return min(surface + margin, box_hi)
 
 
 def flow_region(case: CaseData, first: Frame, cutoff: float) -> FlowRegion:
@@ -898,7 +910,9 @@ def flow_region(case: CaseData, first: Frame, cutoff: float) -> FlowRegion:
 
     * chute: along the bed normal from the rough base's mean top (``1.25 d_base``: the base
       grains' centres lie in ``[d_base/2, d_base]``), a wall, up to the free surface of the
-      first frame plus the kernel cut-off (open), so every grain's kernel lies on the grid;
+      first frame plus the kernel cut-off (open), so the bed's kernels lie on the grid
+      (the surface: see :func:`_top`; a grain flying higher loses the part of its kernel
+      beyond the open top);
     * shear cell: the whole periodic depth of the Lees-Edwards box;
     * annular cell: the gap between the cylinders' faces (the wall grains' fronts), walls
       both; split-bottom cell: from the axis to the outer wall; both in z from the bottom
@@ -916,7 +930,7 @@ def flow_region(case: CaseData, first: Frame, cutoff: float) -> FlowRegion:
     if case.kind == "chute" and g is not None:
         ax = case.depth_axis
         lo = 1.25 * g.base_diameter
-        hi = _top(first, ax, cutoff, float(box.hi[ax]))
+        hi = _top(first, ax, lo, case.mean_diameter, cutoff, float(box.hi[ax]))
         return FlowRegion("profile", ax, lo, hi, (True, False),
                           why=f"the bed: from the rough base's mean top {lo:g} to the free "
                           f"surface plus the kernel cut-off, {hi:g}")
@@ -928,7 +942,7 @@ def flow_region(case: CaseData, first: Frame, cutoff: float) -> FlowRegion:
             r_range = (g.inner_radius + face, g.outer_radius - face)
         else:
             r_range = (0.0, g.radius - face)
-        hi = _top(first, 2, cutoff, float(box.hi[2]))
+        hi = _top(first, 2, bottom, case.mean_diameter, cutoff, float(box.hi[2]))
         return FlowRegion("annular", 2, bottom, hi, (True, False), r_range=r_range,
                           why=f"the gap r in [{r_range[0]:g}, {r_range[1]:g}] from the "
                           f"bottom {bottom:g} to the free surface plus the cut-off {hi:g}")

@@ -90,7 +90,8 @@ def tiny_chute(tmp_path_factory):
 def test_segflow_fields_of_a_chute_folder_grid_the_bed(tiny_chute):
     """`segflow fields CASE_DIR` without a spec: the grid runs from the rough base's mean
     top (1.25 d_base, a wall) to the first frame's free surface plus the kernel cut-off
-    (not the whole box: it ends below half the box height); the bed's interior holds the
+    (not the whole box: it ends below half the box height, at most a cut-off above the
+    highest grain, and its top bin is empty); the bed's interior holds the
     case's packing (0.6, within 0.06); the grid holds every flowing grain's mass in every
     window (rtol 1e-9); the file's provenance comes from the case without the caller
     building it."""
@@ -109,10 +110,11 @@ def test_segflow_fields_of_a_chute_folder_grid_the_bed(tiny_chute):
     width = 0.5 * (1.0 + 1.5)                 # mean of the species diameters
     top = float(np.max(first.x[flow, 2] + first.radius[flow])) + 3 * width
     assert f["edges"][0] == pytest.approx(1.25 * meta["derived"]["geometry"]["base_diameter"])
-    assert f["edges"][-1] == pytest.approx(top, rel=1e-12)
-    assert f["edges"][-1] < 0.5 * first.box.hi[2]
+    assert f["edges"][-1] <= top + 1e-12                       # the surface + cut-off
+    assert f["edges"][-1] < 0.5 * first.box.hi[2]              # not the whole box
+    assert f["phi"][0, -1] < 0.05 * f["phi"][0].max()          # ... but all of the bed
     nb = f["phi"].shape[1]
-    assert nb == round((top - 1.25) / width)   # one bin per mean diameter
+    assert nb == round((f["edges"][-1] - 1.25) / width)       # one bin per mean diameter
     z = f["depth"]
     interior = (z > 2.25) & (z < 6.25)
     phi_bed = f["phi"][1:, interior].mean()

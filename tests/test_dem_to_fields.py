@@ -127,17 +127,21 @@ def test_segflow_fields_of_a_chute_folder_grid_the_bed(tiny_chute):
     assert prov["case"]["name"] == "chute-coupled-ngf-reduced"
     assert prov["engine"]["name"] == "lammps" and prov["engine"]["version"]
     assert prov["inputs"]["settings"]["walls"] == [True, False]
-    # a folder without case.json and without --spec: one line saying what to do
-    r = _segflow_fields(out.parent / "nowhere")
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--spec" in r.stderr
 
-
-def test_segflow_fields_of_a_shear_cell_folder_grid_the_periodic_gap(shear_run, tmp_path):
+def test_segflow_fields_of_a_shear_cell_folder_grid_the_periodic_gap(shear_run, tmp_path,
+                                                                     capsys):
     """The shear cell's grid is its whole periodic depth: phi = the imposed 0.55 (rel 0.02)
-    and the grid mass is the grains' mass (rtol 1e-10); --nbins and --window are used."""
+    and the grid mass is the grains' mass (rtol 1e-10); --nbins and --window are used. A
+    folder without case.json and without --spec is one line saying what to do."""
+    from segflow.cli import main
+
     out = tmp_path / "f.h5"
-    r = _segflow_fields(shear_run, "-o", str(out), "--nbins", "7", "--window", "20")
-    assert r.returncode == 0, r.stderr
+    assert main(["fields", str(shear_run), "-o", str(out), "--nbins", "7", "--window",
+                 "20"]) == 0
+    capsys.readouterr()
+    assert main(["fields", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no case.json" in err and "--spec" in err
     f = postprocess.read_fields(out)
     first = next(postprocess.iter_frames(shear_run, contacts=False))
     assert f["phi"].shape[1] == 7

@@ -362,17 +362,26 @@ def _si_spec(**over) -> dict:
     return {**spec, **over}
 
 
-def _cli(folder: Path, spec: dict, tmp_path: Path, *extra: str) -> subprocess.CompletedProcess:
+class _Result:
+    def __init__(self, returncode: int, stderr: str) -> None:
+        self.returncode, self.stderr = returncode, stderr
+
+
+def _cli(folder: Path, spec: dict, tmp_path: Path, capsys, *extra: str) -> _Result:
+    """`segflow fields FOLDER --spec SPEC` through the CLI's main, in this process."""
     import yaml
+
+    from segflow.cli import main
 
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(spec))
-    return subprocess.run([sys.executable, "-m", "segflow", "fields", str(folder), "--spec",
-                           str(path), "-o", str(tmp_path / "out.h5"), *extra], env=_env(),
-                          capture_output=True, text=True, timeout=120)
+    capsys.readouterr()
+    rc = main(["fields", str(folder), "--spec", str(path), "-o", str(tmp_path / "out.h5"),
+               *extra])
+    return _Result(rc, capsys.readouterr().err)
 
 
-def _one_line_refusal(r: subprocess.CompletedProcess, *needles: str) -> str:
+def _one_line_refusal(r: _Result, *needles: str) -> str:
     assert r.returncode == 2, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("segflow: error: "), r.stderr
@@ -383,7 +392,7 @@ def _one_line_refusal(r: subprocess.CompletedProcess, *needles: str) -> str:
     return lines[0]
 
 
-def test_the_unit_slip_reproducers_end_in_one_line_within_seconds(tmp_path):
+def test_the_unit_slip_reproducers_end_in_one_line_within_seconds(tmp_path, capsys):
     """The diameter in mm on a dump in metres, and --width 0.5 on a correct spec: each is
     one 'segflow: error:' line naming both values, exit 2, no output file, in under 20 s
     (the refusal reads only the first frame)."""
@@ -392,14 +401,20 @@ def test_the_unit_slip_reproducers_end_in_one_line_within_seconds(tmp_path):
     _write_si_dump(tmp_path / "p.dump")
     t0 = time.monotonic()
     mm = _si_spec(species=[{"type": 1, "name": "grains", "diameter": 5.0, "density": RHO_SI}])
-    _one_line_refusal(_cli(tmp_path, mm, tmp_path), "diameter 5 in the spec", "0.005",
+    import yaml
+
+    (tmp_path / "mm.yaml").write_text(yaml.safe_dump(mm))
+    r = subprocess.run([sys.executable, "-m", "segflow", "fields", str(tmp_path), "--spec",
+                        str(tmp_path / "mm.yaml")], env=_env(), capture_output=True,
+                       text=True, timeout=120)                 # a fresh process, as typed
+    _one_line_refusal(_Result(r.returncode, r.stderr), "diameter 5 in the spec", "0.005",
                       "species")
-    _one_line_refusal(_cli(tmp_path, _si_spec(), tmp_path, "--width", "0.5"),
+    _one_line_refusal(_cli(tmp_path, _si_spec(), tmp_path, capsys, "--width", "0.5"),
                       "kernel width 0.5", "cut-off 1.5", "length 0.04")
     assert time.monotonic() - t0 < 20.0
-    assert not (tmp_path / "out.h5").exists()
+    assert not (tmp_path / "out.h5").exists() and not (tmp_path / "fields.h5").exists()
     # the correct spec runs: phi of the lattice, (pi/6) (7 d / L)^3 in the bulk, to 1e-9
-    r = _cli(tmp_path, _si_spec(), tmp_path, "--nbins", "8", "--width", "0.005")
+    r = _cli(tmp_path, _si_spec(), tmp_path, capsys, "--nbins", "8", "--width", "0.005")
     assert r.returncode == 0, r.stderr
     assert "expected work: 12 frames x 343 grains" in r.stderr
     f = read_fields(tmp_path / "out.h5")
@@ -437,16 +452,16 @@ def test_spec_checked_against_the_dump_before_reading_frames(tmp_path):
     assert "exceeds the box" in msg
 
 
-def test_work_is_printed_bounded_and_tracked(tmp_path):
+def test_work_is_printed_bounded_and_tracked(tmp_path, capsys):
     """The expected work is printed before the frames are read; above --max-work it is one
     refusal line, --yes runs it; the progress tracker reports frames done and time left."""
     from postprocess.fields import track_frames
 
     _write_si_dump(tmp_path / "p.dump")
-    line = _one_line_refusal(_cli(tmp_path, _si_spec(), tmp_path, "--max-work", "1e4"),
+    line = _one_line_refusal(_cli(tmp_path, _si_spec(), tmp_path, capsys, "--max-work", "1e4"),
                              "above the bound of 1e+04 kernel weights", "--yes")
     assert "12 frames x 343 grains" in line
-    r = _cli(tmp_path, _si_spec(), tmp_path, "--max-work", "1e4", "--yes", "--nbins", "8")
+    r = _cli(tmp_path, _si_spec(), tmp_path, capsys, "--max-work", "1e4", "--yes", "--nbins", "8")
     assert r.returncode == 0 and (tmp_path / "out.h5").is_file(), r.stderr
     lines: list[str] = []
     assert list(track_frames(range(5), 5, lines.append, interval=0.0)) == list(range(5))
@@ -454,21 +469,21 @@ def test_work_is_printed_bounded_and_tracked(tmp_path):
     assert lines[-1].startswith("fields: 5 frames in")
 
 
-def test_damaged_gz_and_unreadable_dumps_are_one_line(tmp_path):
+def test_damaged_gz_and_unreadable_dumps_are_one_line(tmp_path, capsys):
     """A gzipped dump cut mid-stream still gives its whole frames with one warning line;
     a dump that is gzip garbage, or a folder where the dump should be, one error line."""
     _write_si_dump(tmp_path / "p.dump", frames=6)
     raw = (tmp_path / "p.dump").read_bytes()
     gz = gzip.compress(raw)
     (tmp_path / "p.dump.gz").write_bytes(gz[: len(gz) * 3 // 4])
-    r = _cli(tmp_path, _si_spec(particles="p.dump.gz"), tmp_path, "--nbins", "8")
+    r = _cli(tmp_path, _si_spec(particles="p.dump.gz"), tmp_path, capsys, "--nbins", "8")
     assert r.returncode == 0, r.stderr
     warn = [ln for ln in r.stderr.splitlines() if "warning" in ln]
     assert len(warn) == 1 and "p.dump.gz" in warn[0] and "Traceback" not in r.stderr
     assert read_fields(tmp_path / "out.h5")["phi"].shape[0] in (4, 5)
     (tmp_path / "bad.dump.gz").write_bytes(b"\x1f\x8b\x08\x00" + bytes(range(200)))
-    _one_line_refusal(_cli(tmp_path, _si_spec(particles="bad.dump.gz"), tmp_path),
+    _one_line_refusal(_cli(tmp_path, _si_spec(particles="bad.dump.gz"), tmp_path, capsys),
                       "bad.dump.gz: cannot be read")
     (tmp_path / "dir.dump").mkdir()
-    _one_line_refusal(_cli(tmp_path, _si_spec(particles="dir.dump"), tmp_path),
+    _one_line_refusal(_cli(tmp_path, _si_spec(particles="dir.dump"), tmp_path, capsys),
                       "'dir.dump'", "no such file")

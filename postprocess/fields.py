@@ -806,8 +806,8 @@ class FieldsWork:
         took = f"{secs:.2g} s" if secs < 60 else f"{secs / 60:.2g} min"
         return (f"expected work: {about}{self.frames} frames x {self.grains} grains"
                 + (f" (+ {self.contacts} contacts)" if self.contacts else "")
-                + f" x {self.per_grain} of {self.cells} cells per grain = "
-                f"{self.weights:.3g} kernel weights (about {took} at "
+                + f" x {self.per_grain} weights per grain on a grid of {self.cells} "
+                f"cells = {self.weights:.3g} kernel weights (about {took} at "
                 f"{_RATE:.0e}/s), peak memory about {self.memory / 2**20:.0f} MB")
 
     def check(self, max_work: float = MAX_WORK, confirm: bool = False) -> None:

@@ -5,7 +5,10 @@ A segflow case folder carries ``case.json``; dumps written by anyone else's scri
 ``case.json``, :func:`case_from_spec` turns it into the reader's
 :class:`~postprocess.frame.CaseData`, :func:`iter_spec_frames` streams the folder's frames and
 :func:`fields_from_spec` writes the same HDF5 layout as the campaign's fields stage
-(``segflow fields FOLDER --spec SPEC -o OUT.h5``). Example (the LAMMPS bench chute)::
+(``segflow fields FOLDER --spec SPEC -o OUT.h5``). Before any work the spec is checked
+against the dump's first frame (:func:`case_from_spec`), and the kernel and the expected work
+against the grid (:func:`fields_from_spec`): a unit slip is one refusal, not an hour of
+coarse-graining. Example (the LAMMPS bench chute)::
 
     particles: particles.dump.gz          # dump custom; gzip is recognised by its content
     columns: {c_r: radius}                # dump header name -> segflow name, where they differ
@@ -24,17 +27,17 @@ A segflow case folder carries ``case.json``; dumps written by anyone else's scri
     # sheared periodic cell: add  lees_edwards: {shear_rate: 0.5}  (flow and depth periodic)
 
 Particle columns segflow reads (after renaming): ``id type`` and ``radius`` (or ``diameter``;
-or neither when every species gives a diameter), positions ``x y z`` and/or ``xu yu zu`` (or
-``ix iy iz``), velocities ``vx vy vz``; optional ``mass`` (checked against
-``density * pi d^3 / 6``), ``omegax.. fx..``. Contact columns (``format: lammps``): ``id1 id2
-fnx fny fnz ftx fty ftz bx by bz``: the force on ``id1`` (normal and tangential) and the
-branch vector ``x_id1 - x_id2``; with LAMMPS's ``compute pair/local dx dy dz fx fy fz p1 p2
-p3`` these are ``dx dy dz`` -> ``bx by bz``, ``fx fy fz`` -> ``fn*``, ``p1 p2 p3`` -> ``ft*``
-(``pair_style granular``, checked on a two-grain LAMMPS run: :class:`postprocess.frame.Contacts`).
-``format: liggghts``: the 15 columns
-of ``compute pair/gran/local pos id force_normal force_tangential`` (LIGGGHTS writes them in
-that fixed order: ``x1 y1 z1 x2 y2 z2 id1 id2 periodic fn ft``); the branch vector is taken
-with the minimum image (as :func:`segflow.engines.liggghts.convert_contacts` does).
+or neither with ``diameters_from_spec: true``, every species giving a diameter), positions
+``x y z`` and/or ``xu yu zu`` (or ``ix iy iz``), velocities ``vx vy vz``; optional ``mass``
+(checked against ``density * pi d^3 / 6``), ``omegax.. fx..``. Contact columns (``format:
+lammps``): ``id1 id2 fnx fny fnz ftx fty ftz bx by bz``: the force on ``id1`` (normal and
+tangential) and the branch vector ``x_id1 - x_id2``; with LAMMPS's ``compute pair/local dx dy
+dz fx fy fz p1 p2 p3`` these are ``dx dy dz`` -> ``bx by bz``, ``fx fy fz`` -> ``fn*``, ``p1
+p2 p3`` -> ``ft*`` (``pair_style granular``, checked on a two-grain LAMMPS run:
+:class:`postprocess.frame.Contacts`). ``format: liggghts``: the 15 columns of ``compute
+pair/gran/local pos id force_normal force_tangential`` (LIGGGHTS writes them in that fixed
+order: ``x1 y1 z1 x2 y2 z2 id1 id2 periodic fn ft``); the branch vector is taken with the
+minimum image (as :func:`segflow.engines.liggghts.convert_contacts` does).
 """
 
 from __future__ import annotations

@@ -313,7 +313,8 @@ def case_from_spec(folder: str | Path, spec: str | Path | dict[str, Any] | Forei
     or ``diameters_from_spec: true``; every atom type has a species; a species' diameter
     lies within its type's dumped diameters (to :data:`DIAMETER_TOLERANCE`); the flowing
     grains' diameters and densities are plausible for ``units`` (:data:`UNIT_RANGES`); a
-    ``mass`` column agrees with the densities; the grains fit in the box.
+    ``mass`` column agrees with the densities; the box is longer than a grain along each
+    axis and holds the grains' volume.
     """
     folder = Path(folder)
     source = None if isinstance(spec, dict | ForeignSpec) else str(spec)
@@ -452,6 +453,14 @@ def _check_units(sp: ForeignSpec, species: list[Species], columns: list[str],
                 f"{s.density * ratio[k]:.4g} (mass / volume); the densities must be in the "
                 f"dump's units ({sp.units!r})")
     lengths = np.asarray(bounds[:, 1] - bounds[:, 0], dtype=float)
+    dmax = max(s.diameter for s in flowing)
+    short = [ax for ax in range(sp.dimension) if lengths[ax] < dmax]
+    if short:
+        ax = short[0]
+        raise SpecError(
+            f"field 'species': the box of {path} is {lengths[ax]:.4g} long along "
+            f"{'xyz'[ax]}, shorter than a grain ({dmax:g}): the diameters are not in the "
+            "dump's length unit")
     if sp.dimension == 2:
         vol, solid = float(lengths[0] * lengths[1]), float(np.sum(np.pi * d**2 / 4))
     else:

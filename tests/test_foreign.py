@@ -445,10 +445,15 @@ def test_spec_checked_against_the_dump_before_reading_frames(tmp_path):
     assert np.mean(f.phi) == pytest.approx(np.pi / 6 * (7 * D_SI / L_SI) ** 3, rel=1e-9)
     assert f.density.sum() * np.diff(f.edges)[0] * L_SI**2 / 2 == pytest.approx(
         n * RHO_SI * np.pi * D_SI**3 / 6, rel=1e-9)                    # mean of 2 frames
-    # ... and then the box must hold them: 5 cm "grains" in a 4 cm box cannot be
+    # ... and then the box must hold them: 5 cm "grains" in a 4 cm box cannot be, nor 343
+    # grains of 1 cm
     big = _si_spec(diameters_from_spec=True,
                    species=[{"type": 1, "name": "g", "diameter": 0.05, "density": RHO_SI}])
     msg = _bad(big, tmp_path)
+    assert "shorter than a grain (0.05)" in msg and "0.04 long along x" in msg
+    dense = _si_spec(diameters_from_spec=True,
+                     species=[{"type": 1, "name": "g", "diameter": 0.01, "density": RHO_SI}])
+    msg = _bad(dense, tmp_path)        # 343 grains of 1 cm: 2.8 times the box volume
     assert "exceeds the box" in msg
 
 

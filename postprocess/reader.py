@@ -655,17 +655,20 @@ def _mda_blocks(path: Path, select: Any) -> Iterator[tuple[int, np.ndarray, str,
             rdr.close()
 
 
-#: dumps up to this size are counted frame by frame; larger ones estimated from the first
+#: dumps up to this size are counted frame by frame; larger ones estimated from a sample
 _COUNT_BYTES = 32 * 1024 * 1024
+#: the sample a frame count is estimated from: whole frames up to this many (compressed)
+#: bytes, many times gzip's read-ahead (128 kB), so the estimate is good to ~10 %
+_SAMPLE_BYTES = 1 << 20
 
 
 def count_frames(path: str | Path) -> tuple[int, bool]:
     """``(frames, exact)`` of a dump without parsing its numbers.
 
-    Files up to 32 MB are counted (every header read); larger ones are estimated as the file
-    size over the size of the first frame (the atom count is constant, so frames are about
-    equally long; for a gzipped dump both sizes are compressed bytes). Cut last frames are
-    not counted.
+    Files up to 32 MB are counted (every header read); larger ones are estimated from the
+    frames in their first megabyte (the atom count is constant, so frames are about equally
+    long): frames read x file size / bytes read, both in the file's own bytes (compressed
+    for a gzipped dump). Cut last frames are not counted.
     """
     path = Path(path)
     size = path.stat().st_size
@@ -673,22 +676,29 @@ def count_frames(path: str | Path) -> tuple[int, bool]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", TruncatedFrameWarning)
             return sum(1 for _ in iter_dump_blocks(path, select=lambda k: False)), True
+    frames = 0
     try:
         with open(path, "rb") as raw:
             gz = raw.read(2) == b"\x1f\x8b"
             raw.seek(0)
             fh: Any = gzip.GzipFile(fileobj=raw) if gz else raw
-            line = fh.readline()
-            while line and not line.startswith(b"ITEM: TIMESTEP"):
+            while raw.tell() < _SAMPLE_BYTES:
                 line = fh.readline()
-            head = [fh.readline() for _ in range(8)]
-            n = int(head[2])
-            for _ in range(n):
-                fh.readline()
+                while line and not line.startswith(b"ITEM: TIMESTEP"):
+                    line = fh.readline()
+                head = [fh.readline() for _ in range(8)]
+                if not line or not head[-1]:
+                    break
+                rows = [fh.readline() for _ in range(int(head[2]))]
+                if rows and not rows[-1].endswith(b"\n"):
+                    break
+                frames += 1
             used = raw.tell()
     except (OSError, EOFError, zlib.error, ValueError, IndexError) as exc:
         raise DumpFormatError(f"{path}: cannot be read ({exc})") from None
-    return max(1, round(size / max(used, 1))), False
+    if frames == 0:
+        raise DumpFormatError(f"{path}: no complete frame in its first {used} bytes")
+    return max(1, round(frames * size / used)), False
 
 
 def first_entries(path: str | Path) -> int:

@@ -245,3 +245,25 @@ def test_units_and_time_items_are_skipped(tmp_path):
     p.write_text(text)
     steps = [f.step for f in pp.iter_frames(case)]
     assert steps == [0, 1000, 2000, 3000, 4000, 5000]
+
+
+def test_count_frames_exact_and_estimated(tmp_path, monkeypatch):
+    """Small dumps are counted (6 frames of the fixture, a cut last frame not counted);
+    above the size limit the count is estimated from a sample of whole frames: 6 from a
+    one-frame sample of the plain dump, 6 from the gzipped one read to its end."""
+    import gzip
+
+    from postprocess import reader
+
+    src = FIXTURE / "particles.dump"
+    assert reader.count_frames(src) == (6, True)
+    raw = src.read_bytes()
+    cut = tmp_path / "cut.dump"
+    cut.write_bytes(raw[: len(raw) - 500])
+    assert reader.count_frames(cut) == (5, True)
+    gz = tmp_path / "p.dump.gz"
+    gz.write_bytes(gzip.compress(raw))
+    monkeypatch.setattr(reader, "_COUNT_BYTES", 0)
+    assert reader.count_frames(gz) == (6, False)
+    monkeypatch.setattr(reader, "_SAMPLE_BYTES", 1000)       # stop after the first frame
+    assert reader.count_frames(src) == (6, False)

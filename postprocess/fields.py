@@ -990,8 +990,10 @@ def case_fields(
     if first is None:
         raise ValueError(f"{case.particles_path}: no frames to coarse-grain")
     region = flow_region(case, first, kern.cutoff)
-    check_width_fits(kern, {("z" if region.grid == "annular" else "xyz"[region.axis]):
-                            region.length}, case)
+    spans = {"xyz"[region.axis]: region.length}
+    if region.r_range is not None:
+        spans = {"r": region.r_range[1] - region.r_range[0], "z": region.length}
+    check_width_fits(kern, spans, case)
     d = case.mean_diameter
     n_all, exact = count_frames(case.particles_path)
     n_frames = len(range(start, n_all if stop is None else min(stop, n_all), step))

@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e ".[test]"
-	$(BIN)/python -c "from segflow.engine import install_preload_pth as f; print('preload:', f())"
+	$(BIN)/python -c "from segflow.engines.lammps import install_preload_pth as f; print('preload:', f())"
 	touch $@
 
 setup: $(STAMP) liggghts

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from segflow.case import derive, load_case
-from segflow.engine import engine_command, engine_env, lammps_binary
+from segflow.engines.lammps import engine_command, engine_env, lammps_binary
 from segflow.presets import preset
 from segflow.render import render_case
 from segflow.run import run_case

@@ -25,7 +25,7 @@ import warnings
 from pathlib import Path
 
 from segflow.case import CaseWarning, load_case
-from segflow.engine import engine_env, lammps_binary
+from segflow.engines.lammps import engine_env, lammps_binary
 from segflow.presets import preset
 from segflow.render import render_case
 

@@ -34,7 +34,7 @@ from typing import Any
 
 from segflow import __version__
 from segflow.case import CaseError, CaseWarning, case_to_dict, derive, load_case
-from segflow.engine import EngineError
+from segflow.engines.base import EngineError
 from segflow.presets import ALIASES, INFO, PRESETS, preset, resolve
 from segflow.render import RenderError, render_case
 

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from segflow.engine import EngineError
+from segflow.engines.base import EngineError
 from segflow.h5io import write_text_atomic
 
 LOCK = "segflow.lock"

@@ -21,7 +21,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from segflow.engine import EngineError
+from segflow.engines.base import EngineError
 
 _GRID = re.compile(r"^\s*(\d+) by (\d+) by (\d+) MPI processor grid", re.MULTILINE)
 _THREADS = re.compile(r"^\s*using (\d+) OpenMP thread\(s\) per MPI task", re.MULTILINE)

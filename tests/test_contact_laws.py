@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from segflow.case import derive, load_case
-from segflow.engine import engine_command, engine_env
+from segflow.engines.lammps import engine_command, engine_env
 from segflow.presets import preset
 from segflow.render import render_script
 

@@ -27,7 +27,7 @@ import pytest
 
 import postprocess
 from segflow.case import derive, load_case
-from segflow.engine import engine_command, engine_env
+from segflow.engines.lammps import engine_command, engine_env
 from segflow.engines import liggghts
 from segflow.presets import preset
 from segflow.render import render_case

@@ -17,7 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from segflow.engine import engine_env, lammps_binary
+from segflow.engines.lammps import engine_env, lammps_binary
 from segflow.engines import liggghts
 from segflow.render import render_template
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from segflow.case import load_case
-from segflow.engine import EngineError
+from segflow.engines.base import EngineError
 from segflow.presets import preset
 from segflow.run import run_case, thermo_table
 

@@ -189,7 +189,7 @@ def test_a_quickening_segregation_is_not_a_runaway_flow(tmp_path, observable, go
     the large grains' centre of mass it is segregation speeding up as the large grains reach
     the surface, and the run goes on to its next chunk (the validation campaign's 2D chute at
     c = 0.15 and 26 deg stopped at t = 200 of 300 before this)."""
-    from segflow.run import _steady_chunk
+    from segflow.run import steady_verdict
 
     case = load_case(_chute(2, observable=observable, max_duration=3.0))
     rng = np.random.default_rng(3)
@@ -201,7 +201,7 @@ def test_a_quickening_segregation_is_not_a_runaway_flow(tmp_path, observable, go
     rows += [f"{i}\t{ti:.6f}\t500\t{k:.6f}\t0.99\t{c:.6f}"
              for i, (ti, k, c) in enumerate(zip(t, ke, com, strict=True))]
     (tmp_path / "thermo.tsv").write_text("\n".join(rows) + "\n")
-    out = _steady_chunk(case, tmp_path)
+    out = steady_verdict(case, tmp_path)
     rec = out["record"]
     assert out["continue"] is goes_on
     assert rec["verdict"] == ("not steady" if goes_on else "accelerating")

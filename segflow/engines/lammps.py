@@ -24,18 +24,21 @@ from pathlib import Path
 from typing import Any
 
 from segflow.cells import CELLS as ALL_CELLS
+from segflow.engines.base import EngineError, generic_refusal, log_tail
 
 NAME = "lammps"
+#: how messages name it
+LABEL = "LAMMPS"
+#: its production stage writes alternating restart checkpoints (``restart.a``/``restart.b``)
+CHECKPOINTS = True
+#: a finished run continues from ``final.restart`` (``run.steady``'s next chunk)
+CONTINUES = True
 
 #: how to install the engine when it is missing
 INSTALL_HINT = "pip install lammps mpich (the PyPI wheels; 'make setup' installs them)"
 
 #: contact laws it runs
 CONTACT_MODELS = ("linear", "hertz")
-
-
-class EngineError(RuntimeError):
-    """An engine is missing, failed to start, or failed during a run."""
 
 
 #: cell kinds it runs correctly: every segflow cell
@@ -209,8 +212,6 @@ command = engine_command
 
 def refusal(case: Any) -> tuple[str, str, Any, str] | None:
     """LAMMPS runs every segflow cell and contact law; ``None`` unless the table says not."""
-    from segflow.engines.base import generic_refusal
-
     return generic_refusal(sys.modules[__name__], case)
 
 
@@ -227,12 +228,12 @@ def finish_outputs(folder: Path, case: Any, base: dict[str, Any]) -> None:
     """Nothing to convert: the LAMMPS templates write the case-folder contract directly."""
 
 
+def verify_command(name: str) -> list[str]:
+    """The command reading restart file ``name`` (in the working directory) and printing its
+    step (:data:`segflow.engines.base.VERIFY_SCRIPT` on standard input)."""
+    return [str(lammps_binary()), "-log", "none", "-nocite", "-var", "f", name]
+
+
 def log_errors(folder: Path, n: int = 25) -> str:
     """The ``ERROR`` lines and the tail of a run's ``log.lammps`` (or its stdout)."""
-    for name in ("log.lammps", "engine.stdout"):
-        p = Path(folder) / name
-        if p.exists():
-            lines = p.read_text(errors="replace").splitlines()
-            errs = [ln for ln in lines if "ERROR" in ln]
-            return "\n".join((errs[-3:] if errs else []) + lines[-n:])
-    return "(no log written)"
+    return log_tail(Path(folder), n)

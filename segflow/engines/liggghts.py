@@ -30,9 +30,16 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
-from segflow.engines.lammps import EngineError, split_launcher
+from segflow.engines.base import EngineError, log_tail
+from segflow.engines.lammps import split_launcher
 
 NAME = "liggghts"
+#: how messages name it
+LABEL = "LIGGGHTS"
+#: its scripts write ``final.restart`` only: no checkpoints to resume from, and no
+#: continuation of a finished run (``run.steady`` is refused)
+CHECKPOINTS = False
+CONTINUES = False
 
 #: how to install the engine when it is missing
 INSTALL_HINT = "install it with 'apt-get install liggghts' (Debian/Ubuntu, LIGGGHTS-PUBLIC 3.8.0)"
@@ -364,6 +371,11 @@ def finish_outputs(folder: Path, case: Any, base: dict[str, Any]) -> None:
     if native.exists():
         convert_contacts(native, folder / "contacts.dump")
         native.unlink()
+
+
+def log_errors(folder: Path, n: int = 25) -> str:
+    """The ``ERROR`` lines and the tail of a run's log (LIGGGHTS writes ``log.lammps``)."""
+    return log_tail(Path(folder), n)
 
 
 def base_context(case: Any, derived: Any = None) -> dict[str, Any]:

@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 
 from segflow.case import derive, load_case
-from segflow.engine import engine_command, engine_env
+from segflow.engines.lammps import engine_command, engine_env
 from segflow.presets import preset
 from segflow.render import render_case
 

@@ -62,6 +62,9 @@ def test_progress_reports_monotone_steps_and_completion(tmp_path):
     assert done == sorted(done)
     assert seen[-1]["fraction"] == 1.0 and seen[-1]["stage"] == "finished"
     assert all(p["rate"] >= 0 for p in seen) and seen[-1]["rate"] > 0
+    # 26 deg, above the angle of repose: still flowing at the end of the run
+    flow = json.loads((tmp_path / "c" / "run.json").read_text())["run"]["flow"]
+    assert flow["state"] == "flowing" and flow["ke_per_grain_end"] > 1e3 * flow["ke_threshold"]
 
 
 def test_failed_run_leaves_no_finished_folder(tmp_path):
@@ -80,3 +83,41 @@ def test_finished_folder_is_not_overwritten_silently(tmp_path):
     with pytest.raises(FileExistsError):
         run_case(case, folder)
     assert (folder / "run.json").read_text() == stamp
+
+
+def test_a_chute_below_its_angle_of_repose_comes_to_rest_and_says_so(tmp_path, capsys):
+    """15 deg with friction 0.5 (tan 15 deg = 0.27, far below the bed's friction), 71 grains:
+    the poured heap slides, rearranges and stops. Its kinetic energy per grain falls from
+    ~0.3 m g d through rearrangements of 1e-5..1e-4 m g d to ~5e-9 m g d (elastic vibrations)
+    and stays below 1e-6 m g d from t = 12 on; run.json and the terminal say it came to rest,
+    and run.steady stops there instead of chunking on to max_duration."""
+    from segflow.run.trackers import REST_KE_FRACTION
+
+    case = load_case(preset("chute-coupled-ngf-reduced", contact={"restitution": 0.3},
+                            cell={"angle_deg": 15.0, "length_d": 6.0, "width_d": 4.0,
+                                  "height_d": 4.0},
+                            run={"settle_time": 4.0, "duration": 14.0,
+                                 "steady": {"max_duration": 28.0}},
+                            output={"dump_interval": 5.0, "thermo_interval": 0.5}))
+    assert case.contact.friction == 0.5
+    folder = run_case(case, tmp_path / "rest")
+    run = json.loads((folder / "run.json").read_text())["run"]
+    flow = run["flow"]
+    d = case.grains.d_small
+    mgd = case.grains.density * np.pi / 6 * d**3 * 1.0 * d        # g = 1 in these units
+    assert flow["state"] == "came to rest"
+    assert flow["ke_threshold"] == pytest.approx(REST_KE_FRACTION * mgd, rel=1e-12)
+    assert 8.0 < flow["t_rest"] < 13.6 and flow["ke_per_grain_end"] < 0.1 * flow["ke_threshold"]
+    # the table agrees: every production row from t_rest on is below the threshold, the
+    # one before it is not
+    th = thermo_table(folder)
+    prod = slice(int(np.flatnonzero(np.diff(th["step"]) < 0)[-1]) + 1, None)
+    t, ke = th["time"][prod], th["ke"][prod] / run["atoms"]
+    assert np.all(ke[t >= flow["t_rest"]] < flow["ke_threshold"])
+    assert ke[t < flow["t_rest"]][-1] >= flow["ke_threshold"]
+    assert ke.max() > 1e4 * flow["ke_threshold"]                  # it did flow first
+    steady = run["steady"]
+    assert steady["verdict"] == "came to rest" and steady["chunks"] == 1
+    assert len(run["segments"]) == 1 and steady["hit_max_duration"] is False
+    err = capsys.readouterr().err
+    assert f"came to rest at t = {flow['t_rest']:g}" in err

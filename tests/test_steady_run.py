@@ -85,3 +85,27 @@ def test_steady_runs_are_refused_on_an_engine_without_final_restart_continuation
     with pytest.raises(RunRefused, match="implemented for engine 'lammps' only"):
         run_case(load_case(spec), tmp_path / "x")
     assert not (tmp_path / "x").exists() and not (tmp_path / "x.running").exists()
+
+
+@pytest.mark.dem
+def test_steady_run_stops_at_the_first_chunk_whose_kinetic_energy_is_steady(tmp_path):
+    """The path of the default campaign: ``run.steady`` on the kinetic energy with the
+    default criterion (slope within 3 sigma, 10 correlation times). The tiny shear cell's
+    kinetic energy is steady within its first chunk of 1 time unit after a settle of 1: the
+    run stops there, well before ``max_duration``, and says so."""
+    folder = run_case(load_case(_spec(steady={"max_duration": 4.0})), tmp_path / "s")
+    rec = json.loads((folder / "run.json").read_text())["run"]["steady"]
+    assert rec["verdict"] == "steady" and rec["hit_max_duration"] is False
+    assert rec["chunks"] == 1 and rec["duration_run"] == pytest.approx(1.0)
+    assert 0.0 <= rec["t_start"] <= 0.5               # MSER cuts at most half the window
+    assert rec["mean_err"] > 0 and rec["mean"] > 10 * rec["mean_err"]
+    th = thermo_table(folder)
+    last = int(np.flatnonzero(np.diff(th["step"]) < 0)[-1]) + 1
+    assert th["time"][-1] == pytest.approx(1.0, abs=0.02)   # it stopped at the chunk end
+    # the verdict is the test of that stage's kinetic energy
+    from postprocess.steady import steady_window
+
+    again = steady_window(th["time"][last:], th["ke"][last:], observable="ke")
+    assert again.verdict == "steady" and again.t_start == pytest.approx(rec["window_start"])
+    assert json.loads((folder / "steady_chunks.json").read_text())[0]["verdict"] == "steady"
+    assert json.loads((folder / "run.json").read_text())["run"]["flow"]["state"] == "driven"

@@ -46,6 +46,7 @@ from segflow.run.folder import (
 from segflow.run.outputs import ProgressFn, dedupe_thermo_header, read_box, trim_to_checkpoint
 from segflow.run.supervision import Signals, Stop, start_supervised, stop_process
 from segflow.run.trackers import (
+    REST_KE_FRACTION,
     DeadlineTracker,
     LayoutTracker,
     ProgressTracker,
@@ -130,10 +131,10 @@ class Run:
         """After a finished segment: the judges decide whether a chunk follows."""
         self.flow = rest_verdict(seg.case, seg.derived, self.work)
         if self.flow["state"] == "came to rest":
+            ke = self.flow["ke_per_grain_end"] / self.flow["ke_threshold"] * REST_KE_FRACTION
             notice(f"{seg.case.name}: came to rest at t = {self.flow['t_rest']:g} (kinetic "
-                   f"energy per grain {self.flow['ke_per_grain_end']:.3g} < "
-                   f"{self.flow['ke_threshold']:.3g}, 1e-6 m g d of a small grain): the "
-                   "flow stopped")
+                   f"energy per grain {ke:.2g} m g d, below {REST_KE_FRACTION:g} m g d of a "
+                   "small grain): the flow stopped, this slope is below its flowing range")
         steady = steady_verdict(seg.case, self.work,
                                 at_rest=self.flow["state"] == "came to rest")
         if steady is None:

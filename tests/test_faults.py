@@ -247,3 +247,104 @@ def test_silently_corrupted_checkpoint_is_caught_by_its_checksum(tmp_path, refer
     info = json.loads((resumed / "run.json").read_text())["run"]
     assert info["resumed_from"] == {"file": older, "step": steps[older]}
     assert _steps(resumed) == _steps(reference)
+
+
+# --------------------------------------------------------------------------- the verifier
+_BIG_RESTART = """units lj
+atom_style sphere
+region b block 0 60 0 60 0 60
+create_box 2 b
+create_atoms 1 random 20000 12345 NULL
+set type 1 diameter 1.0
+pair_style gran/hooke/history 2e5 NULL 50 NULL 0.5 1
+pair_coeff * *
+comm_modify vel yes
+timestep 0.0001
+fix 1 all nve/sphere
+run 0
+write_restart big.restart
+"""
+
+
+@pytest.fixture(scope="module")
+def garbled_mb(tmp_path_factory):
+    """A 3 MB restart of 20,000 grains with 64 bytes of its atom section overwritten where
+    ``read_restart`` loops without end (40 % of its length with this LAMMPS; the others
+    tried if a build reads that one)."""
+    from segflow.engines.lammps import engine_env, lammps_binary
+
+    where = tmp_path_factory.mktemp("big")
+    subprocess.run([str(lammps_binary()), "-log", "none", "-screen", "none", "-nocite"],
+                   input=_BIG_RESTART, text=True, cwd=where, env=engine_env(), check=True,
+                   timeout=60)
+    src = (where / "big.restart").read_bytes()
+    assert 2e6 < len(src) < 5e6
+    for frac in (0.40, 0.26, 0.65, 0.33):
+        pos = int(frac * len(src))
+        garbled = src[:pos] + b"\x7f" * 64 + src[pos + 64:]
+        (where / "restart.a").write_bytes(garbled)
+        step, why = verify_checkpoint(where / "restart.a", 1.0)
+        if step is None and "did not finish" in why:
+            return garbled
+    raise AssertionError("no garbling made read_restart hang")
+
+
+def _verifiers_in(work: Path) -> list[int]:
+    """Pids of engine processes (``lmp``) whose working directory is ``work``."""
+    out = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            cmd = (d / "cmdline").read_bytes().split(b"\0")
+            cwd = Path(os.readlink(d / "cwd"))
+            state = (d / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z" and cmd and cmd[0].endswith(b"lmp") and cwd == work.resolve():
+            out.append(int(d.name))
+    return out
+
+
+def test_a_garbled_few_mb_checkpoint_is_refused_in_seconds(tmp_path, garbled_mb):
+    from segflow.run import verify_timeout
+
+    path = tmp_path / "restart.a"
+    path.write_bytes(garbled_mb)
+    limit = verify_timeout(path)
+    assert 5.0 < limit < 8.0                      # 5 s + 0.5 s per MB of a 3 MB file
+    t0 = time.perf_counter()
+    step, why = verify_checkpoint(path)
+    wall = time.perf_counter() - t0
+    assert step is None and f"did not finish within {limit:.3g} s" in why
+    assert limit <= wall < limit + 3.0
+    assert _verifiers_in(tmp_path) == []          # the reader was stopped, not left spinning
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_driver_killed_while_verifying_a_checkpoint_leaves_no_engine(sig, tmp_path, reference,
+                                                                     garbled_mb):
+    """The resume's checkpoint verifier runs supervised like the engine: killed without a
+    chance to forward (SIGKILL) the driver takes it along by the parent-death signal; a
+    SIGTERM is forwarded to it and the driver ends at once, the folder resumable."""
+    import shutil
+
+    (tmp_path / "case.yaml").write_text(yaml.safe_dump(_spec()))
+    folder, work = tmp_path / "run", tmp_path / "run.running"
+    shutil.copytree(reference, work)               # a kill just before the final rename
+    for name in ("restart.a", "restart.b"):
+        (work / name).write_bytes(garbled_mb)
+    proc = _cli("run", tmp_path / "case.yaml", "-o", folder, "--resume")
+    _wait_for(lambda: _verifiers_in(work), proc, limit=60.0)
+    assert len(_verifiers_in(work)) == 1
+    proc.send_signal(sig)
+    t0 = time.time()
+    _, err = proc.communicate(timeout=30)
+    while _verifiers_in(work) and time.time() < t0 + 5.0:
+        time.sleep(0.05)
+    assert _verifiers_in(work) == []
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 128 + sig and time.time() - t0 < 5.0
+        assert "stopped by SIGTERM" in err and "Traceback" not in err
+        assert json.loads((work / STATE).read_text())["state"] == "interrupted"
+    assert (work / "restart.a").read_bytes() == garbled_mb   # nothing deleted

@@ -348,3 +348,34 @@ def test_driver_killed_while_verifying_a_checkpoint_leaves_no_engine(sig, tmp_pa
         assert "stopped by SIGTERM" in err and "Traceback" not in err
         assert json.loads((work / STATE).read_text())["state"] == "interrupted"
     assert (work / "restart.a").read_bytes() == garbled_mb   # nothing deleted
+
+
+def test_a_changed_case_under_the_workflow_starts_afresh_and_keeps_the_old_run_aside(
+        tmp_path, reference, capsys):
+    """What the workflow's DEM rule passes (``resume=True, overwrite=True,
+    changed_case="set-aside"``): a ``.running`` folder of another case is renamed to
+    ``<case>.running.stale-<hash of the old case>`` untouched, and the new case runs fresh."""
+    import shutil
+
+    from segflow.run import fingerprint
+
+    folder, work = tmp_path / "run", tmp_path / "run.running"
+    shutil.copytree(reference, work)               # the old case's partial run
+    old = {p.name: p.read_bytes() for p in work.iterdir() if p.is_file()}
+    old_hash = json.loads((work / STATE).read_text())["case_hash"]
+    changed = _load(_spec(seed=77, duration=0.4))
+    with pytest.raises(RunRefused, match=r"run\.seed: 1001 -> 77"):   # the CLI's answer
+        run_case(changed, folder, resume=True)
+    done = run_case(changed, folder, resume=True, overwrite=True, changed_case="set-aside")
+    stale = tmp_path / f"run.running.stale-{old_hash[:12]}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run", stale.name]
+    kept = {p.name: p.read_bytes() for p in stale.iterdir() if p.is_file()}
+    assert kept == {n: b for n, b in old.items() if n != LOCK}        # never spliced into
+    info = json.loads((done / "run.json").read_text())["run"]
+    assert info["resumed_from"] is None and info["case_hash"] == fingerprint(
+        changed, json.loads((done / "run.json").read_text())["engine"]["version"])["case_hash"]
+    assert _steps(done)[-1] > 0 and len(_steps(done)) < len(_steps(reference))
+    err = capsys.readouterr().err
+    assert f"kept aside as {stale.name}" in err and "run.seed: 1001 -> 77" in err
+    with pytest.raises(RunRefused, match="changed_case = 'delete'"):
+        run_case(changed, tmp_path / "x", changed_case="delete")

@@ -12,7 +12,7 @@ rule render_case:
 
 
 rule dem:
-    """Render and run one case with LAMMPS; the folder appears only when the run finished."""
+    """Render and run one case with its DEM engine; the folder appears only when the run finished."""
     input:
         "results/cases/{case}.yaml",
     output:

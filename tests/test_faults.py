@@ -379,3 +379,62 @@ def test_a_changed_case_under_the_workflow_starts_afresh_and_keeps_the_old_run_a
     assert f"kept aside as {stale.name}" in err and "run.seed: 1001 -> 77" in err
     with pytest.raises(RunRefused, match="changed_case = 'delete'"):
         run_case(changed, tmp_path / "x", changed_case="delete")
+
+
+def _garble(path, frac=0.5, n=200):
+    src = path.read_bytes()
+    pos = int(frac * len(src))
+    path.write_bytes(src[:pos] + b"\x00garbage\x7f" * (n // 10) + src[pos + n:])
+
+
+def _cut(path, frac=0.5):
+    src = path.read_bytes()
+    path.write_bytes(src[:int(frac * len(src))])
+
+
+#: damage to each file a resume reads, and what the resume must do with it
+DAMAGE = {
+    "state file garbled": ("segflow-state.json", lambda p: p.write_text("{not json")),
+    "case.json garbled": ("case.json", _garble),
+    "data file cut": ("data.init", _cut),
+    "script garbled": ("in.segflow", _garble),
+    "checksums not a mapping": ("checkpoints.json", lambda p: p.write_text("[1, 2]")),
+    "lock file garbled": (LOCK, lambda p: p.write_bytes(b"\x7f" * 40)),
+    "particle dump garbled mid-file": ("particles.dump", lambda p: _garble(p, 0.3)),
+    "contact dump cut mid-file": ("contacts.dump", lambda p: _cut(p, 0.4)),
+    "thermo table garbled mid-file": ("thermo.tsv", lambda p: _garble(p, 0.6)),
+    "newest checkpoint cut (killed while writing it)": (None, _cut),
+}
+
+
+@pytest.mark.parametrize("what", list(DAMAGE))
+def test_a_resume_over_any_damaged_file_ends_with_the_uninterrupted_frames(what, tmp_path,
+                                                                           reference):
+    """A partial run (the finished reference renamed back to ``.running``, what a kill just
+    before the rename leaves) with one file damaged: the resume repairs the inputs (written
+    again from the case, whose hash matched), skips a damaged checkpoint, or starts afresh
+    when a dump or the thermo table lost frames before the checkpoint, and ends with exactly
+    the uninterrupted run's frames and thermo rows."""
+    import shutil
+
+    work = tmp_path / "c.running"
+    shutil.copytree(reference, work)
+    name, damage = DAMAGE[what]
+    steps = {n: verify_checkpoint(work / n)[0] for n in ("restart.a", "restart.b")}
+    newest = max(steps, key=steps.get)
+    damage(work / (name or newest))
+    done = run_case(_load(_spec()), tmp_path / "c", resume=True)
+    info = json.loads((done / "run.json").read_text())["run"]
+    assert _steps(done) == _steps(reference)
+    assert np.array_equal(thermo_table(done)["step"], thermo_table(reference)["step"])
+    assert (done / "thermo.tsv").read_text().count("step\t") == 1
+    assert json.loads((done / "case.json").read_text())["case"]["name"] == _spec()["name"]
+    if "dump" in what or "thermo" in what:      # a gap before the checkpoint: afresh
+        assert info["resumed_from"] is None
+        f_ref, f_new = frames(reference / "particles.dump"), frames(done / "particles.dump")
+        assert np.array_equal(f_ref[-1]["xu"], f_new[-1]["xu"])     # the same trajectory
+    elif name is None:                          # the older checkpoint
+        older = min(steps, key=steps.get)
+        assert info["resumed_from"] == {"file": older, "step": steps[older]}
+    else:
+        assert info["resumed_from"] == {"file": newest, "step": steps[newest]}

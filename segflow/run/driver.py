@@ -32,13 +32,14 @@ from segflow.h5io import write_text_atomic
 from segflow.lock import LOCK, RunLock, write_state
 from segflow.parallel import ParallelLayoutError
 from segflow.provenance import provenance, to_json
-from segflow.render import render_script
+from segflow.render import render_case, render_script
 from segflow.render import template_context as base_context
 from segflow.run.checkpoints import CHECKPOINTS, CheckpointSums, ChecksumTracker
 from segflow.run.errors import PhysicsFailure, RunInterrupted, RunRefused
 from segflow.run.folder import (
     check_output_folder,
     check_run_args,
+    clear,
     fingerprint,
     is_case_folder,
     prepare,
@@ -110,16 +111,25 @@ class Run:
 
     # ------------------------------------------------------------------ segments
     def first_segment(self, checkpoint: tuple[str, int] | None) -> Segment:
-        if checkpoint is None:
-            return Segment(self.case, self.derived, "in.segflow", None,
-                           self.derived.total_steps)
-        return self._continued(self.case, self.derived, checkpoint)
+        """The whole script, or a resume from ``checkpoint``; afresh when the outputs
+        before the checkpoint are damaged (a resume would leave a gap in them)."""
+        if checkpoint is not None:
+            # the inputs are functions of the case, whose hash the folder matched: written
+            # again, a damaged copy cannot reach the resumed run or its record
+            render_case(self.case, self.work)
+            why = trim_to_checkpoint(self.work, checkpoint[1], self.derived.dump_every,
+                                     self.derived.thermo_every)
+            if not why:
+                return self._continued(self.case, self.derived, checkpoint)
+            notice(f"{self.work}: {why}; starting afresh so that every frame is written once")
+            clear(self.work)
+            render_case(self.case, self.work)
+        return Segment(self.case, self.derived, "in.segflow", None, self.derived.total_steps)
 
     def _continued(self, case: Case, derived: Derived, checkpoint: tuple[str, int]) -> Segment:
-        """A segment continuing the production stage from ``checkpoint`` (file, step):
-        the outputs written after it are cut, the resume script rendered."""
+        """A segment continuing the production stage from ``checkpoint`` (file, step) of
+        outputs already cut to it: the resume script rendered."""
         name, step = checkpoint
-        trim_to_checkpoint(self.work, step)
         write_text_atomic(self.work / "in.resume",
                           render_script(case, derived, read_box(self.work / "data.init"),
                                         restart_file=name))
@@ -143,7 +153,12 @@ class Run:
         if not steady["continue"]:
             return None
         longer = next_chunk(seg.case, steady["chunk"])
-        return self._continued(longer, derive(longer), ("final.restart", seg.derived.run_steps))
+        end = seg.derived.run_steps
+        why = trim_to_checkpoint(self.work, end, seg.derived.dump_every,
+                                 seg.derived.thermo_every)
+        if why:  # written by the segment that just ended: not a resume's damage
+            raise EngineError(f"{self.work}: {why}")
+        return self._continued(longer, derive(longer), ("final.restart", end))
 
     # ------------------------------------------------------------------ one segment
     def run_segment(self, seg: Segment) -> None:

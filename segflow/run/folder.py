@@ -121,6 +121,8 @@ def binding_differences(state: dict[str, Any], fp: dict[str, Any]) -> list[str]:
         return []
     diffs = _diff(state.get("case"), fp["case"])
     diffs += _diff(state.get("engine"), fp["engine"], "engine")
+    if "case_hash" not in state:  # bound through its case.json (no state file): the trees
+        return diffs
     return diffs or ["(the recorded case hash differs)"]
 
 

@@ -199,12 +199,66 @@ def read_box(data_file: Path) -> dict[str, Any]:
     return {"lo": lo, "hi": hi, "tilt": tilt}
 
 
-def trim_to_checkpoint(work: Path, step: int) -> None:
-    """Cut the dumps and the thermo table of ``work`` back to checkpoint ``step``."""
-    for dump in ("particles.dump", "contacts.dump"):
+DUMPS = ("particles.dump", "contacts.dump")
+
+
+def frame_steps(path: Path) -> list[int]:
+    """The steps of the frames of a text dump (whole frames, as :func:`trim_dump` leaves)."""
+    steps = []
+    with open(path, "rb") as fh:
+        for line in fh:
+            if line == b"ITEM: TIMESTEP\n":
+                nxt = fh.readline().strip()
+                steps.append(int(nxt) if nxt.isdigit() else -1)
+    return steps
+
+
+def _thermo_damage(path: Path, step: int, thermo_every: int) -> str:
+    """Why a thermo table cut to ``step`` is not what the run wrote, or ``""``."""
+    if not path.exists():
+        return "thermo.tsv is missing"
+    lines = path.read_text(errors="replace").splitlines()
+    if not lines or not lines[0].startswith("step\t"):
+        return "thermo.tsv has lost its header"
+    if any(not _is_row(ln) for ln in lines[1:]):
+        return "thermo.tsv holds lines that are no rows"
+    steps = [int(ln.split("\t")[0]) for ln in lines[1:]]
+    drops = [i + 1 for i in range(len(steps) - 1) if steps[i + 1] < steps[i]]
+    production = steps[drops[-1]:] if drops else steps
+    if production != list(range(0, step, thermo_every)):
+        return (f"thermo.tsv holds {len(production)} rows of the production stage before step "
+                f"{step} where the run wrote {len(range(0, step, thermo_every))}")
+    return ""
+
+
+def trim_to_checkpoint(work: Path, step: int, dump_every: int, thermo_every: int) -> str:
+    """Cut the dumps and the thermo table of ``work`` back to checkpoint ``step``.
+
+    Returns ``""``, or why the outputs cannot be continued: a dump or thermo table that,
+    once cut, lacks a frame or row of the production stage before ``step`` or holds lines
+    that are none (damaged in the middle: the resume would leave a gap). The dumps write
+    every ``dump_every`` steps, the thermo table every ``thermo_every``, of the production
+    stage from its step 0.
+    """
+    for dump in DUMPS:
         trim_dump(work / dump, step)
     trim_thermo(work / "thermo.tsv", step)
+    why = _thermo_damage(work / "thermo.tsv", step, thermo_every)
+    if why:
+        return why
+    for dump in DUMPS:
+        path = work / dump
+        if not path.exists():
+            continue
+        got, want = frame_steps(path), list(range(0, step, dump_every))
+        if got != want:
+            first = next((w for g, w in zip(got + [None] * len(want), want, strict=False)
+                          if g != w), None)
+            return (f"{dump} holds {len(got)} whole frames before step {step} where the run "
+                    f"wrote {len(want)} (damaged from step {first} on)")
+    return ""
 
 
-__all__ = ["ProgressFn", "dedupe_thermo_header", "print_progress", "read_box", "read_progress",
-           "thermo_table", "trim_dump", "trim_thermo", "trim_to_checkpoint"]
+__all__ = ["DUMPS", "ProgressFn", "dedupe_thermo_header", "frame_steps", "print_progress",
+           "read_box", "read_progress", "thermo_table", "trim_dump", "trim_thermo",
+           "trim_to_checkpoint"]

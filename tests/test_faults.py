@@ -438,3 +438,70 @@ def test_a_resume_over_any_damaged_file_ends_with_the_uninterrupted_frames(what,
         assert info["resumed_from"] == {"file": older, "step": steps[older]}
     else:
         assert info["resumed_from"] == {"file": newest, "step": steps[newest]}
+
+
+def _kill_when(spec, tmp_path, cond_of_work):
+    """Start ``segflow run`` on ``spec``, SIGKILL the driver once ``cond_of_work(work)``
+    holds (its engine follows by the parent-death signal); return the folder paths."""
+    (tmp_path / "case.yaml").write_text(yaml.safe_dump(spec))
+    folder, work = tmp_path / "run", tmp_path / "run.running"
+    proc = _cli("run", tmp_path / "case.yaml", "-o", folder)
+    _wait_for(lambda: cond_of_work(work), proc)
+    pgid = _engine_pgid(work)
+    proc.kill()
+    proc.communicate(timeout=30)
+    deadline = time.time() + 10
+    while pgid and group_members(pgid) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not pgid or group_members(pgid) == []
+    assert not folder.exists()
+    return folder, work
+
+
+def _rows(work):
+    try:
+        return [ln.split("\t")[0] for ln in (work / "thermo.tsv").read_text().splitlines()[1:]]
+    except OSError:
+        return []
+
+
+def test_killed_in_the_first_stage_reruns_afresh_to_the_same_frames(tmp_path):
+    """SIGKILL during the first stage (the shear cell's compression, where a chute pours):
+    no checkpoint exists yet, so the resume starts afresh and, the same seed and engine, ends
+    with the uninterrupted run's frames bit for bit."""
+    spec = _spec(settle_time=1.0, duration=0.2)
+    ref = run_case(_load(spec), tmp_path / "ref" / "reference")
+
+    def in_first_stage(work):
+        rows = _rows(work)
+        return len(rows) >= 3 and rows == sorted(rows, key=int) \
+            and not (work / "restart.a").exists()
+
+    folder, work = _kill_when(spec, tmp_path, in_first_stage)
+    rows = _rows(work)
+    assert not (work / "restart.a").exists() and 0 < int(rows[-1]) < json.loads(
+        (work / "case.json").read_text())["derived"]["settle_steps"]
+    done = run_case(_load(spec), folder, resume=True)
+    assert json.loads((done / "run.json").read_text())["run"]["resumed_from"] is None
+    f_ref, f_new = frames(ref / "particles.dump"), frames(done / "particles.dump")
+    assert [f["step"] for f in f_new] == [f["step"] for f in f_ref]
+    assert all(np.array_equal(a["xu"], b["xu"]) for a, b in zip(f_ref, f_new, strict=True))
+
+
+def test_killed_at_a_chunk_boundary_resumes_in_its_chunk_to_the_same_frames(tmp_path):
+    """A ``run.steady`` run killed once its first chunk was tested (``steady_chunks.json``
+    written, the next chunk starting): the resume continues in the chunk its newest
+    checkpoint belongs to, tests each chunk once, and ends with the frames, thermo rows and
+    verdicts of the uninterrupted chunked run."""
+    spec = _spec(duration=0.6, steady={"max_duration": 1.2, "min_independent": 1e6})
+    ref = run_case(_load(spec), tmp_path / "ref" / "reference")
+    folder, _ = _kill_when(spec, tmp_path, lambda w: (w / "steady_chunks.json").exists())
+    done = run_case(_load(spec), folder, resume=True)
+    run, run_ref = (json.loads((f / "run.json").read_text())["run"] for f in (done, ref))
+    assert run["resumed_from"] is not None and run["resumed_from"]["step"] > 0
+    assert _steps(done) == _steps(ref)
+    assert np.array_equal(thermo_table(done)["step"], thermo_table(ref)["step"])
+    log = json.loads((done / "steady_chunks.json").read_text())
+    assert [c["duration"] for c in log] == [0.6, 1.2]
+    assert run["steady"]["chunks"] == 2 and run["steady"]["verdict"] == "not steady"
+    assert run["steady"]["duration_run"] == run_ref["steady"]["duration_run"] == 1.2

@@ -53,6 +53,8 @@ from segflow.run.trackers import (
     ProgressTracker,
     Tracker,
     WatchdogTracker,
+    chunk_cases,
+    forget_chunks_from,
     next_chunk,
     notice,
     rest_verdict,
@@ -120,11 +122,22 @@ class Run:
             why = trim_to_checkpoint(self.work, checkpoint[1], self.derived.dump_every,
                                      self.derived.thermo_every)
             if not why:
-                return self._continued(self.case, self.derived, checkpoint)
+                case, derived = self._chunk_of(checkpoint[1])
+                forget_chunks_from(self.work, case.run.duration)
+                return self._continued(case, derived, checkpoint)
             notice(f"{self.work}: {why}; starting afresh so that every frame is written once")
             clear(self.work)
             render_case(self.case, self.work)
         return Segment(self.case, self.derived, "in.segflow", None, self.derived.total_steps)
+
+    def _chunk_of(self, step: int) -> tuple[Case, Derived]:
+        """The production chunk (its case) a checkpoint at ``step`` belongs to: the first
+        whose production stage reaches ``step`` (the case itself without ``run.steady``)."""
+        for case in chunk_cases(self.case):
+            derived = self.derived if case is self.case else derive(case)
+            if step <= derived.run_steps:
+                return case, derived
+        raise RunRefused(f"checkpoint step {step} lies beyond the longest production run")
 
     def _continued(self, case: Case, derived: Derived, checkpoint: tuple[str, int]) -> Segment:
         """A segment continuing the production stage from ``checkpoint`` (file, step) of

@@ -19,7 +19,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from segflow.case import Case, Derived, case_to_dict
+from segflow.case import Case, Derived, case_to_dict, derive
 from segflow.engines.base import EngineError
 from segflow.engines.lammps import LAUNCHERS, split_launcher
 from segflow.lock import LOCK, RunLock, read_state
@@ -208,7 +208,10 @@ def prepare(work: Path, case: Case, derived: Derived, fp: dict[str, Any], existe
                 "with --restart-fresh")
     checkpoint = None
     if existed and resume and ckpts:
-        checkpoint = latest_checkpoint(work, verify_timeout, notice, max_step=derived.run_steps,
+        # a run.steady case may have been killed in a later chunk: up to its longest run
+        longest = derived if case.run.steady is None else derive(case.model_copy(update={
+            "run": case.run.model_copy(update={"duration": case.run.steady.max_duration})}))
+        checkpoint = latest_checkpoint(work, verify_timeout, notice, max_step=longest.run_steps,
                                        engine=engine, check=check)
         if checkpoint is None:
             notice(f"{work}: no readable checkpoint; starting afresh")

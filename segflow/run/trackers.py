@@ -269,6 +269,35 @@ def next_chunk(case: Case, chunk: float) -> Case:
     return case.model_copy(update={"run": run})
 
 
+def chunk_cases(case: Case) -> list[Case]:
+    """The case of each production chunk of a ``run.steady`` case, in order (the case itself
+    alone without ``run.steady``): chunk ``k`` runs the production stage to ``k`` times
+    ``run.duration``, the last one to ``max_duration``."""
+    cases = [case]
+    st = case.run.steady
+    while st is not None and cases[-1].run.duration < st.max_duration * (1 - 1e-12):
+        cases.append(next_chunk(cases[-1], case.run.duration))
+    return cases
+
+
+def forget_chunks_from(work: Path, duration: float) -> None:
+    """Drop the steady verdicts of chunks of ``duration`` or longer from
+    ``steady_chunks.json``: a resume runs them again."""
+    log = work / "steady_chunks.json"
+    try:
+        chunks = json.loads(log.read_text())
+    except (OSError, ValueError):
+        log.unlink(missing_ok=True)
+        return
+    if not isinstance(chunks, list):
+        log.unlink(missing_ok=True)
+        return
+    keep = [c for c in chunks if isinstance(c, dict)
+            and c.get("duration", math.inf) < duration * (1 - 1e-12)]
+    write_text_atomic(log, json.dumps(keep, indent=1))
+
+
 __all__ = ["REST_KE_FRACTION", "RUNAWAY_OBSERVABLES", "DeadlineTracker", "LayoutTracker",
-           "ProgressTracker", "Tracker", "WatchdogTracker", "next_chunk", "notice",
+           "ProgressTracker", "Tracker", "WatchdogTracker", "chunk_cases", "forget_chunks_from",
+           "next_chunk", "notice",
            "rest_verdict", "steady_verdict"]

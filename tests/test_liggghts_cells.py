@@ -27,8 +27,8 @@ import pytest
 
 import postprocess
 from segflow.case import derive, load_case
-from segflow.engines.lammps import engine_command, engine_env
 from segflow.engines import liggghts
+from segflow.engines.lammps import engine_command, engine_env
 from segflow.presets import preset
 from segflow.render import render_case
 

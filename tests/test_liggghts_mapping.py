@@ -17,8 +17,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from segflow.engines.lammps import engine_env, lammps_binary
 from segflow.engines import liggghts
+from segflow.engines.lammps import engine_env, lammps_binary
 from segflow.render import render_template
 
 pytestmark = pytest.mark.skipif(not liggghts.available(),

@@ -10,7 +10,13 @@ import textwrap
 import pytest
 
 from segflow.case import load_case
-from segflow.engines.lammps import EngineError, engine_command, engine_env, lammps_binary, split_launcher
+from segflow.engines.lammps import (
+    EngineError,
+    engine_command,
+    engine_env,
+    lammps_binary,
+    split_launcher,
+)
 from segflow.lock import read_state
 from segflow.parallel import ParallelLayoutError, check_layout, layout_problem, read_layout
 from segflow.presets import preset

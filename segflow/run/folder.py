@@ -142,7 +142,7 @@ def clear(work: Path) -> None:
 def _old_state(work: Path, fp: dict[str, Any]) -> dict[str, Any] | None:
     """The binding of a ``.running`` folder; from its ``case.json`` when it has no state file."""
     state = read_state(work)
-    if state is None and (work / "case.json").exists():  # a folder of an older segflow
+    if state is None and (work / "case.json").exists():  # no state file: bound by its case.json
         try:
             cj = json.loads((work / "case.json").read_text())
         except (OSError, ValueError):

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from segflow.engines import ENGINES
 from segflow.engines.base import VERIFY_SCRIPT
 from segflow.h5io import write_text_atomic
 from segflow.run.supervision import start_supervised, stop_process
@@ -48,11 +49,11 @@ def verify_checkpoint(path: Path, timeout: float | None = None, engine: Any = No
     ``timeout`` s (default :func:`verify_timeout` of the file's size). It runs supervised like
     the engine (:func:`segflow.run.supervision.start_supervised`): it dies with the driver.
     ``check`` is called every 0.05 s while it reads (the driver's signal check); whatever it
-    raises stops the reader first. ``engine``: the engine module (default LAMMPS, the one
-    that writes checkpoints).
+    raises stops the reader first. ``engine``: the engine module (default: the first of
+    :data:`segflow.engines.ENGINES` whose scripts write checkpoints).
     """
     if engine is None:
-        from segflow.engines import lammps as engine
+        engine = next(mod for mod in ENGINES.values() if mod.CHECKPOINTS)
     if not path.is_file() or path.stat().st_size == 0:
         return None, "missing or empty"
     limit = verify_timeout(path) if timeout is None else timeout

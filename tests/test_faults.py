@@ -505,3 +505,43 @@ def test_killed_at_a_chunk_boundary_resumes_in_its_chunk_to_the_same_frames(tmp_
     assert [c["duration"] for c in log] == [0.6, 1.2]
     assert run["steady"]["chunks"] == 2 and run["steady"]["verdict"] == "not steady"
     assert run["steady"]["duration_run"] == run_ref["steady"]["duration_run"] == 1.2
+
+
+def test_snakemake_reruns_a_changed_case_fresh_and_keeps_the_old_partial_run(tmp_path):
+    """Real Snakemake: results/dem/c.running holds a partial run of the case as it was (a
+    job killed just before its rename); the config then changes the case; the rerun of the
+    DEM job succeeds, its run is the new case's from step 0, and the old run is kept aside as
+    c.running.stale-<hash of the old case>."""
+    import shutil
+
+    exe = Path(sys.executable).with_name("snakemake")
+    if not exe.exists():
+        exe = shutil.which("snakemake")
+    if exe is None:
+        pytest.skip("snakemake is not installed (pip install segflow[workflow])")
+    tiny = yaml.safe_load((ROOT / "tests" / "workflow" / "tiny.yaml").read_text())
+    over = {"cell": {"length_d": 5.0, "width_d": 4.0, "height_d": 4.0},
+            "run": {"settle_time": 2.0, "duration": 1.0, "seed": 11},
+            "output": {"dump_interval": 0.5, "thermo_interval": 0.5}}
+    cfg = {**tiny, "cases": {"c": {"preset": "chute-coupled-ngf-reduced",
+                                   "description": "tiny chute", "overrides": over}},
+           "sweeps": {}, "calibration_chute": "c"}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(cfg))
+    old = _load(preset("chute-coupled-ngf-reduced", **over))
+    dem = tmp_path / "results" / "dem"
+    run_case(old, dem / "c").rename(dem / "c.running")
+    old_hash = json.loads((dem / "c.running" / STATE).read_text())["case_hash"]
+    cfg["cases"]["c"]["overrides"]["run"]["seed"] = 12
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(cfg))
+    proc = subprocess.run([str(exe), "-s", str(ROOT / "Snakefile"), "--directory",
+                           str(tmp_path), "--configfile", str(tmp_path / "config.yaml"),
+                           "--cores", "1", "results/dem/c"], capture_output=True,
+                          text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert sorted(p.name for p in dem.iterdir()) == ["c", f"c.running.stale-{old_hash[:12]}"]
+    run = json.loads((dem / "c" / "run.json").read_text())
+    assert run["case"]["run"]["seed"] == 12 and run["run"]["resumed_from"] is None
+    stale = json.loads((dem / f"c.running.stale-{old_hash[:12]}" / "run.json").read_text())
+    assert stale["case"]["run"]["seed"] == 11
+    log = (tmp_path / "results" / "logs" / "dem" / "c.log").read_text()
+    assert f"kept aside as c.running.stale-{old_hash[:12]}" in log

@@ -62,21 +62,21 @@ class Limits:
     first_stage_steps: int
 
     @classmethod
-    def from_case(cls, case: Any, derived: dict[str, Any]) -> Limits:
-        g = float(derived.get("gravity") or 0.0)
-        geo = derived.get("geometry", {})
-        sp = [s for s in derived["species"] if not s.get("frozen")] or derived["species"]
+    def from_case(cls, case: Any, derived: Any) -> Limits:
+        g = float(derived.gravity or 0.0)
+        geo = derived.geometry
+        sp = [s for s in derived.species if not s.get("frozen")] or list(derived.species)
         d_max = max(s["diameter"] * (1 + s.get("spread", 0.0)) for s in sp)
         d_min = min(s["diameter"] * (1 - s.get("spread", 0.0)) for s in sp)
         density = case.grains.density
         m_l = density * math.pi / 6.0 * d_max**3
         cell = case.cell
         ds = case.grains.d_small
-        p = derived.get("expected_pressure") or 0.0
-        ratio = derived.get("stiffness_ratio")
+        p = derived.expected_pressure or 0.0
+        ratio = derived.stiffness_ratio
         kn_eff = ratio * p * ds if ratio else None
         if cell.kind == "shear_cell":
-            L = geo.get("box", cell.box_d * ds)
+            L = getattr(geo, "box", cell.box_d * ds)
             v = cell.shear_rate * L
             b = cell.buoyancy
             energy = m_l * (v**2 + b * L)
@@ -86,15 +86,15 @@ class Limits:
             forcing = (f"cell.shear_rate = {cell.shear_rate:g}, cell.buoyancy = "
                        f"{cell.buoyancy:g}")
         else:
-            H = geo.get("height", 0.0)
+            H = getattr(geo, "height", 0.0)
             deposit = H * cell.packing / cell.pour_fraction
-            v = geo.get("wall_speed", 0.0)
+            v = getattr(geo, "wall_speed", 0.0)
             energy = m_l * (g * (deposit + H) + v**2)
             forcing = f"gravity {g:g}" + (f", wall speed {v:g}" if v else "")
-        tc_steps = derived["contact_time"] / derived["timestep"]
+        tc_steps = derived.contact_time / derived.timestep
         return cls(ke_per_grain=KE_FACTOR * max(energy, 1e-300), overlap=OVERLAP_LIMIT,
-                   d_min=d_min, d_small=ds, n_flowing=int(derived["n_flowing"]),
-                   dt_over_tc=derived["dt_over_tc"], stiffness_ratio=ratio, forcing=forcing,
+                   d_min=d_min, d_small=ds, n_flowing=int(derived.n_flowing),
+                   dt_over_tc=derived.dt_over_tc, stiffness_ratio=ratio, forcing=forcing,
                    first_stage_steps=int(20 * tc_steps))
 
 

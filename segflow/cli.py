@@ -28,6 +28,8 @@ import math
 import re
 import signal
 import sys
+import types
+import typing
 import warnings
 from pathlib import Path
 from typing import Any
@@ -68,35 +70,105 @@ def _setting(text: str) -> tuple[str, Any]:
     return key, value
 
 
+def _section_models(annotation: Any) -> list[type]:
+    """The pydantic models a field's annotation allows (``Steady | None`` -> [Steady]; a
+    discriminated union -> its members); [] for a value field."""
+    from pydantic import BaseModel
+
+    if typing.get_origin(annotation) is typing.Annotated:
+        annotation = typing.get_args(annotation)[0]
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        members = typing.get_args(annotation)
+    else:
+        members = (annotation,)
+    out = []
+    for m in members:
+        if typing.get_origin(m) is typing.Annotated:
+            m = typing.get_args(m)[0]
+        if isinstance(m, type) and issubclass(m, BaseModel):
+            out.append(m)
+    return out
+
+
+def _member(models: list[type], info: Any, node: Any, where: str) -> type:
+    """The one model of a section: the union member whose discriminator (``cell.kind``,
+    ``contact.model``) has the value the case gives."""
+    if len(models) == 1:
+        return models[0]
+    tag = info.discriminator
+    value = node.get(tag) if isinstance(node, dict) else None
+    for m in models:
+        literal = m.model_fields[tag].annotation
+        if value in typing.get_args(literal):
+            return m
+    allowed = sorted(a for m in models for a in typing.get_args(m.model_fields[tag].annotation))
+    raise CaseError(f"--set: '{where}.{tag}' = {value!r} picks no section; allowed: "
+                    f"{', '.join(allowed)}")
+
+
+def settable_fields(spec: dict[str, Any], path: str = "") -> list[str]:
+    """Every dotted field path ``--set`` accepts for this case, optional ones included (the
+    fields of an absent optional section such as ``run.steady`` too)."""
+    from segflow.case import Case
+
+    out: list[str] = []
+
+    def walk(model: type, node: Any, prefix: str) -> None:
+        for name, info in model.model_fields.items():
+            here = f"{prefix}{name}"
+            out.append(here)
+            models = _section_models(info.annotation)
+            if models:
+                sub = node.get(name) if isinstance(node, dict) else None
+                walk(_member(models, info, sub if isinstance(sub, dict) else {}, here),
+                     sub if isinstance(sub, dict) else {}, here + ".")
+
+    walk(Case, spec, "")
+    return [p for p in out if p.startswith(path)]
+
+
 def apply_settings(spec: dict[str, Any], settings: list[tuple[str, Any]]) -> dict[str, Any]:
-    """``spec`` with each ``(dotted path, value)`` set; every path is checked against the
-    fields the case has (defaults included) and an unknown one refused naming the allowed."""
+    """``spec`` with each ``(dotted path, value)`` set.
+
+    Paths are checked against the case model itself (:class:`segflow.case.Case`), not against
+    the values the case happens to hold, so optional fields (``run.timestep``, ``run.gravity``)
+    and the fields of an absent optional section (``run.steady.max_duration``: the section is
+    created) are reachable; a union section (``cell``, ``contact``) offers the fields of the
+    member its tag (``kind``, ``model``) selects. An unknown path is refused naming the
+    fields allowed there."""
     import copy
+
+    from segflow.case import Case
 
     out = copy.deepcopy(spec)
     for key, value in settings:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", CaseWarning)
-            full = case_to_dict(load_case(out))
         parts = key.split(".")
-        node, have = out, full
+        node: Any = out
+        model: type | None = Case
         for depth, part in enumerate(parts):
-            where = ".".join(parts[:depth]) or "the case"
-            if not isinstance(have, dict):
+            where = ".".join(parts[:depth])
+            here = ".".join(parts[:depth + 1])
+            if model is None:
                 raise CaseError(f"--set {key}: '{where}' is a value, not a section")
-            if part not in have:
-                allowed = ", ".join(sorted(have)) or "(none)"
-                raise CaseError(f"--set {key}: unknown field '{'.'.join(parts[:depth + 1])}'; "
-                                f"fields of {where if depth else 'the case'}: {allowed}")
+            if part not in model.model_fields:
+                allowed = ", ".join(sorted(model.model_fields)) or "(none)"
+                raise CaseError(f"--set {key}: unknown field '{here}'; "
+                                f"fields of {where or 'the case'}: {allowed}")
             if depth == len(parts) - 1:
                 node[part] = value
-            else:
-                if not isinstance(node.get(part), dict):
-                    node[part] = {} if node.get(part) is None else node[part]
-                    if not isinstance(node[part], dict):
-                        raise CaseError(f"--set {key}: '{'.'.join(parts[:depth + 1])}' is a "
-                                        "value, not a section")
-                node, have = node[part], have[part]
+                break
+            info = model.model_fields[part]
+            models = _section_models(info.annotation)
+            if not models:
+                model = None
+                continue
+            if node.get(part) is None:
+                node[part] = {}
+            if not isinstance(node[part], dict):
+                raise CaseError(f"--set {key}: '{here}' holds {type(node[part]).__name__}, "
+                                "not a section")
+            node = node[part]
+            model = _member(models, info, node, here)
     return out
 
 
@@ -106,8 +178,18 @@ def _raw(args: argparse.Namespace) -> dict[str, Any]:
 
     if (args.case is None) == (args.preset is None):
         raise CaseError("give exactly one of a case file or --preset NAME")
+    if args.case is not None and not Path(args.case).exists():
+        try:
+            name = resolve(args.case)
+        except KeyError:
+            pass
+        else:
+            raise CaseError(f"{args.case!r} is a preset name, not a case file; use "
+                            f"--preset {name}")
     spec = preset(args.preset) if args.preset is not None else read_case_file(args.case)
-    return apply_settings(spec, getattr(args, "set", None) or [])
+    engine = getattr(args, "engine", None)
+    settings = ([("engine", engine)] if engine else []) + (getattr(args, "set", None) or [])
+    return apply_settings(spec, settings)
 
 
 def _load(args: argparse.Namespace):
@@ -172,6 +254,8 @@ def _add_case_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", type=_setting, action="append", metavar="KEY=VALUE", default=[],
                    help="set one field, e.g. --set cell.angle_deg=24 (repeatable; YAML 1.2 "
                    "values)")
+    p.add_argument("--engine", choices=("lammps", "liggghts"), default=None,
+                   help="the DEM engine (short for --set engine=NAME)")
 
 
 def _add_cost_args(p: argparse.ArgumentParser) -> None:
@@ -443,15 +527,48 @@ def _show(args: argparse.Namespace) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CaseWarning)
         case = _load(args)
-    data = case_to_dict(case)
+    # every field, the optional ones (null: segflow derives the value) included
+    data = case.model_dump(mode="json")
     if args.json:
         print(json.dumps(data, indent=2))
         return 0
-    header += ["# every field with its value (defaults included); edit, then:",
+    header += ["# every field with its value (defaults included; null: derived by segflow, or an",
+               "# optional section that is off; docs/case.md lists them all); edit, then:",
                "#   segflow validate case.yaml && segflow run case.yaml -o OUT"]
     print("\n".join(header))
     print(yaml.safe_dump(data, sort_keys=False, default_flow_style=False), end="")
+    for line in _absent_sections(case):
+        print(line)
     return 0
+
+
+def _absent_sections(case: Any) -> list[str]:
+    """Comment lines naming the fields of each optional section the case leaves off (null),
+    with their defaults, so that ``show --yaml`` lists every field there is."""
+    from pydantic_core import PydanticUndefined
+
+    lines: list[str] = []
+
+    def walk(model: Any, prefix: str) -> None:
+        for name, info in type(model).model_fields.items():
+            value = getattr(model, name)
+            models = _section_models(info.annotation)
+            if value is None and len(models) == 1:
+                fields, first = [], None
+                for sub, sinfo in models[0].model_fields.items():
+                    if first is None and sinfo.default is PydanticUndefined:
+                        first = sub
+                    d = sinfo.default
+                    fields.append(f"{sub} (required)" if d is PydanticUndefined
+                                  else f"{sub} = {json.dumps(d)}")
+                first = first or next(iter(models[0].model_fields))
+                lines.append(f"# {prefix}{name}: off (null); to use it give its fields, e.g. "
+                             f"--set {prefix}{name}.{first}=...; fields: {', '.join(fields)}")
+            elif value is not None and models:
+                walk(value, f"{prefix}{name}.")
+
+    walk(case, "")
+    return lines
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -332,3 +332,88 @@ def test_one_chute_campaign_with_paper_parameters_runs_to_the_continuum(tmp_path
     assert "no shear-cell case" in rec["notes"]["kappa"]
     assert rec["shear_runs"] == []
     assert (tmp_path / "results/continuum/chute.h5").stat().st_size > 0
+
+
+# --------------------------------------------------------------------------- optional fields
+def test_set_reaches_the_optional_fields_of_a_preset(tmp_path, capsys):
+    """run.timestep, run.gravity and run.steady.* (absent from the preset) are settable, and
+    the value reaches the derived record and the rendered script."""
+    argv = ["--preset", "chute-coupled-ngf-reduced", "--set", "run.timestep=5e-4",
+            "--set", "run.gravity=2.5", "--set", "run.steady.max_duration=400",
+            "--set", "run.steady.observable=com_large"]
+    assert cli(["validate", *argv]) == 0
+    out = json.loads(capsys.readouterr().out)
+    d = out["derived"]
+    assert d["timestep"] == 5e-4 and d["gravity"] == 2.5
+    assert d["run_steps"] == round(40.0 / 5e-4) == 80_000
+    assert out["case"]["run"]["steady"] == {"observable": "com_large", "max_duration": 400.0,
+                                            "n_sigma": 3.0, "min_independent": 10.0}
+    assert cli(["render", *argv, "-o", str(tmp_path / "r")]) == 0
+    script = (tmp_path / "r" / "in.segflow").read_text().splitlines()
+    assert "timestep        0.0005" in script
+    gravity = [ln.split() for ln in script if ln.startswith("fix") and " gravity " in ln]
+    assert gravity and all(float(g[g.index("gravity", 3) + 1]) == 2.5 for g in gravity)
+    # a steady section's field that the model does not have is refused naming the allowed
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "run.steady.bogus=1"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown field 'run.steady.bogus'" in err and "max_duration, min_independent" in err
+    # the steady section made by --set still needs its required field
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "run.steady.n_sigma=4"]) == 2
+    assert "'run.steady.max_duration': missing" in capsys.readouterr().err
+
+
+def test_every_settable_field_is_in_show_yaml(capsys):
+    """show --yaml lists every field --set accepts: values, nulls (derived defaults) and the
+    fields of an optional section that is off (in a comment)."""
+    from segflow.cli import settable_fields
+
+    for name in ("chute-coupled-ngf-reduced", "shear-bancroft-johnson-2021-reduced",
+                 "chute-dem-segregation"):
+        assert cli(["show", "--yaml", name]) == 0
+        text = capsys.readouterr().out
+        data = yaml.safe_load(text)
+        comments = "\n".join(ln for ln in text.splitlines() if ln.startswith("# run.steady"))
+        assert data["run"]["timestep"] is None and data["run"]["gravity"] is None
+        paths = settable_fields(preset(name))
+        assert {"run.timestep", "run.gravity", "run.steady.max_duration",
+                "run.steady.n_sigma"} <= set(paths)
+        for path in paths:
+            node, parts = data, path.split(".")
+            for part in parts:
+                node = node.get(part, "absent") if isinstance(node, dict) else "absent"
+            shown = node != "absent" or (parts[:2] == ["run", "steady"]
+                                         and f" {parts[-1]} " in comments + " ")
+            assert shown, f"{name}: {path} not in show --yaml"
+
+
+def test_validate_with_a_preset_name_suggests_preset(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli(["validate", "chute-seed000-reduced"]) == 2
+    err = capsys.readouterr().err
+    assert ("'chute-seed000-reduced' is a preset name, not a case file; use --preset "
+            "chute-coupled-ngf-reduced") in err
+    assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- LIGGGHTS preset
+def test_liggghts_paper_preset_validates_on_both_engines_with_one_damping(tmp_path, capsys):
+    """The LIGGGHTS paper's chute sets LIGGGHTS's fixed Hertz-Mindlin damping ratio
+    sqrt(2 (1 - nu) / (2 - nu)) = 0.8424 (nu = 0.45), and LAMMPS renders the same number."""
+    from segflow.engines import liggghts
+
+    ratio = liggghts.tangential_damping_ratio(0.45)
+    assert ratio == pytest.approx(math.sqrt(1.1 / 1.55), rel=1e-15)
+    assert ratio == pytest.approx(0.842424, abs=1e-6)
+    assert cli(["validate", "--preset", "chute-dem-segregation", "--engine", "liggghts"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["case"]["engine"] == "liggghts"
+    assert out["case"]["contact"]["tangential_damping"] == pytest.approx(ratio, rel=1e-12)
+    assert cli(["render", "--preset", "chute-dem-segregation", "-o", str(tmp_path / "l")]) == 0
+    line = next(ln for ln in (tmp_path / "l" / "in.segflow").read_text().splitlines()
+                if "mindlin" in ln).split()
+    assert float(line[line.index("mindlin") + 2]) == pytest.approx(ratio, rel=1e-12)
+    assert cli(["render", "--preset", "chute-dem-segregation", "--engine", "liggghts",
+                "-o", str(tmp_path / "g")]) == 0
+    assert "tangential_damping off" not in (tmp_path / "g" / "in.segflow").read_text()

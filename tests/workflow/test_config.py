@@ -128,6 +128,17 @@ BAD = {
                        ["case 'chute'", "angle_deg", "75", "less than 60"]),
     "unknown preset": (lambda c: c["cases"]["chute"].update(preset="chute-nowhere"),
                        ["case 'chute'", "unknown preset 'chute-nowhere'"]),
+    # sections of the wrong shape: the schema names the key before any code walks them
+    "cases as a list": (lambda c: c.update(cases=[{"preset": "chute-coupled-ngf-reduced"}]),
+                        ["config key 'cases'", "is not of type 'object'"]),
+    "sweeps as a list": (lambda c: c.update(sweeps=[c["sweeps"]["shear"]]),
+                         ["config key 'sweeps'", "is not of type 'object'"]),
+    "overrides as a list": (lambda c: c["cases"]["chute"].update(overrides=[1, 2]),
+                            ["config key 'cases.chute.overrides'", "not of type 'object'"]),
+    "case as a string": (lambda c: c["cases"].update(chute="chute-coupled-ngf-reduced"),
+                         ["config key 'cases.chute'", "not of type 'object'"]),
+    "rows as a mapping": (lambda c: c["sweeps"]["shear"].update(rows={"buoyancy": 1.0}),
+                          ["config key 'sweeps.shear.rows'", "not of type 'array'"]),
 }
 
 
@@ -140,4 +151,5 @@ def test_bad_config_fails_at_start_with_key_and_reason(tmp_path, name):
     for needle in needles:
         assert needle in text, f"{needle!r} not in:\n{text[-2000:]}"
     assert "Job stats" not in text  # failed before any job was planned
+    assert "Traceback" not in text and "AttributeError" not in text
     assert not (tmp_path / "results").exists()

@@ -44,6 +44,8 @@ def _yaml12_leaves(cfg, given):
     """
     from segflow.safeio import InputError, loads_yaml
 
+    if not isinstance(cfg, dict):
+        return  # a section of the wrong shape: the schema check refuses it by name
     for key, value in given.items():
         if key not in cfg:
             continue
@@ -61,6 +63,8 @@ def _yaml12_leaves(cfg, given):
 def coerce_cli_config(cfg, given, schema, node=None):
     """Coerce, in ``cfg``, the string leaves at the paths of ``given`` (the --config tree)."""
     node = _schema_node(schema, schema if node is None else node)
+    if not isinstance(cfg, dict):
+        return  # a section of the wrong shape: the schema check refuses it by name
     for key, value in given.items():
         if key not in cfg or not isinstance(node, dict):
             continue

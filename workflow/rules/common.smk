@@ -31,10 +31,13 @@ def check_config(cfg):
     """Raise WorkflowError naming each offending key and the reason (before any job).
 
     segflow.campaign.check_config: alias-bomb size limit, NaN/inf anywhere, the JSON schema;
-    each case and sweep names exactly one of 'preset' and 'file'.
+    each case and sweep names exactly one of 'preset' and 'file' (checked first for its
+    plainer message). A section of the wrong shape (``cases:`` as a list) is left to the
+    schema, which names the key.
     """
     for group in ("cases", "sweeps"):
-        for cid, spec in (cfg.get(group) or {}).items():
+        section = cfg.get(group)
+        for cid, spec in section.items() if isinstance(section, dict) else ():
             if isinstance(spec, dict) and ("preset" in spec) == ("file" in spec):
                 raise WorkflowError(
                     f"config key '{group}.{cid}': give exactly one of 'preset' (a segflow "

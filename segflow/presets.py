@@ -9,7 +9,12 @@ text names its authors, else the title's key words; full references in ``REFEREN
   mu = 0.4, theta = 25 deg, layered (large below small), small-grain volume fraction 0.53. Its
   40 d_s is the sample box; the bed of table 1's 20361 small + 2273 large grains (22,634) fills
   40 x 40 d_s to 21.0 d_s at solid fraction 0.6, so height_d = 21 (22,673 grains here). The
-  grain density is not given there; 2500 kg/m^3 (glass) is assumed.
+  grain density is not given there; 2500 kg/m^3 (glass) is assumed. The paper ran LIGGGHTS,
+  whose Hertz-Mindlin model fixes the tangential / normal damping ratio at
+  sqrt(2 (1 - nu) / (2 - nu)) = 0.8424 for nu = 0.45 (:func:`_liggghts_damping_ratio`), so the
+  preset sets that ratio and LAMMPS (``mindlin`` with the same ``x_gamma,t``) gets the same
+  contacts. LIGGGHTS runs take no checkpoints in segflow, so the preset has none
+  (``--set run.restart_interval=10`` turns them on for a LAMMPS run).
 * ``chute-coupled-ngf``: the inclined plane of the poster "A three-dimensional continuum model
   for coupled size segregation and flow in bidisperse granular mixtures": H / d_bar = 50 in
   the mean diameter d_bar = c_l d_l + c_s d_s = 1.25 d_s, so height_d = 62.5;
@@ -41,7 +46,17 @@ The names used before (``chute-seed003``, ``shear-seed001``, ... with and withou
 from __future__ import annotations
 
 import copy
+import math
 from typing import Any
+
+
+def _liggghts_damping_ratio(nu: float) -> float:
+    """The tangential / normal damping ratio LIGGGHTS's ``model hertz tangential history``
+    imposes, sqrt(2 (1 - nu) / (2 - nu)) (both dampings scale with sqrt(S m*), S_t / S_n =
+    4 G* / E*); :func:`segflow.engines.liggghts.tangential_damping_ratio` is the engine's
+    copy, which its check compares against and a test holds equal to this one."""
+    return math.sqrt(2.0 * (1.0 - nu) / (2.0 - nu))
+
 
 _LJ_LINEAR = {"model": "linear", "kn": 2.0e5, "restitution": 0.8, "friction": 0.5}
 
@@ -52,11 +67,12 @@ PRESETS: dict[str, dict[str, Any]] = {
         "grains": {"d_small": 0.005, "size_ratio": 2.0, "spread": 0.0,
                    "volume_fractions": {"small": 0.53, "large": 0.47}, "density": 2500.0},
         "contact": {"model": "hertz", "youngs_modulus": 5.0e6, "poisson_ratio": 0.45,
-                    "restitution": 0.4, "friction": 0.4},
+                    "restitution": 0.4, "friction": 0.4,
+                    "tangential_damping": _liggghts_damping_ratio(0.45)},
         "cell": {"kind": "chute", "dimension": 3, "length_d": 40.0, "width_d": 40.0,
                  "height_d": 21.0, "angle_deg": 25.0, "initial": "layered"},
         "run": {"settle_time": 2.0, "duration": 200.0, "seed": 3003,
-                "restart_interval": 10.0},
+                "restart_interval": 0.0},
         "output": {"dump_interval": 1.0, "thermo_interval": 0.1},
     },
     "chute-coupled-ngf": {

@@ -32,8 +32,7 @@ from segflow.engines import liggghts
 from segflow.presets import preset
 from segflow.render import render_case
 
-pytestmark = pytest.mark.skipif(not liggghts.available(),
-                                reason="LIGGGHTS missing: " + liggghts.INSTALL_HINT)
+pytestmark = pytest.mark.requires("liggghts")
 
 DATA = Path(__file__).parent / "data" / "liggghts"
 SETTLED = DATA / "chute_settled.data"

@@ -15,8 +15,7 @@ from segflow.presets import preset
 from segflow.render import render_script
 from segflow.run import run_case
 
-needs_liggghts = pytest.mark.skipif(not liggghts.available(),
-                                    reason="LIGGGHTS missing: " + liggghts.INSTALL_HINT)
+needs_liggghts = pytest.mark.requires("liggghts")
 TD = liggghts.tangential_damping_ratio(0.45)
 REFUSED = "engine 'liggghts' cannot run this case correctly"
 

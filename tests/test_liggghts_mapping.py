@@ -21,8 +21,7 @@ from segflow.engine import engine_env, lammps_binary
 from segflow.engines import liggghts
 from segflow.render import render_template
 
-pytestmark = pytest.mark.skipif(not liggghts.available(),
-                                reason="LIGGGHTS missing: " + liggghts.INSTALL_HINT)
+pytestmark = pytest.mark.requires("liggghts")
 
 E, NU, E_REST, MU, RHO = 5.0e6, 0.45, 0.4, 0.4, 2500.0
 #: the comparable setting: with tangential damping on, the engines cap it differently at the

@@ -163,7 +163,7 @@ def test_chunked_run_tracks_the_large_grains_centre_of_mass(tmp_path, dim):
 
 
 @pytest.mark.dem
-@pytest.mark.skipif(not liggghts.available(), reason="LIGGGHTS missing: " + liggghts.INSTALL_HINT)
+@pytest.mark.requires("liggghts")
 def test_liggghts_column_is_the_large_grains_centre_of_mass(tmp_path):
     """The LIGGGHTS 3.8 template's column against its own dump (the driver refuses run.steady
     on LIGGGHTS, so the rendered folder is run directly): a 3D chute, 0.05 s pour + 0.05 s."""

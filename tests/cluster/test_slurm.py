@@ -49,11 +49,9 @@ def _skip_reason() -> str | None:
 
 
 @pytest.fixture(scope="module")
-def cluster(tmp_path_factory):
+def cluster(tmp_path_factory, require_tool):
     """The module's running one-node cluster: MpiDefault=pmi2, the profile's partition name."""
-    reason = _skip_reason()
-    if reason:
-        pytest.skip(f"cluster test skipped: {reason}")
+    require_tool("slurm", _skip_reason())  # skipped here, a failure under CI=true
     partition = yaml.safe_load((PROFILE / "config.yaml").read_text())[
         "default-resources"]["slurm_partition"]
     c = OneNodeSlurm(tmp_path_factory.mktemp("slurm"), mpi_default="pmi2",

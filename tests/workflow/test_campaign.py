@@ -111,7 +111,7 @@ def test_annular_coupled_model(tiny_campaign):
         assert "coupled_rz.png" in [f["file"] for f in figs], figs
 
 
-def test_report_has_every_case_and_renders(tiny_campaign):
+def test_report_has_every_case_and_renders(tiny_campaign, require_tool):
     html = (tiny_campaign / "results/report/report.html").read_text()
     for cid in case_ids():
         assert f'id="case-{cid}"' in html, cid
@@ -120,10 +120,8 @@ def test_report_has_every_case_and_renders(tiny_campaign):
     assert n_img >= 4 * 4 + 4  # chute-like pages have >= 4 figures, plus calibration
     assert html.count("provenance:") == n_img
     shot = json.loads((tiny_campaign / "results/report/screenshot.json").read_text())
-    if shot["status"].startswith("skipped"):
-        import pytest
-
-        pytest.skip(f"report not rendered in a browser: {shot['status']}")
+    if shot["status"].startswith("skipped"):  # no browser: skipped here, a CI failure
+        require_tool("chromium", f"report not rendered in a browser: {shot['status']}")
     assert shot["status"] == "rendered"
     assert shot["pixel_std"] > 0.05 and shot["nonwhite_fraction"] > 0.02
 

@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.stamp-install
 CORES  ?= 2
 
-.PHONY: setup liggghts test campaign validation bench lint schema clean
+.PHONY: setup setup-test liggghts test campaign validation bench lint schema clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -17,20 +17,25 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -c "from segflow.engine import install_preload_pth as f; print('preload:', f())"
 	touch $@
 
-setup: $(STAMP) liggghts
+# what a campaign needs (the Python package, LAMMPS from its wheel); the tests need LIGGGHTS too
+setup: $(STAMP)
 
-# LIGGGHTS 3.8, the second DEM engine (Debian package 'liggghts', Open MPI): installed when
-# missing and apt-get can run as root; otherwise a note (its tests then skip)
+setup-test: setup liggghts
+
+# LIGGGHTS 3.8, the second DEM engine (Debian package 'liggghts', Open MPI), for the tests only
+# (no campaign uses it): installed when missing and apt-get can run as root; otherwise a note
+# (its tests then skip, or fail under CI=true)
 liggghts:
 	@command -v liggghts >/dev/null 2>&1 || { \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
-	      --no-install-recommends liggghts >/dev/null; \
+	    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	      --no-install-recommends liggghts >/dev/null; } || \
+	      echo "note: apt-get could not install liggghts; its tests skip (fail under CI=true)"; \
 	  else \
-	    echo "note: LIGGGHTS is not installed (sudo apt-get install liggghts); its tests skip"; \
+	    echo "note: LIGGGHTS is not installed (sudo apt-get install liggghts); its tests skip (fail under CI=true)"; \
 	  fi; }
 
-test: setup
+test: setup-test
 	$(BIN)/python -m pytest
 
 campaign: setup

@@ -269,13 +269,37 @@ def _add_cost_args(p: argparse.ArgumentParser) -> None:
                    help=f"ask above this many GB of dumps (default {CONFIRM_DUMP_GB:g})")
 
 
+def _lmp(args: list[str]) -> int:
+    """``segflow lmp ARGS``: the ``lmp`` executable of the lammps wheel, with the mpich wheel's
+    library on ``LD_LIBRARY_PATH`` (the bare executable cannot find it by itself)."""
+    import subprocess
+
+    from segflow.engine import engine_env, lammps_binary
+
+    try:
+        exe = lammps_binary()
+    except EngineError as err:
+        print(f"segflow: error: {err}", file=sys.stderr)
+        return 2
+    proc = subprocess.Popen([str(exe), *args], env=engine_env())
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:  # the engine got the same SIGINT (one process group)
+        return proc.wait()
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["lmp"]:  # every later argument is LAMMPS's own (-in, -var, ...)
+        return _lmp(argv[1:])
     parser = argparse.ArgumentParser(prog="segflow", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"segflow {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     sub.add_parser("presets", help="list the case presets: paper, grains, atom-steps")
+    sub.add_parser("lmp", help="run the LAMMPS executable bundled with the lammps wheel, "
+                   "e.g. segflow lmp -in in.script (every argument goes to lmp)")
 
     p = sub.add_parser("show", help="print a preset or case file as an editable case")
     p.add_argument("name", nargs="?", help="preset name (or old alias) or case file")

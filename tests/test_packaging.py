@@ -107,6 +107,41 @@ def test_installed_segflow_is_the_wheel_and_lammps_imports(installed):
     assert ver.returncode == 0 and ver.stdout.strip() == "segflow 0.1.0"
 
 
+def test_bare_import_lammps_works_from_the_wheel_alone(installed):
+    """The wheel's own ``segflow_mpi_preload.pth`` (no ``make setup``, no ``import segflow``)
+    lets a bare ``import lammps`` load liblammps: the MPI library is preloaded on that import,
+    from the prefix that holds it (here the test's own environment, on sys.path only through
+    a later ``.pth``)."""
+    names = zipfile.ZipFile(installed["wheel"]).namelist()
+    assert "segflow_mpi_preload.pth" in names and "segflow_mpi_preload.py" in names
+    site = next(installed["venv"].glob("lib/python*/site-packages"))
+    assert (site / "segflow_mpi_preload.pth").read_text().strip() == (
+        "import segflow_mpi_preload; segflow_mpi_preload.install()")
+    code = ("import sys; import lammps; l = lammps.lammps(cmdargs=['-log', 'none', '-screen', "
+            "'none']); print(l.version()); l.close(); "
+            "print('segflow' in sys.modules, any('libmpi.so.12' in ln for ln in "
+            "open('/proc/self/maps')))")
+    out = _run(installed, str(installed["py"]), "-c", code)
+    assert out.returncode == 0, out.stderr[-2000:]
+    version, segflow_imported, mpi_mapped = out.stdout.split()
+    assert int(version) == 20250722
+    assert segflow_imported == "False" and mpi_mapped == "True"
+    # an interpreter that never imports lammps loads no MPI library
+    out = _run(installed, str(installed["py"]), "-c",
+               "print(any('libmpi' in ln for ln in open('/proc/self/maps')))")
+    assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr
+    # without the hook the same import fails: what the .pth is for
+    out = _run(installed, str(installed["py"]), "-S", "-c",
+               f"import sys; sys.path[:0] = [{str(site)!r}, "
+               f"{sysconfig.get_paths()['purelib']!r}]; import lammps; lammps.lammps()")
+    assert out.returncode != 0 and "libmpi.so.12" in out.stderr, out.stderr[-2000:]
+    # the bundled lmp through `segflow lmp` (docs/install.md): a script with a -var evaluated
+    (installed["cwd"] / "in.hello").write_text("variable y equal 6*v_x\nprint 'y = ${y}'\n")
+    out = _run(installed, str(installed["venv"] / "bin" / "segflow"), "lmp", "-in", "in.hello",
+               "-var", "x", "7", "-log", "none", "-nocite")
+    assert out.returncode == 0 and "y = 42" in out.stdout.splitlines(), out.stderr[-2000:]
+
+
 def test_installed_segflow_runs_a_reduced_case_outside_the_repository(installed):
     # kn stiff enough for the rigid-grain limit at this pressure (no CaseWarning)
     spec = preset("shear-bancroft-johnson-2021-reduced", cell={"box_d": 5.0}, contact={"kn": 4.0e5},

@@ -50,7 +50,7 @@ bench: setup
 	$(BIN)/python benchmarks/bench_dem.py
 
 lint: setup
-	$(BIN)/ruff check segflow postprocess continuum tests benchmarks
+	$(BIN)/ruff check segflow postprocess continuum tests benchmarks segflow_mpi_preload.py setup.py
 	$(BIN)/snakemake --lint
 	$(BIN)/snakefmt --check Snakefile workflow
 

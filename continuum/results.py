@@ -6,6 +6,14 @@ netCDF-4 dimension scales, attached to every array with those axes, so
 (one vocabulary with the post-processing files, :func:`segflow.h5io.unit_table`; words such
 as ``"length"`` are written in the unit system given by ``units_system``). Layout version 1
 kept the coordinates in a ``coords`` group without scales.
+
+Units are written in the system the solve was made in, as CF / UDUNITS strings
+(:func:`_file_units`): ``units_system="si"`` (the default, since the solvers' default
+constants ``G = 9.81`` and ``rho_s = 2500`` are SI) gives ``m``, ``s-1``, ``m s-1``,
+``kg m-1 s-2`` (a pascal); ``"lj"`` the reduced units of a case (``sigma``, ``tau``);
+``"1"`` a dimensionless solve (lengths in grain diameters, times in ``sqrt(d/g)``, stresses
+in ``rho_s g d``): every dimensional field is labelled ``1`` and the root attribute
+``units_scaled`` says so.
 """
 
 from __future__ import annotations
@@ -18,9 +26,35 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from segflow.h5io import Dataset, write_h5
+from segflow.h5io import UNIT_SYSTEMS, Dataset, unit_string, write_h5
 
 FloatArray = NDArray[np.float64]
+
+#: the labels the solvers give their fields (SI, for their default constants) -> the word of
+#: the file vocabulary (:func:`segflow.h5io.unit_table`) they stand for
+_SOLVER_WORDS = {"m": "length", "s": "time", "m/s": "velocity", "1/s": "rate", "Pa": "stress",
+                 "m^2/s": "diffusivity", "m (x station)": "length"}
+#: the systems a continuum file can be written in: those of the DEM files, and dimensionless
+SYSTEMS = (*UNIT_SYSTEMS, "1")
+#: what "1" means for a dimensional field of a dimensionless solve (root attribute)
+SCALED = "dimensionless: lengths in d, times in sqrt(d/g), stresses in rho_s g d"
+
+
+def _file_units(data: dict[str, Any], system: str | None) -> tuple[dict[str, Any], str | None,
+                                                                    dict[str, str]]:
+    """``data`` with each unit label written in ``system`` (module docstring); the system
+    to hand to :func:`write_h5` (None for a dimensionless file) and extra root attributes."""
+    system = "si" if system is None else system
+    if system not in SYSTEMS:
+        raise ValueError(f"units_system={system!r}; allowed {', '.join(SYSTEMS)}")
+    out = {}
+    for k, ds in data.items():
+        word = _SOLVER_WORDS.get(ds.units, ds.units)
+        unit = "1" if system == "1" else unit_string(word, system)
+        out[k] = Dataset(ds.data, unit, ds.description, dims=ds.dims)
+    if system == "1":
+        return out, None, {"units_scaled": SCALED}
+    return out, system, {}
 
 
 @dataclass
@@ -56,7 +90,8 @@ class SegregationResult:
     def to_hdf5(self, path: str | os.PathLike[str], provenance: dict[str, Any], *,
                 units_system: str | None = None) -> Path:
         """Write the coordinates, ``t`` and ``c`` (+ extra fields) with units and dimension
-        scales to ``path`` (see the module docstring)."""
+        scales to ``path``, units in ``units_system`` (``"si"``, ``"lj"`` or ``"1"``; see the
+        module docstring)."""
         coords = dict(self.coords)
         coords.setdefault("t", self.t)
         data = _coordinate_datasets(coords, self.units, {"t": "output times"})
@@ -67,9 +102,10 @@ class SegregationResult:
                             dims=cdims)
         for k, (arr, unit, desc) in self.extra.items():
             data[k] = Dataset(arr, unit, desc, dims=_infer_dims(arr, coords))
-        attrs = {"solver": "continuum.segregation", **dict(self.meta.items())}
+        data, system, scaled = _file_units(data, units_system)
+        attrs = {"solver": "continuum.segregation", **dict(self.meta.items()), **scaled}
         return write_h5(path, data, kind="continuum", provenance=provenance, attrs=attrs,
-                        units_system=units_system)
+                        units_system=system)
 
 
 @dataclass
@@ -95,8 +131,8 @@ class FlowResult:
 
     def to_hdf5(self, path: str | os.PathLike[str], provenance: dict[str, Any], *,
                 units_system: str | None = None) -> Path:
-        """Write the coordinates and fields with units and dimension scales (module
-        docstring)."""
+        """Write the coordinates and fields with units and dimension scales, units in
+        ``units_system`` (``"si"``, ``"lj"`` or ``"1"``; module docstring)."""
         data = _coordinate_datasets(self.coords, self.units, {"t": "output times"})
         # face coordinates (e.g. ``z_faces``) are coordinates of the face-centred fields
         faces = {k: np.asarray(arr) for k, (arr, _, _) in self.fields.items()
@@ -109,15 +145,17 @@ class FlowResult:
             if dims is None and np.ndim(arr) == 1:
                 dims = next(((f,) for f, c in faces.items() if c.size == np.size(arr)), None)
             data[k] = Dataset(arr, unit, desc, dims=dims)
+        data, system, scaled = _file_units(data, units_system)
         return write_h5(
             path,
             data,
             kind="continuum",
             provenance=provenance,
-            units_system=units_system,
+            units_system=system,
             attrs={
                 "solver": "continuum.ngf",
                 **{k: v for k, v in self.info.items() if isinstance(v, str | int | float)},
+                **scaled,
             },
         )
 

@@ -193,7 +193,13 @@ def _raw(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _load(args: argparse.Namespace):
-    return load_case(_raw(args))
+    try:
+        return load_case(_raw(args))
+    except CaseError as err:  # name the file the user gave, not the mapping read from it
+        where = str(args.case) if args.case is not None else f"preset {args.preset}"
+        if getattr(args, "set", None) or getattr(args, "engine", None):
+            where += ", --set applied"
+        raise CaseError(str(err).replace("(mapping)", f"({where})", 1)) from None
 
 
 def _confirm(cost, args: argparse.Namespace) -> None:

@@ -1,10 +1,12 @@
 """Every bad input is refused cleanly: case files, CLI arguments and campaign configs.
 
 Each invalid input is refused before any engine runs, with a one-line reason (no traceback)
-that names the field as the user wrote it, and nothing is written or changed in the output
-folder. Case files and CLI arguments go through the real ``segflow`` command (``main``); campaign
-configs through the campaign's own checks (``segflow.campaign``, as the Snakefile calls them)
-and, for a few, through a real ``snakemake`` dry run.
+that names the field as the user wrote it and its value, and nothing is written or changed
+where the command would have written (the ``-o`` folder, the campaign's working directory).
+Case files and CLI arguments go through the real ``segflow`` command (``main``); campaign
+configs through the real Snakefile, started by snakemake's API in this process (one parse per
+config, the cost of a ``snakemake -n`` without its process start), and two through a
+``snakemake`` process.
 """
 
 from __future__ import annotations
@@ -16,11 +18,12 @@ from pathlib import Path
 
 import pytest
 import yaml
+from snakemake.exceptions import WorkflowError
 
-from segflow.campaign import ConfigError, check_config, read_sweep_table, sweep_rows
-from segflow.case import CaseError, CaseWarning, load_case
+from segflow.campaign import ConfigError, read_sweep_table
+from segflow.case import CaseWarning, load_case
 from segflow.cli import main
-from segflow.presets import merge, preset
+from segflow.presets import preset
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA = yaml.safe_load((ROOT / "workflow/schemas/config.schema.yaml").read_text())
@@ -95,7 +98,11 @@ def test_bad_number_in_a_case_file_is_refused_naming_the_field(base, field, bad,
     _set(data, field, bad)
     path = _case_file(tmp_path, data)
     err = _refused(capsys, ["run", path, "-o", tmp_path / "out"], tmp_path)
-    assert f"'{field}'" in err, err
+    # the field as written, the value as read, and the file it came from
+    shown = {"inf": "inf", "-inf": "-inf", "nan": "nan", "1e+308": "1e+308",
+             "'1.0'": '"1.0"'}[repr(bad)]
+    assert f"field '{field}' = {shown}: " in err, err
+    assert f"({path})" in err, err
 
 
 SPEC_ERRORS = {
@@ -142,13 +149,18 @@ def test_invalid_case_description_is_refused(name, tmp_path, capsys):
 def test_shear_and_annular_consistency_errors(tmp_path, capsys):
     for base, field, value, needle in [
         ("shear-bancroft-johnson-2021-reduced", "cell.solid_fraction", 0.7,
-         "'cell.solid_fraction'"),
-        ("shear-bancroft-johnson-2021-reduced", "cell.shear_rate", 300.0, "'contact.kn'"),
-        ("annular-coupled-ngf-reduced", "cell.outer_radius_d", 5.0, "'cell'"),
+         "field 'cell.solid_fraction' = 0.7: must not exceed random close packing"),
+        # the pressure a shear rate gives is what the stiffness is too soft for
+        ("shear-bancroft-johnson-2021-reduced", "cell.shear_rate", 300.0,
+         "field 'contact.kn' = 200000.0: at the expected pressure"),
+        ("annular-coupled-ngf-reduced", "cell.outer_radius_d", 5.0,
+         "outer_radius_d = 5.0 must exceed inner_radius_d"),
     ]:
         data = preset(base)
         _set(data, field, value)
-        err = _refused(capsys, ["validate", _case_file(tmp_path, data)], tmp_path)
+        # render would write the engine input into tmp_path/r: refused, nothing there
+        path = _case_file(tmp_path, data)
+        err = _refused(capsys, ["render", path, "-o", tmp_path / "r"], tmp_path)
         assert needle in err, err
 
 
@@ -272,25 +284,44 @@ CONFIG_NUMBERS = ["mpi.atom_steps_per_second", "mpi.runtime_safety", "mpi.mem_mb
                            "A")]
 
 
-def _campaign(cfg):
-    """What the Snakefile does at start-up: schema and finiteness, sweeps, every case."""
-    check_config(cfg, SCHEMA)
-    for sid, spec in cfg.get("sweeps", {}).items():
-        rows = sweep_rows(spec["rows"], f"config key 'sweeps.{sid}'") if "rows" in spec else \
-            read_sweep_table(spec["table"], f"config key 'sweeps.{sid}'")[1]
-        for row in rows:
-            data = merge(preset(spec["preset"]), spec.get("overrides", {}))
-            for col, dotted in spec["columns"].items():
-                _set(data, dotted, row[col])
-            load_case(data)
-    for spec in cfg.get("cases", {}).values():
-        load_case(merge(preset(spec["preset"]), spec.get("overrides", {})))
+def _snakemake(cfg, tmp_path):
+    """Start the real Snakefile on ``cfg`` as ``snakemake -n`` does, through snakemake's API in
+    this process (a refusal comes at parse time, so one parse is the whole cost, ~0.3 s, where
+    a ``snakemake`` process takes ~2 s to start). Returns the refusal's message, or None when
+    the campaign was planned; asserts that a refusal wrote nothing a run would have written."""
+    from snakemake.api import SnakemakeApi
+    from snakemake.settings.enums import Quietness
+    from snakemake.settings.types import (
+        ConfigSettings,
+        DAGSettings,
+        OutputSettings,
+        ResourceSettings,
+    )
+
+    work = tmp_path / "campaign"
+    work.mkdir()
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    try:
+        with SnakemakeApi(OutputSettings(dryrun=True, quiet={Quietness.ALL})) as api:
+            wf = api.workflow(snakefile=ROOT / "Snakefile", workdir=work,
+                              config_settings=ConfigSettings(configfiles=[path]),
+                              resource_settings=ResourceSettings(cores=2))
+            wf.dag(DAGSettings()).execute_workflow(executor="dryrun")
+    except WorkflowError as err:
+        msg = str(err)
+        # refused at start-up: no job planned, no output and no job metadata in the workdir
+        assert not (work / "results").exists()
+        assert not (work / ".snakemake" / "metadata").exists()
+        assert "Traceback" not in msg
+        return msg
+    return None
 
 
-def test_the_tiny_campaign_itself_passes():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", CaseWarning)
-        _campaign(copy.deepcopy(TINY))
+def test_the_tiny_campaign_itself_passes(tmp_path):
+    assert _snakemake(copy.deepcopy(TINY), tmp_path) is None
+    # a dry run plans jobs without running them: job metadata only, no results
+    assert not (tmp_path / "campaign" / "results").exists()
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=["nan", "inf", "-inf"])
@@ -298,9 +329,10 @@ def test_the_tiny_campaign_itself_passes():
 def test_non_finite_config_number_is_refused_naming_the_key(key, bad, tmp_path):
     cfg = copy.deepcopy(TINY)
     _set(cfg, key, bad)
-    with pytest.raises(ConfigError, match=rf"config key '{key}'"):
-        _campaign(cfg)
-    assert list(tmp_path.iterdir()) == []
+    msg = _snakemake(cfg, tmp_path)
+    assert msg is not None, f"{key} = {bad} was accepted"
+    shown = {"nan": "nan", "inf": "inf", "-inf": "-inf"}[repr(bad)]
+    assert f"config key '{key}' = {shown}: must be a finite number" in msg, msg
 
 
 def _bomb():
@@ -310,70 +342,77 @@ def _bomb():
     return level
 
 
+#: how a refusal names what it refuses: a config key, or a case by its id
+CFG, CASE = "config key '", "case '"
 CONFIG_ERRORS = {
     "sweep value inf": (lambda c: c["sweeps"]["shear"]["rows"][0].update(buoyancy=math.inf),
-                        ConfigError, "must be a finite number"),
+                        CFG, "must be a finite number"),
     "sweep value nan": (lambda c: c["sweeps"]["shear"]["rows"][1].update(
-        solid_fraction=math.nan), ConfigError, "finite"),
+        solid_fraction=math.nan), CFG, "finite"),
     "duplicate rows": (lambda c: c["sweeps"]["shear"]["rows"].append(
-        dict(c["sweeps"]["shear"]["rows"][0])), ConfigError, "rows 1 and 3 are the same case"),
+        dict(c["sweeps"]["shear"]["rows"][0])), CFG, "rows 1 and 3 are the same case"),
     "nested row value": (lambda c: c["sweeps"]["shear"]["rows"][0].update(
-        buoyancy={"a": 1}), ConfigError, "not a number or a name"),
+        buoyancy={"a": 1}), CFG, "not a number or a name"),
     "row not a mapping": (lambda c: c["sweeps"]["shear"].update(rows=[[2.0, 0.5]]),
-                          ConfigError, "sweeps.shear.rows.0"),
+                          CFG, "sweeps.shear.rows.0"),
     "empty row value": (lambda c: c["sweeps"]["shear"]["rows"][0].update(buoyancy=None),
-                        ConfigError, "is empty"),
-    "billion laughs": (lambda c: c.update(campaign=_bomb()), ConfigError, "expands to"),
-    "huge string": (lambda c: c.update(campaign="x" * 10_000_000), ConfigError, "campaign"),
-    "mpi float tasks": (lambda c: c.update(mpi={"max_tasks": 2.5}), ConfigError,
+                        CFG, "is empty"),
+    "billion laughs": (lambda c: c.update(campaign=_bomb()), "invalid campaign configuration",
+                       "expands to"),
+    # 50 kB: ten times the message bound below; snakemake's own YAML reader, not segflow,
+    # takes most of a minute over a 10 MB config before segflow sees it
+    "huge string": (lambda c: c.update(campaign="x" * 50_000), CFG, "campaign"),
+    "mpi float tasks": (lambda c: c.update(mpi={"max_tasks": 2.5}), CFG,
                         "mpi.max_tasks"),
-    "mpi string tasks": (lambda c: c.update(mpi={"max_tasks": "8"}), ConfigError,
+    "mpi string tasks": (lambda c: c.update(mpi={"max_tasks": "8"}), CFG,
                          "mpi.max_tasks"),
-    "mpi zero rate": (lambda c: c.update(mpi={"atom_steps_per_second": 0}), ConfigError,
+    "mpi zero rate": (lambda c: c.update(mpi={"atom_steps_per_second": 0}), CFG,
                       "mpi.atom_steps_per_second"),
-    "mpi 1e308 rate": (lambda c: c.update(mpi={"atom_steps_per_second": 1e308}), ConfigError,
+    "mpi 1e308 rate": (lambda c: c.update(mpi={"atom_steps_per_second": 1e308}), CFG,
                        "mpi.atom_steps_per_second"),
     "mpi retry factor below 1": (lambda c: c.update(mpi={"retry_runtime_factor": 0.5}),
-                                 ConfigError, "mpi.retry_runtime_factor"),
-    "bad launcher": (lambda c: c.update(mpi={"launcher": "ssh"}), ConfigError, "mpi.launcher"),
-    "paper negative kappa": (lambda c: c.update(paper={"kappa": -0.17}), ConfigError,
+                                 CFG, "mpi.retry_runtime_factor"),
+    "bad launcher": (lambda c: c.update(mpi={"launcher": "ssh"}), CFG, "mpi.launcher"),
+    "paper negative kappa": (lambda c: c.update(paper={"kappa": -0.17}), CFG,
                              "paper.kappa"),
-    "paper huge mu": (lambda c: c.update(paper={"mu_s": 1e6}), ConfigError, "paper.mu_s"),
-    "case id pattern": (lambda c: c["cases"].update({"a/../b": {"preset": "x"}}), ConfigError,
+    "paper huge mu": (lambda c: c.update(paper={"mu_s": 1e6}), CFG, "paper.mu_s"),
+    "case id pattern": (lambda c: c["cases"].update({"a/../b": {"preset": "x"}}), CFG,
                         "cases"),
-    "case without preset": (lambda c: c["cases"].update(extra={"overrides": {}}), ConfigError,
+    "case without preset": (lambda c: c["cases"].update(extra={"overrides": {}}), CFG,
                             "cases.extra"),
     "columns not dotted": (lambda c: c["sweeps"]["shear"]["columns"].update(buoyancy="x"),
-                           ConfigError, "sweeps.shear.columns.buoyancy"),
+                           CFG, "sweeps.shear.columns.buoyancy"),
     "override inf": (lambda c: c["cases"]["chute"]["overrides"]["run"].update(
-        duration=math.inf), ConfigError, "cases.chute.overrides.run.duration"),
+        duration=math.inf), CFG, "cases.chute.overrides.run.duration"),
     "override 1e308": (lambda c: c["cases"]["chute"]["overrides"]["run"].update(
-        gravity=1e308), CaseError, "'run.gravity'"),
+        gravity=1e308), CASE, "'run.gravity'"),
     "override angle": (lambda c: c["cases"]["chute"]["overrides"]["cell"].update(
-        angle_deg=75.0), CaseError, "'cell.angle_deg'"),
+        angle_deg=75.0), CASE, "'cell.angle_deg'"),
     "override tiny timestep": (lambda c: c["cases"]["chute"]["overrides"]["run"].update(
-        timestep=1e-300), CaseError, "'run.timestep'"),
+        timestep=1e-300), CASE, "'run.timestep'"),
     "override tiny kn": (lambda c: c["cases"]["annular"]["overrides"].update(
-        contact={"kn": 1e-300}), CaseError, "'contact.kn'"),
+        contact={"kn": 1e-300}), CASE, "'contact.kn'"),
     "sweep row stiff": (lambda c: c["sweeps"]["shear"]["rows"][0].update(buoyancy=1e300),
-                        CaseError, "'cell.buoyancy'"),
+                        CASE, "'cell.buoyancy'"),
     "sweep row fraction": (lambda c: c["sweeps"]["chute2d"]["rows"][0].update(large=0.9),
-                           CaseError, "volume_fractions"),
+                           CASE, "volume_fractions"),
 }
 
 
 @pytest.mark.parametrize("name", sorted(CONFIG_ERRORS))
 def test_invalid_campaign_config_is_refused(name, tmp_path):
-    mutate, err_type, needle = CONFIG_ERRORS[name]
+    mutate, where, needle = CONFIG_ERRORS[name]
     cfg = copy.deepcopy(TINY)
     mutate(cfg)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", CaseWarning)
-        with pytest.raises(err_type) as err:
-            _campaign(cfg)
-    assert needle in str(err.value), str(err.value)[:2000]
-    assert len(str(err.value)) < 5000  # no repr of a huge value
-    assert list(tmp_path.iterdir()) == []
+        msg = _snakemake(cfg, tmp_path)
+    assert msg is not None, f"{name}: the campaign was accepted"
+    assert needle in msg, msg[:2000]
+    # the schema and finiteness checks say 'invalid campaign configuration'; a case that
+    # does not validate is named with its id ('case ...')
+    assert where in msg, msg[:2000]
+    assert len(msg) < 5000  # no repr of a huge value
 
 
 TABLES = {

@@ -87,4 +87,6 @@ def coerce_cli_config(cfg, given, schema, node=None):
 
 with open(workflow.source_path("../schemas/config.schema.yaml")) as _fh:
     _CLI_SCHEMA = _yaml.safe_load(_fh)
-coerce_cli_config(config, workflow.config_settings.overwrite_config or {}, _CLI_SCHEMA)
+# config_settings.config is --config alone; overwrite_config also holds the --configfile
+# contents, whose values are typed YAML already (a quoted '8' there is refused as a string)
+coerce_cli_config(config, workflow.config_settings.config or {}, _CLI_SCHEMA)

@@ -54,10 +54,12 @@ lint: setup
 	$(BIN)/snakemake --lint
 	$(BIN)/snakefmt --check Snakefile workflow
 
-# the JSON schemas of the case-folder contract (docs/schema/; tests/test_contract.py checks them)
+# the JSON schemas of the case-folder contract (docs/schema/) and the case reference
+# (docs/case.md); tests/test_contract.py checks both
 schema: setup
 	for s in case-folder case fields-spec; do \
 	  $(BIN)/segflow schema $$s -o docs/schema/$$s.schema.json || exit 1; done
+	$(BIN)/segflow schema case --markdown -o docs/case.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache .snakemake

@@ -239,8 +239,12 @@ class Case(_Model):
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,64}$")] = Field(
         description="case name (letters, digits, '_', '.', '-'); used for folder names only"
     )
-    engine: Literal["lammps", "liggghts"] = "lammps"
-    units: Literal["si", "lj"]
+    engine: Literal["lammps", "liggghts"] = Field(
+        default="lammps", description="the DEM engine; 'liggghts' runs the 3D chute and the "
+        "annular cell with Hertz contacts only")
+    units: Literal["si", "lj"] = Field(
+        description="unit system: 'si' (m, kg, s) or 'lj' (the reduced units of LAMMPS "
+        "'units lj', usually d_small = 1)")
     grains: Grains
     contact: Contact
     cell: Cell

@@ -373,6 +373,9 @@ def main(argv: list[str] | None = None) -> int:
                    "case description; fields-spec: the YAML spec of segflow fields")
     p.add_argument("-o", "--out", type=_folder, default=None,
                    help="write the schema to this file instead of standard output")
+    p.add_argument("--markdown", action="store_true",
+                   help="with 'case': the Markdown reference of every case field "
+                   "(docs/case.md) instead of the JSON schema")
 
     args = parser.parse_args(argv)
     if args.command == "fields":
@@ -499,13 +502,18 @@ def _fields(args: argparse.Namespace) -> int:
 
 def _schema(args: argparse.Namespace) -> int:
     """``segflow schema``: the JSON schema of case.json, the case or the fields spec."""
-    from segflow.contract import schema_text, write_schema
+    from segflow.contract import case_reference, schema_text, write_case_reference, write_schema
 
+    if args.markdown and args.name != "case":
+        print(f"segflow: error: --markdown is for 'case' only, not {args.name!r}",
+              file=sys.stderr)
+        return 2
     if args.out is None:
-        print(schema_text(args.name), end="")
+        print(case_reference() if args.markdown else schema_text(args.name), end="")
         return 0
     try:
-        print(write_schema(args.name, args.out))
+        print(write_case_reference(args.out) if args.markdown
+              else write_schema(args.name, args.out))
     except OSError as err:
         print(f"segflow: error: cannot write {args.out}: {err}", file=sys.stderr)
         return 2

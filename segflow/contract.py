@@ -503,6 +503,15 @@ def schema_text(name: str = "case-folder") -> str:
     return json.dumps(schema(name), indent=2, ensure_ascii=False) + "\n"
 
 
+def write_case_reference(path: str | Path) -> Path:
+    """Write :func:`case_reference` to ``path`` atomically."""
+    from segflow.h5io import write_text_atomic
+
+    path = Path(path)
+    write_text_atomic(path, case_reference())
+    return path
+
+
 def write_schema(name: str, path: str | Path) -> Path:
     """Write :func:`schema_text` to ``path`` atomically."""
     from segflow.h5io import write_text_atomic
@@ -510,3 +519,133 @@ def write_schema(name: str, path: str | Path) -> Path:
     path = Path(path)
     write_text_atomic(path, schema_text(name))
     return path
+
+
+# --------------------------------------------------------------------------- case reference
+_BOUND_SIGNS = (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<"))
+
+
+def _members(annotation: Any) -> tuple[list[Any], bool]:
+    """The types a field's annotation allows (Annotated and unions unwrapped, None left out)
+    and whether None is one of them."""
+    import types
+    import typing
+
+    if typing.get_origin(annotation) is typing.Annotated:
+        annotation = typing.get_args(annotation)[0]
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        args = typing.get_args(annotation)
+    else:
+        args = (annotation,)
+    out = [typing.get_args(a)[0] if typing.get_origin(a) is typing.Annotated else a
+           for a in args if a is not type(None)]
+    return out, type(None) in args
+
+
+def _allowed(annotation: Any, metadata: list[Any]) -> str:
+    """The allowed values of a field in words: a list of names, a type with its bounds."""
+    import typing
+
+    members, _ = _members(annotation)
+    words = []
+    for m in members:
+        if typing.get_origin(m) is typing.Literal:
+            words.append(", ".join(f"`{json.dumps(v)}`" for v in typing.get_args(m)))
+        elif typing.get_origin(m) is dict:
+            key, value = typing.get_args(m)
+            names = ", ".join(f"`{k}`" for k in typing.get_args(key))
+            words.append(f"mapping {names} -> {_allowed(value, [])}")
+        elif isinstance(m, type):
+            words.append({"float": "number", "int": "integer", "bool": "true / false",
+                          "str": "text"}.get(m.__name__, m.__name__))
+        else:
+            words.append(str(m))
+    metas = list(metadata)
+    for m in members:
+        metas += getattr(m, "__metadata__", ())
+    a = typing.get_args(annotation)
+    if typing.get_origin(annotation) is typing.Annotated:
+        metas += list(a[1:])
+    for arg in typing.get_args(annotation):
+        if typing.get_origin(arg) is typing.Annotated:
+            metas += list(typing.get_args(arg)[1:])
+    bounds = []
+    for meta in metas:
+        for attr, sign in _BOUND_SIGNS:
+            value = getattr(meta, attr, None)
+            if value is not None:
+                bounds.append(f"{sign} {value:g}")
+        pattern = getattr(meta, "pattern", None)
+        if pattern:
+            bounds.append(f"pattern `{pattern}`")
+    text = " or ".join(words)
+    return f"{text} ({', '.join(dict.fromkeys(bounds))})" if bounds else text
+
+
+def _default(info: Any) -> str:
+    from pydantic_core import PydanticUndefined
+
+    if info.default is PydanticUndefined:
+        return "required"
+    if info.default is None:
+        return "derived (see description)" if _members(info.annotation)[1] else "null"
+    return f"`{json.dumps(info.default)}`"
+
+
+def _model_rows(model: Any, prefix: str, sections: list[tuple[str, Any]]) -> list[str]:
+    rows = []
+    for name, info in model.model_fields.items():
+        members, optional = _members(info.annotation)
+        subs = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
+        path = f"{prefix}{name}"
+        desc = (info.description or "").replace("|", "\\|").replace("\n", " ")
+        if not desc and name in ("kind", "model"):
+            desc = "selects this section's kind"
+        if subs:
+            for sub in subs:
+                sections.append((path, sub))
+            kinds = ", ".join(f"[{s.__name__}](#{path.replace('.', '')}-{s.__name__.lower()})"
+                              for s in subs)
+            rows.append(f"| `{path}` | section: {kinds} | "
+                        f"{'optional (null: off)' if optional else 'required'} | {desc} |")
+            continue
+        rows.append(f"| `{path}` | {_allowed(info.annotation, info.metadata)} | "
+                    f"{_default(info)} | {desc} |")
+    return rows
+
+
+def case_reference() -> str:
+    """``docs/case.md``: every field of the case description, generated from the case model
+    (:class:`segflow.case.Case`): path, allowed values with bounds, default, description with
+    units. ``make schema`` writes it; tests/test_contract.py checks the committed page."""
+    lines = [
+        "# Case description: every field",
+        "",
+        "Generated from the case model (`segflow.case.Case`) by `make schema` "
+        "(`segflow schema case --markdown`); do not edit by hand. A case file is YAML or "
+        "JSON with these keys; `segflow show --yaml PRESET` prints a complete one, "
+        "`--set PATH=VALUE` changes any field below (optional ones included), and "
+        "`segflow validate` checks more than each field's bounds (volume fractions, the "
+        "timestep against the contact time, the stiffness against the expected pressure, "
+        "the engine's capabilities).",
+        "",
+        "Units: `[length]`, `[time]`, `[mass]` are those of `units` (`si`: metres, seconds, "
+        "kilograms; `lj`: the case's reduced units). Fields ending in `_d` are multiples of "
+        "the small grain diameter `grains.d_small`; `[1]` is dimensionless. A default "
+        "'derived' means that segflow computes the value when the field is left out "
+        "(`null`).",
+        "",
+    ]
+    sections: list[tuple[str, Any]] = []
+    head = ["| field | allowed | default | description |", "|---|---|---|---|"]
+    lines += ["## The case", "", *head, *_model_rows(Case, "", sections), ""]
+    done = set()
+    while sections:
+        path, model = sections.pop(0)
+        if (path, model) in done:
+            continue
+        done.add((path, model))
+        doc = " ".join((model.__doc__ or "").split("\n\n")[0].split())
+        lines += [f"## {path}: {model.__name__}", "", doc, "", *head,
+                  *_model_rows(model, f"{path}.", sections), ""]
+    return "\n".join(lines).rstrip("\n") + "\n"

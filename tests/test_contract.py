@@ -326,3 +326,24 @@ def test_fields_spec_schema_and_reader_agree_on_the_documented_spec():
         assert list(v.iter_errors(bad)), key
         with pytest.raises(SpecError, match=key):
             read_spec(bad)
+
+
+def test_committed_case_reference_equals_export():
+    """docs/case.md is generated from the case model (make schema) and lists every field
+    --set can reach, optional ones and every cell kind's included, with its default."""
+    from segflow.cli import settable_fields
+    from segflow.contract import case_reference
+    from segflow.presets import PRESETS
+
+    committed = (ROOT / "docs" / "case.md").read_text()
+    assert committed == case_reference(), (
+        "docs/case.md is out of date with the case model; run `make schema` and commit it")
+    rows = {ln.split("|")[1].strip().strip("`"): ln for ln in committed.splitlines()
+            if ln.startswith("| `")}
+    for name in PRESETS:
+        for path in settable_fields(PRESETS[name]):
+            assert path in rows, f"{name}: {path} missing from docs/case.md"
+    assert "| derived (see description) |" in rows["run.timestep"]
+    assert "| `12345` |" in rows["run.seed"] and "(>= 1, <= 9e+08)" in rows["run.seed"]
+    assert "optional (null: off)" in rows["run.steady"]
+    assert "`\"ke\"`, `\"com_large\"`" in rows["run.steady.observable"]

@@ -570,6 +570,8 @@ def _allowed(annotation: Any, metadata: list[Any]) -> str:
         if typing.get_origin(arg) is typing.Annotated:
             metas += list(typing.get_args(arg)[1:])
     bounds = []
+    # a Field(...) inside an Annotated member carries its bounds in its own metadata
+    metas = [m for meta in metas for m in (getattr(meta, "metadata", None) or [meta])]
     for meta in metas:
         for attr, sign in _BOUND_SIGNS:
             value = getattr(meta, attr, None)

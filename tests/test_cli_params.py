@@ -417,3 +417,38 @@ def test_liggghts_paper_preset_validates_on_both_engines_with_one_damping(tmp_pa
     assert cli(["render", "--preset", "chute-dem-segregation", "--engine", "liggghts",
                 "-o", str(tmp_path / "g")]) == 0
     assert "tangential_damping off" not in (tmp_path / "g" / "in.segflow").read_text()
+
+
+# --------------------------------------------------------------------------- chute at rest
+@pytest.mark.parametrize(("friction", "height_d", "rest"), [(0.5, 5.0, 26.0), (0.3, 3.0, 24.0)])
+def test_validate_warns_for_a_chute_below_its_flowing_slope(friction, height_d, rest, capsys):
+    """24 deg chutes that segflow's measured runs saw come to rest (segflow.cells.chute.
+    REST_ANGLE_DEG: friction 0.5 with a 5 d_s bed, 0.3 with a 3 d_s bed) are warned about,
+    naming the slope and the rest angle of their depth and friction."""
+    argv = ["validate", "--preset", "chute-coupled-ngf-reduced", "--set", "cell.angle_deg=24",
+            "--set", f"contact.friction={friction}", "--set", f"cell.height_d={height_d}"]
+    assert cli(argv) == 0
+    err = capsys.readouterr().err
+    assert f"warning: case chute-coupled-ngf-reduced: cell.angle_deg = 24 is at or below " \
+           f"{rest:.1f} deg" in err, err
+    assert f"contact friction {friction:g} came to rest" in err
+
+
+def test_rest_angle_table_interpolation_and_presets_without_warning(capsys):
+    from segflow.cells.chute import rest_angle_deg
+
+    assert rest_angle_deg(8.0, 0.5) == 20.0 and rest_angle_deg(4.0, 0.5) == 26.0
+    # linear in 1/h between the measured depths: 1/6 is a third of the way from 1/8 to 1/4
+    assert rest_angle_deg(6.0, 0.5) == pytest.approx(20.0 + 6.0 / 3, rel=1e-12)
+    assert rest_angle_deg(100.0, 0.4) == 20.0          # deeper: the deepest run's angle
+    assert rest_angle_deg(4.0, 0.4) == pytest.approx(24.0, rel=1e-12)  # halfway in friction
+    assert rest_angle_deg(4.0, 0.8) == rest_angle_deg(4.0, 0.5)         # saturated friction
+    assert rest_angle_deg(4.0, 0.1) is None                             # not measured
+    # the reduced default chute (26 deg, 10 d_s, friction 0.5) flows in those runs: no warning
+    for name in PRESETS:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CaseWarning)
+            load_case(PRESETS[name])
+        assert not [w for w in caught if "came to rest" in str(w.message)], name
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced"]) == 0
+    assert "came to rest" not in capsys.readouterr().err

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal
@@ -81,6 +82,59 @@ class ChuteGeometry(Geometry):
     floor_wall: bool
 
 
+#: The slope below which a 3D chute comes to rest, measured with segflow's own runs.
+#:
+#: A bed of depth h on a rough base flows only above an angle theta_stop(h) that falls with
+#: depth towards the deep-bed stopping angle (h_stop(theta) of Pouliquen 1999; for frictional
+#: DEM spheres about 20 deg, Silbert et al. 2001) and, for thin beds, rises with the contact
+#: friction. Neither paper gives theta_stop for segflow's grains, so it was measured: the
+#: reduced chute preset (chute-coupled-ngf-reduced: 3D, linear contacts kn = 2e4, e = 0.8,
+#: d_l/d_s = 1.5, mixed, c_l = 0.5, rough base) with cell.height_d 3, 5 and 10 and
+#: contact.friction 0.3 and 0.5, poured for 10 and run for 100 time units at slopes 18 to
+#: 28 deg in 2 deg steps; "at rest" = kinetic energy per grain below 1e-6 m_s g d_s over the
+#: last 20 time units (those at rest read 1e-10 .. 1e-16; those flowing 0.02 .. 0.7).
+#: Results (angle in deg: at rest / flowing), h in mean diameters d_bar = 1.25 d_s:
+#:   friction 0.5: h = 8 d_bar: 18, 20 / 22, 24;   h = 4 d_bar: 24, 26 / 28
+#:   friction 0.3: h = 8 d_bar: 18, 20 / 22, 24;   h = 4 d_bar: 22 / 24, 26;   h = 2.4: 24 / -
+#: The table keeps, per friction, the steepest angle that came to rest at each depth.
+REST_ANGLE_DEG: dict[float, tuple[tuple[float, float], ...]] = {
+    0.3: ((2.4, 24.0), (4.0, 22.0), (8.0, 20.0)),
+    0.5: ((4.0, 26.0), (8.0, 20.0)),
+}
+#: the frictions the table spans; above it the bulk friction of spheres no longer grows
+#: with the contact friction (Silbert et al. 2001 and later DEM studies), so the 0.5 row
+#: stands for them; below it there is no estimate (no warning)
+REST_FRICTIONS = (0.3, 0.5)
+
+
+def rest_angle_deg(depth_dbar: float, friction: float) -> float | None:
+    """The steepest slope at which a 3D chute of this depth (in mean diameters) and contact
+    friction is expected to come to rest (:data:`REST_ANGLE_DEG`), or None outside the
+    measured frictions. Between measured depths linear in 1/h (h_stop's form: theta_stop
+    rises as the bed thins); deeper than the deepest run, that run's angle (the deep-bed limit
+    is at most it); thinner than the thinnest, the thinnest's (an underestimate: fewer
+    warnings, never a false alarm from extrapolation). Between the frictions, linear."""
+    lo, hi = REST_FRICTIONS
+    if friction < lo:
+        return None
+    f = min(friction, hi)
+
+    def at(mu: float) -> float:
+        pts = REST_ANGLE_DEG[mu]
+        if depth_dbar <= pts[0][0]:
+            return pts[0][1]
+        if depth_dbar >= pts[-1][0]:
+            return pts[-1][1]
+        for (h0, a0), (h1, a1) in itertools.pairwise(pts):
+            if h0 <= depth_dbar <= h1:
+                w = (1 / depth_dbar - 1 / h1) / (1 / h0 - 1 / h1)
+                return a1 + w * (a0 - a1)
+        raise AssertionError("unreachable")
+
+    w = (f - lo) / (hi - lo)
+    return (1 - w) * at(lo) + w * at(hi)
+
+
 class Chute(CellType):
     kind = "chute"
     model = ChuteCell
@@ -146,6 +200,25 @@ class Chute(CellType):
 
     def gravity_vector(self, case: Case, gmag: float) -> tuple[float, float, float]:
         return tilted_gravity(gmag, case.cell.angle_deg, case.cell.dimension)
+
+    def warnings(self, case: Case, derived: Derived) -> list[str]:
+        """A 3D chute at or below the slope at which segflow's measured chutes of its depth
+        and friction came to rest (:func:`rest_angle_deg`) would run to rest, not flow."""
+        cell, g = case.cell, case.grains
+        if cell.dimension != 3:
+            return []  # not measured for disks
+        fl = g.volume_fractions["large"]
+        dbar = (1 - fl) + fl * g.size_ratio  # in d_small
+        depth = cell.height_d / dbar
+        rest = rest_angle_deg(depth, case.contact.friction)
+        if rest is None or cell.angle_deg > rest:
+            return []
+        return [f"case {case.name}: cell.angle_deg = {cell.angle_deg:g} is at or below "
+                f"{rest:.1f} deg, the slope at which segflow's measured chutes of this depth "
+                f"({cell.height_d:g} d_small = {depth:.1f} mean diameters) and contact "
+                f"friction {case.contact.friction:g} came to rest: expect it to stop, not "
+                "flow (steepen the slope or deepen the bed; segflow.cells.chute."
+                "REST_ANGLE_DEG says how this was measured)"]
 
     def bed_normal(self, case: Case) -> str | None:
         """z normal to the base in 3D, y in 2D (the box is bounded along it: ``fm``)."""

@@ -34,7 +34,9 @@ def test_capabilities_table():
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
-def test_lammps_runs_every_preset(name):
+def test_lammps_accepts_every_preset(name):
+    """LAMMPS is every preset's engine and its capabilities table refuses none (the runs
+    themselves are in the cell tests, on the reduced presets)."""
     case = load_case(PRESETS[name])
     assert engine_for(case) is lammps
     assert lammps.refusal(case) is None

@@ -9,7 +9,7 @@
   the bulk solid fraction and the velocity profile must agree within 3 standard errors of the
   run-to-run scatter measured on each engine. From one state the engines stay together until
   chaos parts them: the bed at rest gives the same contact forces frame by frame (the weight
-  on the base to 1e-3), the tilted bed's kinetic energy agrees to 3 digits for ~0.1 s.
+  on the base to 1e-3), the tilted bed's kinetic energy agrees to 3 digits for 0.05 s.
 * Annular cell: the decay of v_theta from the turning inner wall on LIGGGHTS follows LAMMPS's.
 """
 
@@ -181,6 +181,31 @@ def test_bed_at_rest_same_contact_forces(tmp_path: Path) -> None:
     assert np.allclose(support["liggghts"], support["lammps"], rtol=1e-3)
 
 
+def test_tilted_bed_kinetic_energy_agrees_to_3_digits(tmp_path: Path) -> None:
+    """From the one settled bed tilted to 28 deg: the flowing grains' kinetic energy (from each
+    engine's dump, every 0.01 s) agrees to 3 digits on both engines for the first 0.05 s,
+    before chaos parts them (measured: at most 4e-4 apart to 0.05 s, then 0.3 % to 0.8 %,
+    1.5 % at 0.09 s)."""
+    ke = {}
+    for eng in ("lammps", "liggghts"):
+        case = _hertz_case("chute-dem-segregation-reduced", eng,
+                           contact={"tangential_damping": 0.0},
+                           cell={"angle_deg": ANGLE}, run={"settle_time": 0.0, "duration": 0.1},
+                           output={"dump_interval": 0.01, "thermo_interval": 0.01})
+        folder = run_rendered(case, tmp_path / eng, SETTLED.read_text())
+        dt = json.loads((folder / "case.json").read_text())["timestep"]
+        ke[eng] = [(fr.step * dt, 0.5 * np.sum(fr.mass[fr.types < 3, None]
+                                               * fr.v[fr.types < 3] ** 2))
+                   for fr in postprocess.iter_frames(folder, contacts=False)]
+    (t, a), (t_b, b) = (np.array(ke[e]).T for e in ("lammps", "liggghts"))
+    np.testing.assert_allclose(t, t_b, rtol=1e-12)
+    assert len(t) >= 10 and np.all(np.diff(a) > 0)  # accelerating down the slope from rest
+    early = (t > 0) & (t < 0.055)  # the frames to 0.05 s (steps rounded to the timestep)
+    assert early.sum() == 5, t
+    np.testing.assert_allclose(b[early], a[early], rtol=1e-3)
+    np.testing.assert_allclose(b[t > 0], a[t > 0], rtol=0.03)  # then they part, slowly
+
+
 # --------------------------------------------------------------------------- annular cell
 ANNULAR_SETTLE, ANNULAR_RUN, ANNULAR_FROM = 0.25, 0.6, 0.2  # s; average after 0.2 s of turning
 
@@ -247,12 +272,39 @@ def decay_length(profile: np.ndarray) -> float:
     return -1.0 / slope
 
 
+def ring_tolerance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per ring, 3 standard errors of the difference of two engines' seed means ``(n_seeds,
+    n_rings)`` each, from their seed-to-seed scatter, at least 5 % of the ring's mean speed."""
+    se = np.sqrt(a.var(axis=0, ddof=1) / len(a) + b.var(axis=0, ddof=1) / len(b))
+    speed = 0.5 * (a.mean(axis=0) + b.mean(axis=0))
+    return np.maximum(3.0 * se, 0.05 * speed)
+
+
+def test_ring_tolerance_follows_each_ring_speed_and_scatter() -> None:
+    """On the measured rings (docstring below) the tolerance is 0.044 / 0.054 / 0.020, well
+    under the first ring's 0.27 and below the third ring's 0.032 speed, where a fixed 0.04
+    exceeded the outer rings' speeds."""
+    lmp = np.array([[0.276, 0.081, 0.022], [0.261, 0.077, 0.035]])
+    lig = np.array([[0.250, 0.070, 0.036], [0.275, 0.106, 0.036]])
+    tol = ring_tolerance(lmp, lig)
+    np.testing.assert_allclose(tol, [0.0440, 0.0543, 0.0195], atol=5e-4)
+    assert np.all(tol < 0.7 * 0.5 * (lmp.mean(axis=0) + lig.mean(axis=0)))
+    assert np.all(np.abs(lig.mean(axis=0) - lmp.mean(axis=0)) <= tol)
+    # a third ring at twice LAMMPS's speed is out; a fixed 0.04 let it through
+    doubled = lmp.mean(axis=0) * np.array([1.0, 1.0, 2.0])
+    assert not np.all(np.abs(doubled - lmp.mean(axis=0)) <= tol)
+    assert np.abs(doubled - lmp.mean(axis=0))[2] < 0.04
+
+
 @pytest.mark.slow
 def test_annular_vtheta_decay_same_on_liggghts(tmp_path: Path) -> None:
     """Measured (2 seeds each, base on concentric circles): LAMMPS rings 0.276/0.081/0.022 and
     0.261/0.077/0.035, LIGGGHTS 0.250/0.070/0.036 and 0.275/0.106/0.036 (v_theta / R_i Omega);
-    decay lengths 0.89 d and 1.00 d. Tolerance: 0.04 per ring on the seed means (LIGGGHTS's
-    own seeds differed by 0.047 in the first ring) and 20 % on the decay length."""
+    decay lengths 0.89 d and 1.00 d. Tolerance per ring: 3 standard errors of the difference of
+    the engines' seed means, from each engine's seed-to-seed scatter in that ring (so it
+    scales with the ring's own speed and noise: 0.044, 0.054 and 0.020 on the numbers above,
+    for speeds 0.27, 0.08 and 0.03), at least 5 % of the ring's speed (two seeds can agree by
+    chance); 20 % on the decay length."""
     jobs = [(eng, s) for s in (5000, 5001) for eng in ("lammps", "liggghts")]
 
     def one(job: tuple[str, int]) -> tuple[str, np.ndarray]:
@@ -269,9 +321,10 @@ def test_annular_vtheta_decay_same_on_liggghts(tmp_path: Path) -> None:
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         res = list(pool.map(one, jobs))
-    lmp = np.mean([p for e, p in res if e == "lammps"], axis=0)
-    lig = np.mean([p for e, p in res if e == "liggghts"], axis=0)
+    runs = {eng: np.array([p for e, p in res if e == eng]) for eng in ("lammps", "liggghts")}
+    lmp, lig = runs["lammps"].mean(axis=0), runs["liggghts"].mean(axis=0)
     for prof in (lmp, lig):  # driven by the wall, decaying into the bulk
         assert 0.15 < prof[0] < 0.6 and np.all(np.diff(prof) < 0)
-    assert np.all(np.abs(lig - lmp) <= 0.04), (lmp, lig)
+    assert np.all(np.abs(lig - lmp) <= ring_tolerance(runs["lammps"], runs["liggghts"])), (
+        runs, ring_tolerance(runs["lammps"], runs["liggghts"]))
     assert decay_length(lig) == pytest.approx(decay_length(lmp), rel=0.2), (lmp, lig)

@@ -10,7 +10,7 @@ CORES  ?= 2
 
 .PHONY: setup setup-test liggghts test campaign validation bench lint schema clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e ".[test]"

@@ -3,13 +3,18 @@ skips a test locally with the reason and the install hint, and fails it under ``
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 from types import SimpleNamespace
 
-import conftest
 import pytest
 
-assert Path(conftest.__file__).resolve() == Path(__file__).resolve().with_name("conftest.py")
+# tests/conftest.py by path: several folders of the suite have a conftest.py, so the name
+# "conftest" alone may be another one
+_spec = importlib.util.spec_from_file_location(
+    "segflow_tests_conftest", Path(__file__).with_name("conftest.py"))
+conftest = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(conftest)
 
 
 @pytest.mark.parametrize("ci", ["true", "1", "TRUE", "yes"])

@@ -90,6 +90,16 @@ def _section_models(annotation: Any) -> list[type]:
     return out
 
 
+def _mapping_keys(annotation: Any) -> tuple[str, ...]:
+    """The keys a mapping field allows (``dict[Literal["small", "large"], ...]``), else ()."""
+    if typing.get_origin(annotation) is typing.Annotated:
+        annotation = typing.get_args(annotation)[0]
+    if typing.get_origin(annotation) is not dict:
+        return ()
+    key = typing.get_args(annotation)[0]
+    return tuple(typing.get_args(key)) if typing.get_origin(key) is typing.Literal else ()
+
+
 def _member(models: list[type], info: Any, node: Any, where: str) -> type:
     """The one model of a section: the union member whose discriminator (``cell.kind``,
     ``contact.model``) has the value the case gives."""
@@ -117,6 +127,7 @@ def settable_fields(spec: dict[str, Any], path: str = "") -> list[str]:
         for name, info in model.model_fields.items():
             here = f"{prefix}{name}"
             out.append(here)
+            out.extend(f"{here}.{k}" for k in _mapping_keys(info.annotation))
             models = _section_models(info.annotation)
             if models:
                 sub = node.get(name) if isinstance(node, dict) else None
@@ -159,6 +170,15 @@ def apply_settings(spec: dict[str, Any], settings: list[tuple[str, Any]]) -> dic
                 break
             info = model.model_fields[part]
             models = _section_models(info.annotation)
+            keys = _mapping_keys(info.annotation)
+            if keys and depth == len(parts) - 2:  # a key of a mapping field
+                if parts[-1] not in keys:
+                    raise CaseError(f"--set {key}: unknown key '{parts[-1]}' of {here}; "
+                                    f"allowed: {', '.join(keys)}")
+                if not isinstance(node.get(part), dict):
+                    node[part] = {}
+                node[part][parts[-1]] = value
+                break
             if not models:
                 model = None
                 continue

@@ -362,6 +362,19 @@ def test_set_reaches_the_optional_fields_of_a_preset(tmp_path, capsys):
     assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
                 "--set", "run.steady.n_sigma=4"]) == 2
     assert "'run.steady.max_duration': missing" in capsys.readouterr().err
+    # a key of a mapping field: both fractions set, the counts follow
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced", "--set",
+                "grains.volume_fractions.small=0.6", "--set",
+                "grains.volume_fractions.large=0.4"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["case"]["grains"]["volume_fractions"] == {"small": 0.6, "large": 0.4}
+    n_s, n_l = out["derived"]["n_small"], out["derived"]["n_large"]
+    # the solid volumes of the species in the ratio 0.6 : 0.4 (d_l = 1.5 d_s), to rounding
+    assert n_s / (n_l * 1.5**3) == pytest.approx(0.6 / 0.4, rel=1.0 / n_l)
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "grains.volume_fractions.medium=0.6"]) == 2
+    assert "unknown key 'medium' of grains.volume_fractions; allowed: small, large" in \
+        capsys.readouterr().err
 
 
 def test_every_settable_field_is_in_show_yaml(capsys):
@@ -452,3 +465,29 @@ def test_rest_angle_table_interpolation_and_presets_without_warning(capsys):
         assert not [w for w in caught if "came to rest" in str(w.message)], name
     assert cli(["validate", "--preset", "chute-coupled-ngf-reduced"]) == 0
     assert "came to rest" not in capsys.readouterr().err
+
+
+def test_every_field_of_every_cell_and_contact_is_settable():
+    """Each leaf path --set offers (the case model's, per cell kind and contact law) takes its
+    own current value (null for an unset optional field) and gives back the same case."""
+    from segflow.cli import apply_settings, settable_fields
+
+    for name in ("chute-coupled-ngf-reduced", "chute2d-large-grains-friction-reduced",
+                 "shear-bancroft-johnson-2021-reduced", "annular-coupled-ngf-reduced",
+                 "split-bottom-reduced", "chute-dem-segregation-reduced"):
+        base = _quiet_load(PRESETS[name])
+        full = base.model_dump(mode="json")
+        paths = settable_fields(PRESETS[name])
+        leaves = [p for p in paths if not any(q.startswith(p + ".") for q in paths)]
+        assert len(leaves) >= 20, (name, leaves)
+        n = 0
+        for path in leaves:
+            node = full
+            for part in path.split("."):
+                node = node.get(part) if isinstance(node, dict) else None
+            if path.startswith("run.steady."):
+                continue  # the section is off: its fields are tested with --set above
+            again = _quiet_load(apply_settings(PRESETS[name], [(path, node)]))
+            assert again == base, (name, path)
+            n += 1
+        assert n >= 18, (name, n)

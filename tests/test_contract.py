@@ -342,7 +342,9 @@ def test_committed_case_reference_equals_export():
             if ln.startswith("| `")}
     for name in PRESETS:
         for path in settable_fields(PRESETS[name]):
-            assert path in rows, f"{name}: {path} missing from docs/case.md"
+            # a mapping's keys (grains.volume_fractions.small) are in its row
+            assert path in rows or path.rsplit(".", 1)[0] in rows, (
+                f"{name}: {path} missing from docs/case.md")
     assert "| derived (see description) |" in rows["run.timestep"]
     assert "| `12345` |" in rows["run.seed"] and "(>= 1, <= 9e+08)" in rows["run.seed"]
     assert "optional (null: off)" in rows["run.steady"]

@@ -629,7 +629,11 @@ def case_reference() -> str:
         "`--set PATH=VALUE` changes any field below (optional ones included), and "
         "`segflow validate` checks more than each field's bounds (volume fractions, the "
         "timestep against the contact time, the stiffness against the expected pressure, "
-        "the engine's capabilities).",
+        "the engine's capabilities). It also warns about a valid but doubtful case: contacts "
+        "softer than the rigid-grain limit, a shear cell's buoyancy outside the measured "
+        "window, and a 3D chute at or below the slope at which segflow's own runs of its "
+        "depth and contact friction came to rest (`segflow.cells.chute.REST_ANGLE_DEG` says "
+        "how that was measured).",
         "",
         "Units: `[length]`, `[time]`, `[mass]` are those of `units` (`si`: metres, seconds, "
         "kilograms; `lj`: the case's reduced units). Fields ending in `_d` are multiples of "

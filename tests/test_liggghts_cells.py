@@ -282,15 +282,15 @@ def ring_tolerance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def test_ring_tolerance_follows_each_ring_speed_and_scatter() -> None:
     """On the measured rings (docstring below) the tolerance is 0.044 / 0.054 / 0.020, well
-    under the first ring's 0.27 and below the third ring's 0.032 speed, where a fixed 0.04
-    exceeded the outer rings' speeds."""
+    under the first ring's 0.27 and below the third ring's 0.032 speed; a fixed 0.04 would
+    exceed the outer rings' speeds."""
     lmp = np.array([[0.276, 0.081, 0.022], [0.261, 0.077, 0.035]])
     lig = np.array([[0.250, 0.070, 0.036], [0.275, 0.106, 0.036]])
     tol = ring_tolerance(lmp, lig)
     np.testing.assert_allclose(tol, [0.0440, 0.0543, 0.0195], atol=5e-4)
     assert np.all(tol < 0.7 * 0.5 * (lmp.mean(axis=0) + lig.mean(axis=0)))
     assert np.all(np.abs(lig.mean(axis=0) - lmp.mean(axis=0)) <= tol)
-    # a third ring at twice LAMMPS's speed is out; a fixed 0.04 let it through
+    # a third ring at twice LAMMPS's speed is out, which a fixed 0.04 would let through
     doubled = lmp.mean(axis=0) * np.array([1.0, 1.0, 2.0])
     assert not np.all(np.abs(doubled - lmp.mean(axis=0)) <= tol)
     assert np.abs(doubled - lmp.mean(axis=0))[2] < 0.04

@@ -332,3 +332,162 @@ def test_one_chute_campaign_with_paper_parameters_runs_to_the_continuum(tmp_path
     assert "no shear-cell case" in rec["notes"]["kappa"]
     assert rec["shear_runs"] == []
     assert (tmp_path / "results/continuum/chute.h5").stat().st_size > 0
+
+
+# --------------------------------------------------------------------------- optional fields
+def test_set_reaches_the_optional_fields_of_a_preset(tmp_path, capsys):
+    """run.timestep, run.gravity and run.steady.* (absent from the preset) are settable, and
+    the value reaches the derived record and the rendered script."""
+    argv = ["--preset", "chute-coupled-ngf-reduced", "--set", "run.timestep=5e-4",
+            "--set", "run.gravity=2.5", "--set", "run.steady.max_duration=400",
+            "--set", "run.steady.observable=com_large"]
+    assert cli(["validate", *argv]) == 0
+    out = json.loads(capsys.readouterr().out)
+    d = out["derived"]
+    assert d["timestep"] == 5e-4 and d["gravity"] == 2.5
+    assert d["run_steps"] == round(40.0 / 5e-4) == 80_000
+    assert out["case"]["run"]["steady"] == {"observable": "com_large", "max_duration": 400.0,
+                                            "n_sigma": 3.0, "min_independent": 10.0}
+    assert cli(["render", *argv, "-o", str(tmp_path / "r")]) == 0
+    script = (tmp_path / "r" / "in.segflow").read_text().splitlines()
+    assert "timestep        0.0005" in script
+    gravity = [ln.split() for ln in script if ln.startswith("fix") and " gravity " in ln]
+    assert gravity and all(float(g[g.index("gravity", 3) + 1]) == 2.5 for g in gravity)
+    # a steady section's field that the model does not have is refused naming the allowed
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "run.steady.bogus=1"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown field 'run.steady.bogus'" in err and "max_duration, min_independent" in err
+    # the steady section made by --set still needs its required field
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "run.steady.n_sigma=4"]) == 2
+    assert "'run.steady.max_duration': missing" in capsys.readouterr().err
+    # a key of a mapping field: both fractions set, the counts follow
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced", "--set",
+                "grains.volume_fractions.small=0.6", "--set",
+                "grains.volume_fractions.large=0.4"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["case"]["grains"]["volume_fractions"] == {"small": 0.6, "large": 0.4}
+    n_s, n_l = out["derived"]["n_small"], out["derived"]["n_large"]
+    # the solid volumes of the species in the ratio 0.6 : 0.4 (d_l = 1.5 d_s), to rounding
+    assert n_s / (n_l * 1.5**3) == pytest.approx(0.6 / 0.4, rel=1.0 / n_l)
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced",
+                "--set", "grains.volume_fractions.medium=0.6"]) == 2
+    assert "unknown key 'medium' of grains.volume_fractions; allowed: small, large" in \
+        capsys.readouterr().err
+
+
+def test_every_settable_field_is_in_show_yaml(capsys):
+    """show --yaml lists every field --set accepts: values, nulls (derived defaults) and the
+    fields of an optional section that is off (in a comment)."""
+    from segflow.cli import settable_fields
+
+    for name in ("chute-coupled-ngf-reduced", "shear-bancroft-johnson-2021-reduced",
+                 "chute-dem-segregation"):
+        assert cli(["show", "--yaml", name]) == 0
+        text = capsys.readouterr().out
+        data = yaml.safe_load(text)
+        comments = "\n".join(ln for ln in text.splitlines() if ln.startswith("# run.steady"))
+        assert data["run"]["timestep"] is None and data["run"]["gravity"] is None
+        paths = settable_fields(preset(name))
+        assert {"run.timestep", "run.gravity", "run.steady.max_duration",
+                "run.steady.n_sigma"} <= set(paths)
+        for path in paths:
+            node, parts = data, path.split(".")
+            for part in parts:
+                node = node.get(part, "absent") if isinstance(node, dict) else "absent"
+            shown = node != "absent" or (parts[:2] == ["run", "steady"]
+                                         and f" {parts[-1]} " in comments + " ")
+            assert shown, f"{name}: {path} not in show --yaml"
+
+
+def test_validate_with_a_preset_name_suggests_preset(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli(["validate", "chute-seed000-reduced"]) == 2
+    err = capsys.readouterr().err
+    assert ("'chute-seed000-reduced' is a preset name, not a case file; use --preset "
+            "chute-coupled-ngf-reduced") in err
+    assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- LIGGGHTS preset
+def test_liggghts_paper_preset_validates_on_both_engines_with_one_damping(tmp_path, capsys):
+    """The LIGGGHTS paper's chute sets LIGGGHTS's fixed Hertz-Mindlin damping ratio
+    sqrt(2 (1 - nu) / (2 - nu)) = 0.8424 (nu = 0.45), and LAMMPS renders the same number."""
+    from segflow.engines import liggghts
+
+    ratio = liggghts.tangential_damping_ratio(0.45)
+    assert ratio == pytest.approx(math.sqrt(1.1 / 1.55), rel=1e-15)
+    assert ratio == pytest.approx(0.842424, abs=1e-6)
+    assert cli(["validate", "--preset", "chute-dem-segregation", "--engine", "liggghts"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["case"]["engine"] == "liggghts"
+    assert out["case"]["contact"]["tangential_damping"] == pytest.approx(ratio, rel=1e-12)
+    assert cli(["render", "--preset", "chute-dem-segregation", "-o", str(tmp_path / "l")]) == 0
+    line = next(ln for ln in (tmp_path / "l" / "in.segflow").read_text().splitlines()
+                if "mindlin" in ln).split()
+    assert float(line[line.index("mindlin") + 2]) == pytest.approx(ratio, rel=1e-12)
+    assert cli(["render", "--preset", "chute-dem-segregation", "--engine", "liggghts",
+                "-o", str(tmp_path / "g")]) == 0
+    assert "tangential_damping off" not in (tmp_path / "g" / "in.segflow").read_text()
+
+
+# --------------------------------------------------------------------------- chute at rest
+@pytest.mark.parametrize(("friction", "height_d", "rest"), [(0.5, 5.0, 26.0), (0.3, 3.0, 24.0)])
+def test_validate_warns_for_a_chute_below_its_flowing_slope(friction, height_d, rest, capsys):
+    """24 deg chutes that segflow's measured runs saw come to rest (segflow.cells.chute.
+    REST_ANGLE_DEG: friction 0.5 with a 5 d_s bed, 0.3 with a 3 d_s bed) are warned about,
+    naming the slope and the rest angle of their depth and friction."""
+    argv = ["validate", "--preset", "chute-coupled-ngf-reduced", "--set", "cell.angle_deg=24",
+            "--set", f"contact.friction={friction}", "--set", f"cell.height_d={height_d}"]
+    assert cli(argv) == 0
+    err = capsys.readouterr().err
+    assert f"warning: case chute-coupled-ngf-reduced: cell.angle_deg = 24 is at or below " \
+           f"{rest:.1f} deg" in err, err
+    assert f"contact friction {friction:g} came to rest" in err
+
+
+def test_rest_angle_table_interpolation_and_presets_without_warning(capsys):
+    from segflow.cells.chute import rest_angle_deg
+
+    assert rest_angle_deg(8.0, 0.5) == 20.0 and rest_angle_deg(4.0, 0.5) == 26.0
+    # linear in 1/h between the measured depths: 1/6 is a third of the way from 1/8 to 1/4
+    assert rest_angle_deg(6.0, 0.5) == pytest.approx(20.0 + 6.0 / 3, rel=1e-12)
+    assert rest_angle_deg(100.0, 0.4) == 20.0          # deeper: the deepest run's angle
+    assert rest_angle_deg(4.0, 0.4) == pytest.approx(24.0, rel=1e-12)  # halfway in friction
+    assert rest_angle_deg(4.0, 0.8) == rest_angle_deg(4.0, 0.5)         # saturated friction
+    assert rest_angle_deg(4.0, 0.1) is None                             # not measured
+    # the reduced default chute (26 deg, 10 d_s, friction 0.5) flows in those runs: no warning
+    for name in PRESETS:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CaseWarning)
+            load_case(PRESETS[name])
+        assert not [w for w in caught if "came to rest" in str(w.message)], name
+    assert cli(["validate", "--preset", "chute-coupled-ngf-reduced"]) == 0
+    assert "came to rest" not in capsys.readouterr().err
+
+
+def test_every_field_of_every_cell_and_contact_is_settable():
+    """Each leaf path --set offers (the case model's, per cell kind and contact law) takes its
+    own current value (null for an unset optional field) and gives back the same case."""
+    from segflow.cli import apply_settings, settable_fields
+
+    for name in ("chute-coupled-ngf-reduced", "chute2d-large-grains-friction-reduced",
+                 "shear-bancroft-johnson-2021-reduced", "annular-coupled-ngf-reduced",
+                 "split-bottom-reduced", "chute-dem-segregation-reduced"):
+        base = _quiet_load(PRESETS[name])
+        full = base.model_dump(mode="json")
+        paths = settable_fields(PRESETS[name])
+        leaves = [p for p in paths if not any(q.startswith(p + ".") for q in paths)]
+        assert len(leaves) >= 20, (name, leaves)
+        n = 0
+        for path in leaves:
+            node = full
+            for part in path.split("."):
+                node = node.get(part) if isinstance(node, dict) else None
+            if path.startswith("run.steady."):
+                continue  # the section is off: its fields are tested with --set above
+            again = _quiet_load(apply_settings(PRESETS[name], [(path, node)]))
+            assert again == base, (name, path)
+            n += 1
+        assert n >= 18, (name, n)

@@ -44,6 +44,8 @@ def _yaml12_leaves(cfg, given):
     """
     from segflow.safeio import InputError, loads_yaml
 
+    if not isinstance(cfg, dict):
+        return  # a section of the wrong shape: the schema check refuses it by name
     for key, value in given.items():
         if key not in cfg:
             continue
@@ -61,6 +63,8 @@ def _yaml12_leaves(cfg, given):
 def coerce_cli_config(cfg, given, schema, node=None):
     """Coerce, in ``cfg``, the string leaves at the paths of ``given`` (the --config tree)."""
     node = _schema_node(schema, schema if node is None else node)
+    if not isinstance(cfg, dict):
+        return  # a section of the wrong shape: the schema check refuses it by name
     for key, value in given.items():
         if key not in cfg or not isinstance(node, dict):
             continue
@@ -83,4 +87,6 @@ def coerce_cli_config(cfg, given, schema, node=None):
 
 with open(workflow.source_path("../schemas/config.schema.yaml")) as _fh:
     _CLI_SCHEMA = _yaml.safe_load(_fh)
-coerce_cli_config(config, workflow.config_settings.overwrite_config or {}, _CLI_SCHEMA)
+# config_settings.config is --config alone; overwrite_config also holds the --configfile
+# contents, whose values are typed YAML already (a quoted '8' there is refused as a string)
+coerce_cli_config(config, workflow.config_settings.config or {}, _CLI_SCHEMA)

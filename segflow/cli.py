@@ -300,7 +300,7 @@ def _lmp(args: list[str]) -> int:
     library on ``LD_LIBRARY_PATH`` (the bare executable cannot find it by itself)."""
     import subprocess
 
-    from segflow.engine import engine_env, lammps_binary
+    from segflow.engines.lammps import engine_env, lammps_binary
 
     try:
         exe = lammps_binary()

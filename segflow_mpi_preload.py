@@ -8,7 +8,7 @@ registers a finder that, on the first ``import lammps``, loads the library once 
 because the prefix that holds the library may be added to ``sys.path`` by a later ``.pth``
 (a layered environment, ``pip install --user``), and so that interpreters that never import
 LAMMPS load nothing. Standard library only, so that start-up never imports segflow;
-``segflow.preload_mpi`` does the same search for an ``import segflow``.
+segflow's LAMMPS engine uses the same search (``segflow.engines.lammps``).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ what this module exports):
 * ``case`` -- the case description (:class:`segflow.case.Case`), the ``case`` key of
   ``case.json`` and the input of ``segflow run``;
 * ``fields-spec`` -- the YAML spec of ``segflow fields`` for dumps without ``case.json``
-  (:class:`postprocess.foreign.ForeignSpec`).
+  (:class:`segflow.fields_spec.ForeignSpec`).
 
 Required keys are exactly those that :func:`postprocess.read_case` requires (``species``,
 ``dimension``, ``timestep``; ``type``, ``name``, ``diameter``, ``density`` in every species
@@ -46,6 +46,7 @@ from pydantic.json_schema import SkipJsonSchema
 from segflow import __version__
 from segflow.case import Case
 from segflow.cells import CELLS, LEGACY_KINDS
+from segflow.fields_spec import ForeignSpec
 
 __all__ = [
     "CONTACT_ALIASES", "CONTACT_COLUMNS", "CONTRACT_VERSION", "FILES", "PARTICLE_REQUIRED",
@@ -475,11 +476,9 @@ def _case() -> dict[str, Any]:
 
 
 def _fields_spec() -> dict[str, Any]:
-    from postprocess.foreign import ForeignSpec
-
     return _from_model(
         ForeignSpec, "fields-spec", "segflow fields spec (dumps without case.json)",
-        "The YAML spec of 'segflow fields FOLDER --spec SPEC' (postprocess.foreign): the "
+        "The YAML spec of 'segflow fields FOLDER --spec SPEC' (segflow.fields_spec): the "
         "particle and contact dumps, column renaming, species, units, axes and boundaries "
         "that case.json would otherwise give. Checked by the reader beyond this schema: "
         "column targets are segflow names, species types unique and at least one flowing, "

@@ -196,6 +196,13 @@ def _observable_context(case: Case, derived: Derived) -> dict[str, Any]:
     return {"com_large_axis": "xyz".index(normal) + 1, "large_type": int(large)}
 
 
+def base_context(case: Case, derived: Derived | None = None) -> dict[str, Any]:
+    """The engine-independent template context of a case (walls, speeds, step counts), on the
+    box of its initial grains."""
+    derived = derived if derived is not None else derive(case)
+    return template_context(case, derived, initial_grains(case, derived).box)
+
+
 def render_script(case: Case, derived: Derived | None = None,
                   box_info: dict[str, Any] | None = None,
                   restart_file: str | None = None) -> str:

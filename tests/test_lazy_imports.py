@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 import subprocess
 import sys
 
@@ -38,4 +39,22 @@ def test_importing_the_packages_or_the_steady_test_loads_no_scipy_optimize():
         "print('ok')\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=False)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_the_mpi_library_loads_with_lammps_not_with_the_packages():
+    """``import segflow, postprocess, continuum`` maps no ``libmpi``; the first ``import
+    lammps`` does (the start-up hook segflow_mpi_preload), without LD_LIBRARY_PATH."""
+    code = (
+        "def mapped():\n"
+        "    return 'libmpi.so' in open('/proc/self/maps').read()\n"
+        "import segflow, postprocess, continuum\n"
+        "import postprocess.fields, continuum.segregation\n"
+        "assert not mapped(), 'libmpi mapped by the packages'\n"
+        "import lammps\n"
+        "assert mapped(), 'libmpi not mapped by import lammps'\n"
+        "print('ok')\n")
+    env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, check=False)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr

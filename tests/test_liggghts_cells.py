@@ -30,7 +30,7 @@ from segflow.case import derive, load_case
 from segflow.engines import liggghts
 from segflow.engines.lammps import engine_command, engine_env
 from segflow.presets import preset
-from segflow.render import render_case
+from segflow.render import base_context, render_case
 
 pytestmark = pytest.mark.requires("liggghts")
 
@@ -82,7 +82,7 @@ def run_rendered(case: object, folder: Path, data: str | None = None) -> Path:
         (folder / "data.init").write_text(data)
     if case.engine == "liggghts":
         liggghts.run_folder(folder, timeout=3000)
-        liggghts.finish_outputs(folder, case, liggghts.base_context(case))
+        liggghts.finish_outputs(folder, case, base_context(case))
     else:
         out = subprocess.run(engine_command(1), cwd=folder, env=engine_env(), timeout=3000,
                              capture_output=True, text=True, check=False)

@@ -18,7 +18,7 @@ from dumpio import frames
 from segflow.case import CaseError, load_case
 from segflow.engines import liggghts
 from segflow.presets import preset
-from segflow.render import render_case, render_script
+from segflow.render import base_context, render_case, render_script
 from segflow.run import run_case, thermo_table
 
 #: what the column adds to a LAMMPS script (3D: the z component of the centre of mass)
@@ -175,7 +175,7 @@ def test_liggghts_column_is_the_large_grains_centre_of_mass(tmp_path):
     case = load_case(spec)
     render_case(case, tmp_path)
     liggghts.run_folder(tmp_path, timeout=120)
-    liggghts.finish_outputs(tmp_path, case, liggghts.base_context(case))
+    liggghts.finish_outputs(tmp_path, case, base_context(case))
     n, dev, dev_plain = _check_against_dump(tmp_path, "z", case.grains.d_small)
     print(f"LIGGGHTS: {n} frames, max |com_large / dump - 1| = {dev:.2g}, unweighted mean off "
           f"by up to {dev_plain:.2g}")

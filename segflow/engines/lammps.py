@@ -2,7 +2,8 @@
 
 The PyPI ``lammps`` wheel's ``liblammps.so`` needs ``libmpi.so.12`` from the ``mpich`` wheel,
 which lives in ``<venv>/lib``, outside the library's ``$ORIGIN`` RPATH.
-:func:`ensure_lammps_importable` preloads it globally so ``import lammps`` works;
+:func:`ensure_lammps_importable` preloads it globally so ``import lammps`` works in this
+process (:func:`segflow_mpi_preload.preload`, the start-up hook's search);
 :func:`engine_env` gives subprocesses an ``LD_LIBRARY_PATH`` that finds it.
 
 Capabilities: every segflow cell (the Lees-Edwards shear cell included: LAMMPS's triclinic
@@ -13,7 +14,6 @@ case-folder contract directly by the templates, so :func:`finish_outputs` has no
 
 from __future__ import annotations
 
-import ctypes
 import os
 import re
 import shutil
@@ -25,6 +25,7 @@ from typing import Any
 
 from segflow.cells import CELLS as ALL_CELLS
 from segflow.engines.base import EngineError, generic_refusal, log_tail
+from segflow_mpi_preload import prefixes, preload
 
 NAME = "lammps"
 #: how messages name it
@@ -48,23 +49,17 @@ CELLS: tuple[str, ...] = tuple(ALL_CELLS)
 @lru_cache(maxsize=1)
 def mpi_lib_dir() -> Path | None:
     """The folder holding ``libmpi.so.12`` of the mpich wheel (``<prefix>/lib``)."""
-    from segflow import install_prefixes
-
-    for base in install_prefixes():
+    for base in prefixes():
         cand = base / "lib" / "libmpi.so.12"
         if cand.exists():
             return cand.parent
     return None
 
 
-def ensure_lammps_importable() -> None:
-    """Preload ``libmpi.so.12`` (RTLD_GLOBAL) so that ``import lammps`` resolves it.
-
-    ``import segflow`` already did this (:func:`segflow.preload_mpi`); kept for callers.
-    """
-    lib = mpi_lib_dir()
-    if lib is not None:
-        ctypes.CDLL(str(lib / "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
+def ensure_lammps_importable() -> Path | None:
+    """Preload ``libmpi.so.12`` (RTLD_GLOBAL) so that ``import lammps`` resolves it in this
+    process; the library's path, or None where none was found."""
+    return preload()
 
 
 def engine_env(omp_threads: int = 1) -> dict[str, str]:
@@ -111,9 +106,7 @@ def lammps_binary() -> Path:
 @lru_cache(maxsize=1)
 def mpirun_binary() -> Path:
     """``mpirun`` from the mpich wheel (the environment's bin), else from PATH."""
-    from segflow import install_prefixes
-
-    for base in install_prefixes():
+    for base in prefixes():
         cand = base / "bin" / "mpirun"
         if cand.exists():
             return cand
@@ -175,18 +168,14 @@ def engine_command(nprocs: int, script: str = "in.segflow", launcher: str = "mpi
 
 
 _PTH_NAME = "segflow_mpi_preload.pth"
-_PTH_LINE = (
-    "import ctypes, os, sys; _p = os.path.join(sys.prefix, 'lib', 'libmpi.so.12'); "
-    "os.path.exists(_p) and ctypes.CDLL(_p, mode=ctypes.RTLD_GLOBAL)\n"
-)
+#: the line of the wheel's own ``segflow_mpi_preload.pth``: register the import hook
+_PTH_LINE = "import segflow_mpi_preload; segflow_mpi_preload.install()\n"
 
 
 def install_preload_pth() -> Path:
-    """Install a ``.pth`` file that preloads ``libmpi.so.12`` at interpreter start-up.
-
-    With it, a plain ``import lammps`` works in this environment without anyone exporting
-    ``LD_LIBRARY_PATH``. The file only acts when the library exists in ``sys.prefix/lib``.
-    """
+    """Install the wheel's ``.pth`` start-up hook into this environment (an editable install
+    has no wheel to ship it): a plain ``import lammps`` then finds ``libmpi.so.12`` without
+    anyone exporting ``LD_LIBRARY_PATH`` (:mod:`segflow_mpi_preload`)."""
     import sysconfig
 
     target = Path(sysconfig.get_paths()["purelib"]) / _PTH_NAME

@@ -378,15 +378,6 @@ def log_errors(folder: Path, n: int = 25) -> str:
     return log_tail(Path(folder), n)
 
 
-def base_context(case: Any, derived: Any = None) -> dict[str, Any]:
-    """The engine-independent template context of a case (walls, speeds, step counts)."""
-    from segflow import render
-    from segflow.case import derive
-
-    derived = derived if derived is not None else derive(case)
-    return render.template_context(case, derived, render.initial_grains(case, derived).box)
-
-
 def run_folder(folder: str | Path, nprocs: int = 1, timeout: float | None = None) -> float:
     """Run the rendered ``in.segflow`` of ``folder`` with LIGGGHTS; return the wall time [s].
 

@@ -32,8 +32,7 @@ from segflow.h5io import write_text_atomic
 from segflow.lock import LOCK, RunLock, write_state
 from segflow.parallel import ParallelLayoutError
 from segflow.provenance import provenance, to_json
-from segflow.render import render_case, render_script
-from segflow.render import template_context as base_context
+from segflow.render import render_case, render_script, template_context
 from segflow.run.checkpoints import CHECKPOINTS, CheckpointSums, ChecksumTracker
 from segflow.run.errors import PhysicsFailure, RunInterrupted, RunRefused
 from segflow.run.folder import (
@@ -214,7 +213,7 @@ class Run:
                               f"{rc}) in {self.work}:\n{tail}")
         dedupe_thermo_header(self.work / "thermo.tsv")
         # the engine's outputs -> the case-folder contract (LIGGGHTS: dump columns, contacts)
-        self.engine.finish_outputs(self.work, seg.case, base_context(
+        self.engine.finish_outputs(self.work, seg.case, template_context(
             seg.case, seg.derived, read_box(self.work / "data.init")))
         CheckpointSums(self.work).poll(finished=True)
 

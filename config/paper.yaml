@@ -77,6 +77,7 @@ mpi:
   launcher_args: ["--mpi=pmi2"]   # the mpich wheel needs PMI-2 under srun
   max_tasks: 64
   atoms_per_task: 2000
+  max_runtime: 1440               # the partition's time limit (24 h, min); edit for the site's
 
 postprocess:
   nbins: 40

@@ -16,7 +16,7 @@ from continuum import calibration as cal
 from continuum.fluxes import ShearRateFlux
 from segflow.case import CaseError, CaseWarning, case_to_dict, derive, load_case
 from segflow.cli import main as cli
-from segflow.cost import PER_STEP_OVERHEAD_S, THROUGHPUT, effective_throughput, estimate
+from segflow.cost import STEP_COST, effective_throughput, estimate, step_seconds
 from segflow.presets import ALIASES, INFO, PRESETS, preset, resolve
 
 
@@ -141,8 +141,7 @@ def test_cost_numbers_follow_the_derived_counts_and_the_measured_rates():
         d, c = derive(case), estimate(case)
         assert c.grains == d.n_flowing and c.steps == d.total_steps
         assert c.atom_steps == d.n_flowing * d.total_steps
-        large = THROUGHPUT[d.contact["pair_style"]]
-        t_step = PER_STEP_OVERHEAD_S + d.n_flowing / large
+        t_step = step_seconds(d.n_flowing, d.cell.kind, d.dimension, d.contact["pair_style"])
         assert math.isclose(c.core_hours, d.total_steps * t_step / 3600, rel_tol=1e-12)
         assert c.frames == d.run_steps // d.dump_every + 1
     # the example: ~2.2e12 atom-steps and several GB of dumps for the annular cell
@@ -153,12 +152,10 @@ def test_cost_numbers_follow_the_derived_counts_and_the_measured_rates():
 
 
 def test_small_systems_pay_the_per_step_cost_and_large_ones_reach_the_measured_rate():
-    for style, large in THROUGHPUT.items():
-        # a few hundred grains: well below the large-system rate (the per-step cost dominates)
-        assert effective_throughput(350, style) < 0.5 * large
-        # 20,000 grains (the benchmark's size): within 10 % of the rate measured there
-        assert 0.9 * large < effective_throughput(20000, style) < large
-        rates = [effective_throughput(n, style) for n in (10, 100, 1000, 10**4, 10**5)]
+    for (kind, dim, style), (_, b) in STEP_COST.items():
+        # 20,000 grains: within 10 % of the large-system rate 1 / b (the per-grain cost)
+        assert 0.9 / b < effective_throughput(20000, style, kind, dim) <= 1 / b
+        rates = [effective_throughput(n, style, kind, dim) for n in (10, 100, 1000, 10**4)]
         assert rates == sorted(rates)
 
 

@@ -223,8 +223,8 @@ def dem_tasks(wildcards):
 
 def dem_runtime(wildcards, attempt=1):
     """Minutes: grains * steps / (rate * tasks) * safety, at least mpi.min_runtime, times
-    mpi.retry_runtime_factor ** (attempt - 1): a job killed at its time limit is resubmitted
-    with a longer one and resumes from its checkpoint.
+    mpi.retry_runtime_factor ** (attempt - 1), at most mpi.max_runtime: a job killed at its
+    time limit is resubmitted with a longer one and resumes from its checkpoint.
     """
     rec, m = CASES[wildcards.case], config["mpi"]
     seconds = (
@@ -233,7 +233,9 @@ def dem_runtime(wildcards, attempt=1):
         / (m["atom_steps_per_second"] * dem_tasks(wildcards))
     )
     base = max(m["min_runtime"], math.ceil(seconds * m["runtime_safety"] / 60))
-    return math.ceil(base * m["retry_runtime_factor"] ** (attempt - 1))
+    # never above the partition's limit: a longer run is a chain of resubmissions, each
+    # resuming from the last checkpoint (--retries)
+    return min(m["max_runtime"], math.ceil(base * m["retry_runtime_factor"] ** (attempt - 1)))
 
 
 def dem_mem_mb(wildcards):
@@ -331,7 +333,8 @@ def campaign_cost(table, cfg, dryrun, main_process=True):
     gb = sum(c.dump_gb for c in costs)
     if main_process:
         print(
-            "segflow campaign cost (segflow.cost: 1-rank measured throughput):",
+            "segflow campaign cost (segflow.cost: 1-rank estimate, within the factor shown "
+            "of measured runs):",
             file=sys.stderr,
         )
         for cid, c in zip(table, costs):

@@ -213,6 +213,13 @@ properties:
         description: "growth of the DEM time limit per resubmission: attempt n of a job (after a time-limit kill; it resumes from its checkpoint) asks retry_runtime_factor ** (n - 1) times the attempt-1 limit, rounded up to whole minutes; 2 doubles it, 1 keeps it"
         units: "1"
         default: 2.0
+      max_runtime:
+        type: integer
+        minimum: 1
+        maximum: 10000000
+        description: "longest DEM time limit requested, the partition's limit (a run longer than that is a chain of resubmissions, each resuming from the last checkpoint: --retries must cover it)"
+        units: min
+        default: 10000000
       runtime_safety:
         type: number
         minimum: 1

@@ -15,7 +15,11 @@ Run:  .venv/bin/python benchmarks/paper_bill.py [--configfile config/paper.yaml]
    ``segflow validate`` print) and on the job's ranks, the wall time there, and the restart
    chain: how many attempts (``retries`` + 1 at most) the time limits of attempts 1, 2, ...
    need to cover the run at ``COST_FACTOR`` x its estimate, each resubmission losing up to
-   one checkpoint interval of work.
+   one checkpoint interval of work;
+4. per job the halo model of its decomposition (:func:`segflow.cost.ghost_fraction`): ghost
+   grains per owned grain on the processor grid LAMMPS picks for its ranks, and the rank count
+   where that reaches 50 % (``useful``; docs/performance.md). The wall time assumes the work
+   shared evenly: above ``useful`` ranks it is optimistic.
 """
 
 from __future__ import annotations
@@ -35,7 +39,8 @@ import yaml
 
 from segflow.campaign import read_sweep_table, sweep_rows
 from segflow.case import CaseWarning, derive, load_case
-from segflow.cost import COST_FACTOR, estimate
+from segflow.cost import (COST_FACTOR, decomposition, estimate, ghost_fraction,
+                          max_useful_ranks, processor_grid)
 from segflow.presets import merge, preset, resolve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -151,6 +156,8 @@ def bill(configfile: Path, profile: Path, render: Path | None = None) -> dict[st
         ckpt_min = d.restart_every * step_min if d.restart_every else math.inf
         limits = [job["runtime_min"], jobs2[cid]["runtime_min"]]
         k = chain(limits, COST_FACTOR * wall_min, ckpt_min)
+        box, pattern, width = decomposition(case, d)
+        grid = processor_grid(box, p, pattern)
         rows.append({
             "case": cid, "preset": rec["preset"], "kind": d.cell.kind,
             "dimension": int(d.dimension), "pair_style": c.pair_style, "grains": c.grains,
@@ -162,7 +169,9 @@ def bill(configfile: Path, profile: Path, render: Path | None = None) -> dict[st
             "runtime_min_attempt2": jobs2[cid]["runtime_min"],
             "core_hours": c.core_hours_at(p), "wall_hours": wall_min / 60.0,
             "checkpoint_every_steps": d.restart_every, "attempts": k,
-            "dump_gb": c.dump_gb,
+            "dump_gb": c.dump_gb, "grid": list(grid),
+            "ghost_fraction": ghost_fraction(box, grid, width),
+            "useful_ranks": max_useful_ranks(box, width, pattern, max_ranks=1024),
         })
     return {
         "configfile": str(configfile.relative_to(ROOT) if configfile.is_relative_to(ROOT)
@@ -192,13 +201,14 @@ def print_bill(b: dict[str, Any]) -> None:
           f"{b['retries']}, time limit at most {b['max_runtime_min']} min); estimates "
           f"\u00b1 \u00d7{f:g}")
     head = (f"{'case':52s} {'grains':>7s} {'ranks':>5s} {'mem MB':>6s} {'limit':>9s} "
-            f"{'core-h':>7s} {'wall h':>7s} {'tries':>5s} {'dumps':>8s}")
+            f"{'core-h':>7s} {'wall h':>7s} {'tries':>5s} {'dumps':>8s} {'ghosts':>6s} {'useful':>6s}")
     print(head)
     for r in b["jobs"]:
         tries = "-" if r["attempts"] is None else str(r["attempts"])
         print(f"{r['case']:52s} {r['grains']:7d} {r['tasks']:5d} {r['mem_mb']:6d} "
               f"{r['runtime_min']:5d} min {r['core_hours']:7.3g} {r['wall_hours']:7.3g} "
-              f"{tries:>5s} {r['dump_gb']:5.3g} GB")
+              f"{tries:>5s} {r['dump_gb']:5.3g} GB {r['ghost_fraction']:6.2f} "
+              f"{r['useful_ranks']:6d}")
     t = b["totals"]
     print(f"total: {t['runs']} DEM jobs, ~{t['core_hours']:.3g} core-hours at their ranks "
           f"(~{t['core_hours_1rank']:.3g} on 1 rank each), {t['peak_ranks']} ranks if all run "

@@ -9,9 +9,10 @@ Each row is one short real LAMMPS run through segflow's driver (``segflow.run.ru
 cell's reduced preset scaled by its geometry to about ``--sizes`` flowing grains, with the
 contact law's LAMMPS implementation forced to each ``--pair-styles`` entry (same linear
 springs and restitution; ``hertz`` rows use the Hertz chute preset). The grains settle for
-``--settle`` steps, by default the preset's own settling time (a pour is mostly free fall, a cheaper workload than the dense flow
-that a paper run spends its steps on), then the production stage runs ``--steps`` steps; only
-that stage is measured, from LAMMPS's own ``Loop time`` line and its ``% CPU use`` line:
+``--settle`` steps, by default the preset's own settling time (a pour is mostly free fall, a
+cheaper workload than the dense flow that a paper run spends its steps on), then the
+production stage runs ``--steps`` steps; only that stage is measured, from LAMMPS's own
+``Loop time`` line and its ``% CPU use`` line:
 
     cpu_s = loop time x ranks x (% CPU use / 100)
 
@@ -121,7 +122,7 @@ def measure(case, folder: Path, ranks: int) -> dict:
         "cpu_use_pct": float(pct), "cpu_s_per_step": cpu / int(steps),
         "load1": round(load[0], 2), "load5": round(load[1], 2), "load15": round(load[2], 2),
         "cores": os.cpu_count(),
-        "date": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "date": dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "lammps_version": VERSION.findall(log)[0].strip(),
     }
 

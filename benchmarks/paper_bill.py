@@ -39,8 +39,14 @@ import yaml
 
 from segflow.campaign import read_sweep_table, sweep_rows
 from segflow.case import CaseWarning, derive, load_case
-from segflow.cost import (COST_FACTOR, decomposition, estimate, ghost_fraction,
-                          max_useful_ranks, processor_grid)
+from segflow.cost import (
+    COST_FACTOR,
+    decomposition,
+    estimate,
+    ghost_fraction,
+    max_useful_ranks,
+    processor_grid,
+)
 from segflow.presets import merge, preset, resolve
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -201,7 +207,8 @@ def print_bill(b: dict[str, Any]) -> None:
           f"{b['retries']}, time limit at most {b['max_runtime_min']} min); estimates "
           f"\u00b1 \u00d7{f:g}")
     head = (f"{'case':52s} {'grains':>7s} {'ranks':>5s} {'mem MB':>6s} {'limit':>9s} "
-            f"{'core-h':>7s} {'wall h':>7s} {'tries':>5s} {'dumps':>8s} {'ghosts':>6s} {'useful':>6s}")
+            f"{'core-h':>7s} {'wall h':>7s} {'tries':>5s} {'dumps':>8s} {'ghosts':>6s} "
+            f"{'useful':>6s}")
     print(head)
     for r in b["jobs"]:
         tries = "-" if r["attempts"] is None else str(r["attempts"])

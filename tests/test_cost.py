@@ -76,9 +76,10 @@ def test_the_model_fitted_to_part_of_the_runs_predicts_the_held_out_runs_within_
     table = cost.fit_step_cost(train)
     ratios = cost.prediction_ratios(held, _model(table))
     worst = cost.worst_factor(ratios)
-    assert worst <= cost.COST_FACTOR, sorted(zip(ratios, (r["command"] for r in held)))
+    assert worst <= cost.COST_FACTOR, sorted(
+        zip(ratios, (r["command"] for r in held), strict=True))
     # and the factor is not padded: it is within 1.5x of the worst held-out miss
-    assert cost.COST_FACTOR <= 1.5 * worst
+    assert 1.5 * worst >= cost.COST_FACTOR
 
 
 def test_the_constant_throughput_model_fails_the_same_check(runs):

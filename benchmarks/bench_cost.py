@@ -111,8 +111,10 @@ def measure(case, folder: Path, ranks: int) -> dict:
     out = run_case(case, folder, nprocs=ranks)
     log = (out / "log.lammps").read_text(errors="replace")
     sec, _, steps, atoms = LOOP.findall(log)[-1]
-    pct, tasks, threads = CPU_USE.findall(log)[-1]
-    cpu = float(sec) * int(tasks) * int(threads) * float(pct) / 100.0
+    # LAMMPS's % CPU use is the ranks' mean CPU time over the loop time (a rank's OpenMP
+    # threads included)
+    pct, tasks, _ = CPU_USE.findall(log)[-1]
+    cpu = float(sec) * int(tasks) * float(pct) / 100.0
     d = derive(case)
     return {
         "kind": d.cell.kind, "dimension": int(d.dimension),

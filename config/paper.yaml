@@ -27,14 +27,12 @@ sweeps:
     columns: {large: grains.volume_fractions.large, small: grains.volume_fractions.small}
     table: config/sweeps/chute2d.tsv
   # ---- paper-scale runs of the validation claims that 2 cores cannot resolve (README,
-  # "Validation campaign"). Cost: grains x steps (segflow validate), core-hours at the measured
-  # throughput of benchmarks/bench_dem.py (8.7 M atom-steps/s per core, linear contacts on a
-  # poured bed; pair_style granular, used for Hertz and unequal masses, runs ~1.8x slower:
-  # 4.8 M atom-steps/s).
+  # "Validation campaign"). Cost: grains x steps (segflow validate); core-hours, wall time
+  # and dumps of every job: python benchmarks/paper_bill.py (docs/cluster.md).
   chute3d_validation:
     # LIGGGHTS chute study: alpha(t) faster on the steeper slope, final alpha up with friction.
-    # 43,178 grains x 1.17e7 steps = 5.05e11 atom-steps per run; 2 runs beside chute-dem-segregation:
-    # 1.0e12 atom-steps, ~58 core-hours (Hertz)
+    # 22,668 grains x 1.17e7 steps = 2.65e11 atom-steps per run (Hertz), 2 runs beside
+    # chute-dem-segregation
     preset: chute-dem-segregation
     description: LIGGGHTS chute study set-up from a layered start, a steeper slope and a larger friction
     columns: {angle_deg: cell.angle_deg, friction: contact.friction}
@@ -43,8 +41,8 @@ sweeps:
       - {angle_deg: 25.0, friction: 0.6}
   chute2d_validation:
     # 2D chute study, mu_s of the affine mu(I) fit against the large fraction (its figure 4):
-    # two slopes at each of four fractions; 3,308 grains x 1.49e7 steps = 4.9e10 atom-steps per
-    # run, 8 runs: 3.9e11 atom-steps, ~23 core-hours (pair_style granular)
+    # two slopes at each of four fractions; 1,388 to 4,077 grains x 1.16e7 steps per run, 8 runs
+    # (pair_style granular)
     preset: chute2d-large-grains-friction
     description: 2D chute study, four large fractions at 22 and 26 deg
     columns:
@@ -62,7 +60,7 @@ sweeps:
       - {large: 0.9, small: 0.1, angle_deg: 26.0}
   shear_rising_validation:
     # Bancroft & Johnson 2021: kappa independent of the rising fraction. 1,848 grains x 6.4e6
-    # steps = 1.2e10 atom-steps per run, 2 runs: 2.4e10 atom-steps, ~0.8 core-hours
+    # steps = 1.2e10 atom-steps per run, 2 runs
     preset: shear-bancroft-johnson-2021
     description: Bancroft & Johnson 2021 buoyancy cell with a quarter and three quarters of the grains rising
     overrides:

@@ -20,7 +20,10 @@ jobs: 100
 latency-wait: 60
 rerun-incomplete: true
 retries: 1                       # a DEM job killed at its time limit resumes from its checkpoint,
-                                 # with mpi.retry_runtime_factor (default 2) x its time limit
+                                 # with mpi.retry_runtime_factor (default 2) x its time limit, at
+                                 # most mpi.max_runtime (the partition's): a run longer than that
+                                 # is a chain of attempts, which retries must cover
+                                 # (benchmarks/paper_bill.py counts them)
 printshellcmds: true
 slurm-status-command: squeue
 config:

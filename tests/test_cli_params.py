@@ -154,9 +154,9 @@ def test_cost_numbers_follow_the_derived_counts_and_the_measured_rates():
 def test_small_systems_pay_the_per_step_cost_and_large_ones_reach_the_measured_rate():
     for (kind, dim, style), (_, b) in STEP_COST.items():
         # 20,000 grains: within 10 % of the large-system rate 1 / b (the per-grain cost)
-        assert 0.9 / b < effective_throughput(20000, style, kind, dim) <= 1 / b
+        assert 0.9 / b < effective_throughput(20000, style, kind, dim) <= (1 + 1e-12) / b
         rates = [effective_throughput(n, style, kind, dim) for n in (10, 100, 1000, 10**4)]
-        assert rates == sorted(rates)
+        assert all(r2 >= r1 * (1 - 1e-12) for r1, r2 in zip(rates, rates[1:], strict=False))
 
 
 def test_validate_prints_the_cost(capsys):

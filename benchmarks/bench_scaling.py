@@ -9,7 +9,8 @@ Run:  .venv/bin/python benchmarks/bench_scaling.py [--grains 3000] [--settle 0.5
    2-rank rate over the 1-rank rate (strong scaling, same grains).
 2. For each paper-scale preset the cost table: grains and steps (``derive``, what
    ``segflow validate`` prints), atom-steps = grains x steps, core-hours at the 1-rank rate of
-   that cell measured in 1. (a lower bound: more ranks add communication), and the dump volume
+   that cell measured in 1. (more ranks add communication; segflow.cost's estimate, fitted to
+   benchmarks/data/cost_runs.csv, is the one segflow prints), and the dump volume
    (frames x grains x bytes per grain-line measured in 1., particles + contacts dumps).
 """
 

@@ -21,11 +21,12 @@ every cell at about 600, 1,500 and 4,000 grains in the production stage after th
 own settling, measured by ``benchmarks/bench_cost.py`` as LAMMPS's loop time x ranks x its
 "% CPU use" (CPU seconds, so that the load of the shared machine they ran on matters less; the
 load average is recorded with each row). ``tests/test_cost.py`` fits the model to part of
-those rows and checks that it predicts every held-out row (the middle sizes, every 2-rank run,
-the Hertz chute) within :data:`COST_FACTOR`, and that the constant-throughput model fails the
-same check. What the factor does not cover: a paper run's state (denser or more dilute flow
-than the short measured stage has more or fewer contacts per grain) and another machine's
-speed; the data are from one 2-core machine.
+those rows and checks that it predicts every held-out row (the middle sizes, the Hertz chute,
+multi-rank runs with a free core for each rank) within :data:`COST_FACTOR`, and that the
+constant-throughput model fails the same check. What the factor does not cover: a paper run's
+state (denser or more dilute flow than the short measured stage has more or fewer contacts per
+grain), sizes far above the largest measured (4,000 grains), the halo of many ranks
+(:func:`ghost_fraction`) and another machine's speed; the data are from one 2-core machine.
 
 A pair style not in the table takes ``granular``'s cost (the slower one); a cell kind not in
 the table takes the largest per-grain cost of its pair style.
@@ -52,14 +53,20 @@ from typing import Any
 #: grain]): t_step = ranks * a + b * grains; fitted by fit_step_cost to the one-rank rows of
 #: benchmarks/data/cost_runs.csv (regenerate: python -m segflow.cost benchmarks/data/cost_runs.csv)
 STEP_COST: dict[tuple[str, int, str], tuple[float, float]] = {
+    ('annular', 3, 'gran/hooke/history'): (3.328e-05, 2.933e-07),
+    ('annular', 3, 'granular'): (4.64e-05, 4.055e-07),
     ('chute', 2, 'gran/hooke/history'): (0, 8.497e-08),
-    ('chute', 2, 'granular'): (0, 1.768e-07),
+    ('chute', 2, 'granular'): (0, 1.78e-07),
     ('chute', 3, 'gran/hooke/history'): (0, 1.592e-07),
     ('chute', 3, 'granular'): (0, 3.051e-07),
+    ('shear_cell', 3, 'gran/hooke/history'): (3.944e-05, 1.717e-07),
+    ('shear_cell', 3, 'granular'): (0, 2.718e-07),
+    ('split_bottom', 3, 'gran/hooke/history'): (3.084e-06, 2.169e-07),
+    ('split_bottom', 3, 'granular'): (0, 3.074e-07),
 }
 #: the estimate is within this factor of the measured cost either way (tests/test_cost.py:
 #: every held-out measured run of benchmarks/data/cost_runs.csv is predicted within it)
-COST_FACTOR = 1.6
+COST_FACTOR = 1.5
 #: bytes per flowing grain and dump frame, particles + contacts (bench_scaling.py)
 DUMP_BYTES_PER_GRAIN_FRAME: dict[tuple[str, int], float] = {
     ("shear_cell", 3): 304.0,

@@ -197,6 +197,8 @@ def bill(configfile: Path, profile: Path, render: Path | None = None) -> dict[st
             "peak_ranks": sum(r["tasks"] for r in rows),
             "longest_wall_hours": max(r["wall_hours"] for r in rows),
             "dump_gb": sum(r["dump_gb"] for r in rows),
+            "beyond_retries": [r["case"] for r in rows
+                               if r["attempts"] is None or r["attempts"] > retries + 1],
         },
     }
 
@@ -221,6 +223,9 @@ def print_bill(b: dict[str, Any]) -> None:
           f"(~{t['core_hours_1rank']:.3g} on 1 rank each), {t['peak_ranks']} ranks if all run "
           f"at once, the longest ~{t['longest_wall_hours']:.3g} h of wall time, "
           f"~{t['dump_gb']:.3g} GB of dumps")
+    if t["beyond_retries"]:
+        print(f"needs more attempts than retries + 1 = {b['retries'] + 1} (raise retries in "
+              f"the profile, or mpi.max_runtime): {', '.join(t['beyond_retries'])}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,5 +1,5 @@
 """How far each cell's paper-size run scales on MPI: the halo model of its decomposition, and
-the measured 1-vs-2-rank CPU cost of the same decomposition (docs/performance.md).
+the measured 1-vs-2-rank CPU cost (docs/performance.md).
 
 Run:  .venv/bin/python benchmarks/scaling_limits.py [--data benchmarks/data/cost_runs.csv]
 
@@ -10,11 +10,12 @@ Run:  .venv/bin/python benchmarks/scaling_limits.py [--data benchmarks/data/cost
    rank count where that stays at most 50 %.
 2. Measured: for each 2-rank run of ``--data`` and the 1-rank run of the same cell, size and
    pair style, the extra CPU per step of the 2-rank run (``cpu2 / cpu1 - 1``: halo exchange,
-   ghost neighbour lists and ghost contacts, computed on both ranks with ``newton off``)
-   against the ghost fraction ``g2`` of that run's own 2-rank grid. ``alpha = (cpu2 / cpu1 - 1)
-   / g2`` is the CPU cost of a ghost relative to an owned grain; ``P_meas`` is the largest rank
-   count of the paper-size run where ``alpha x ghost fraction`` stays at most 50 % (the ranks
-   then spend at most a third of their time on the halo).
+   ghost neighbour lists and ghost contacts, computed on both ranks with ``newton off``, and
+   any spinning of a rank that waits for a descheduled partner) next to the ghost fraction
+   ``g2`` of that run's own 2-rank grid, the load average it ran at and its ranks' % CPU use
+   (low: the ranks were descheduled for most of the loop). Where ``extra`` is
+   far above ``g2`` (a 2D chute cut into two 170 d halves has g2 = 0.03) the waiting
+   dominates: such runs measure the machine's load, not the decomposition.
 """
 
 from __future__ import annotations
@@ -46,9 +47,9 @@ def _load(spec):
         return load_case(spec)
 
 
-def measured_alpha(rows: list[dict]) -> dict[tuple[str, int], list[tuple[str, float, float]]]:
-    """(kind, dim) -> [(label, cpu2/cpu1 - 1, g2)] from the 2-rank rows and their 1-rank twins."""
-    out: dict[tuple[str, int], list[tuple[str, float, float]]] = {}
+def measured_extra(rows: list[dict]) -> list[tuple[str, float, float, float, float]]:
+    """[(label, cpu2/cpu1 - 1, g2, load, % CPU use)] of the 2-rank rows with a 1-rank twin."""
+    out = []
     for r2 in (r for r in rows if r["ranks"] == 2):
         twins = [r for r in rows if r["ranks"] == 1 and r["cell"] == r2["cell"]
                  and r["pair_style"] == r2["pair_style"] and r["grains"] == r2["grains"]]
@@ -59,8 +60,8 @@ def measured_alpha(rows: list[dict]) -> dict[tuple[str, int], list[tuple[str, fl
         case = sized_case(r2["cell"], r2["grains"], style, 100, 0)
         box, pattern, w = decomposition(case)
         g2 = ghost_fraction(box, processor_grid(box, 2, pattern), w)
-        out.setdefault((r2["kind"], r2["dimension"]), []).append(
-            (f"{r2['grains']} {r2['pair_style']}", extra, g2))
+        out.append((f"{r2['cell']} {r2['grains']} {r2['pair_style']}", extra, g2,
+                    r2["load1"], r2["cpu_use_pct"]))
     return out
 
 
@@ -68,31 +69,24 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=ROOT / "benchmarks" / "data" / "cost_runs.csv")
     args = ap.parse_args(argv)
-    meas = measured_alpha(read_runs(args.data))
     print("measured 2-rank runs: extra CPU per step over 1 rank, ghost fraction g2 of the "
-          "2-rank grid, alpha = extra / g2")
-    alphas = {}
-    for key, items in sorted(meas.items()):
-        for label, extra, g2 in items:
-            print(f"  {key[0]:12s} {key[1]}D {label:28s} extra {extra:+6.1%}  g2 {g2:5.2f}  "
-                  f"alpha {extra / g2:5.2f}")
-        alphas[key] = max(max(e / g for _, e, g in items), 0.0)
+          "2-rank grid, load average at the start, the ranks' % CPU use")
+    for label, extra, g2, load, pct in measured_extra(read_runs(args.data)):
+        print(f"  {label:34s} extra {extra:+7.1%}  g2 {g2:5.2f}  load {load:4.1f}  "
+              f"{pct:3.0f}% CPU")
     print(f"\npaper-size runs: LAMMPS grid, ghost width w, P50 (ghosts <= {LIMIT:.0%} of owned "
-          "grains), P_meas (alpha x ghosts <= 50 %, alpha the largest measured for the cell)")
-    for key, names in PAPER.items():
+          "grains) and its grid, the ghost fraction at 2x P50 ranks")
+    for names in PAPER.values():
         for name in names:
             case = _load(PRESETS[name])
             d = derive(case)
             box, pattern, w = decomposition(case, d)
             p50 = max_useful_ranks(box, w, pattern, LIMIT, max_ranks=1024)
-            a = alphas.get(key)
-            pm = "-" if not a else str(max_useful_ranks(box, w, pattern, LIMIT / a,
-                                                        max_ranks=1024))
+            g_twice = ghost_fraction(box, processor_grid(box, 2 * p50, pattern), w)
             lengths = " x ".join(f"{v:.3g}" for v in box)
             print(f"  {name:30s} {d.n_flowing:6d} grains  box {lengths:18s} "
                   f"processors {pattern}  w {w:.3g}  P50 {p50:3d} "
-                  f"{processor_grid(box, p50, pattern)}  P_meas {pm}")
-
+                  f"{processor_grid(box, p50, pattern)}  at {2 * p50}: {g_twice:.2f}")
 
 if __name__ == "__main__":
     main(sys.argv[1:])

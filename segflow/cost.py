@@ -22,7 +22,7 @@ own settling, measured by ``benchmarks/bench_cost.py`` as LAMMPS's loop time x r
 "% CPU use" (CPU seconds, so that the load of the shared machine they ran on matters less; the
 load average is recorded with each row). ``tests/test_cost.py`` fits the model to part of
 those rows and checks that it predicts every held-out row (the middle sizes, the Hertz chute,
-multi-rank runs with a free core for each rank) within :data:`COST_FACTOR`, and that the
+the 2-rank runs whose ranks kept their cores) within :data:`COST_FACTOR`, and that the
 constant-throughput model fails the same check. What the factor does not cover: a paper run's
 state (denser or more dilute flow than the short measured stage has more or fewer contacts per
 grain), sizes far above the largest measured (4,000 grains), the halo of many ranks

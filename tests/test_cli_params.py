@@ -4,6 +4,7 @@ typed ``--config`` overrides in campaigns, and the calibration without a shear-c
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import warnings
@@ -156,7 +157,7 @@ def test_small_systems_pay_the_per_step_cost_and_large_ones_reach_the_measured_r
         # 20,000 grains: within 10 % of the large-system rate 1 / b (the per-grain cost)
         assert 0.9 / b < effective_throughput(20000, style, kind, dim) <= (1 + 1e-12) / b
         rates = [effective_throughput(n, style, kind, dim) for n in (10, 100, 1000, 10**4)]
-        assert all(r2 >= r1 * (1 - 1e-12) for r1, r2 in zip(rates, rates[1:], strict=False))
+        assert all(r2 >= r1 * (1 - 1e-12) for r1, r2 in itertools.pairwise(rates))
 
 
 def test_validate_prints_the_cost(capsys):

@@ -3,8 +3,8 @@
 The model (segflow.cost: t_step = ranks * a + b * grains per cell kind, dimension and pair
 style) is fitted to the one-rank runs at the smallest and the largest size of each cell and
 pair style, and must predict every other measured run (the middle sizes, the Hertz chute
-through the linear contacts' fit of pair_style granular, multi-rank runs taken with a core
-free for each rank) within COST_FACTOR, the factor that `segflow validate` quotes. The
+through the linear contacts' fit of pair_style granular, the 2-rank runs whose ranks kept
+their cores) within COST_FACTOR, the factor that `segflow validate` quotes. The
 constant-throughput model (one atom-steps/s figure per pair style, what the estimate used to
 be built on) fails that check on the same rows, so the check can tell a wrong model. The halo
 model is checked on slabs and columns of a periodic box, where the ghost count is exact.
@@ -32,16 +32,22 @@ def runs():
     return cost.read_runs(DATA)
 
 
+#: a multi-rank run whose ranks ran less than this share of its loop (LAMMPS's % CPU use)
+#: shared its cores with other work
+MIN_CPU_USE_PCT = 70.0
+
+
 def _oversubscribed(r) -> bool:
-    """A multi-rank run on a machine with fewer free cores than ranks: a rank that waits for a
-    descheduled partner spins in MPI and its CPU time counts the waiting."""
-    return r["ranks"] > 1 and r["load1"] + r["ranks"] > r["cores"]
+    """A multi-rank run whose ranks were descheduled for much of the loop (% CPU use below
+    MIN_CPU_USE_PCT): a rank that waits for a descheduled partner spins in MPI, and that
+    waiting counts as CPU time."""
+    return r["ranks"] > 1 and r["cpu_use_pct"] < MIN_CPU_USE_PCT
 
 
 def _split(rows):
     """(training, held out): training = the one-rank linear-contact runs at the smallest and
     the largest size of each (cell, pair style); every other row is held out, except the
-    multi-rank runs taken on an oversubscribed machine."""
+    multi-rank runs whose ranks were descheduled."""
     one = [r for r in rows if r["ranks"] == 1 and r["contact_model"] == "linear"]
     train = []
     for key in {cost.run_key(r) for r in one}:
@@ -110,14 +116,14 @@ def test_the_estimate_uses_the_fit_of_all_one_rank_runs(runs):
     assert cost.worst_factor(cost.prediction_ratios(fair, _model(None))) <= cost.COST_FACTOR
 
 
-def test_two_ranks_on_an_oversubscribed_machine_cost_more_cpu_than_the_model_says(runs):
-    """The 2-rank rows were taken with the 2 cores shared (load average above 2): their CPU
-    time per step is above the model's (each rank's spinning while the other is descheduled
-    counts), which is why they are data for docs/performance.md but not held-out rows of the
-    factor test."""
+def test_descheduled_two_rank_runs_cost_more_cpu_than_the_model_says(runs):
+    """The 2-rank rows whose ranks got a quarter of a core (the 2 cores shared with other
+    work) cost more CPU per step than the model's (a rank's spinning while the other is
+    descheduled counts), which is why they are data for docs/performance.md but not held-out
+    rows of the factor test; the 2-rank rows that kept their cores are held out."""
     busy = [r for r in runs if _oversubscribed(r)]
-    assert busy
-    assert all(q < 1.0 for q in cost.prediction_ratios(busy, _model(None)))
+    assert busy and all(q < 1.0 for q in cost.prediction_ratios(busy, _model(None)))
+    assert any(r["ranks"] == 2 for r in _split(runs)[1])
 
 
 def test_the_estimate_is_the_model_times_the_steps_and_says_its_factor():

@@ -7,6 +7,7 @@ adds up to what `segflow presets` and the dry run's own cost lines say.
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 import sys
@@ -16,6 +17,7 @@ import pytest
 import yaml
 
 from benchmarks.paper_bill import bill
+from segflow.cost import COST_FACTOR
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "config" / "paper.yaml"
@@ -109,3 +111,27 @@ def test_the_bill_command_prints_the_total_that_docs_cluster_quotes(paper_bill):
     m = re.search(r"total: (\d+) DEM jobs, ~([\d.]+) core-hours at their ranks", doc)
     assert m and int(m[1]) == b["totals"]["runs"]
     assert float(m[2]) == pytest.approx(b["totals"]["core_hours"], rel=5e-3)
+
+
+def test_a_run_longer_than_the_partition_limit_becomes_a_chain_of_attempts(tmp_path):
+    """With a 4 h partition limit the annular cell (~6.7 h at its 40 ranks, ~10 h at
+    COST_FACTOR x that) asks 240 min on every attempt and needs a chain of attempts, each
+    resuming from the last checkpoint and repeating up to one checkpoint interval: more than
+    the profile's retries cover, which the bill names."""
+    pytest.importorskip("snakemake_executor_plugin_slurm")
+    cfg = yaml.safe_load(PAPER.read_text())
+    cfg["mpi"]["max_runtime"] = 240
+    path = tmp_path / "paper.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    b = bill(path, PROFILE)
+    ann = next(r for r in b["jobs"] if r["case"] == "annular")
+    assert ann["runtime_min"] == ann["runtime_min_attempt2"] == 240
+    need = COST_FACTOR * 60.0 * ann["wall_hours"]
+    ckpt = ann["checkpoint_every_steps"] * 60.0 * ann["wall_hours"] / ann["steps"]
+    assert 0 < ckpt < 240 < need
+    assert ann["attempts"] == 1 + math.ceil((need - 240) / (240 - ckpt)) > b["retries"] + 1
+    assert "annular" in b["totals"]["beyond_retries"]
+    for r in b["jobs"]:
+        assert r["runtime_min"] <= 240
+        if r["case"] not in b["totals"]["beyond_retries"]:
+            assert r["attempts"] <= b["retries"] + 1

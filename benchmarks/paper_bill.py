@@ -12,14 +12,15 @@ Run:  .venv/bin/python benchmarks/paper_bill.py [--configfile config/paper.yaml]
    overrides, then the sweep row) and, with ``--render DIR``, rendered to an engine script;
    its grains and steps must be those of the dry run's cost line;
 3. per job: :func:`segflow.cost.estimate` on 1 rank (what ``segflow presets`` and
-   ``segflow validate`` print) and on the job's ranks, the wall time there, and the restart
+   ``segflow validate`` print) and on the job's ranks with the halo of its processor grid
+   (step 4; :data:`segflow.cost.GHOST_COST` a ghost grain), the wall time there, and the restart
    chain: how many attempts (``retries`` + 1 at most) the time limits of attempts 1, 2, ...
    need to cover the run at ``COST_FACTOR`` x its estimate, each resubmission losing up to
    one checkpoint interval of work;
 4. per job the halo model of its decomposition (:func:`segflow.cost.ghost_fraction`): ghost
    grains per owned grain on the processor grid LAMMPS picks for its ranks, and the rank count
    where that reaches 50 % (``useful``; docs/performance.md). The wall time assumes the work
-   shared evenly: above ``useful`` ranks it is optimistic.
+   shared evenly between the ranks.
 """
 
 from __future__ import annotations
@@ -157,13 +158,14 @@ def bill(configfile: Path, profile: Path, render: Path | None = None) -> dict[st
             render_case(case, render / cid)
         job = jobs1[cid]
         p = job["tasks"]
-        wall_min = c.wall_hours_at(p) * 60.0
+        box, pattern, width = decomposition(case, d)
+        grid = processor_grid(box, p, pattern)
+        ghosts = ghost_fraction(box, grid, width)
+        wall_min = c.wall_hours_at(p, ghosts) * 60.0
         step_min = wall_min / max(c.steps, 1)
         ckpt_min = d.restart_every * step_min if d.restart_every else math.inf
         limits = [job["runtime_min"], jobs2[cid]["runtime_min"]]
         k = chain(limits, COST_FACTOR * wall_min, ckpt_min)
-        box, pattern, width = decomposition(case, d)
-        grid = processor_grid(box, p, pattern)
         rows.append({
             "case": cid, "preset": rec["preset"], "kind": d.cell.kind,
             "dimension": int(d.dimension), "pair_style": c.pair_style, "grains": c.grains,
@@ -173,10 +175,10 @@ def bill(configfile: Path, profile: Path, render: Path | None = None) -> dict[st
             "tasks": p, "threads": job["threads"], "mpi": job["mpi"],
             "mem_mb": job["mem_mb"], "runtime_min": job["runtime_min"],
             "runtime_min_attempt2": jobs2[cid]["runtime_min"],
-            "core_hours": c.core_hours_at(p), "wall_hours": wall_min / 60.0,
+            "core_hours": c.core_hours_at(p, ghosts), "wall_hours": wall_min / 60.0,
             "checkpoint_every_steps": d.restart_every, "attempts": k,
             "dump_gb": c.dump_gb, "grid": list(grid),
-            "ghost_fraction": ghost_fraction(box, grid, width),
+            "ghost_fraction": ghosts,
             "useful_ranks": max_useful_ranks(box, width, pattern, max_ranks=1024),
         })
     return {

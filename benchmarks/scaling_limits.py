@@ -57,7 +57,9 @@ def measured_extra(rows: list[dict]) -> list[tuple[str, float, float, float, flo
             continue
         extra = r2["cpu_s_per_step"] / twins[-1]["cpu_s_per_step"] - 1.0
         style = "hertz" if r2["contact_model"] == "hertz" else r2["pair_style"]
-        case = sized_case(r2["cell"], r2["grains"], style, 100, 0)
+        target = int(r2["command"].split("--sizes ")[1].split()[0])  # the size asked for
+        case = sized_case(r2["cell"], target, style, 100, 0)
+        assert derive(case).n_flowing == r2["grains"], r2["command"]
         box, pattern, w = decomposition(case)
         g2 = ghost_fraction(box, processor_grid(box, 2, pattern), w)
         out.append((f"{r2['cell']} {r2['grains']} {r2['pair_style']}", extra, g2,

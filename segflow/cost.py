@@ -77,6 +77,10 @@ DUMP_BYTES_PER_GRAIN_FRAME: dict[tuple[str, int], float] = {
 }
 #: bytes per grain and frame where a cell is not in the table (the largest measured)
 DEFAULT_DUMP_BYTES = 405.0
+#: CPU cost of a ghost grain relative to an owned one: the extra CPU per step of the 2-rank
+#: runs whose ranks kept their cores, over their ghost fraction (annular 0.116 / 0.135,
+#: split-bottom 0.124 / 0.141; benchmarks/scaling_limits.py), averaged
+GHOST_COST = 0.87
 #: a run above this many core-hours asks for confirmation
 CONFIRM_CORE_HOURS = 10.0
 #: a run above this many GB of dumps asks for confirmation
@@ -103,14 +107,17 @@ class Cost:
     def dump_gb(self) -> float:
         return self.dump_bytes / 1e9
 
-    def core_hours_at(self, ranks: int) -> float:
-        """Core-hours of the run on ``ranks`` ranks (each rank pays the per-step cost a)."""
+    def core_hours_at(self, ranks: int, ghosts: float = 0.0) -> float:
+        """Core-hours of the run on ``ranks`` ranks: each rank pays the per-step cost ``a``,
+        and ``ghosts`` ghost grains per owned grain (:func:`ghost_fraction` of its grid) cost
+        :data:`GHOST_COST` of a grain each."""
         a, b = self.step_cost
-        return self.steps * (int(ranks) * a + b * self.grains) / 3600.0
+        return self.steps * (int(ranks) * a
+                             + b * self.grains * (1.0 + GHOST_COST * ghosts)) / 3600.0
 
-    def wall_hours_at(self, ranks: int) -> float:
+    def wall_hours_at(self, ranks: int, ghosts: float = 0.0) -> float:
         """Wall-clock hours on ``ranks`` ranks, the work shared evenly between them."""
-        return self.core_hours_at(ranks) / int(ranks)
+        return self.core_hours_at(ranks, ghosts) / int(ranks)
 
     def to_json(self) -> dict[str, Any]:
         return {**asdict(self), "dump_gb": self.dump_gb,

@@ -151,6 +151,29 @@ def test_unmeasured_pair_styles_and_cells_take_the_dearer_figures():
 
 
 # ------------------------------------------------------------------ the halo model
+def test_the_ghost_cost_is_the_measured_extra_cpu_per_ghost_grain(runs):
+    """GHOST_COST: the extra CPU per step of each 2-rank run whose ranks kept their cores over
+    its 1-rank twin, divided by the ghost fraction of that run's own 2-rank grid (rebuilt as
+    bench_cost.py built the case), averaged."""
+    from benchmarks.bench_cost import sized_case
+
+    per_ghost = []
+    for r2 in (r for r in runs if r["ranks"] == 2 and not _oversubscribed(r)):
+        twin = next(r for r in runs if r["ranks"] == 1 and r["cell"] == r2["cell"]
+                    and r["pair_style"] == r2["pair_style"] and r["grains"] == r2["grains"])
+        target = int(r2["command"].split("--sizes ")[1].split()[0])  # the size asked for
+        case = sized_case(r2["cell"], target, r2["pair_style"], 100, 0)
+        assert derive(case).n_flowing == r2["grains"]
+        box, pattern, w = cost.decomposition(case)
+        g2 = cost.ghost_fraction(box, cost.processor_grid(box, 2, pattern), w)
+        per_ghost.append((r2["cpu_s_per_step"] / twin["cpu_s_per_step"] - 1.0) / g2)
+    assert len(per_ghost) >= 2
+    assert pytest.approx(sum(per_ghost) / len(per_ghost), abs=0.01) == cost.GHOST_COST
+    # a ghost costs about an owned grain (it is integrated by its owner, but its contacts are
+    # computed on both ranks): neither free nor several grains' worth
+    assert all(0.5 < q < 1.5 for q in per_ghost)
+
+
 def test_slabs_of_a_periodic_box_have_the_exact_ghost_fraction_and_rank_limit():
     """Slabs (grid P x 1 x 1) of length L / P with a ghost shell of width w on both faces
     hold 2 w P / L ghosts per owned grain at uniform density: at most 50 % up to

@@ -18,6 +18,7 @@ import yaml
 
 from benchmarks.paper_bill import bill
 from segflow.cost import COST_FACTOR
+from segflow.cost import GHOST_COST as COST_GHOST
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = ROOT / "config" / "paper.yaml"
@@ -98,8 +99,12 @@ def test_the_bill_adds_up_to_the_presets_and_the_dry_run_totals(paper_bill):
     assert dry["runs"] == t["runs"] == len(b["jobs"])
     assert t["core_hours_1rank"] == pytest.approx(dry["core_hours"], rel=5e-3)
     assert t["dump_gb"] == pytest.approx(dry["dump_gb"], rel=5e-3)
-    # at its ranks each job pays every rank's fixed per-step cost on top of the 1-rank figure
+    # at its ranks each job pays every rank's fixed per-step cost and its halo on top of the
+    # 1-rank figure
     assert t["core_hours"] >= t["core_hours_1rank"]
+    for r in b["jobs"]:
+        assert r["core_hours"] >= r["core_hours_1rank"] * (
+            1 + COST_GHOST * r["ghost_fraction"]) * (1 - 1e-9), r["case"]
     assert t["peak_ranks"] == sum(r["tasks"] for r in b["jobs"])
 
 
@@ -114,7 +119,7 @@ def test_the_bill_command_prints_the_total_that_docs_cluster_quotes(paper_bill):
 
 
 def test_a_run_longer_than_the_partition_limit_becomes_a_chain_of_attempts(tmp_path):
-    """With a 4 h partition limit the annular cell (~6.7 h at its 40 ranks, ~10 h at
+    """With a 4 h partition limit the annular cell (~9.7 h at its 40 ranks, ~14.5 h at
     COST_FACTOR x that) asks 240 min on every attempt and needs a chain of attempts, each
     resuming from the last checkpoint and repeating up to one checkpoint interval: more than
     the profile's retries cover, which the bill names."""

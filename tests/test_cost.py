@@ -203,3 +203,25 @@ def test_columns_of_a_square_box_follow_lammps_grid_choice_and_the_shell_product
     frac = [cost.ghost_fraction(box, cost.processor_grid(box, n, "* * 1"), w)
             for n in range(1, 257)]
     assert frac[p - 1] <= 0.5 and all(f > 0.5 for f in frac[p:])
+
+
+@pytest.mark.parametrize("name", ["chute-coupled-ngf-reduced",
+                                  "chute2d-large-grains-friction-reduced",
+                                  "shear-bancroft-johnson-2021-reduced",
+                                  "annular-coupled-ngf-reduced", "split-bottom-reduced"])
+def test_the_halo_model_uses_the_processor_grid_each_template_sets(name, tmp_path):
+    from segflow.render import render_case
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CaseWarning)
+        case = load_case(PRESETS[name])
+    script = render_case(case, tmp_path / "r")["script"].read_text()
+    lines = [ln.split(None, 1)[1].strip() for ln in script.splitlines()
+             if ln.startswith("processors")]
+    _, pattern, w = cost.decomposition(case)
+    assert lines == ([] if pattern == "* * *" else [pattern])
+    # the ghost width is the neighbour cutoff: the largest diameter plus the script's skin
+    skin = float(next(ln.split()[1] for ln in script.splitlines()
+                      if ln.startswith("neighbor")))
+    dmax = max(case.grains.d_small, case.grains.d_large) * (1 + case.grains.spread)
+    assert w == pytest.approx(dmax + skin, rel=1e-9)

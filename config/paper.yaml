@@ -8,6 +8,9 @@ cases:
   chute-dem-segregation:
     preset: chute-dem-segregation
     description: DEM chute segregation paper 3D chute, 40 x 40 x 40 d_s, Hertz, theta = 25 deg, layered start
+    # checkpoints every 10 s of 200 (the preset has none, for LIGGGHTS): a LAMMPS job killed at
+    # its time limit resumes instead of starting over
+    overrides: {run: {restart_interval: 10.0}}
   chute-coupled-ngf:
     preset: chute-coupled-ngf
     description: 3D coupled segregation-NGF poster inclined plane, H/d = 50, theta = 26 deg, c_l = 0.5
@@ -35,6 +38,7 @@ sweeps:
     # chute-dem-segregation
     preset: chute-dem-segregation
     description: LIGGGHTS chute study set-up from a layered start, a steeper slope and a larger friction
+    overrides: {run: {restart_interval: 10.0}}
     columns: {angle_deg: cell.angle_deg, friction: contact.friction}
     rows:
       - {angle_deg: 27.0, friction: 0.4}

@@ -73,8 +73,9 @@ def test_every_case_renders_and_every_dem_job_is_sized(paper_bill):
 
 def test_every_job_finishes_within_its_restart_chain(paper_bill):
     """At COST_FACTOR x its estimated wall time, a job fits its time limits within
-    retries + 1 attempts, and a job that needs more than one attempt resumes from
-    checkpoints (every paper preset writes them)."""
+    retries + 1 attempts, and every job writes checkpoints (a job killed at its limit
+    resumes instead of starting over; the campaign turns them on for the DEM chute study,
+    whose preset has none)."""
     b, _ = paper_bill
     assert b["retries"] >= 1
     for r in b["jobs"]:

@@ -2,9 +2,11 @@
 # Schema: workflow/schemas/config.schema.yaml (every key: description, units, default).
 campaign: default-reduced
 parameters: calibrated
+# the 3D chutes: two replicas of one set-up (seeds differ), each predicted from S_r and mu(I)
+# fitted on the other (leave-one-out); the 2D chutes take S_r_2d from the one at c = 0.3 (a fit)
+# and the c = 0.5 chute is predicted out of sample. Both 3D replicas stop at 400 (two chunks)
+# rather than 600, so that the second one keeps the campaign near its 20 min on 2 cores
 calibration_chute: chute
-# disks segregate differently from spheres: the 2D chutes take S_r from the one at c = 0.3 and
-# the c = 0.5 chute is predicted out of sample
 calibration_chute_2d: chute2d/large~0.3_small~0.7
 
 cases:
@@ -13,14 +15,23 @@ cases:
     description: >-
       3D periodic chute on a rough base, theta = 26 deg, d_l/d_s = 2, 8 d_s deep, started layered
       (large below small, as in the DEM chute segregation study); the layers mix, then invert
-      (alpha reaches 0.96 by t = 210 sqrt(d/g) and about 1.0 after t = 300) and the flow settles to a steady S-profile
-      (production in chunks of 200 until the kinetic energy is steady, at most 600);
-      kn/(p d) about 9e3 at the base (rigid limit)
+      (alpha reaches 0.96 by t = 210 sqrt(d/g) and about 1.0 after t = 300) and the flow settles
+      to a steady S-profile (production in chunks of 200 until the kinetic energy is steady, at
+      most 400); kn/(p d) about 9e3 at the base (rigid limit)
     overrides:
       grains: {size_ratio: 2.0}
       contact: {kn: 40000.0}
       cell: {initial: layered, height_d: 8.0}
-      run: {settle_time: 10.0, duration: 200.0, steady: {max_duration: 600.0}}
+      run: {settle_time: 10.0, duration: 200.0, steady: {max_duration: 400.0}}
+      output: {dump_interval: 5.0}
+  chute_replica:
+    preset: chute-coupled-ngf-reduced
+    description: the chute's set-up with another seed (placement, sizes, velocities)
+    overrides:
+      grains: {size_ratio: 2.0}
+      contact: {kn: 40000.0}
+      cell: {initial: layered, height_d: 8.0}
+      run: {settle_time: 10.0, duration: 200.0, steady: {max_duration: 400.0}, seed: 4242}
       output: {dump_interval: 5.0}
   annular:
     preset: annular-coupled-ngf-reduced

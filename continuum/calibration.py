@@ -43,8 +43,8 @@ from postprocess.uncertainty import (
 
 __all__ = [
     "UNITS", "calibrate", "combine_kappa", "fill_nan", "fit_diffusivity_law", "fit_mu_I",
-    "fit_segregation_rate", "flow_profiles", "mu_I", "read_profile_fields", "shear_run",
-    "solve_1d", "steady_windows",
+    "fit_segregation_rate", "fit_segregation_runs", "flow_profiles", "mu_I",
+    "read_profile_fields", "shear_run", "solve_1d", "steady_windows",
 ]
 
 #: units of the calibrated parameters (all dimensionless) and what they mean
@@ -347,33 +347,90 @@ def segregation_parameters(params: Mapping[str, float], dimension: int
     return out, "S_r"
 
 
+def _ids(value: str | Sequence[str] | None) -> list[str]:
+    if value is None:
+        return []
+    return [value] if isinstance(value, str) else list(value)
+
+
+def fit_segregation_runs(runs: Sequence[str], chute_fields: Mapping[str, Mapping[str, np.ndarray]],
+                         steady: Mapping[str, Mapping[str, Any]], *, D_a: float, D_b: float,
+                         steps: int, fit_points: int, xatol: float) -> dict[str, Any]:
+    """``S_r`` fitted on each chute of ``runs`` (:func:`fit_segregation_rate`, flow profiles of
+    its steady windows) and, for several, their Birge-ratio combination
+    (:func:`postprocess.uncertainty.combine_runs`). Each run's fit reads only its own fields,
+    so the combination over a subset is the same whatever the left-out runs' data are.
+    Returns the combined fit's keys (``S_r``, ``S_r_err``, ``rms``, ``method`` ...) with
+    ``runs`` (per-run fits, no scans) and ``scan`` (the first run's)."""
+    fits = {}
+    for cid in runs:
+        f = chute_fields[cid]
+        mask = steady_windows(f["t"], steady.get(cid, {}).get("t_start"))
+        gd, inertial, dbar = flow_profiles(f, mask)
+        fits[cid] = fit_segregation_rate(
+            f["z"], np.stack([fill_nan(c) for c in f["c_large"]]), f["t"] - f["t"][0],
+            gamma_dot=gd, inertial=inertial, d_bar=dbar, D_a=D_a, D_b=D_b, steps=steps,
+            fit_points=fit_points, xatol=xatol)
+    first = fits[runs[0]]
+    out = dict(first)
+    out["runs"] = {c: {k: v for k, v in fit.items() if k != "scan"} for c, fit in fits.items()}
+    if len(runs) > 1:
+        ok = [c for c in runs if math.isfinite(fits[c]["S_r_err"]) and fits[c]["S_r_err"] > 0]
+        if not ok:
+            raise ValueError(f"no S_r fit of {list(runs)} has a finite error > 0")
+        comb = combine_runs([fits[c]["S_r"] for c in ok], [fits[c]["S_r_err"] for c in ok])
+        out |= {"S_r": comb.mean, "S_r_err": comb.err,
+                "rms": float(np.sqrt(np.mean([fits[c]["rms"] ** 2 for c in ok]))),
+                "birge": comb.birge,
+                "method": f"inverse-variance mean of the S_r fits of {ok} (error x Birge ratio "
+                          f"when > 1); each: {first['method']}"}
+    return out
+
+
 def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
               shear_fields: Mapping[str, Mapping[str, np.ndarray]],
               chute_fields: Mapping[str, Mapping[str, np.ndarray]],
               chute_measurements: Mapping[str, Mapping[str, Any]],
-              calibration_chute: str, paper: Mapping[str, float], fit_points: int = 13,
-              steps: int = 200, xatol: float = 1e-3,
-              calibration_chute_2d: str | None = None) -> dict[str, Any]:
+              calibration_chute: str | Sequence[str], paper: Mapping[str, float],
+              fit_points: int = 13, steps: int = 200, xatol: float = 1e-3,
+              calibration_chute_2d: str | Sequence[str] | None = None,
+              leave_out: str | None = None,
+              chute_cases: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The campaign's calibration record from its measurement records and field arrays.
 
     kappa and the D_z law from the shear runs (their steady windows); mu(I) from the
-    calibration chute's interior bins in the windows after its kinetic energy became steady
+    calibration chutes' interior bins in the windows after their kinetic energy became steady
     (``chute_measurements[...]["steady"]["ke"]``) plus each shear run's steady-window mean
-    (each weighted like the chute's bins of one window);
-    S_r from the calibration chute's whole concentration history with flow profiles of its
-    steady windows. With ``calibration_chute_2d`` (a 2D chute of disks), ``S_r_2d`` is fitted the
-    same way on that chute: disks pack, collide and segregate differently from spheres (the
-    3D chute's S_r overshot the 2D chutes' segregation in the default campaign), so 2D cases
-    take their own segregation rate; kappa, the D_z law and mu(I) stay shared. Returns
-    ``calibrated`` (floats; fixed parameters with ``*_err = nan``),
-    ``formatted`` (significant digits), ``units``, ``uncertainty`` (how each error came
-    about), ``steady`` (per run), ``not_steady`` (runs used although not steady), and the
-    tables the plots need (``shear_runs``, ``mu_I_fit``, ``S_r_scan``).
+    (each weighted like a chute's bins of one window);
+    S_r from the calibration chutes' whole concentration histories with flow profiles of their
+    steady windows (:func:`fit_segregation_runs`). With ``calibration_chute_2d`` (2D chutes of
+    disks), ``S_r_2d`` is fitted the same way on those: disks pack, collide and segregate
+    differently from spheres (the 3D chute's S_r overshot the 2D chutes' segregation in the
+    default campaign), so 2D cases take their own segregation rate; kappa, the D_z law and
+    mu(I) stay shared. ``calibration_chute`` and ``calibration_chute_2d`` each name one chute
+    or a list (replicas of one set-up).
+
+    ``leave_out``: a chute dropped from both lists and from every input before anything is
+    fitted (leave-one-out: the parameters that predict it are fitted without it; its data,
+    if given, are never read). With ``chute_cases`` (validated cases of the calibration
+    chutes), ``flows`` holds each one's steady flow (:func:`continuum.prediction.flow_profile`)
+    for the predictions. Returns ``calibrated`` (floats; fixed parameters with
+    ``*_err = nan``), ``formatted`` (significant digits), ``units``, ``uncertainty`` (how each
+    error came about), ``fitted_on`` (the case ids the parameters were fitted on), ``steady``
+    (per run), ``not_steady`` (runs used although not steady), and the tables the plots need
+    (``shear_runs``, ``mu_I_fit``, ``S_r_scan``).
     """
-    for key, cid in (("calibration_chute", calibration_chute),
-                     ("calibration_chute_2d", calibration_chute_2d)):
-        if cid is not None and cid not in chute_fields:
+    runs_3d = [c for c in _ids(calibration_chute) if c != leave_out]
+    runs_2d = [c for c in _ids(calibration_chute_2d) if c != leave_out]
+    if not runs_3d:
+        raise ValueError(f"leave_out={leave_out!r} leaves no calibration chute for S_r "
+                         f"(calibration_chute = {calibration_chute!r})")
+    for key, cid in [("calibration_chute", c) for c in runs_3d] + [
+            ("calibration_chute_2d", c) for c in runs_2d]:
+        if cid not in chute_fields:
             raise KeyError(f"{key}={cid!r} is not among the chute cases {sorted(chute_fields)}")
+    chute_fields = {c: chute_fields[c] for c in runs_3d + runs_2d}
+    chute_measurements = {c: m for c, m in chute_measurements.items() if c in chute_fields}
     rows = [shear_run(m, name) for name, m in shear_measurements.items()]
     if rows:
         kap = combine_kappa(rows)
@@ -386,12 +443,16 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
     for name, meas in chute_measurements.items():
         steady[name] = _steady_of(meas, "ke")
 
-    # mu(I): steady windows of the calibration chute (interior bins) + shear steady states
-    fc = chute_fields[calibration_chute]
-    st_c = steady.get(calibration_chute, {})
-    mask = steady_windows(fc["t"], st_c.get("t_start"))
-    I_ch = fc["inertial_number"][mask][:, 2:-2]
-    mu_ch = fc["mu"][mask][:, 2:-2]
+    # mu(I): steady windows of the 3D calibration chutes (interior bins) + shear steady states
+    I_ch, mu_ch, windows = [], [], 0
+    for cid in runs_3d:
+        fc = chute_fields[cid]
+        mask = steady_windows(fc["t"], steady.get(cid, {}).get("t_start"))
+        I_ch.append(fc["inertial_number"][mask][:, 2:-2])
+        mu_ch.append(fc["mu"][mask][:, 2:-2])
+        windows += int(mask.sum())
+    n_per = max(I_ch[0].shape[1], 1)
+    I_ch, mu_ch = np.concatenate(I_ch), np.concatenate(mu_ch)
     order_ch = np.arange(I_ch.size)
     I_sh, mu_sh = [], []
     for name, fs in shear_fields.items():
@@ -400,32 +461,19 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
         mu_sh.append(float(np.nanmean(fs["mu"][m])))
     Iv = np.concatenate([I_ch.ravel(), I_sh])
     muv = np.concatenate([mu_ch.ravel(), mu_sh])
-    # each shear run weighs as much as the chute's bins of one window
-    n_per = max(I_ch.shape[1], 1)
+    # each shear run weighs as much as a chute's bins of one window
     sig = np.concatenate([np.ones(I_ch.size), np.full(len(I_sh), 1.0 / math.sqrt(n_per))])
     order = np.concatenate([order_ch, I_ch.size + np.arange(len(I_sh))])
     mu_fit = fit_mu_I(Iv, muv, sigma=sig, order=order, fixed=paper)
     mu_fit["points"] = {"I": Iv.tolist(), "mu": muv.tolist()}
     mu_fit["shear_points"] = {"I": I_sh, "mu": mu_sh}
-    mu_fit["chute_windows"] = int(mask.sum())
+    mu_fit["chute_windows"] = windows
 
-    # S_r: the whole concentration history; flow profiles from the steady windows
-    gd, inertial, dbar = flow_profiles(fc, mask)
-    c_dem = np.stack([fill_nan(c) for c in fc["c_large"]])
-    t_out = fc["t"] - fc["t"][0]
-    sr = fit_segregation_rate(fc["z"], c_dem, t_out, gamma_dot=gd, inertial=inertial,
-                              d_bar=dbar, D_a=dz["D_a"], D_b=dz["D_b"], steps=steps,
-                              fit_points=fit_points, xatol=xatol)
-
-    sr2 = None
-    if calibration_chute_2d is not None:
-        f2 = chute_fields[calibration_chute_2d]
-        m2 = steady_windows(f2["t"], steady.get(calibration_chute_2d, {}).get("t_start"))
-        gd2, in2, db2 = flow_profiles(f2, m2)
-        sr2 = fit_segregation_rate(f2["z"], np.stack([fill_nan(c) for c in f2["c_large"]]),
-                                   f2["t"] - f2["t"][0], gamma_dot=gd2, inertial=in2,
-                                   d_bar=db2, D_a=dz["D_a"], D_b=dz["D_b"], steps=steps,
-                                   fit_points=fit_points, xatol=xatol)
+    # S_r: the whole concentration histories; flow profiles from the steady windows
+    fit_kw = {"D_a": dz["D_a"], "D_b": dz["D_b"], "steps": steps, "fit_points": fit_points,
+              "xatol": xatol}
+    sr = fit_segregation_runs(runs_3d, chute_fields, steady, **fit_kw)
+    sr2 = fit_segregation_runs(runs_2d, chute_fields, steady, **fit_kw) if runs_2d else None
 
     calibrated = {"kappa": kap["value"], "kappa_err": kap["err"], "D_a": dz["D_a"],
                   "D_a_err": dz["D_a_err"], "D_b": dz["D_b"], "D_b_err": dz["D_b_err"],
@@ -440,8 +488,14 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
     calibrated = {k: float(v) for k, v in calibrated.items()}
     formatted = {k: format_value(calibrated[k], calibrated.get(k + "_err"))
                  for k in UNITS if k in calibrated}
-    used = set(steady) & ({r["file"] for r in rows} | {calibration_chute, calibration_chute_2d}
+    used = set(steady) & ({r["file"] for r in rows} | set(runs_3d) | set(runs_2d)
                           | set(shear_fields))
+    flows = {}
+    if chute_cases is not None:
+        from continuum.prediction import flow_profile
+
+        flows = {c: flow_profile(chute_fields[c], steady.get(c, {}).get("t_start"),
+                                 chute_cases[c], name=c) for c in runs_3d + runs_2d}
     not_steady = sorted(k for k in used if steady[k]["verdict"] != "steady")
     return {
         "calibrated": calibrated, "formatted": formatted,
@@ -459,14 +513,17 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                       f"ratio {kap['birge']:.3g}, heaviest run {kap['max_weight']:.0%} of the "
                       "weight") if rows else kap["method"],
             "D_z": dz["method"],
-            "S_r": f"{sr['method']} ({calibration_chute}, S = S_r d_bar |gdot|, flow profiles "
-                   "of its steady windows)",
-            **({"S_r_2d": f"{sr2['method']} ({calibration_chute_2d}, 2D disks; used by the "
+            "S_r": f"{sr['method']} ({runs_3d}, S = S_r d_bar |gdot|, flow profiles "
+                   "of their steady windows)",
+            **({"S_r_2d": f"{sr2['method']} ({runs_2d}, 2D disks; used by the "
                           "2D cases)"} if sr2 is not None else {}),
-            "mu_I": f"{mu_fit['method']}; points: {calibration_chute} (windows after its "
+            "mu_I": f"{mu_fit['method']}; points: {runs_3d} (windows after their "
                     "kinetic energy became steady, interior bins) and the shear runs' steady "
                     "windows",
             "A": "NGF nonlocal amplitude: not calibrated (paper value)"},
+        "fitted_on": sorted({*shear_measurements, *shear_fields, *runs_3d, *runs_2d}),
+        "calibration_chutes": {"3d": runs_3d, "2d": runs_2d}, "left_out": leave_out,
+        "flows": flows,
         "steady": steady, "not_steady": not_steady,
         "shear_runs": rows, "mu_I_fit": mu_fit, "S_r_scan": sr["scan"],
     }

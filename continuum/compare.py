@@ -16,16 +16,40 @@ DEM's first profile and written at the DEM's times, :mod:`continuum.from_dem`). 
 
 The velocity error compares the last DEM window against the steady flow model, relative to the
 largest DEM speed (1D) or to the wall speed (annular cell).
+
+A chute prediction (:mod:`continuum.prediction`) is made on its own grid, heights above the base
+top over the whole bed and times from the start of the production run, before the DEM exists;
+:func:`on_dem_grid` takes it to the DEM's windows (linearly in time) and bins, through the
+DEM's own coarse-graining kernel (:func:`kernel_weights`): a sharp layered start and the
+DEM's kernel-smoothed first window are then compared like with like. :func:`judged_errors`
+gives the comparison record's numbers: ``rms_c`` of the central member, ``rms_c_band``
+(:func:`continuum.prediction.linear_band` over the ensemble), ``rms_c_replica`` (the DEM's
+replica noise, :func:`replica_noise`), ``baseline_rms`` (the no-segregation model that holds
+the prediction's own initial state: a prediction made before the run cannot hold the DEM's
+first window), ``ratio = rms_c / baseline_rms`` and ``ratio_err``:
+
+.. math::
+
+    \\sigma_{\\rm ratio} = \\mathrm{ratio}\\,\\sqrt{\\frac{\\sigma_{\\rm band}^2
+    + \\sigma_{\\rm rep}^2}{\\mathrm{rms}_c^2} + \\frac{\\sigma_{\\rm rep}^2}
+    {\\mathrm{baseline}^2}}
+
+(first-order propagation; the replica noise enters both the model's error and the baseline's).
+An unknown band is NaN, never a silent 0: without one (one member, sigma(S_r) not finite)
+``ratio_err`` is NaN; without replicas ``rms_c_replica`` is NaN and its terms are absent.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["ConcentrationErrors", "centre_of_mass", "concentration_errors",
+__all__ = ["ConcentrationErrors", "centre_of_mass", "concentration_errors", "judged_errors",
+           "kernel_weights", "on_dem_grid", "prediction_on_dem", "replica_noise",
            "velocity_error_annular", "velocity_error_profile"]
 
 
@@ -131,3 +155,144 @@ def velocity_error_annular(r: ArrayLike, omega_model: ArrayLike, omega_dem: Arra
         return float("nan")
     wall = wall_speed if wall_speed else float(np.nanmax(np.abs(r_ * od)))
     return float(np.sqrt(np.mean(((om - od) * r_)[bed] ** 2)) / wall)
+
+
+def kernel_weights(src_edges: ArrayLike, dem_edges: ArrayLike, kernel: Any, *,
+                   mirror: float | None = None) -> NDArray[np.float64]:
+    """``(N, n)`` weights that coarse-grain a piecewise-constant profile on ``src_edges``
+    ``(n + 1,)`` as the DEM's fields are: bin averages over ``dem_edges`` ``(N + 1,)`` of its
+    convolution with ``kernel`` (:class:`postprocess.kernels.Kernel`), each row normalised by
+    the same convolution of the material's indicator, so that a uniform profile stays
+    uniform and a free surface (no material above the last bin) does not dilute it.
+
+    With ``G`` the kernel's second antiderivative, the bin average over ``[e_0, e_1]`` of the
+    kernel-smoothed indicator of ``[a, b]`` is exactly
+    :math:`[G(e_1-a) - G(e_0-a) - G(e_1-b) + G(e_0-b)]/(e_1-e_0)`. ``mirror``: a wall at this
+    height folds the kernel back (each source bin gets its image), as
+    :func:`postprocess.coarse.band_dense` treats the DEM's walls.
+    """
+    a, b = np.asarray(src_edges, float)[:-1], np.asarray(src_edges, float)[1:]
+    e = np.asarray(dem_edges, float)
+    e0, e1 = e[:-1, None], e[1:, None]
+
+    def block(lo: NDArray, hi: NDArray) -> NDArray:
+        G = kernel.cdf2
+        return (G(e1 - lo) - G(e0 - lo) - G(e1 - hi) + G(e0 - hi)) / (e1 - e0)
+
+    w = block(a[None, :], b[None, :])
+    if mirror is not None:
+        w = w + block(2 * mirror - b[None, :], 2 * mirror - a[None, :])
+    norm = w.sum(axis=1, keepdims=True)
+    return w / np.where(norm > 0, norm, 1.0)
+
+
+def on_dem_grid(c_pred: ArrayLike, t_pred: ArrayLike, z_edges: ArrayLike,
+                t_dem: ArrayLike, dem_edges: ArrayLike, *, kernel: Any = None,
+                mirror_base: bool = True, phi: ArrayLike | None = None
+                ) -> NDArray[np.float64]:
+    """A prediction ``(..., n_t, n_z)`` on times ``t_pred`` and bins ``z_edges``
+    ``(n_z + 1,)`` (height above the base top), at the DEM's windows ``t_dem`` ``(n_T,)`` and
+    bins ``dem_edges`` ``(n_Z + 1,)`` (the same heights, ``dem_edges[0]`` the base top):
+    ``(..., n_T, n_Z)``.
+
+    Linear in time; in height coarse-grained with the DEM's ``kernel``
+    (:func:`kernel_weights`; a wall at the base when ``mirror_base``), so both are seen
+    through the same filter, the concentration weighted by the solids it belongs to
+    (``phi`` ``(n_z,)``, the prediction's solid fraction: ``K*(phi c) / K*phi``); the whole
+    predicted bed enters, also where the DEM has no bin (its dilute top). Without a kernel,
+    linear interpolation at the bin centres. Raises ``ValueError`` when a DEM time lies
+    outside the prediction.
+    """
+    c = np.asarray(c_pred, dtype=float)
+    tp, td = np.asarray(t_pred, float), np.asarray(t_dem, float)
+    src, de = np.asarray(z_edges, float), np.asarray(dem_edges, float)
+    de = de - de[0]
+    if td.min() < tp[0] - 1e-9 or td.max() > tp[-1] + 1e-9:
+        raise ValueError(f"DEM times {td.min():.4g} .. {td.max():.4g} outside the prediction's "
+                         f"{tp[0]:.4g} .. {tp[-1]:.4g}")
+    j = np.clip(np.searchsorted(tp, td) - 1, 0, tp.size - 2)
+    w = np.clip((td - tp[j]) / (tp[j + 1] - tp[j]), 0.0, 1.0)
+    ct = c[..., j, :] * (1 - w)[:, None] + c[..., j + 1, :] * w[:, None]
+    if kernel is None:
+        zc = 0.5 * (src[1:] + src[:-1])
+        return np.apply_along_axis(lambda row: np.interp(0.5 * (de[1:] + de[:-1]), zc, row),
+                                   -1, ct)
+    W = kernel_weights(src, de, kernel, mirror=0.0 if mirror_base else None)
+    ph = np.ones(src.size - 1) if phi is None else np.asarray(phi, float)
+    num, den = (ct * ph) @ W.T, ph @ W.T
+    return num / np.where(den > 0, den, 1.0)
+
+
+def replica_noise(c_dem: ArrayLike, phi: ArrayLike, replicas: list[ArrayLike]) -> float:
+    """The DEM's replica noise of one run's concentration: ``sqrt(mean((c - c_r)^2) / 2)``
+    over the compared bins (as :func:`concentration_errors` compares them) of every replica
+    ``c_r`` (same windows and bins, ``(n_t, ...)``; the common leading windows are used).
+    Two independent runs of noise ``s`` differ by ``s sqrt 2``. NaN without replicas."""
+    cd, ph = np.asarray(c_dem, float), np.asarray(phi, float)
+    sq = []
+    for rep in replicas:
+        r = np.asarray(rep, float)
+        n = min(r.shape[0], cd.shape[0])
+        mask = _compared(cd[:n], ph[:n]) & np.isfinite(r[:n])
+        if mask.any():
+            sq.append((r[:n][mask] - cd[:n][mask]) ** 2)
+    if not sq:
+        return float("nan")
+    return float(np.sqrt(np.mean(np.concatenate(sq)) / 2.0))
+
+
+def judged_errors(c_members: ArrayLike, c_dem: ArrayLike, phi: ArrayLike, *,
+                  replicas: list[ArrayLike] | None = None,
+                  baseline: ArrayLike | None = None) -> dict[str, Any]:
+    """The comparison record's error numbers (module docstring) of an ensemble prediction.
+
+    ``c_members``: ``(n_members, n_t, ...)`` on the DEM's windows and bins, the central member
+    in the middle (one member: no band); ``c_dem``, ``phi``: ``(n_t, ...)``; ``replicas``:
+    other runs of the same set-up on the same grid; ``baseline``: the no-segregation model
+    ``(n_t, ...)`` that starts where the prediction starts (a prediction made from the case
+    holds the case's initial state); without it, the DEM's first window held
+    (``rms_c_static`` of :func:`concentration_errors`).
+    """
+    from continuum.prediction import linear_band
+
+    cm = np.asarray(c_members, dtype=float)
+    errs = [concentration_errors(m, c_dem, phi) for m in cm]
+    centre = errs[len(errs) // 2]
+    band = linear_band([e.rms_c for e in errs]) if len(errs) > 1 else float("nan")
+    rep = replica_noise(c_dem, phi, list(replicas or []))
+    rms, base = centre.rms_c, centre.rms_c_static
+    if baseline is not None:
+        base = concentration_errors(baseline, c_dem, phi).rms_c
+    ratio = rms / base if base > 0 else float("nan")
+    rep2 = rep**2 if np.isfinite(rep) else 0.0
+    rel = (band**2 + rep2) / rms**2 + rep2 / base**2 if rms > 0 and base > 0 else np.nan
+    return {"rms_c": rms, "rms_c_band": band, "rms_c_replica": rep, "baseline_rms": base,
+            "ratio": ratio, "ratio_err": float(ratio * np.sqrt(rel)),
+            "rms_c_members": [e.rms_c for e in errs], "n_compared": centre.n_compared}
+
+
+def prediction_on_dem(prediction: str | Path, fields: str | Path, t_dem: ArrayLike,
+                      dem_edges: ArrayLike
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """A chute prediction file's ensemble ``(n_members, n_T, n_Z)``, its no-segregation
+    baseline (the initial state held, ``(n_T, n_Z)``) and its steady velocity ``(n_Z,)`` at a
+    DEM field file's windows and bins, through the kernel and walls that file records in its
+    ``settings`` (:func:`on_dem_grid`)."""
+    import json
+
+    import h5py
+
+    from postprocess.kernels import Kernel
+
+    with h5py.File(fields) as fh:
+        st = json.loads(fh.attrs["settings"])
+    with h5py.File(prediction) as fh:
+        c, t, ze, v, ph = (fh[k][()] for k in ("c", "t", "z_edges", "velocity", "phi"))
+    kernel = Kernel(st["kernel"], float(st["width"])) if st.get("kernel") else None
+    walls = st.get("walls") or (True, False)
+    held = np.broadcast_to(c[c.shape[0] // 2, :1], c.shape[1:])[None]
+    both = on_dem_grid(np.concatenate([c, held]), t, ze, t_dem, dem_edges, kernel=kernel,
+                       mirror_base=bool(walls[0]), phi=ph)
+    de = np.asarray(dem_edges, float)
+    v_dem = np.interp(0.5 * (de[1:] + de[:-1]) - de[0], 0.5 * (ze[1:] + ze[:-1]), v)
+    return both[:-1], both[-1], v_dem

@@ -2,6 +2,8 @@
 campaign: tiny-test
 parameters: calibrated
 calibration_chute: chute
+# the 2D pair: S_r_2d fitted on c = 0.3 (role "calibration"), c = 0.5 predicted out of sample
+calibration_chute_2d: chute2d/large~0.3_small~0.7
 cases:
   chute:
     preset: chute-coupled-ngf-reduced

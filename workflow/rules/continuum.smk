@@ -1,9 +1,33 @@
+def continuum_inputs(wildcards):
+    """A chute is predicted from its rendered case and a calibration fitted without it (no DEM
+    of its own); an annular cell's coupled model starts from its DEM's first window."""
+    cid = wildcards.case
+    if CASES[cid]["kind"] == "chute":
+        return {
+            "case": f"results/cases/{cid}.yaml",
+            "calibration": calibration_file(cid),
+        }
+    return {
+        "dem": f"results/dem/{cid}",
+        "fields": f"results/fields/{cid}.h5",
+        "calibration": calibration_file(cid),
+    }
+
+
+def compare_inputs(wildcards):
+    """The run's fields, its prediction, and the fields of its replicas (replica noise)."""
+    cid = wildcards.case
+    return {
+        "fields": f"results/fields/{cid}.h5",
+        "continuum": f"results/continuum/{cid}.h5",
+        "replicas": expand("results/fields/{case}.h5", case=replicas(cid)),
+    }
+
+
 rule continuum:
-    """Continuum prediction started from the DEM initial state, with the selected parameters."""
+    """Continuum prediction (chutes: from the case and parameters fitted without the run; annular: the coupled model from the DEM's first window)."""
     input:
-        dem="results/dem/{case}",
-        fields="results/fields/{case}.h5",
-        calibration="results/calibration/calibration.yaml",
+        unpack(continuum_inputs),
     output:
         "results/continuum/{case}.h5",
     log:
@@ -16,15 +40,16 @@ rule continuum:
         cell=case_cell,
         selected=config["parameters"],
         steps=config["continuum"]["steps"],
+        nbins=config["postprocess"]["nbins"],
+        role=lambda w: role(w.case),
     script:
         "../scripts/solve_continuum.py"
 
 
 rule compare:
-    """Errors of the continuum prediction against the DEM: concentration, centre of mass, velocity."""
+    """Errors of the continuum against the DEM: concentration (with its band), centre of mass, velocity."""
     input:
-        fields="results/fields/{case}.h5",
-        continuum="results/continuum/{case}.h5",
+        unpack(compare_inputs),
     output:
         "results/comparison/{case}.json",
     log:

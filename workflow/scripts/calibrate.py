@@ -1,4 +1,8 @@
-"""Calibration glue: read the sweep's measurements and fields, call continuum.calibration, write."""
+"""Calibration glue: read the sweep's measurements and fields, call continuum.calibration, write.
+
+Rule calibrate fits on every calibration chute; rule calibrate_without on all but one
+(``leave_out``), whose files are not among this job's inputs.
+"""
 
 import json
 import sys
@@ -7,25 +11,30 @@ from pathlib import Path
 import yaml
 
 from continuum.calibration import calibrate, read_profile_fields
+from segflow.case import load_case
 from segflow.h5io import write_text_atomic
 from segflow.provenance import provenance
 
 sys.stderr = open(snakemake.log[0], "w")
 P, inp = snakemake.params, snakemake.input
-meas = {p: json.loads(Path(p).read_text()) for p in inp.shear}
-shear_fields = dict(zip(inp.shear, (read_profile_fields(p, ["inertial_number", "mu", "t"])
-                                    for p in inp.shear_fields)))
+meas = {c: json.loads(Path(p).read_text()) for c, p in zip(P.shear_ids, inp.shear)}
+shear_fields = {c: read_profile_fields(p, ["inertial_number", "mu", "t"])
+                for c, p in zip(P.shear_ids, inp.shear_fields)}
 chute_fields = dict(zip(P.chute_ids, map(read_profile_fields, inp.chute_fields)))
 chute_meas = {c: json.loads(Path(p).read_text())
               for c, p in zip(P.chute_ids, inp.chute_measurements)}
+chute_cases = {c: load_case(p) for c, p in zip(P.chute_ids, inp.chute_cases)}
 out = calibrate(shear_measurements=meas, shear_fields=shear_fields, chute_fields=chute_fields,
-                chute_measurements=chute_meas, calibration_chute=P.calibration_chute,
+                chute_measurements=chute_meas, calibration_chute=list(P.calibration_chute),
                 paper=dict(P.paper), fit_points=P.fit_points, steps=P.steps,
-                calibration_chute_2d=P.calibration_chute_2d)
+                calibration_chute_2d=(list(P.calibration_chute_2d)
+                                      if P.calibration_chute_2d else None),
+                leave_out=P.leave_out, chute_cases=chute_cases)
 out = {"selected": P.selected, **out, "paper": {k: float(v) for k, v in P.paper.items()},
        "provenance": provenance(stage="calibration", inputs={"shear": list(inp.shear),
-                                "chutes": dict(zip(P.chute_ids, inp.chute_fields))})}
+                                "chutes": dict(zip(P.chute_ids, inp.chute_fields)),
+                                "left_out": P.leave_out})}
 write_text_atomic(snakemake.output[0], yaml.safe_dump(json.loads(json.dumps(out, default=float)),
                                                        sort_keys=False))
-print(yaml.safe_dump({k: out[k] for k in ("formatted", "not_steady")}),
+print(yaml.safe_dump({k: out[k] for k in ("formatted", "not_steady", "fitted_on")}),
       file=sys.stderr)

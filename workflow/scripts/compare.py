@@ -1,32 +1,45 @@
-"""Errors of the continuum prediction against the DEM (one case)."""
+"""Errors of the continuum against the DEM (one case): the comparison record (docs/continuum.md)."""
 
 import json
 import sys
-from pathlib import Path
 
 import h5py
 import numpy as np
 
-sys.path.append(str(Path(snakemake.scriptdir)))
-import _model  # noqa: E402
-
-from continuum import compare  # noqa: E402
-from segflow.h5io import read_provenance, write_text_atomic  # noqa: E402
+from continuum import compare
+from continuum.calibration import read_profile_fields
+from continuum.prediction import file_sha256
+from segflow.h5io import read_provenance, write_text_atomic
 
 sys.stderr = open(snakemake.log[0], "w")
-f = _model.read_fields(snakemake.input.fields)
-with h5py.File(snakemake.input.continuum) as fh:
+inp = snakemake.input
+f = read_profile_fields(inp.fields)
+with h5py.File(inp.continuum) as fh:
+    chute = "z_edges" in fh    # a chute prediction on its own grid
     cc = fh["c"][()]
     v_ngf = fh["velocity"][()] if "velocity" in fh else None
     omega_ngf = fh["omega"][()] if "omega" in fh else None
     wall_speed = float(fh["wall_speed"][()]) if "wall_speed" in fh else None
     which = fh.attrs["parameters"]
-    coupled = json.loads(fh.attrs.get("info", "{}")).get("coupled")  # annular: coupled model
+    info = json.loads(fh.attrs.get("info", "{}"))
+coupled = info.get("coupled")  # annular: the coupled model
 c_dem, phi, z = f["c_large"], np.nan_to_num(f["phi"], nan=0.0), f["z"]
+replicas, baseline = [], None
+if chute:
+    # to the DEM's windows and bins, through the DEM's coarse-graining kernel
+    members, baseline, v_ngf = compare.prediction_on_dem(inp.continuum, inp.fields, f["t"], f["edges"])
+    for path in inp.replicas:   # at the same heights above the base top
+        r = read_profile_fields(path, ["c_large", "edges", "z", "t"])
+        replicas.append(np.stack([np.interp(z - f["edges"][0], r["z"] - r["edges"][0], row,
+                                            right=np.nan) for row in r["c_large"]]))
+else:
+    members = cc[None]
+judged = compare.judged_errors(members, c_dem, phi, replicas=replicas, baseline=baseline)
+central = members[members.shape[0] // 2]
 h = float(z[-1] - z[0] + (z[1] - z[0]))
-err = compare.concentration_errors(cc, c_dem, phi)
+err = compare.concentration_errors(central, c_dem, phi)
 com_dem = compare.centre_of_mass(z, c_dem, phi)
-com_con = compare.centre_of_mass(z, cc, phi)
+com_con = compare.centre_of_mass(z, central, phi)
 if snakemake.params.cell["kind"] == "annular":
     # azimuthal velocity r*omega of the last window against steady NGF, in the bed
     vel_err = (compare.velocity_error_annular(f["r"], omega_ngf, f["omega"][-1], phi[-1],
@@ -37,15 +50,22 @@ else:
                if v_ngf is not None else float("nan"))
 out = {
     "case": snakemake.wildcards.case, "parameters": str(which),
-    "rms_c": err.rms_c, "rms_c_static": err.rms_c_static,
-    "baseline_ratio": err.baseline_ratio, "n_compared": err.n_compared,
+    "role": info.get("role", "calibration"), "fitted_on": info.get("fitted_on", []),
+    **judged,
+    "prediction_sha256": file_sha256(inp.continuum),
+    "inputs_sha256": info.get("inputs_sha256", {}),
+    "replicas": [str(p) for p in inp.replicas],
+    "S_r": info.get("S_r"), "S_r_err": info.get("S_r_err"), "S_r_from": info.get("S_r_from"),
+    # the no-segregation model that holds the DEM's own first window (not known beforehand)
+    "rms_c_static": err.rms_c_static, "baseline_ratio": err.baseline_ratio,
     "com_err": float(np.max(np.abs(com_con - com_dem)) / h),
     "com_dem": com_dem.tolist(), "com_continuum": com_con.tolist(), "t": f["t"].tolist(),
     "velocity_err": vel_err,
     "c_range_dem": [float(np.nanmin(f["c_large"])), float(np.nanmax(f["c_large"]))],
-    "c_range_continuum": [float(cc.min()), float(cc.max())],
-    "provenance": {"fields": read_provenance(snakemake.input.fields)["created_utc"],
-                   "continuum": read_provenance(snakemake.input.continuum)["created_utc"]},
+    "c_range_continuum": [float(central.min()), float(central.max())],
+    "flow_from": info.get("flow_from"),
+    "provenance": {"fields": read_provenance(inp.fields)["created_utc"],
+                   "continuum": read_provenance(inp.continuum)["created_utc"]},
 }
 if isinstance(coupled, dict):  # errors of the coupled axisymmetric model (continuum.coupled_dem)
     out["coupled"] = coupled
@@ -55,4 +75,5 @@ if isinstance(coupled, dict):  # errors of the coupled axisymmetric model (conti
 elif coupled is not None:
     out["coupled"] = str(coupled)
 write_text_atomic(snakemake.output[0], json.dumps(out, indent=1))
-print({k: out[k] for k in ("rms_c", "rms_c_static", "com_err", "velocity_err")}, file=sys.stderr)
+print({k: out[k] for k in ("role", "rms_c", "rms_c_band", "ratio", "ratio_err", "com_err",
+                           "velocity_err")}, file=sys.stderr)

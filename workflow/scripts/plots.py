@@ -17,9 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.append(str(Path(snakemake.scriptdir)))
-import _model  # noqa: E402
-
+from continuum.calibration import read_profile_fields  # noqa: E402
 from postprocess.steady import read_thermo  # noqa: E402
 from postprocess.validation import kinetic_energy_series, steadiness  # noqa: E402
 from segflow.h5io import read_provenance, write_text_atomic  # noqa: E402
@@ -74,7 +72,7 @@ def mark_steady(ax, t, idx, steady):
                 fontsize=8)
 
 
-f = _model.read_fields(inp.fields)
+f = read_profile_fields(inp.fields)
 meas = json.loads(Path(inp.measurements).read_text())
 t_raw = f["t"]
 t = (t_raw - t_raw[0]) / t_unit
@@ -143,10 +141,15 @@ def coupled_side_by_side(f, path, n_samples):
 if role in ("chute", "chute2d"):
     import h5py
 
+    from continuum.compare import prediction_on_dem
+
     with h5py.File(inp.continuum) as fh:
-        cc, v_ngf, which = fh["c"][()], fh["velocity"][()], str(fh.attrs["parameters"])
+        which = str(fh.attrs["parameters"])
     edges = f["edges"]
     zh = (f["z"] - edges[0]) / d                         # height above the base of the bed
+    # the prediction (made before the DEM, on its own grid) at the DEM's windows and bins
+    members, _, v_ngf = prediction_on_dem(inp.continuum, inp.fields, t_raw, edges)
+    cc = members[members.shape[0] // 2]
     cd = f["c_large"]
     theta = math.radians(float(case["cell"]["angle_deg"]))
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True, layout="constrained")
@@ -158,8 +161,9 @@ if role in ("chute", "chute2d"):
     ax[0].set_ylabel("height above the base z/d")
     fig.colorbar(m, ax=ax, label="large-grain concentration c")
     save(fig, "spacetime", "Space-time concentration",
-         "Large-grain volume concentration c(z, t): DEM (left) and the continuum started from "
-         f"the DEM's first window (right); dashed: start of the steady window; {window_txt}.",
+         "Large-grain volume concentration c(z, t): DEM (left) and the continuum prediction "
+         f"from the case's initial state (right); dashed: start of the steady window; "
+         f"{window_txt}.",
          [inp.fields, inp.continuum])
     fig, ax = plt.subplots(figsize=(4.8, 3.8))
     ks = np.unique(np.linspace(0, t.size - 1, snakemake.params.sample_times).astype(int))
@@ -169,12 +173,16 @@ if role in ("chute", "chute2d"):
         ax.errorbar(cd[k], zh, xerr=err, fmt="o", color=col, ms=3.5, elinewidth=0.8,
                     label=f"DEM t = {t[k]:.3g}")
         ax.plot(cc[k], zh, "-", color=col)
+        if members.shape[0] > 1:
+            ax.fill_betweenx(zh, members[:, k].min(0), members[:, k].max(0), color=col,
+                             alpha=0.15, lw=0)
     ax.set(xlabel="large-grain concentration c", ylabel="height above the base z/d",
            xlim=(-0.02, 1.02))
     ax.legend(fontsize=7)
     save(fig, "profiles", "Concentration profiles",
          f"DEM (symbols; bars: standard error over the neighbouring windows) and continuum "
-         f"(lines) at sample times ({t_label}).", [inp.fields, inp.continuum])
+         f"prediction (lines; shaded: the ensemble over S_r ± σ) at sample times ({t_label}).",
+         [inp.fields, inp.continuum])
     # kinetic energy and flow rate over time, steady window shaded
     vx = np.nan_to_num(f["velocity"][..., 0])
     phi = np.nan_to_num(f["phi"])

@@ -1,10 +1,13 @@
-"""Continuum glue: one chute or annular case from its DEM fields to HDF5.
+"""Continuum glue: one chute or annular case to HDF5.
 
-Chutes: continuum.from_dem.chute_prediction. Annular (and split-bottom) cells: the coupled
+Chutes: continuum.prediction.predict_chute from the rendered case and a calibration fitted
+without this run (its DEM is not an input); the file records the SHA-256 of both inputs, the
+role and the runs the parameters were fitted on. Annular (and split-bottom) cells: the coupled
 axisymmetric model from the DEM's first window (continuum.coupled_dem.coupled_prediction: wall
-slip from the first layer, C_sr from the radial centroid drift or its sensitivity); should that
-model fail (an NGF solve that does not converge, a grid it cannot resolve), the per-column 1D
-model (continuum.from_dem.annular_prediction), and the file says which ran (info["model"]).
+slip from the first layer, C_sr from the radial centroid drift or its sensitivity), a fit on
+the run itself; should that model fail (an NGF solve that does not converge, a grid it cannot
+resolve), the per-column 1D model (continuum.from_dem.annular_prediction), and the file says
+which ran (info["model"]).
 """
 
 import sys
@@ -12,38 +15,57 @@ from pathlib import Path
 
 import yaml
 
-import postprocess as pp
 from continuum import ConvergenceError, ParameterError
-from continuum.calibration import read_profile_fields, segregation_parameters
-from continuum.coupled_dem import coupled_prediction
-from continuum.from_dem import annular_prediction, chute_prediction
+from continuum.calibration import segregation_parameters
+from continuum.prediction import dem_run_end, file_sha256, predict_chute
+from segflow.case import case_to_dict, derive, load_case
 from segflow.h5io import write_h5
 from segflow.provenance import provenance
 
 sys.stderr = open(snakemake.log[0], "w")
-cal = yaml.safe_load(Path(snakemake.input.calibration).read_text())
-which, case_id = snakemake.params.selected, snakemake.wildcards.case
-par = cal[which]
-dem = pp.read_case(snakemake.input.dem)
-steady = cal.get("steady", {}).get(case_id, {})
-fields = read_profile_fields(snakemake.input.fields)
-par, sr_from = segregation_parameters(par, dem.dimension)
-if dem.kind == "chute":
-    data, info = chute_prediction(fields, dem, par, steps=snakemake.params.steps,
-                                  t_start=steady.get("t_start"))
+inp, P = snakemake.input, snakemake.params
+cal = yaml.safe_load(Path(inp.calibration).read_text())
+which, case_id = P.selected, snakemake.wildcards.case
+hashes = {"calibration": file_sha256(inp.calibration)}
+if P.cell["kind"] == "chute":
+    case = load_case(inp.case)
+    hashes["case"] = file_sha256(inp.case)
+    dim = P.cell["dimension"]
+    par, sr_from = segregation_parameters(cal[which], dim)
+    # the calibration chutes' flows of this dimension (a record fitted without this run
+    # holds none of its own; a sole calibration chute's fit uses its own flow)
+    flows = [f for f in (cal.get("flows") or {}).values() if f["dimension"] == dim]
+    data, info = predict_chute(case, par, flows, nbins=P.nbins, t_end=dem_run_end(case),
+                               gravity=derive(case).gravity, steps=P.steps)
+    info["model"] = "chute_prediction"
+    description, units = case_to_dict(case), case.units
 else:
+    import postprocess as pp
+    from continuum.calibration import read_profile_fields
+    from continuum.coupled_dem import coupled_prediction
+    from continuum.from_dem import annular_prediction
+
+    dem = pp.read_case(inp.dem)
+    description, units = dem.description, dem.units
+    fields = read_profile_fields(inp.fields)
+    hashes["fields"] = file_sha256(inp.fields)
+    par, sr_from = segregation_parameters(cal[which], dem.dimension)
     try:
-        data, info = coupled_prediction(fields, dem, par, t_start=steady.get("t_start"))
+        data, info = coupled_prediction(fields, dem, par)
     except (ConvergenceError, ParameterError) as err:
         print(f"coupled model failed, column model instead: {err}", file=sys.stderr)
-        data, info = annular_prediction(fields, dem, par, steps=snakemake.params.steps,
-                                        t_start=steady.get("t_start"))
+        data, info = annular_prediction(fields, dem, par, steps=P.steps)
         info |= {"model": "column", "coupled": f"failed: {err}"}
-info["steady"] = steady.get("verdict", "unknown")
-info["S_r_from"] = sr_from
+fitted_on = list(cal.get("fitted_on", []))
+if P.role == "calibration" and case_id not in fitted_on:
+    fitted_on.append(case_id)  # a fit on the run itself
+info |= {"S_r_from": sr_from, "role": P.role, "fitted_on": fitted_on,
+         "inputs_sha256": hashes, "S_r": float(par["S_r"]),
+         "S_r_err": float(par.get("S_r_err", float("nan")))}
 write_h5(snakemake.output[0], data, kind="continuum",
-         provenance=provenance(case=dem.description, stage="continuum",
-                               inputs={"fields": snakemake.input.fields, "parameters": which,
+         provenance=provenance(case=description, stage="continuum",
+                               inputs={**dict(inp.items()), "parameters": which,
                                        "values": par}),
-         attrs={"parameters": which, "units_system": dem.units, "info": info})
+         attrs={"parameters": which, "units_system": units,
+                "info": info})
 print(f"continuum {case_id}: {which} parameters, {info}", file=sys.stderr)

@@ -1,5 +1,6 @@
 """The tiny campaign run for real: numbers of every stage checked."""
 
+import hashlib
 import json
 import math
 import re
@@ -8,6 +9,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import yaml
+from pytest import approx
 
 TINY = yaml.safe_load(Path(__file__).with_name("tiny.yaml").read_text())
 
@@ -75,12 +77,51 @@ def test_comparison_errors_computed(tiny_campaign):
     for cid in compared:
         with h5py.File(tiny_campaign / "results/continuum" / f"{cid}.h5") as fh:
             cc = fh["c"][()]
+            info = json.loads(fh.attrs["info"])
+            phi = fh["phi"][()] if "phi" in fh else None
         assert np.all((cc >= -1e-9) & (cc <= 1 + 1e-9))
-        # the continuum starts from the DEM's first window
-        with h5py.File(tiny_campaign / "results/fields" / f"{cid}.h5") as fh:
-            c0 = fh["fields/c_large"][0]
-        ok = np.isfinite(c0)
-        assert np.allclose(cc[0][ok], c0[ok], atol=1e-6)
+        if cid == "annular":
+            # the coupled annular model starts from the DEM's first window
+            with h5py.File(tiny_campaign / "results/fields" / f"{cid}.h5") as fh:
+                c0 = fh["fields/c_large"][0]
+            ok = np.isfinite(c0)
+            assert np.allclose(cc[0][ok], c0[ok], atol=1e-6)
+            continue
+        # a chute prediction starts from the case's own initial state, holding its share of
+        # large grains (volume fraction of the solids), and is a 3-member S_r +- sigma ensemble
+        case = yaml.safe_load((tiny_campaign / "results/cases" / f"{cid}.yaml").read_text())
+        f_l = case["grains"]["volume_fractions"]["large"]
+        assert cc.shape[0] == 3
+        assert np.sum(cc[1, 0] * phi) / np.sum(phi) == approx(f_l, rel=1e-9)
+        if case["cell"]["initial"] == "mixed":
+            assert np.allclose(cc[1, 0], f_l)
+        else:
+            assert cc[1, 0, 0] == 1.0 and cc[1, 0, -1] == 0.0
+        assert info["inputs_sha256"]["case"] == hashlib.sha256(
+            (tiny_campaign / "results/cases" / f"{cid}.yaml").read_bytes()).hexdigest()
+
+
+def test_comparison_records_roles_bands_and_hashes(tiny_campaign):
+    """The comparison record (docs/continuum.md): the tiny campaign's 3D chute and 2D chute at
+    c = 0.3 are its sole calibration chutes (fits), the 2D chute at c = 0.5 a prediction from
+    parameters fitted without it; every chute carries a band and a finite, non-zero ratio_err;
+    the prediction's hash is the continuum file's."""
+    roles = {"chute": "calibration", "chute2d/large~0.3_small~0.7": "calibration",
+             "chute2d/large~0.5_small~0.5": "prediction", "annular": "calibration"}
+    for cid, role in roles.items():
+        rec = json.loads((tiny_campaign / "results/comparison" / f"{cid}.json").read_text())
+        assert rec["role"] == role, (cid, rec["role"])
+        assert (cid in rec["fitted_on"]) == (role == "calibration"), (cid, rec["fitted_on"])
+        assert rec["prediction_sha256"] == hashlib.sha256(
+            (tiny_campaign / "results/continuum" / f"{cid}.h5").read_bytes()).hexdigest()
+        assert rec["ratio"] == approx(rec["rms_c"] / rec["baseline_rms"], rel=1e-12)
+        if cid == "annular":
+            continue
+        assert set(rec["inputs_sha256"]) == {"calibration", "case"}
+        assert math.isfinite(rec["rms_c_band"]) and rec["rms_c_band"] > 0, rec
+        assert math.isfinite(rec["ratio_err"]) and rec["ratio_err"] > 0, rec
+        lo, _, hi = rec["rms_c_members"]
+        assert rec["rms_c_band"] == approx(abs(hi - lo) / 2, rel=1e-12)
 
 
 def test_annular_coupled_model(tiny_campaign):
@@ -180,3 +221,59 @@ def test_validation_rows_from_the_tiny_runs(tiny_campaign):
     for cid in rows:
         assert f'id="claim-{cid}"' in html, cid
     assert "± nan" not in html and "±nan" not in html
+
+
+def _dry_run_jobs(workdir):
+    """The default campaign's dry-run plan: [(rule, wildcards case or None, inputs, outputs)]."""
+    from .conftest import snakemake
+
+    proc = snakemake(workdir, "-n")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    jobs = []
+    for block in re.split(r"\n(?=(?:local)?rule \w+:)", proc.stdout):
+        m = re.match(r"(?:local)?rule (\w+):", block)
+        if not m:
+            continue
+        field = {k: v.strip() for k, v in re.findall(r"^\s+(\w+): (.*)$", block, re.M)}
+        case = re.search(r"case=([^,\s]+)", field.get("wildcards", ""))
+        jobs.append((m.group(1), case.group(1) if case else None,
+                     [p.strip() for p in field.get("input", "").split(",") if p.strip()],
+                     [p.strip() for p in field.get("output", "").split(",") if p.strip()]))
+    return jobs
+
+
+def test_predictions_are_made_without_the_judged_runs_dem(tmp_path):
+    """Snakemake dry-run of the default campaign: each judged chute's prediction job depends,
+    through every job upstream of it, on no file of that run's DEM (its folder, fields,
+    measurements); the 3D replicas are predicted leave-one-out, the 2D chute at c = 0.5 out of
+    sample, and the sole 2D calibration chute is a fit."""
+    jobs = _dry_run_jobs(tmp_path)
+    producer = {out: (rule, case, inputs) for rule, case, inputs, outs in jobs for out in outs}
+
+    def upstream(path, seen):
+        if path in seen or path not in producer:
+            return seen
+        seen.add(path)
+        for p in producer[path][2]:
+            upstream(p, seen)
+        return seen
+
+    cont = {case: inputs for rule, case, inputs, _ in jobs if rule == "continuum"}
+    judged = ["chute", "chute_replica", "chute2d/large~0.5_small~0.5"]
+    assert set(judged) <= set(cont)
+    for cid in judged:
+        files = set()
+        for p in cont[cid]:
+            files |= upstream(p, set()) | {p}
+        own = {f"results/dem/{cid}", f"results/fields/{cid}.h5",
+               f"results/measurements/{cid}.json"}
+        assert not files & own, (cid, sorted(files & own))
+        assert f"results/cases/{cid}.yaml" in cont[cid]
+    assert "results/calibration/without/chute.yaml" in cont["chute"]
+    assert "results/calibration/without/chute_replica.yaml" in cont["chute_replica"]
+    # the other replica's DEM does enter (it is what the parameters are fitted on)
+    assert "results/fields/chute_replica.h5" in upstream(
+        "results/calibration/without/chute.yaml", set())
+    # the sole 2D calibration chute is fitted on itself: its fit may see its own DEM
+    fit = "chute2d/large~0.3_small~0.7"
+    assert f"results/fields/{fit}.h5" in upstream("results/calibration/calibration.yaml", set())

@@ -8,10 +8,9 @@
 * :func:`fit_diffusivity_law` — :math:`D_z/(\\bar d^2\\dot\\gamma) = D_a I^{-1/4} + D_b I^2`
   (Bancroft & Johnson 2021, eq. 3.18), weighted least squares, covariance scaled by
   :math:`\\max(1, \\chi^2/\\nu)`; one inertial number fits the amplitude with the paper's shape;
-* :func:`fit_mu_I` — :math:`\\mu = \\mu_s + (\\mu_2-\\mu_s)/(I_0/I + 1)` (GDR MiDi 2004) on
-  steady bins, covariance inflated by the residuals' autocorrelation time (neighbouring bins
-  share grains); when the three parameters are not constrained, :math:`\\mu_s` alone with
-  :math:`\\mu_2`, :math:`I_0` fixed (reported as fixed, not with an error);
+* :math:`\\mu(I)` (GDR MiDi 2004) on steady bins with :func:`postprocess.measure.fit_mu_I`
+  (covariance inflated by the residuals' autocorrelation time; when the three parameters are
+  not constrained, :math:`\\mu_s` alone with :math:`\\mu_2`, :math:`I_0` fixed at the paper's);
 * :func:`fit_segregation_rate` — :math:`S_r` of :class:`~continuum.fluxes.ShearRateFlux` by
   least squares of the 1D model against a chute's concentration history; error from the
   curvature of the misfit with ``N_eff = N / tau`` independent residuals;
@@ -34,17 +33,17 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from continuum.fluxes import ShearRateFlux
+from postprocess.measure import fit_mu_I
 from postprocess.uncertainty import (
     combine_runs,
-    fit_correlated,
     format_value,
     integrated_autocorr_time,
 )
 
 __all__ = [
-    "UNITS", "calibrate", "combine_kappa", "fill_nan", "fit_diffusivity_law", "fit_mu_I",
-    "fit_segregation_rate", "fit_segregation_runs", "flow_profiles", "mu_I",
-    "read_profile_fields", "shear_run", "solve_1d", "steady_windows",
+    "UNITS", "calibrate", "combine_kappa", "fill_nan", "fit_diffusivity_law",
+    "fit_segregation_rate", "fit_segregation_runs", "flow_profiles", "read_profile_fields",
+    "shear_run", "solve_1d", "steady_windows",
 ]
 
 #: units of the calibrated parameters (all dimensionless) and what they mean
@@ -219,60 +218,6 @@ def fit_diffusivity_law(I: ArrayLike, y: ArrayLike, yerr: ArrayLike, *,
     return {"D_a": a, "D_a_err": err, "D_b": a * ratio, "D_b_err": err * ratio,
             "method": "amplitude of D_a (I^-1/4 + (D_b/D_a) I^2) with the paper's ratio D_b/D_a "
                       "(too few inertial numbers for two parameters)"}
-
-
-# --------------------------------------------------------------------------- mu(I)
-def mu_I(I: ArrayLike, mu_s: float, mu_2: float, I_0: float) -> np.ndarray:
-    """:math:`\\mu(I) = \\mu_s + (\\mu_2-\\mu_s)/(I_0/I + 1)` (GDR MiDi 2004)."""
-    return mu_s + (mu_2 - mu_s) / (I_0 / np.asarray(I, float) + 1.0)
-
-
-def fit_mu_I(I: ArrayLike, mu: ArrayLike, *, sigma: ArrayLike | None = None,
-             order: ArrayLike | None = None, fixed: Mapping[str, float],
-             p0: Sequence[float] = (0.4, 0.8, 0.3), max_rel_err: float = 0.5
-             ) -> dict[str, Any]:
-    """mu(I) on steady points, errors counting correlated residuals.
-
-    Three-parameter fit with :func:`postprocess.uncertainty.fit_correlated` (relative weights
-    ``sigma``; covariance scaled by the residual variance and by ``tau_int`` of the residuals
-    in ``order``). If it is degenerate (non-finite errors, ``mu_2 <= mu_s``, ``mu_s < 0.05``,
-    ``mu_2 > 3`` or a relative error above ``max_rel_err``), ``mu_s`` alone is fitted with
-    ``fixed["mu_2"]``, ``fixed["I_0"]``; those two then carry ``*_err = nan`` and are listed in
-    ``fixed``. Returns values, errors, ``n_points``, ``n_eff``, ``tau_residuals``,
-    ``chi2_red``, ``method``, ``I_range``.
-    """
-    Ia = np.asarray(I, float).ravel()
-    ma = np.asarray(mu, float).ravel()
-    ok = np.isfinite(Ia) & np.isfinite(ma) & (Ia > 0)
-    if ok.sum() < 2:
-        raise ValueError(f"fit_mu_I: {int(ok.sum())} finite points with I > 0; need >= 2")
-    why = ""
-    try:
-        if ok.sum() < 6:
-            raise ValueError(f"{int(ok.sum())} points")
-        fit = fit_correlated(mu_I, Ia, ma, p0=list(p0), names=["mu_s", "mu_2", "I_0"],
-                             sigma=sigma, absolute_sigma=False, order=order,
-                             bounds=([0, 0, 1e-8], [np.inf, np.inf, np.inf]))
-        v, e = fit.params, fit.err
-        rel = e / np.maximum(np.abs(v), 1e-12)
-        if (not np.all(np.isfinite(e)) or v[1] <= v[0] or v[0] < 0.05 or v[1] > 3
-                or np.any(rel > max_rel_err)):
-            raise ValueError(f"degenerate: mu_s = {format_value(v[0], e[0])}, mu_2 = "
-                             f"{format_value(v[1], e[1])}, I_0 = {format_value(v[2], e[2])}")
-        out = fit.to_dict() | {"fixed": [], "method": "mu_s + (mu_2 - mu_s)/(I_0/I + 1); "
-                               + fit.method}
-    except (ValueError, RuntimeError) as err:
-        why = str(err)
-        m2, i0 = float(fixed["mu_2"]), float(fixed["I_0"])
-        fit = fit_correlated(lambda x, s: mu_I(x, s, m2, i0), Ia, ma, p0=[p0[0]],
-                             names=["mu_s"], sigma=sigma, absolute_sigma=False, order=order)
-        out = fit.to_dict() | {"mu_2": m2, "mu_2_err": float("nan"), "I_0": i0,
-                               "I_0_err": float("nan"), "fixed": ["mu_2", "I_0"],
-                               "method": "mu_s fitted with mu_2 and I_0 fixed (three-parameter "
-                                         f"fit not constrained: {why}); " + fit.method}
-    sel = Ia[ok]
-    out["I_range"] = [float(sel.min()), float(sel.max())]
-    return out
 
 
 # --------------------------------------------------------------------------- S_r

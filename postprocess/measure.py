@@ -33,12 +33,12 @@ import numpy as np
 
 from postprocess.frame import CaseData, Frame
 from postprocess.reader import iter_dump_blocks, iter_frames, read_case
-from postprocess.uncertainty import curve_fit, independent_mean
+from postprocess.uncertainty import fit_correlated, format_value, independent_mean
 from segflow.h5io import unit_table
 
 __all__ = [
     "Segregation", "contact_class_stress", "contact_counts", "degree_of_segregation",
-    "diffusivity", "fit_mu_I", "fit_mu_I_affine", "global_stress", "kinetic_energy",
+    "diffusivity", "fit_mu_I", "fit_mu_I_affine", "global_stress", "kinetic_energy", "mu_I",
     "percolation_and_drag", "rheology_points", "write_measurements",
 ]
 
@@ -382,29 +382,64 @@ def diffusivity(case_dir: str | Path | CaseData | None = None, *,
 
 
 # --------------------------------------------------------------------------- rheology fits
-def _mu_I(i: np.ndarray, mu_s: float, mu_2: float, i0: float) -> np.ndarray:
-    return mu_s + (mu_2 - mu_s) / (i0 / i + 1.0)
+def mu_I(I: np.ndarray, mu_s: float, mu_2: float, I_0: float) -> np.ndarray:
+    """:math:`\\mu(I) = \\mu_s + (\\mu_2-\\mu_s)/(I_0/I + 1)` (GDR MiDi 2004)."""
+    return mu_s + (mu_2 - mu_s) / (I_0 / np.asarray(I, float) + 1.0)
 
 
 def fit_mu_I(I: np.ndarray, mu: np.ndarray, *, sigma: np.ndarray | None = None,
-             p0: tuple[float, float, float] = (0.4, 0.8, 0.3)
-             ) -> tuple[float, float, float, np.ndarray]:
-    """Least-squares fit of ``mu = mu_s + (mu_2 - mu_s) / (I_0/I + 1)``.
+             order: np.ndarray | None = None, fixed: Mapping[str, float] | None = None,
+             p0: tuple[float, float, float] = (0.4, 0.8, 0.3), max_rel_err: float = 0.5
+             ) -> dict[str, Any]:
+    """:func:`mu_I` on steady points, errors counting correlated residuals.
 
-    Returns ``(mu_s, mu_2, I_0, covariance (3, 3))``. ``I`` and ``mu`` are 1D arrays of
-    equal length (NaNs dropped; at least 4 points; ``I > 0``).
+    Three-parameter fit with :func:`postprocess.uncertainty.fit_correlated` (relative weights
+    ``sigma``; covariance scaled by the residual variance and by ``tau_int`` of the residuals
+    in ``order``, e.g. neighbouring bins that share grains). It is degenerate with fewer than
+    6 points, non-finite errors, ``mu_2 <= mu_s``, ``mu_s < 0.05``, ``mu_2 > 3`` or a
+    relative error above ``max_rel_err``; then, with ``fixed`` (``mu_2``, ``I_0``), ``mu_s``
+    alone is fitted with those two held (they carry ``*_err = nan`` and are listed in
+    ``fixed``), and without it ``ValueError`` says why. Returns ``mu_s``, ``mu_2``, ``I_0``
+    with ``*_err``, ``n_points``, ``n_eff``, ``tau_residuals``, ``chi2_red``,
+    ``covariance`` and ``parameters`` (of the fitted ones), ``fixed``, ``method`` and
+    ``I_range``. ``I`` and ``mu``: 1D
+    arrays of equal length (NaNs and ``I <= 0`` dropped; at least 2 points).
     """
-    I = np.asarray(I, dtype=float).ravel()
-    mu = np.asarray(mu, dtype=float).ravel()
-    if I.shape != mu.shape:
-        raise ValueError(f"fit_mu_I: I has shape {I.shape} but mu has {mu.shape}")
-    ok = np.isfinite(I) & np.isfinite(mu) & (I > 0)
-    if ok.sum() < 4:
-        raise ValueError(f"fit_mu_I: need >= 4 finite points with I > 0, got {int(ok.sum())}")
-    s = None if sigma is None else np.asarray(sigma, dtype=float).ravel()[ok]
-    popt, pcov = curve_fit(_mu_I, I[ok], mu[ok], p0=p0, sigma=s, absolute_sigma=s is not None,
-                           bounds=([0, 0, 1e-8], [np.inf, np.inf, np.inf]), maxfev=20000)
-    return float(popt[0]), float(popt[1]), float(popt[2]), pcov
+    Ia = np.asarray(I, float).ravel()
+    ma = np.asarray(mu, float).ravel()
+    if Ia.shape != ma.shape:
+        raise ValueError(f"fit_mu_I: I has shape {Ia.shape} but mu has {ma.shape}")
+    ok = np.isfinite(Ia) & np.isfinite(ma) & (Ia > 0)
+    if ok.sum() < 2:
+        raise ValueError(f"fit_mu_I: {int(ok.sum())} finite points with I > 0; need >= 2")
+    try:
+        if ok.sum() < 6:
+            raise ValueError(f"{int(ok.sum())} points")
+        fit = fit_correlated(mu_I, Ia, ma, p0=list(p0), names=["mu_s", "mu_2", "I_0"],
+                             sigma=sigma, absolute_sigma=False, order=order,
+                             bounds=([0, 0, 1e-8], [np.inf, np.inf, np.inf]))
+        v, e = fit.params, fit.err
+        rel = e / np.maximum(np.abs(v), 1e-12)
+        if (not np.all(np.isfinite(e)) or v[1] <= v[0] or v[0] < 0.05 or v[1] > 3
+                or np.any(rel > max_rel_err)):
+            raise ValueError(f"degenerate: mu_s = {format_value(v[0], e[0])}, mu_2 = "
+                             f"{format_value(v[1], e[1])}, I_0 = {format_value(v[2], e[2])}")
+        out = fit.to_dict() | {"fixed": [], "method": "mu_s + (mu_2 - mu_s)/(I_0/I + 1); "
+                               + fit.method}
+    except (ValueError, RuntimeError) as err:
+        if fixed is None:
+            raise ValueError(f"fit_mu_I: three-parameter fit not constrained ({err}); give "
+                             "fixed mu_2 and I_0 to fit mu_s alone") from None
+        m2, i0 = float(fixed["mu_2"]), float(fixed["I_0"])
+        fit = fit_correlated(lambda x, s: mu_I(x, s, m2, i0), Ia, ma, p0=[p0[0]],
+                             names=["mu_s"], sigma=sigma, absolute_sigma=False, order=order)
+        out = fit.to_dict() | {"mu_2": m2, "mu_2_err": float("nan"), "I_0": i0,
+                               "I_0_err": float("nan"), "fixed": ["mu_2", "I_0"],
+                               "method": "mu_s fitted with mu_2 and I_0 fixed (three-parameter "
+                                         f"fit not constrained: {err}); " + fit.method}
+    sel = Ia[ok]
+    out["I_range"] = [float(sel.min()), float(sel.max())]
+    return out
 
 
 def rheology_points(fields: Any, *, phi_min: float = 0.3, margin: float | None = None,

@@ -15,6 +15,7 @@ import yaml
 
 from continuum import calibration as cal
 from continuum.fluxes import ShearRateFlux
+from postprocess.measure import mu_I
 from segflow.case import CaseError, CaseWarning, case_to_dict, derive, load_case
 from segflow.cli import main as cli
 from segflow.cost import STEP_COST, effective_throughput, estimate, step_seconds
@@ -229,7 +230,7 @@ def test_calibration_without_a_shear_cell_takes_kappa_and_dz_from_the_paper():
     true = (0.30, 0.80, 0.40)
     chute = {"t": t, "z": z, "c_large": c, "shear_rate": np.full((nt, nz), 0.4),
              "inertial_number": np.tile(I_prof, (nt, 1)), "mean_diameter": np.ones((nt, nz)),
-             "mu": np.tile(cal.mu_I(I_prof, *true), (nt, 1))}
+             "mu": np.tile(mu_I(I_prof, *true), (nt, 1))}
     chute["inertial_number"][:, :] = 0.2       # flow profile of the history above
     out = cal.calibrate(shear_measurements={}, shear_fields={}, chute_fields={"chute": chute},
                         chute_measurements={"chute": {"steady": {"ke": {

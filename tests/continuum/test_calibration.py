@@ -12,6 +12,7 @@ from scipy.signal import lfilter
 import continuum
 from continuum import calibration as cal
 from continuum.fluxes import ShearRateFlux
+from postprocess.measure import fit_mu_I, mu_I
 
 PAPER = {"kappa": 0.17, "D_a": 0.0275, "D_b": 0.0275, "S_r": 0.1, "mu_s": 0.37, "mu_2": 0.95,
          "I_0": 0.58, "A": 0.43}
@@ -31,8 +32,8 @@ def test_mu_I_recovered_within_quoted_error_with_correlated_bins():
     I = np.tile(np.geomspace(0.01, 1.5, 24), 8)
     hits, naive, taus = [], [], []
     for _ in range(80):
-        mu = cal.mu_I(I, *true) + _correlated(rng, I.size, 0.7, 0.01)
-        fit = cal.fit_mu_I(I, mu, fixed=PAPER)
+        mu = mu_I(I, *true) + _correlated(rng, I.size, 0.7, 0.01)
+        fit = fit_mu_I(I, mu, fixed=PAPER)
         assert fit["fixed"] == []
         v = np.array([fit["mu_s"], fit["mu_2"], fit["I_0"]])
         e = np.array([fit["mu_s_err"], fit["mu_2_err"], fit["I_0_err"]])
@@ -54,8 +55,8 @@ def test_mu_I_falls_back_to_mu_s_with_fixed_parameters():
     parameters: mu_s is fitted with the paper's mu_2, I_0, which are reported as fixed."""
     rng = np.random.default_rng(43)
     I = rng.uniform(0.2, 0.25, 60)
-    mu = cal.mu_I(I, 0.35, PAPER["mu_2"], PAPER["I_0"]) + rng.normal(0, 0.005, I.size)
-    fit = cal.fit_mu_I(I, mu, fixed=PAPER)
+    mu = mu_I(I, 0.35, PAPER["mu_2"], PAPER["I_0"]) + rng.normal(0, 0.005, I.size)
+    fit = fit_mu_I(I, mu, fixed=PAPER)
     assert fit["fixed"] == ["mu_2", "I_0"] and "fixed" in fit["method"]
     assert math.isnan(fit["mu_2_err"]) and fit["mu_2"] == PAPER["mu_2"]
     assert abs(fit["mu_s"] - 0.35) < 3 * fit["mu_s_err"] and fit["mu_s_err"] < 0.01
@@ -190,14 +191,14 @@ def test_calibrate_uses_steady_windows_and_flags_unsteady_runs():
                       "diffusivity": {"D_z": 0.5 * (0.03 * I_run**-0.25 + 0.03 * I_run**2),
                                       "D_z_err": 0.002}}
         tt = np.arange(10.0)
-        mu_t = np.where(tt >= 5, cal.mu_I(I_run, *true), 2.0)   # the transient is far off
+        mu_t = np.where(tt >= 5, mu_I(I_run, *true), 2.0)   # the transient is far off
         sfields[name] = {"t": tt, "inertial_number": np.full((10, 4), I_run),
                          "mu": mu_t[:, None] + np.zeros((10, 4))}
     nz, nt = 12, 6
     z = np.arange(nz) + 0.5
     I_prof = np.geomspace(0.02, 0.8, nz)
     t = np.arange(nt) * 4.0
-    mu_ch = np.where(t[:, None] >= 8.0, cal.mu_I(I_prof, *true), 5.0)
+    mu_ch = np.where(t[:, None] >= 8.0, mu_I(I_prof, *true), 5.0)
     mu_ch = mu_ch + rng.normal(0, 0.003, (nt, nz))
     c = np.tile(np.where(z < 6, 0.8, 0.2), (nt, 1))
     chute = {"t": t, "z": z, "c_large": c, "shear_rate": np.full((nt, nz), 0.3),
@@ -300,7 +301,7 @@ def test_2d_chutes_get_their_own_segregation_rate():
         return {"t": t, "z": z, "c_large": c, "shear_rate": np.tile(gd, (nt, 1)),
                 "inertial_number": np.tile(inertial, (nt, 1)),
                 "mean_diameter": np.tile(dbar, (nt, 1)),
-                "mu": np.tile(cal.mu_I(inertial, 0.3, 0.8, 0.4), (nt, 1))}
+                "mu": np.tile(mu_I(inertial, 0.3, 0.8, 0.4), (nt, 1))}
 
     meas = {}
     for k, I_run in enumerate((0.05, 0.15, 0.4)):

@@ -10,6 +10,7 @@ from continuum import calibration as cal
 from continuum import compare as cmp
 from continuum import prediction as pr
 from continuum.fluxes import ShearRateFlux
+from postprocess.measure import mu_I
 
 PAPER = {"kappa": 0.17, "kappa_err": 0.03, "D_a": 0.0275, "D_b": 0.0275, "mu_s": 0.342,
          "mu_2": 0.557, "I_0": 0.069, "A": 0.43}
@@ -101,7 +102,7 @@ def _synthetic(S_r, seed):
     return {"t": t, "z": z, "edges": edges, "c_large": c,
             "shear_rate": np.tile(gd, (nt, 1)), "inertial_number": np.tile(inertial, (nt, 1)),
             "mean_diameter": np.tile(dbar, (nt, 1)), "phi": np.full((nt, nz), 0.58),
-            "mu": np.tile(cal.mu_I(inertial, 0.3, 0.8, 0.4), (nt, 1))
+            "mu": np.tile(mu_I(inertial, 0.3, 0.8, 0.4), (nt, 1))
             + rng.normal(0, 0.003, (nt, nz))}
 
 

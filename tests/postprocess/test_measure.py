@@ -130,8 +130,10 @@ def test_fit_mu_I_recovers_parameters(rng):
     mu_s, mu_2, i0 = 0.38, 0.64, 0.28
     I = np.logspace(-3, 0.3, 60)
     mu = mu_s + (mu_2 - mu_s) / (i0 / I + 1) + rng.normal(0, 0.002, I.size)
-    a, b, c, cov = pp.fit_mu_I(I, mu)
-    err = np.sqrt(np.diag(cov))
+    fit = pp.fit_mu_I(I, mu)
+    a, b, c = fit["mu_s"], fit["mu_2"], fit["I_0"]
+    err = (fit["mu_s_err"], fit["mu_2_err"], fit["I_0_err"])
+    assert fit["fixed"] == []
     for got, exact, e in zip((a, b, c), (mu_s, mu_2, i0), err, strict=True):
         assert abs(got - exact) < 4 * e
     assert a == pytest.approx(mu_s, abs=0.005)

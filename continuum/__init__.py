@@ -1,4 +1,4 @@
-"""Continuum models of segregation and dense granular flow (issue 4).
+"""Continuum models of segregation and dense granular flow.
 
 Modules
 -------
@@ -12,7 +12,9 @@ ngf_cell     the axisymmetric NGF problem: geometry, walls (slip), residual, ana
 ngf_solver   Newton solver for it (options, fallback, momentum projection, warm-start state)
 slip         slip-length calibration from DEM wall data, wall/bulk velocity comparison
 calibration  calibration of the closures on DEM measurements (kappa, D_z law, mu(I), S_r)
-from_dem     continuum predictions set up from a DEM case's fields
+from_dem     continuum models driven by a DEM case's own fields (the 1D flux law on the DEM flow)
+prediction   chute predictions from the case and parameters fitted without the run, with a band
+compare      the errors of a prediction against the DEM (through the DEM's kernel)
 coupled      flow-segregation coupling drivers
 exact        exact solutions used in the tests
 """

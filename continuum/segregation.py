@@ -556,8 +556,8 @@ def solve_segregation_1d(
         Target of the default adaptive step (the global time error comes out near 0.15 of it,
         max-norm in c); default :math:`10\\,(\\Delta z/H)^2`, so that the time error is about
         :math:`1.5(\\Delta z/H)^2`, the size of the second-order spatial error (Pe = 60 on 200
-        cells: time error 4e-5 against a spatial error 3e-4, where the former default of
-        ``t_end/400`` backward-Euler steps gave 1.2e-3).
+        cells: time error 4e-5 against a spatial error 3e-4, where ``t_end/400``
+        backward-Euler steps give 1.2e-3).
     explicit
         Forward Euler; a ``dt`` beyond the stability limit raises :class:`ParameterError`.
     steady_tol, dt_growth

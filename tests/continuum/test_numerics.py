@@ -62,9 +62,9 @@ def test_polydisperse_hybrid_is_second_order():
 
 def test_inclined_plane_h_stop_form_second_order_on_fine_grids():
     """Dynamic form with g = 0 at the base, h = 2 h_stop: the surface velocity converges at
-    order > 1.6 (measured 1.70, 1.82, 1.88 from 100 to 1600 cells; 0.55 before the free-surface
-    coefficient was cell-averaged) and the solve converges on 3200 cells (it stalled above its
-    tolerance there before)."""
+    order > 1.6 (measured 1.70, 1.82, 1.88 from 100 to 1600 cells; a free-surface coefficient
+    taken at the cell centre instead of cell-averaged gives 0.55) and the solve converges on
+    3200 cells."""
     TH, D = np.deg2rad(26.0), 1e-3
     h = 2 * exact.ngf_h_stop(TH, d=D)
     kw = {"bc_base": ("dirichlet", 0.0), "form": "dynamic"}

@@ -56,7 +56,8 @@ from continuum.slip import calibrate_slip_length, velocity_comparison, wall_dist
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["CoupledComparison", "ModelRun", "centroid", "coupled_comparison"]
+__all__ = ["CoupledComparison", "CoupledModel", "CoupledSetup", "CsrFit", "ModelRun",
+           "centroid", "compare_runs", "coupled_comparison", "fit_C_sr", "fit_slip", "prepare"]
 
 GEOMETRIES = ("annular", "split_bottom")
 
@@ -175,6 +176,153 @@ def _coarsen(a: FloatArray, m: int, Vm: FloatArray) -> FloatArray:
     return num / den
 
 
+@dataclass(frozen=True)
+class CoupledSetup:
+    """Step 1, :func:`prepare`: the model domain on the DEM grid and the DEM's observables.
+
+    ``re``, ``ze`` the DEM bin edges (``ze`` from the base top, ``z = 0``), ``V`` their
+    volumes; ``rem``, ``zem``, ``Vm`` the model grid (``refine`` cells per bin and
+    direction); ``c0m`` the model's initial state (the DEM's first window); ``t_out`` the
+    sample times from the first window; ``dr``, ``dz`` the DEM centroid displacements,
+    ``noise_r`` its radial noise; ``v_dem`` the DEM's time-mean ``v_theta`` over the steady
+    windows, ``dist`` the bins' wall distances; ``cell`` the arguments of ``solve``
+    (:func:`continuum.coupled.coupled_annular` or ``coupled_split_bottom``).
+    """
+
+    geometry: str
+    t_out: FloatArray
+    re: FloatArray
+    ze: FloatArray
+    z0: float
+    V: FloatArray
+    rem: FloatArray
+    zem: FloatArray
+    Vm: FloatArray
+    refine: int
+    c_dem: FloatArray
+    c0m: FloatArray
+    om_mean: FloatArray
+    v_dem: FloatArray
+    dist: FloatArray
+    faces: dict[str, float]
+    wall_speed: float
+    d_mean: float
+    dr: FloatArray
+    dz: FloatArray
+    noise_r: float
+    cell: dict[str, Any]
+    solve: Any = field(repr=False)
+
+    @property
+    def rc(self) -> FloatArray:
+        return 0.5 * (self.re[1:] + self.re[:-1])
+
+    @property
+    def zc(self) -> FloatArray:
+        return 0.5 * (self.ze[1:] + self.ze[:-1])
+
+
+def _check_fields(fields: Mapping[str, Any]) -> tuple[FloatArray, ...]:
+    """The DEM arrays ``t``, ``r_edges``, ``z_edges``, ``c_large``, ``omega``, checked."""
+    for name in ("t", "r_edges", "z_edges", "c_large", "omega"):
+        if name not in fields:
+            raise ParameterError("fields", sorted(fields), f"must contain {name!r}")
+    t = np.asarray(fields["t"], float)
+    re, ze = np.asarray(fields["r_edges"], float), np.asarray(fields["z_edges"], float)
+    _uniform("r_edges", re)
+    _uniform("z_edges", ze)
+    c_dem, om_dem = np.asarray(fields["c_large"], float), np.asarray(fields["omega"], float)
+    shape = (t.size, re.size - 1, ze.size - 1)
+    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
+        raise ParameterError("t", t, "at least two increasing finite window times")
+    for name, a in (("c_large", c_dem), ("omega", om_dem)):
+        if a.shape != shape:
+            raise ParameterError(name, a.shape, f"shape (n_t, n_r, n_z) = {shape}")
+    return t, re, ze, c_dem, om_dem
+
+
+def _refinement(refine: int | None, re: FloatArray, ze: FloatArray, params: NGFParams,
+                d_min: float) -> int:
+    """Model cells per DEM bin: given, or the least that resolves the cooperativity length."""
+    h_bin = max(float(re[1] - re[0]), float(ze[1] - ze[0]))
+    need = 1 if params.A <= 0 else int(np.ceil(h_bin / (2.0 * params.A * d_min) * (1 + 1e-9)))
+    refine = need if refine is None else refine
+    if not (isinstance(refine, int) and 1 <= refine <= 16):
+        raise ParameterError("refine", refine, "an integer in [1, 16] (or None: the least that "
+                             f"resolves the cooperativity length, here {need})")
+    return refine
+
+
+def prepare(fields: Mapping[str, Any], *, geometry: str, Omega: float, d_large: float,
+            d_small: float, params: NGFParams, bottom: str = "fixed", R_s: float | None = None,
+            wall_faces: Sequence[float] | None = None, refine: int | None = None,
+            steady_from: int = 1, noise_r: float | None = None) -> CoupledSetup:
+    """Step 1: check the DEM fields and set the model up on their grid (module docstring 1)."""
+    if geometry not in GEOMETRIES:
+        raise ParameterError("geometry", geometry, f"one of {GEOMETRIES}")
+    t, re, ze, c_dem, om_dem = _check_fields(fields)
+    m = _refinement(refine, re, ze, params, min(d_large, d_small))
+    if not 0 <= steady_from < t.size:
+        raise ParameterError("steady_from", steady_from, f"a window index in [0, {t.size})")
+    if geometry == "split_bottom":
+        if abs(re[0]) > 1e-9 * re[-1]:
+            raise ParameterError("r_edges", re[0], "a split-bottom grid starts at the axis r = 0")
+        if R_s is None or not 0 < R_s < re[-1]:
+            raise ParameterError("R_s", R_s, f"the split radius in (0, {re[-1]:.4g})")
+    nr, nz = re.size - 1, ze.size - 1
+    H, ze0 = float(ze[-1] - ze[0]), ze - ze[0]
+    V = _volumes(re, ze0)
+    rem, zem = np.linspace(re[0], re[-1], m * nr + 1), np.linspace(0.0, H, m * nz + 1)
+    c0 = np.clip(_fill(c_dem[0], V), 0.0, 1.0)
+    om_mean = np.nanmean(om_dem[steady_from:], axis=0)
+    faces = {"inner": float(re[0]), "outer": float(re[-1])}
+    if wall_faces is not None:
+        faces = {"inner": float(wall_faces[0]), "outer": float(wall_faces[1])}
+    if geometry == "annular":
+        cell: dict[str, Any] = {"R_i": float(re[0]), "R_o": float(re[-1]), "H": H,
+                                "Omega": Omega, "bottom": bottom}
+    else:
+        cell = {"R": float(re[-1]), "R_s": float(R_s), "H": H, "Omega": Omega}  # type: ignore[arg-type]
+    dr, dz = (a - a[0] for a in centroid(c_dem, re, ze0))
+    if noise_r is None:  # second differences: blind to a linear drift
+        noise_r = float(np.std(np.diff(dr, 2)) / np.sqrt(6.0)) if t.size > 3 else float("nan")
+    elif not (np.isfinite(noise_r) and noise_r >= 0):
+        raise ParameterError("noise_r", noise_r, "a finite centroid noise >= 0 (or None)")
+    rc, zc = 0.5 * (re[1:] + re[:-1]), 0.5 * (ze0[1:] + ze0[:-1])
+    walls = ("inner", "outer", "bottom") if geometry == "annular" else ("outer", "bottom")
+    return CoupledSetup(
+        geometry=geometry, t_out=t - t[0], re=re, ze=ze0, z0=float(ze[0]), V=V, rem=rem,
+        zem=zem, Vm=_volumes(rem, zem), refine=m, c_dem=c_dem,
+        c0m=np.kron(c0, np.ones((m, m))), om_mean=om_mean, v_dem=rc[:, None] * om_mean,
+        dist=wall_distance_annular(rc[:, None], zc[None, :], R_i=faces["inner"],
+                                   R_o=faces["outer"], walls=walls),
+        faces=faces,
+        wall_speed=Omega * (faces["inner"] if geometry == "annular" else faces["outer"]),
+        d_mean=float(np.mean(c0) * d_large + (1 - np.mean(c0)) * d_small), dr=dr, dz=dz,
+        noise_r=float(noise_r), cell=cell,
+        solve=coupled_annular if geometry == "annular" else coupled_split_bottom)
+
+
+def fit_slip(setup: CoupledSetup, slip: str | float | Mapping[str, float], Omega: float
+             ) -> tuple[dict[str, float], dict[str, str]]:
+    """Step 2: the walls' slip lengths, calibrated from the DEM's first radial layer (module
+    docstring 2) or given (one value or ``{"inner", "outer", "bottom"}``), with notes."""
+    notes: dict[str, str] = {}
+    if slip == "calibrate":
+        slip_length = _calibrate_slip(setup.geometry, setup.rc, setup.om_mean, setup.faces,
+                                      Omega, setup.d_mean, notes)
+    elif isinstance(slip, Mapping):
+        slip_length = {k: float(slip.get(k, 0.0)) for k in ("inner", "outer", "bottom")}
+        notes = dict.fromkeys(slip_length, "given")
+    else:
+        slip_length = {k: float(slip) for k in ("inner", "outer", "bottom")}  # type: ignore[arg-type]
+        notes = dict.fromkeys(slip_length, "given")
+    for k, v in slip_length.items():
+        if not (np.isfinite(v) and v >= 0):
+            raise ParameterError(f"slip[{k!r}]", v, "a finite slip length >= 0")
+    return slip_length, notes
+
+
 def _calibrate_slip(geometry, r, omega_mean, R_face, Omega, d, notes):
     """Slip lengths at the side walls from the first radial layer (see the module docstring)."""
     slip = {"inner": 0.0, "outer": 0.0, "bottom": 0.0}
@@ -199,6 +347,166 @@ def _calibrate_slip(geometry, r, omega_mean, R_face, Omega, d, notes):
             notes[name] = f"no slip: {err}"
     notes["bottom"] = "no slip (rough base)"
     return slip
+
+
+@dataclass(frozen=True)
+class CoupledModel:
+    """Step 3: the coupled model on a :class:`CoupledSetup`; :meth:`run` at one ``C_sr``."""
+
+    setup: CoupledSetup
+    slip_length: dict[str, float]
+    params: NGFParams
+    d_large: float
+    d_small: float
+    G: float = 1.0
+    rho_s: float = 1.0
+    phi: float = 0.6
+    steps: int = 40
+    flow_every: int = 2
+    law: Mapping[str, float] | None = None
+
+    def run(self, C: float) -> ModelRun:
+        """The model at ``C_sr = C``, volume-averaged onto the DEM bins, with its errors."""
+        s, m = self.setup, self.setup.refine
+        flux = GeneralizedFlux(C_sr=float(C), d_large=self.d_large, d_small=self.d_small,
+                               rho_s=self.rho_s, **dict(self.law or {}))
+        t_end = float(s.t_out[-1])
+        res = s.solve(s.c0m, flux=flux, t_end=t_end, t_out=s.t_out, dt=t_end / self.steps,
+                      flow_every=self.flow_every, params=self.params, G=self.G,
+                      rho_s=self.rho_s, phi=self.phi, slip_length=self.slip_length, **s.cell)
+        cm = np.asarray(res.c)
+        mass, mass0 = (cm * s.Vm).sum((1, 2)), float((s.c0m * s.Vm).sum())
+        c = _coarsen(cm, m, s.Vm)
+        v = _coarsen(np.asarray(res.extra["velocity"][0]), m, s.Vm)
+        rbar, zbar = centroid(c, s.re, s.ze)
+        dr, dz = rbar - rbar[0], zbar - zbar[0]
+        later = slice(1, None)
+        ok = np.isfinite(s.c_dem[later])
+        errors = {
+            "rms_c": float(np.sqrt(np.mean((c[later][ok] - s.c_dem[later][ok]) ** 2))),
+            "rms_c_static": float(np.sqrt(np.mean((c[0][None] - s.c_dem[later])[ok] ** 2))),
+            "centroid_r_err": float(np.max(np.abs(dr - s.dr))),
+            "centroid_z_err": float(np.max(np.abs(dz - s.dz))),
+        }
+        return ModelRun(C_sr=float(C), c=c, v_theta=v, dr=dr, dz=dz, errors=errors,
+                        mass_drift=float(np.max(np.abs(mass - mass0)) / mass0))
+
+
+@dataclass
+class CsrFit:
+    """Step 4's result: the main run, the fit (NaN when unresolved) and why."""
+
+    main: ModelRun
+    C_sr: float
+    C_sr_err: float
+    resolved: bool
+    reason: str
+    response: float
+
+
+def _unresolved_reason(setup: CoupledSetup, response: float, vals: Sequence[float]
+                       ) -> str | None:
+    """Why the DEM's radial drift cannot fix C_sr (module docstring 4), or None."""
+    drift_err, dr_end = np.sqrt(2.0) * setup.noise_r, setup.dr[-1]
+    if not np.isfinite(drift_err):
+        return (f"{setup.t_out.size} windows: the centroid noise needs at least 4 (second "
+                "differences); C_sr not resolved at this size")
+    if abs(dr_end) <= 2 * drift_err:
+        return (f"DEM radial drift {dr_end:.3g} within twice its uncertainty "
+                f"{drift_err:.2g}: C_sr not resolved at this size")
+    if response <= 2 * drift_err:
+        return (f"model radial drift changes by {response:.3g} over C_sr in "
+                f"[{vals[0]}, {vals[-1]}], within twice the DEM uncertainty "
+                f"{drift_err:.2g}: C_sr not resolved at this size")
+    return None
+
+
+def _least_squares_C(model: CoupledModel, runs: dict[float, ModelRun], vals: Sequence[float],
+                     max_fits: int) -> tuple[float, float, bool, float]:
+    """``C_sr`` minimising the radial-drift misfit: bracket, expand, secant Gauss-Newton;
+    returns ``(C_fit, C_err, at the bracket's top, the bracket's top)``."""
+    dr_dem = model.setup.dr
+
+    def chi2(C: float) -> float:
+        C = float(C)
+        if C not in runs:
+            runs[C] = model.run(C)
+        return float(np.sum((runs[C].dr[1:] - dr_dem[1:]) ** 2))
+
+    grid = list(vals)
+    for _ in range(4):  # expand upward while the largest value fits best
+        if int(np.argmin([chi2(C) for C in grid])) < len(grid) - 1:
+            break
+        grid.append(2 * grid[-1])
+    top = int(np.argmin([chi2(C) for C in grid])) == len(grid) - 1
+    pts = sorted(grid, key=chi2)[:2]        # secant steps from the best two bracket values
+    C_fit = pts[0]
+    for _ in range(max_fits):
+        Ca, Cb = pts[-2], pts[-1]
+        J = (runs[Cb].dr[1:] - runs[Ca].dr[1:]) / (Cb - Ca)
+        if not np.any(J):
+            break
+        best = min(pts, key=chi2)
+        step = -float(np.sum((runs[best].dr[1:] - dr_dem[1:]) * J) / np.sum(J**2))
+        C_new = float(np.clip(best + step, 0.0, 2 * grid[-1]))
+        if C_new in runs or abs(C_new - best) <= 1e-4 * max(grid[-1], 1e-6):
+            C_fit = min([*pts, C_new], key=chi2)
+            break
+        chi2(C_new)
+        pts.append(C_new)
+        C_fit = min(pts, key=chi2)
+    Ca, Cb = sorted(pts, key=lambda C: abs(C - C_fit))[:2]
+    slope = (runs[Cb].dr[1:] - runs[Ca].dr[1:]) / (Cb - Ca) if Cb != Ca else 0 * dr_dem[1:]
+    n_fit = model.setup.t_out.size - 1
+    sigma_fit = np.sqrt(chi2(C_fit) / (n_fit - 1)) if n_fit > 1 else 0.0
+    sigma = max(model.setup.noise_r, float(sigma_fit))
+    C_err = float(sigma / np.sqrt(np.sum(slope**2))) if np.any(slope) else float("inf")
+    return C_fit, C_err, top, grid[-1]
+
+
+def fit_C_sr(model: CoupledModel, runs: dict[float, ModelRun], vals: Sequence[float],
+             C_sr: float | str = "calibrate", max_fits: int = 8) -> CsrFit:
+    """Step 4: ``C_sr`` from the DEM's radial centroid drift, or the given value; the sweep
+    ``runs`` (at ``vals``) are reused and extended (module docstring 4)."""
+    response = abs(runs[vals[-1]].dr[-1] - runs[vals[0]].dr[-1])
+    if C_sr != "calibrate":
+        main = runs.get(float(C_sr)) or model.run(float(C_sr))
+        return CsrFit(main, float("nan"), float("nan"), False, "C_sr given", response)
+    why = _unresolved_reason(model.setup, response, vals)
+    if why is None:
+        C_fit, C_err, top, C_top = _least_squares_C(model, runs, vals, max_fits)
+        resolved = bool(C_fit > 2 * C_err)
+        why = ("radial centroid drift (least squares over the sample times)" if resolved else
+               f"fitted C_sr = {C_fit:.3g} +- {C_err:.2g} is within twice its error of 0: "
+               "C_sr not resolved at this size")
+        if top:
+            why += f"; best value at the bracket's top {C_top}"
+        if resolved:
+            return CsrFit(runs[C_fit], C_fit, C_err, True, why, response)
+    else:
+        C_fit, C_err = float("nan"), float("nan")
+    main = runs[vals[0]] if vals[0] == 0.0 else model.run(0.0)
+    return CsrFit(main, C_fit, C_err, False, why, response)
+
+
+def compare_runs(model: CoupledModel, fit: CsrFit, runs: dict[float, ModelRun],
+                 vals: Sequence[float], notes: dict[str, str]) -> CoupledComparison:
+    """Step 5: the main run's velocity against the DEM's and the comparison record."""
+    s = model.setup
+    vel = velocity_comparison(s.v_dem, fit.main.v_theta, s.dist, d=s.d_mean,
+                              v_scale=abs(s.wall_speed), mask=np.isfinite(s.v_dem))
+    nr, nz = s.V.shape
+    return CoupledComparison(
+        geometry=s.geometry, t=s.t_out, r=s.rc, z=s.zc + s.z0, run=fit.main,
+        sensitivity=tuple(runs[C] for C in vals), C_sr=fit.C_sr, C_sr_err=fit.C_sr_err,
+        resolved=fit.resolved, reason=fit.reason, slip_length=model.slip_length,
+        slip_notes=notes, velocity=vel,
+        dem={"c": s.c_dem, "v_theta": s.v_dem, "dr": s.dr, "dz": s.dz, "noise_r": s.noise_r,
+             "drift_err": float(np.sqrt(2.0) * s.noise_r)},
+        info={"refine": s.refine, "grid": (s.refine * nr, s.refine * nz),
+              "wall_speed": float(s.wall_speed), "d_mean": s.d_mean, "runs": len(runs),
+              "model_response_r": float(fit.response), "cell": dict(s.cell)},
+    )
 
 
 def coupled_comparison(
@@ -227,7 +535,8 @@ def coupled_comparison(
     law: Mapping[str, float] | None = None,
 ) -> CoupledComparison:
     """Run the coupled axisymmetric model from the DEM's first window and compare (module
-    docstring).
+    docstring): :func:`prepare`, :func:`fit_slip`, the sweep of :meth:`CoupledModel.run`,
+    :func:`fit_C_sr`, :func:`compare_runs`.
 
     ``fields``: ``t`` ``(n_t,)``, ``r_edges``, ``z_edges`` (uniform), ``c_large`` and ``omega``
     ``(n_t, n_r, n_z)``. ``geometry``: ``"annular"`` (inner cylinder turning at ``Omega``,
@@ -243,203 +552,25 @@ def coupled_comparison(
     velocity; ``max_fits``: most Gauss-Newton runs of the C_sr fit; ``law``: further
     :class:`~continuum.fluxes.GeneralizedFlux` coefficients.
     """
-    if geometry not in GEOMETRIES:
-        raise ParameterError("geometry", geometry, f"one of {GEOMETRIES}")
-    for name in ("t", "r_edges", "z_edges", "c_large", "omega"):
-        if name not in fields:
-            raise ParameterError("fields", sorted(fields), f"must contain {name!r}")
-    t = np.asarray(fields["t"], float)
-    re, ze = np.asarray(fields["r_edges"], float), np.asarray(fields["z_edges"], float)
-    _uniform("r_edges", re)
-    _uniform("z_edges", ze)
-    c_dem = np.asarray(fields["c_large"], float)
-    om_dem = np.asarray(fields["omega"], float)
-    shape = (t.size, re.size - 1, ze.size - 1)
-    if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
-        raise ParameterError("t", t, "at least two increasing finite window times")
-    for name, a in (("c_large", c_dem), ("omega", om_dem)):
-        if a.shape != shape:
-            raise ParameterError(name, a.shape, f"shape (n_t, n_r, n_z) = {shape}")
     for name, v in (("Omega", Omega), ("d_large", d_large), ("d_small", d_small), ("G", G),
                     ("rho_s", rho_s), ("phi", phi), ("steps", steps),
                     ("flow_every", flow_every)):
         check_positive(name, v)
-    h_bin = max(float(re[1] - re[0]), float(ze[1] - ze[0]))
-    need = 1 if params.A <= 0 else int(np.ceil(h_bin / (2.0 * params.A * min(d_large, d_small))
-                                               * (1 + 1e-9)))
-    if refine is None:
-        refine = need
-    if not (isinstance(refine, int) and 1 <= refine <= 16):
-        raise ParameterError("refine", refine, "an integer in [1, 16] (or None: the least that "
-                             f"resolves the cooperativity length, here {need})")
-    if not 0 <= steady_from < t.size:
-        raise ParameterError("steady_from", steady_from, f"a window index in [0, {t.size})")
+    setup = prepare(fields, geometry=geometry, Omega=Omega, d_large=d_large, d_small=d_small,
+                    params=params, bottom=bottom, R_s=R_s, wall_faces=wall_faces,
+                    refine=refine, steady_from=steady_from, noise_r=noise_r)
     vals = sorted({float(v) for v in C_sr_values})
     if len(vals) < 2 or vals[0] < 0 or not np.all(np.isfinite(vals)):
         raise ParameterError("C_sr_values", C_sr_values, "at least two finite values >= 0")
     if not (C_sr == "calibrate" or (np.isscalar(C_sr) and np.isfinite(float(C_sr))
                                     and float(C_sr) >= 0)):
         raise ParameterError("C_sr", C_sr, "'calibrate' or a finite value >= 0")
-    if geometry == "split_bottom":
-        if abs(re[0]) > 1e-9 * re[-1]:
-            raise ParameterError("r_edges", re[0], "a split-bottom grid starts at the axis r = 0")
-        if R_s is None or not 0 < R_s < re[-1]:
-            raise ParameterError("R_s", R_s, f"the split radius in (0, {re[-1]:.4g})")
-
-    m = refine
-    nr, nz = shape[1], shape[2]
-    H = float(ze[-1] - ze[0])
-    ze0 = ze - ze[0]
-    rc, zc = 0.5 * (re[1:] + re[:-1]), 0.5 * (ze0[1:] + ze0[:-1])
-    V = _volumes(re, ze0)
-    rem = np.linspace(re[0], re[-1], m * nr + 1)
-    zem = np.linspace(0.0, H, m * nz + 1)
-    Vm = _volumes(rem, zem)
-    c0 = np.clip(_fill(c_dem[0], V), 0.0, 1.0)
-    c0m = np.kron(c0, np.ones((m, m)))
-    d_mean = float(np.mean(c0) * d_large + (1 - np.mean(c0)) * d_small)
-    t_out = t - t[0]
-    om_mean = np.nanmean(om_dem[steady_from:], axis=0)
-    faces = {"inner": float(re[0]), "outer": float(re[-1])}
-    if wall_faces is not None:
-        faces = {"inner": float(wall_faces[0]), "outer": float(wall_faces[1])}
-    notes: dict[str, str] = {}
-    if slip == "calibrate":
-        slip_length = _calibrate_slip(geometry, rc, om_mean, faces, Omega, d_mean, notes)
-    elif isinstance(slip, Mapping):
-        slip_length = {k: float(slip.get(k, 0.0)) for k in ("inner", "outer", "bottom")}
-        notes = dict.fromkeys(slip_length, "given")
-    else:
-        slip_length = {k: float(slip) for k in ("inner", "outer", "bottom")}  # type: ignore[arg-type]
-        notes = dict.fromkeys(slip_length, "given")
-    for k, v in slip_length.items():
-        if not (np.isfinite(v) and v >= 0):
-            raise ParameterError(f"slip[{k!r}]", v, "a finite slip length >= 0")
-    if geometry == "annular":
-        cell: dict[str, Any] = {"R_i": float(re[0]), "R_o": float(re[-1]), "H": H,
-                                "Omega": Omega, "bottom": bottom}
-        solve = coupled_annular
-    else:
-        cell = {"R": float(re[-1]), "R_s": float(R_s), "H": H, "Omega": Omega}  # type: ignore[arg-type]
-        solve = coupled_split_bottom
-
-    # DEM observables
-    dr_dem, dz_dem = (a - a[0] for a in centroid(c_dem, re, ze0))
-    if noise_r is None:  # second differences: blind to a linear drift
-        noise_r = (float(np.std(np.diff(dr_dem, 2)) / np.sqrt(6.0)) if t.size > 3
-                   else float("nan"))
-    elif not (np.isfinite(noise_r) and noise_r >= 0):
-        raise ParameterError("noise_r", noise_r, "a finite centroid noise >= 0 (or None)")
-    v_dem = rc[:, None] * om_mean
-    wall_speed = Omega * (faces["inner"] if geometry == "annular" else faces["outer"])
-    walls = ("inner", "outer", "bottom") if geometry == "annular" else ("outer", "bottom")
-    dist = wall_distance_annular(rc[:, None], zc[None, :], R_i=faces["inner"],
-                                 R_o=faces["outer"], walls=walls)
-    later = slice(1, None)
-    mass0 = float((c0m * Vm).sum())
-
-    def model(C: float) -> ModelRun:
-        flux = GeneralizedFlux(C_sr=float(C), d_large=d_large, d_small=d_small, rho_s=rho_s,
-                               **dict(law or {}))
-        res = solve(c0m, flux=flux, t_end=float(t_out[-1]), t_out=t_out,
-                    dt=float(t_out[-1]) / steps, flow_every=flow_every, params=params, G=G,
-                    rho_s=rho_s, phi=phi, slip_length=slip_length, **cell)
-        cm = np.asarray(res.c)
-        mass = (cm * Vm).sum((1, 2))
-        c = _coarsen(cm, m, Vm)
-        v = _coarsen(np.asarray(res.extra["velocity"][0]), m, Vm)
-        rbar, zbar = centroid(c, re, ze0)
-        dr, dz = rbar - rbar[0], zbar - zbar[0]
-        ok = np.isfinite(c_dem[later])
-        errors = {
-            "rms_c": float(np.sqrt(np.mean((c[later][ok] - c_dem[later][ok]) ** 2))),
-            "rms_c_static": float(np.sqrt(np.mean((c[0][None] - c_dem[later])[ok] ** 2))),
-            "centroid_r_err": float(np.max(np.abs(dr - dr_dem))),
-            "centroid_z_err": float(np.max(np.abs(dz - dz_dem))),
-        }
-        return ModelRun(C_sr=float(C), c=c, v_theta=v, dr=dr, dz=dz, errors=errors,
-                        mass_drift=float(np.max(np.abs(mass - mass0)) / mass0))
-
-    runs: dict[float, ModelRun] = {C: model(C) for C in vals}
-    drift_err = np.sqrt(2.0) * noise_r
-    response = abs(runs[vals[-1]].dr[-1] - runs[vals[0]].dr[-1])
-    C_fit, C_err, resolved = float("nan"), float("nan"), False
-    if C_sr != "calibrate":
-        reason = "C_sr given"
-        main = runs.get(float(C_sr)) or model(float(C_sr))
-    elif not np.isfinite(drift_err):
-        reason = (f"{t.size} windows: the centroid noise needs at least 4 (second "
-                  "differences); C_sr not resolved at this size")
-    elif abs(dr_dem[-1]) <= 2 * drift_err:
-        reason = (f"DEM radial drift {dr_dem[-1]:.3g} within twice its uncertainty "
-                  f"{drift_err:.2g}: C_sr not resolved at this size")
-    elif response <= 2 * drift_err:
-        reason = (f"model radial drift changes by {response:.3g} over C_sr in "
-                  f"[{vals[0]}, {vals[-1]}], within twice the DEM uncertainty "
-                  f"{drift_err:.2g}: C_sr not resolved at this size")
-    else:
-        resolved = True
-        reason = "radial centroid drift (least squares over the sample times)"
-    if resolved:
-
-        def chi2(C: float) -> float:
-            C = float(C)
-            if C not in runs:
-                runs[C] = model(C)
-            return float(np.sum((runs[C].dr[1:] - dr_dem[1:]) ** 2))
-
-        grid = list(vals)
-        for _ in range(4):  # expand upward while the largest value fits best
-            if int(np.argmin([chi2(C) for C in grid])) < len(grid) - 1:
-                break
-            grid.append(2 * grid[-1])
-        k = int(np.argmin([chi2(C) for C in grid]))
-        top = k == len(grid) - 1
-        # secant Gauss-Newton on the least-squares problem from the best two bracket values
-        pts = sorted(grid, key=chi2)[:2]
-        C_fit = pts[0]
-        for _ in range(max_fits):
-            Ca, Cb = pts[-2], pts[-1]
-            J = (runs[Cb].dr[1:] - runs[Ca].dr[1:]) / (Cb - Ca)
-            if not np.any(J):
-                break
-            best = min(pts, key=chi2)
-            step = -float(np.sum((runs[best].dr[1:] - dr_dem[1:]) * J) / np.sum(J**2))
-            C_new = float(np.clip(best + step, 0.0, 2 * grid[-1]))
-            if C_new in runs or abs(C_new - best) <= 1e-4 * max(grid[-1], 1e-6):
-                C_fit = min([*pts, C_new], key=chi2)
-                break
-            chi2(C_new)
-            pts.append(C_new)
-            C_fit = min(pts, key=chi2)
-        Ca, Cb = sorted(pts, key=lambda C: abs(C - C_fit))[:2]
-        slope = (runs[Cb].dr[1:] - runs[Ca].dr[1:]) / (Cb - Ca) if Cb != Ca else 0 * dr_dem[1:]
-        n_fit = t.size - 1
-        sigma_fit = np.sqrt(chi2(C_fit) / (n_fit - 1)) if n_fit > 1 else 0.0
-        sigma = max(noise_r, float(sigma_fit))
-        C_err = float(sigma / np.sqrt(np.sum(slope**2))) if np.any(slope) else float("inf")
-        if not C_fit > 2 * C_err:
-            resolved = False
-            reason = (f"fitted C_sr = {C_fit:.3g} +- {C_err:.2g} is within twice its error of "
-                      "0: C_sr not resolved at this size")
-        main = runs[C_fit]
-        if top:
-            reason += f"; best value at the bracket's top {grid[-1]}"
-    if C_sr == "calibrate" and not resolved:
-        main = runs[vals[0]] if vals[0] == 0.0 else model(0.0)
-    vel = velocity_comparison(v_dem, main.v_theta, dist, d=d_mean, v_scale=abs(wall_speed),
-                              mask=np.isfinite(v_dem))
-    return CoupledComparison(
-        geometry=geometry, t=t_out, r=rc, z=zc + ze[0], run=main,
-        sensitivity=tuple(runs[C] for C in vals), C_sr=C_fit, C_sr_err=C_err,
-        resolved=resolved, reason=reason, slip_length=slip_length, slip_notes=notes,
-        velocity=vel,
-        dem={"c": c_dem, "v_theta": v_dem, "dr": dr_dem, "dz": dz_dem, "noise_r": noise_r,
-             "drift_err": float(drift_err)},
-        info={"refine": m, "grid": (m * nr, m * nz), "wall_speed": float(wall_speed),
-              "d_mean": d_mean, "runs": len(runs), "model_response_r": float(response),
-              "cell": dict(cell)},
-    )
+    slip_length, notes = fit_slip(setup, slip, Omega)
+    model = CoupledModel(setup, slip_length, params, d_large, d_small, G=G, rho_s=rho_s,
+                         phi=phi, steps=steps, flow_every=flow_every, law=law)
+    runs: dict[float, ModelRun] = {C: model.run(C) for C in vals}
+    fit = fit_C_sr(model, runs, vals, C_sr, max_fits)
+    return compare_runs(model, fit, runs, vals, notes)
 
 
 def coupled_prediction(

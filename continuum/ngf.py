@@ -10,7 +10,11 @@ Geometries
 * :func:`annular` -- annular Couette cell with gravity, axisymmetric (r, z), azimuthal velocity.
 * :func:`split_bottom` -- split-bottom cell (Fenistein & van Hecke 2003), axisymmetric.
 
-The axisymmetric drivers are thin: they build the problem (an immutable
+The drivers are thin. The 1D ones build an immutable problem on a
+:class:`~continuum.grids.Grid1D` (:class:`InclinedPlane`, :class:`PlanarShear`: the grid, the
+grain size, the shared :class:`Material` block, the fluidity BCs) and hand it to a
+:class:`FluiditySolver1D` (options; the problem gives its stress state, the solver the
+fluidity, the problem its velocity). The axisymmetric ones build the problem (an immutable
 :class:`~continuum.ngf_cell.AxisymmetricCell`: grid, lithostatic pressure, grain size, rheology,
 walls with their slip lengths and the regularised wall junction) and hand it to a
 :class:`~continuum.ngf_solver.NewtonSolver` (options, Newton with analytic Jacobian, fallback,
@@ -51,7 +55,7 @@ from scipy.linalg import solve_banded
 from scipy.optimize import brentq
 
 from continuum.errors import ConvergenceError, ParameterError, check_concentration, check_positive
-from continuum.grids import AxisymmetricGrid
+from continuum.grids import AxisymmetricGrid, Grid1D
 from continuum.ngf_cell import AxisymmetricCell, Wall, corner_ramp
 from continuum.ngf_solver import NewtonSolver, NGFState, as_vector
 from continuum.results import FlowResult
@@ -64,10 +68,14 @@ __all__ = [
     "AxisymmetricCell",
     "AxisymmetricFlowResult",
     "AxisymmetricGrid",
+    "FluiditySolver1D",
+    "InclinedPlane",
     "KamrinKoval2012",
+    "Material",
     "NGFParams",
     "NGFState",
     "NewtonSolver",
+    "PlanarShear",
     "Wall",
     "annular",
     "annular_transient",
@@ -231,6 +239,136 @@ def _fluidity_1d(
     raise ConvergenceError("dynamic NGF fluidity (pseudo-transient Newton)", hist, tol)
 
 
+@dataclass(frozen=True)
+class Material:
+    """The parameter block the NGF problems share: rheology and bulk material.
+
+    ``params`` (:class:`~continuum.rheology.NGFParams`), gravity ``G`` (length/time^2; >= 0),
+    grain density ``rho_s`` and solid fraction ``phi`` (> 0).
+    """
+
+    params: NGFParams = DEFAULT_PARAMS
+    G: float = 9.81
+    rho_s: float = 2500.0
+    phi: float = 0.6
+
+    def __post_init__(self) -> None:
+        check_positive("G", self.G, strict=False)
+        check_positive("rho_s", self.rho_s)
+        check_positive("phi", self.phi)
+
+    def lithostatic(self, depth: FloatArray, cos_theta: float = 1.0) -> FloatArray:
+        """:math:`\\phi\\rho_s G\\cos\\theta\\,d` at the depths ``d`` below a free surface."""
+        return self.phi * self.rho_s * self.G * cos_theta * depth
+
+
+@dataclass(frozen=True)
+class FluiditySolver1D:
+    """Options of the steady 1D fluidity solve for a given stress ratio: one banded solve
+    (linear form) or pseudo-transient Newton to ``tol`` in at most ``max_steps`` pseudo-steps
+    (dynamic form). :meth:`solve` takes a 1D problem (:class:`InclinedPlane`,
+    :class:`PlanarShear`): its stress state, then the fluidity, then its velocity."""
+
+    tol: float = 1e-10
+    max_steps: int = 400
+
+    def fluidity(self, problem: Any, mu: FloatArray, P: FloatArray, P_faces: FloatArray
+                 ) -> tuple[FloatArray, dict[str, Any]]:
+        """The steady fluidity ``g`` ``(n,)`` of ``problem`` at the stress ratio ``mu``."""
+        m = problem.material
+        return _fluidity_1d(mu, P, problem.dbar, _cell_size(problem.grid), m.params, m.rho_s,
+                            problem.bc_lo, problem.bc_hi, problem.form, tol=self.tol,
+                            max_steps=self.max_steps, P_faces=P_faces)
+
+    def solve(self, problem: Any) -> FlowResult:
+        mu, P, P_faces, info = problem.stress(self)
+        g, it = self.fluidity(problem, mu, P, P_faces)
+        return problem.result(g, mu, P, info | {k: v for k, v in it.items()
+                                                 if k == "iterations"})
+
+
+def _cell_size(grid: Grid1D) -> float:
+    """The uniform cell size, (z1 - z0) / n."""
+    zf = grid.faces[0]
+    return float(zf[-1] - zf[0]) / grid.n_cells
+
+
+def _faces_and_centres(grid: Grid1D) -> tuple[FloatArray, FloatArray]:
+    zf = grid.faces[0]
+    return zf, 0.5 * (zf[1:] + zf[:-1])
+
+
+def _flow_fields(z: FloatArray, zf: FloatArray, vf: FloatArray, g: FloatArray,
+                 mu: FloatArray, P: FloatArray, db: FloatArray, what: str
+                 ) -> dict[str, tuple[FloatArray, str, str]]:
+    return {
+        "velocity": (0.5 * (vf[1:] + vf[:-1]), "m/s", f"{what} at cell centres"),
+        "velocity_faces": (vf, "m/s", f"{what} at cell faces"),
+        "z_faces": (zf, "m", "cell faces"),
+        "fluidity": (g, "1/s", "granular fluidity g"),
+        "shear_rate": (mu * g, "1/s", "shear rate gamma_dot = mu g"),
+        "pressure": (P, "Pa", "pressure"),
+        "mu": (mu, "1", "stress ratio"),
+        "dbar": (db, "m", "mean grain diameter"),
+    }
+
+
+@dataclass(frozen=True)
+class InclinedPlane:
+    """Steady NGF flow down an inclined plane on ``grid`` (:class:`~continuum.grids.Grid1D`,
+    no-slip base at ``z0 = 0``, free surface at ``z1 = h``); see :func:`inclined_plane`.
+
+    ``theta`` the slope (rad), ``dbar`` ``(n,)`` the mean grain diameter of the cells,
+    ``bc_base``/``bc_surface`` the fluidity BCs, ``form`` ``"linear"`` or ``"dynamic"``.
+    """
+
+    grid: Grid1D
+    theta: float
+    dbar: FloatArray
+    material: Material = Material()
+    bc_base: BC = "neumann"
+    bc_surface: BC = "neumann"
+    form: str = "linear"
+
+    def __post_init__(self) -> None:
+        if not 0 < self.theta < np.pi / 2:
+            raise ParameterError("theta", self.theta, "slope angle must lie in (0, pi/2) rad")
+        check_positive("G", self.material.G)
+        self.material.params.check_resolution(_cell_size(self.grid), float(np.min(self.dbar)), "n")
+        self.material.params.check_mu(np.full(self.grid.n_cells, np.tan(self.theta)),
+                                      "theta (tan theta)")
+        _parse_bc("bc_base", self.bc_base)
+        _parse_bc("bc_surface", self.bc_surface)
+
+    @property
+    def bc_lo(self) -> tuple[str, float]:
+        return _parse_bc("bc_base", self.bc_base)
+
+    @property
+    def bc_hi(self) -> tuple[str, float]:
+        return _parse_bc("bc_surface", self.bc_surface)
+
+    def stress(self, solver: FluiditySolver1D
+               ) -> tuple[FloatArray, FloatArray, FloatArray, dict[str, Any]]:
+        """Statically determined: :math:`\\mu = \\tan\\theta`, lithostatic ``P`` (cells and
+        faces)."""
+        zf, z = _faces_and_centres(self.grid)
+        h, cos = float(zf[-1]), np.cos(self.theta)
+        mu = np.full(z.size, np.tan(self.theta))
+        return (mu, self.material.lithostatic(h - z, cos),
+                self.material.lithostatic(h - zf, cos), {})
+
+    def result(self, g: FloatArray, mu: FloatArray, P: FloatArray, info: dict[str, Any]
+               ) -> FlowResult:
+        """:math:`v(z) = \\int_0^z \\mu g\\,dz'` from the no-slip base."""
+        zf, z = _faces_and_centres(self.grid)
+        vf = np.concatenate([[0.0], np.cumsum(mu * g * _cell_size(self.grid))])
+        return FlowResult(coords={"z": z},
+                          fields=_flow_fields(z, zf, vf, g, mu, P, self.dbar,
+                                              "downslope velocity"),
+                          info={"geometry": "inclined_plane", "form": self.form, **info})
+
+
 def inclined_plane(
     h: float,
     theta: float,
@@ -248,7 +386,9 @@ def inclined_plane(
     bc_surface: BC = "neumann",
     form: str = "linear",
 ) -> FlowResult:
-    """Steady NGF flow down an inclined plane (no-slip base at ``z=0``, free surface at ``z=h``).
+    """Steady NGF flow down an inclined plane (no-slip base at ``z=0``, free surface at ``z=h``):
+    :class:`InclinedPlane` on a :class:`~continuum.grids.Grid1D` of ``n`` cells, solved by
+    :class:`FluiditySolver1D`.
 
     .. math::
 
@@ -264,12 +404,11 @@ def inclined_plane(
     d
         Grain diameter (length), or give ``c`` (large-grain concentration on the cells, scalar or
         ``(n,)``) with ``d_large``, ``d_small`` for :math:`\\bar d=c d^{\\rm l}+(1-c)d^{\\rm s}`.
-    params
-        :class:`~continuum.rheology.NGFParams`.
+    params, G, rho_s, phi
+        :class:`Material`: :class:`~continuum.rheology.NGFParams`, gravity (length/time^2),
+        grain density, solid fraction.
     n
         Number of cells; the cell size must be <= :math:`A\\bar d_{\\min}`.
-    G, rho_s, phi
-        Gravity (length/time^2), grain density, solid fraction.
     bc_base, bc_surface
         Fluidity BCs (``"neumann"`` or ``("dirichlet", g_w)``); ``("dirichlet", 0)`` at the base
         gives the flow threshold :math:`h_{\\rm stop}` with ``form="dynamic"``.
@@ -287,52 +426,11 @@ def inclined_plane(
     check_positive("h", h)
     check_positive("n", n)
     check_positive("G", G)
-    check_positive("rho_s", rho_s)
-    check_positive("phi", phi)
-    if not 0 < theta < np.pi / 2:
-        raise ParameterError("theta", theta, "slope angle must lie in (0, pi/2) rad")
-    n = int(n)
-    hz = h / n
-    zf = np.linspace(0.0, h, n + 1)
-    z = 0.5 * (zf[1:] + zf[:-1])
-    db = _mean_diameter(c, d, d_large, d_small, (n,))
-    params.check_resolution(hz, float(db.min()), "n")
-    mu = np.full(n, np.tan(theta))
-    params.check_mu(mu, "theta (tan theta)")
-    P = phi * rho_s * G * np.cos(theta) * (h - z)
-    g, info = _fluidity_1d(
-        mu,
-        P,
-        db,
-        hz,
-        params,
-        rho_s,
-        _parse_bc("bc_base", bc_base),
-        _parse_bc("bc_surface", bc_surface),
-        form,
-        P_faces=phi * rho_s * G * np.cos(theta) * (h - zf),
-    )
-    gd = mu * g
-    vf = np.concatenate([[0.0], np.cumsum(gd * hz)])
-    v = 0.5 * (vf[1:] + vf[:-1])
-    return FlowResult(
-        coords={"z": z},
-        fields={
-            "velocity": (v, "m/s", "downslope velocity at cell centres"),
-            "velocity_faces": (vf, "m/s", "downslope velocity at cell faces"),
-            "z_faces": (zf, "m", "cell faces"),
-            "fluidity": (g, "1/s", "granular fluidity g"),
-            "shear_rate": (gd, "1/s", "shear rate gamma_dot = mu g"),
-            "pressure": (P, "Pa", "pressure"),
-            "mu": (mu, "1", "stress ratio"),
-            "dbar": (db, "m", "mean grain diameter"),
-        },
-        info={
-            "geometry": "inclined_plane",
-            "form": form,
-            **{k: v for k, v in info.items() if k == "iterations"},
-        },
-    )
+    material = Material(params, G, rho_s, phi)
+    problem = InclinedPlane(Grid1D(z0=0.0, z1=h, n=int(n)), theta,
+                            _mean_diameter(c, d, d_large, d_small, (int(n),)), material,
+                            bc_base, bc_surface, form)
+    return FluiditySolver1D().solve(problem)
 
 
 def inclined_plane_transient(
@@ -439,6 +537,91 @@ def inclined_plane_transient(
     )
 
 
+def _wall_rates(gd: FloatArray) -> tuple[float, float]:
+    """Shear rates at the two walls, extrapolated linearly from the first two cells."""
+    if gd.size < 2:
+        return float(gd[0]), float(gd[-1])
+    return float(1.5 * gd[0] - 0.5 * gd[1]), float(1.5 * gd[-1] - 0.5 * gd[-2])
+
+
+@dataclass(frozen=True)
+class PlanarShear:
+    """Steady planar shear on ``grid`` between a fixed base and a plate at ``z1 = H`` moving at
+    ``V`` under the normal stress ``P0``, gravity ``material.G`` normal to the plates, Navier
+    slip lengths ``slip_base``, ``slip_top``; see :func:`planar_shear`."""
+
+    grid: Grid1D
+    V: float
+    P0: float
+    dbar: FloatArray
+    material: Material = Material(G=0.0)
+    bc_base: BC = "neumann"
+    bc_top: BC = "neumann"
+    form: str = "linear"
+    slip_base: float = 0.0
+    slip_top: float = 0.0
+
+    def __post_init__(self) -> None:
+        check_positive("V", self.V)
+        check_positive("P0", self.P0)
+        self.material.params.check_resolution(_cell_size(self.grid), float(np.min(self.dbar)), "n")
+        _parse_bc("bc_base", self.bc_base)
+        _parse_bc("bc_top", self.bc_top)
+        check_positive("slip_base", self.slip_base, strict=False)
+        check_positive("slip_top", self.slip_top, strict=False)
+
+    @property
+    def bc_lo(self) -> tuple[str, float]:
+        return _parse_bc("bc_base", self.bc_base)
+
+    @property
+    def bc_hi(self) -> tuple[str, float]:
+        return _parse_bc("bc_top", self.bc_top)
+
+    def pressure(self) -> tuple[FloatArray, FloatArray]:
+        """``P = P0 + phi rho_s G (H - z)`` at the cells and the faces."""
+        zf, z = _faces_and_centres(self.grid)
+        H = float(zf[-1])
+        return (self.P0 + self.material.lithostatic(H - z),
+                self.P0 + self.material.lithostatic(H - zf))
+
+    def wall_velocity(self, tau: float, solver: FluiditySolver1D) -> float:
+        """The top plate's velocity at the uniform shear stress ``tau``, slip included."""
+        P, Pf = self.pressure()
+        mu = tau / P
+        g, _ = solver.fluidity(self, mu, P, Pf)
+        gb, gt = _wall_rates(mu * g)
+        flow = float(np.sum(mu * g) * _cell_size(self.grid))
+        return flow + self.slip_base * gb + self.slip_top * gt
+
+    def stress(self, solver: FluiditySolver1D
+               ) -> tuple[FloatArray, FloatArray, FloatArray, dict[str, Any]]:
+        """The uniform shear stress that meets the plate's velocity ``V`` (Brent)."""
+        P, Pf = self.pressure()
+        p = self.material.params
+        lo, hi = p.mu_s * P.min() * 0.5, p.mu_2 * P.min() * (1 - 1e-9)
+        f_hi = self.wall_velocity(hi, solver) - self.V
+        if f_hi < 0:
+            raise ParameterError("V", self.V, f"exceeds the largest steady wall velocity "
+                                 f"{f_hi + self.V:.4g} (mu -> mu_2)")
+        tau = brentq(lambda t: self.wall_velocity(t, solver) - self.V, lo, hi,
+                     xtol=1e-14 * hi, rtol=1e-13, maxiter=200)
+        return tau / P, P, Pf, {"tau": float(tau)}
+
+    def result(self, g: FloatArray, mu: FloatArray, P: FloatArray, info: dict[str, Any]
+               ) -> FlowResult:
+        """Velocity from the base's slip velocity up."""
+        zf, z = _faces_and_centres(self.grid)
+        gb, gt = _wall_rates(mu * g)
+        steps = np.cumsum(mu * g * _cell_size(self.grid))
+        vf = self.slip_base * gb + np.concatenate([[0.0], steps])
+        return FlowResult(
+            coords={"z": z}, fields=_flow_fields(z, zf, vf, g, mu, P, self.dbar, "velocity"),
+            info={"geometry": "planar_shear", "tau": info["tau"], "form": self.form,
+                  "slip_velocity_base": float(self.slip_base * gb),
+                  "slip_velocity_top": float(self.slip_top * gt)})
+
+
 def planar_shear(
     H: float,
     V: float,
@@ -460,7 +643,9 @@ def planar_shear(
     slip_top: float = 0.0,
 ) -> FlowResult:
     """Steady planar shear between a fixed base (``z=0``) and a plate at ``z=H`` moving at ``V``
-    under normal stress ``P0``; optional gravity ``G`` normal to the plates.
+    under normal stress ``P0``; optional gravity ``G`` normal to the plates:
+    :class:`PlanarShear` on a :class:`~continuum.grids.Grid1D` of ``n`` cells, solved by
+    :class:`FluiditySolver1D`.
 
     The shear stress :math:`\\tau` is uniform; :math:`\\mu(z)=\\tau/P(z)` with
     :math:`P = P_0 + \\phi\\rho_s G(H-z)`, and :math:`\\tau` is found (Brent) such that
@@ -476,63 +661,11 @@ def planar_shear(
     check_positive("H", H)
     check_positive("V", V)
     check_positive("P0", P0)
-    check_positive("G", G, strict=False)
-    n = int(n)
-    hz = H / n
-    zf = np.linspace(0.0, H, n + 1)
-    z = 0.5 * (zf[1:] + zf[:-1])
-    db = _mean_diameter(c, d, d_large, d_small, (n,))
-    params.check_resolution(hz, float(db.min()), "n")
-    P = P0 + phi * rho_s * G * (H - z)
-    Pf = P0 + phi * rho_s * G * (H - zf)
-    bl, bh = _parse_bc("bc_base", bc_base), _parse_bc("bc_top", bc_top)
-    check_positive("slip_base", slip_base, strict=False)
-    check_positive("slip_top", slip_top, strict=False)
-
-    def wall_rates(gd: FloatArray) -> tuple[float, float]:
-        if gd.size < 2:
-            return float(gd[0]), float(gd[-1])
-        return float(1.5 * gd[0] - 0.5 * gd[1]), float(1.5 * gd[-1] - 0.5 * gd[-2])
-
-    def wall_velocity(tau: float) -> float:
-        mu = tau / P
-        g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form, P_faces=Pf)
-        gb, gt = wall_rates(mu * g)
-        return float(np.sum(mu * g) * hz) + slip_base * gb + slip_top * gt
-
-    lo = params.mu_s * P.min() * 0.5
-    hi = params.mu_2 * P.min() * (1 - 1e-9)
-    f_hi = wall_velocity(hi) - V
-    if f_hi < 0:
-        raise ParameterError(
-            "V", V, f"exceeds the largest steady wall velocity {f_hi + V:.4g} (mu -> mu_2)"
-        )
-    tau = brentq(lambda t: wall_velocity(t) - V, lo, hi, xtol=1e-14 * hi, rtol=1e-13, maxiter=200)
-    mu = tau / P
-    g, _ = _fluidity_1d(mu, P, db, hz, params, rho_s, bl, bh, form, P_faces=Pf)
-    gd = mu * g
-    gb, gt = wall_rates(gd)
-    vf = slip_base * gb + np.concatenate([[0.0], np.cumsum(gd * hz)])
-    return FlowResult(
-        coords={"z": z},
-        fields={
-            "velocity": (0.5 * (vf[1:] + vf[:-1]), "m/s", "velocity at cell centres"),
-            "velocity_faces": (vf, "m/s", "velocity at faces"),
-            "z_faces": (zf, "m", "cell faces"),
-            "fluidity": (g, "1/s", "granular fluidity"),
-            "shear_rate": (gd, "1/s", "shear rate"),
-            "pressure": (P, "Pa", "pressure"),
-            "mu": (mu, "1", "stress ratio"),
-            "dbar": (db, "m", "mean grain diameter"),
-        },
-        info={
-            "geometry": "planar_shear",
-            "tau": float(tau),
-            "form": form,
-            "slip_velocity_base": float(slip_base * gb),
-            "slip_velocity_top": float(slip_top * gt),
-        },
-    )
+    problem = PlanarShear(Grid1D(z0=0.0, z1=H, n=int(n)), V, P0,
+                          _mean_diameter(c, d, d_large, d_small, (int(n),)),
+                          Material(params, G, rho_s, phi), bc_base, bc_top, form, slip_base,
+                          slip_top)
+    return FluiditySolver1D().solve(problem)
 
 
 # axisymmetric (r, z)

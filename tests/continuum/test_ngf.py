@@ -291,3 +291,24 @@ def test_transient_term_in_analytic_jacobian():
         fd = (phys.residual(x + v, tr) - phys.residual(x - v, tr)) / 2
         an = J @ v
         assert np.all(np.abs(fd - an) <= 1e-6 * (np.abs(fd) + 1e-3 * np.abs(an).max()))
+
+
+def test_1d_problem_objects_are_what_the_drivers_solve():
+    """inclined_plane and planar_shear are an InclinedPlane / PlanarShear on a Grid1D with the
+    shared Material block, solved by FluiditySolver1D: the same numbers to the bit; the
+    problem refuses a bad slope or material naming the field."""
+    from continuum.grids import Grid1D
+
+    mat = ngf.Material(NGFParams(), G=9.81, rho_s=2500.0, phi=0.6)
+    prob = ngf.InclinedPlane(Grid1D(z0=0.0, z1=30 * D, n=200), TH, np.full(200, D), mat)
+    direct = ngf.FluiditySolver1D().solve(prob)
+    wrapped = ngf.inclined_plane(30 * D, TH, D, n=200)
+    assert np.array_equal(direct.velocity_faces, wrapped.velocity_faces)
+    shear = ngf.PlanarShear(Grid1D(z0=0.0, z1=20 * D, n=100), 0.02, 1000.0, np.full(100, D),
+                            ngf.Material(G=0.0))
+    assert np.array_equal(ngf.FluiditySolver1D().solve(shear).mu,
+                          ngf.planar_shear(20 * D, 0.02, 1000.0, D, n=100).mu)
+    with pytest.raises(ParameterError, match="theta"):
+        ngf.InclinedPlane(prob.grid, np.deg2rad(50), prob.dbar, mat)
+    with pytest.raises(ParameterError, match="phi"):
+        ngf.Material(phi=0.0)

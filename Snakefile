@@ -16,6 +16,7 @@ if not workflow.overwrite_configfiles:
 
 include: "workflow/rules/cli_config.smk"
 include: "workflow/rules/common.smk"
+include: "workflow/rules/roles.smk"
 include: "workflow/rules/dem.smk"
 include: "workflow/rules/analysis.smk"
 include: "workflow/rules/calibration.smk"

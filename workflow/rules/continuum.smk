@@ -1,29 +1,3 @@
-def continuum_inputs(wildcards):
-    """A chute is predicted from its rendered case and a calibration fitted without it (no DEM
-    of its own); an annular cell's coupled model starts from its DEM's first window."""
-    cid = wildcards.case
-    if CASES[cid]["kind"] == "chute":
-        return {
-            "case": f"results/cases/{cid}.yaml",
-            "calibration": calibration_file(cid),
-        }
-    return {
-        "dem": f"results/dem/{cid}",
-        "fields": f"results/fields/{cid}.h5",
-        "calibration": calibration_file(cid),
-    }
-
-
-def compare_inputs(wildcards):
-    """The run's fields, its prediction, and the fields of its replicas (replica noise)."""
-    cid = wildcards.case
-    return {
-        "fields": f"results/fields/{cid}.h5",
-        "continuum": f"results/continuum/{cid}.h5",
-        "replicas": expand("results/fields/{case}.h5", case=replicas(cid)),
-    }
-
-
 rule continuum:
     """Continuum prediction (chutes: from the case and parameters fitted without the run; annular: the coupled model from the DEM's first window)."""
     input:

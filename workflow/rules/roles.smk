@@ -1,0 +1,115 @@
+# Which runs each prediction may see: calibration sets, roles, the inputs of the calibration
+# and continuum jobs (functions only; the rules are in calibration.smk and continuum.smk).
+#
+# The calibration chutes of a dimension are the named one (config calibration_chute,
+# calibration_chute_2d) and its replicas (the same case but for run.seed). Where a dimension has
+# several, each is predicted from parameters fitted on the others (leave-one-out: rule
+# calibrate_without); a sole calibration chute is a fit (role "calibration"); every other chute
+# is predicted from all of them. A judged chute's prediction reads only its rendered case and a
+# calibration record fitted without it, never its own DEM.
+
+
+def _same_setup(a, b):
+    """Two validated case dicts that differ at most in name and run.seed (replicas)."""
+
+    def strip(case):
+        out = {k: v for k, v in case.items() if k != "name"}
+        out["run"] = {k: v for k, v in case["run"].items() if k != "seed"}
+        return out
+
+    return strip(a) == strip(b)
+
+
+def replicas(cid):
+    """Chute cases with the same set-up as ``cid`` (another seed), ``cid`` excluded."""
+    return [
+        o
+        for o in ids("chute")
+        if o != cid and _same_setup(CASES[o]["case"], CASES[cid]["case"])
+    ]
+
+
+def _calibration_sets():
+    """Config key -> the calibration chutes it names: the named one and its replicas."""
+    out = {}
+    for key in ("calibration_chute", "calibration_chute_2d"):
+        named = config.get(key)
+        if named is not None:
+            out[key] = [named, *replicas(named)]
+    return out
+
+
+CALIBRATION_SETS = _calibration_sets()
+CALIBRATION_CHUTES = [c for runs in CALIBRATION_SETS.values() for c in runs]
+#: chutes predicted leave-one-out (a calibration set of two or more)
+LEAVE_ONE_OUT = [c for runs in CALIBRATION_SETS.values() if len(runs) > 1 for c in runs]
+
+
+def role(cid):
+    """'calibration' for a sole calibration chute and for the annular cells (their coupled
+    model fits C_sr and the wall slip on the run itself); 'prediction' otherwise."""
+    if CASES[cid]["kind"] != "chute":
+        return "calibration"
+    return (
+        "calibration"
+        if cid in CALIBRATION_CHUTES and cid not in LEAVE_ONE_OUT
+        else "prediction"
+    )
+
+
+def calibration_file(cid):
+    """The calibration record a case is predicted (or fitted) with."""
+    if cid in LEAVE_ONE_OUT:
+        return f"results/calibration/without/{cid}.yaml"
+    return "results/calibration/calibration.yaml"
+
+
+def _calibration_inputs(chutes):
+    return {
+        "shear": expand("results/measurements/{case}.json", case=ids("shear_cell")),
+        "shear_fields": expand("results/fields/{case}.h5", case=ids("shear_cell")),
+        "chute_fields": expand("results/fields/{case}.h5", case=chutes),
+        "chute_measurements": expand("results/measurements/{case}.json", case=chutes),
+        "chute_cases": expand("results/cases/{case}.yaml", case=chutes),
+    }
+
+
+def calibration_without_inputs(wildcards):
+    return _calibration_inputs([c for c in CALIBRATION_CHUTES if c != wildcards.case])
+
+
+CALIBRATION_PARAMS = {
+    "shear_ids": ids("shear_cell"),
+    "calibration_chute": CALIBRATION_SETS["calibration_chute"],
+    "calibration_chute_2d": CALIBRATION_SETS.get("calibration_chute_2d"),
+    "paper": config["paper"],
+    "selected": config["parameters"],
+    "fit_points": config["continuum"]["fit_points"],
+    "steps": config["continuum"]["steps"],
+}
+
+
+def continuum_inputs(wildcards):
+    """A chute is predicted from its rendered case and a calibration fitted without it (no DEM
+    of its own); an annular cell's coupled model starts from its DEM's first window."""
+    cid = wildcards.case
+    if CASES[cid]["kind"] == "chute":
+        return {
+            "case": f"results/cases/{cid}.yaml",
+            "calibration": calibration_file(cid),
+        }
+    return {
+        "dem": f"results/dem/{cid}",
+        "fields": f"results/fields/{cid}.h5",
+        "calibration": calibration_file(cid),
+    }
+
+
+def compare_inputs(wildcards):
+    """The run's fields, its prediction, and the fields of its replicas (replica noise)."""
+    cid = wildcards.case
+    return {
+        "fields": f"results/fields/{cid}.h5",
+        "continuum": f"results/continuum/{cid}.h5",
+        "replicas": expand("results/fields/{case}.h5", case=replicas(cid)),
+    }

@@ -39,7 +39,10 @@ def test_dry_run_resolves_every_rule(tmp_path, cfg):
     proc = snakemake(tmp_path, "--configfile", ROOT / cfg, "-n", "--cores", "2")
     assert proc.returncode == 0, proc.stderr[-3000:] + proc.stdout[-3000:]
     counts = job_counts(proc.stdout)
-    assert set(counts) == ALL_RULES | {"total"}
+    # calibrate_without: one job per calibration chute with replicas (leave-one-out)
+    assert ALL_RULES | {"total"} <= set(counts) <= ALL_RULES | {"total", "calibrate_without"}
+    if cfg == "config/config.yaml":
+        assert counts["calibrate_without"] == 2     # chute and chute_replica
     n = n_cases(ROOT / cfg)
     assert counts["dem"] == counts["fields"] == counts["plots"] == n
     assert counts["calibrate"] == counts["report_html"] == counts["validate"] == 1

@@ -131,12 +131,12 @@ properties:
         default: false
   calibration_chute:
     type: string
-    description: id of the chute case whose concentration history fixes the segregation-rate coefficient S_r
+    description: id of the chute case whose concentration history fixes the segregation-rate coefficient S_r; its replicas (the same case but for run.seed) join it and each is predicted from the others (leave-one-out, docs/continuum.md)
     units: "-"
     default: chute
   calibration_chute_2d:
     type: ["string", "null"]
-    description: id of a 2D chute case (disks) whose concentration history fixes S_r_2d, the segregation-rate coefficient the 2D cases use; null - the 2D cases use S_r
+    description: id of a 2D chute case (disks) whose concentration history fixes S_r_2d, the segregation-rate coefficient the 2D cases use (replicas join it as for calibration_chute); null - the 2D cases use S_r
     units: "-"
     default: null
   cases:

@@ -314,7 +314,10 @@ def comparison_table(paths, out):
     """Collect per-case comparison errors into one TSV (rule comparison_table)."""
     from segflow.h5io import write_text_atomic
 
-    cols = ["case", "parameters", "rms_c", "rms_c_static", "com_err", "velocity_err"]
+    cols = (
+        "case parameters role rms_c rms_c_band baseline_rms ratio ratio_err rms_c_static "
+        "com_err velocity_err"
+    ).split()
     lines = ["\t".join(cols)]
     for path in paths:
         rec = json.loads(Path(path).read_text())

@@ -17,13 +17,13 @@ from segflow.provenance import provenance
 
 sys.stderr = open(snakemake.log[0], "w")
 P, inp = snakemake.params, snakemake.input
-meas = {c: json.loads(Path(p).read_text()) for c, p in zip(P.shear_ids, inp.shear)}
+meas = {c: json.loads(Path(p).read_text()) for c, p in zip(P.shear_ids, inp.shear, strict=True)}
 shear_fields = {c: read_profile_fields(p, ["inertial_number", "mu", "t"])
-                for c, p in zip(P.shear_ids, inp.shear_fields)}
-chute_fields = dict(zip(P.chute_ids, map(read_profile_fields, inp.chute_fields)))
+                for c, p in zip(P.shear_ids, inp.shear_fields, strict=True)}
+chute_fields = dict(zip(P.chute_ids, map(read_profile_fields, inp.chute_fields), strict=True))
 chute_meas = {c: json.loads(Path(p).read_text())
-              for c, p in zip(P.chute_ids, inp.chute_measurements)}
-chute_cases = {c: load_case(p) for c, p in zip(P.chute_ids, inp.chute_cases)}
+              for c, p in zip(P.chute_ids, inp.chute_measurements, strict=True)}
+chute_cases = {c: load_case(p) for c, p in zip(P.chute_ids, inp.chute_cases, strict=True)}
 out = calibrate(shear_measurements=meas, shear_fields=shear_fields, chute_fields=chute_fields,
                 chute_measurements=chute_meas, calibration_chute=list(P.calibration_chute),
                 paper=dict(P.paper), fit_points=P.fit_points, steps=P.steps,
@@ -32,7 +32,7 @@ out = calibrate(shear_measurements=meas, shear_fields=shear_fields, chute_fields
                 leave_out=P.leave_out, chute_cases=chute_cases)
 out = {"selected": P.selected, **out, "paper": {k: float(v) for k, v in P.paper.items()},
        "provenance": provenance(stage="calibration", inputs={"shear": list(inp.shear),
-                                "chutes": dict(zip(P.chute_ids, inp.chute_fields)),
+                                "chutes": dict(zip(P.chute_ids, inp.chute_fields, strict=True)),
                                 "left_out": P.leave_out})}
 write_text_atomic(snakemake.output[0], yaml.safe_dump(json.loads(json.dumps(out, default=float)),
                                                        sort_keys=False))

@@ -27,7 +27,8 @@ c_dem, phi, z = f["c_large"], np.nan_to_num(f["phi"], nan=0.0), f["z"]
 replicas, baseline = [], None
 if chute:
     # to the DEM's windows and bins, through the DEM's coarse-graining kernel
-    members, baseline, v_ngf = compare.prediction_on_dem(inp.continuum, inp.fields, f["t"], f["edges"])
+    members, baseline, v_ngf = compare.prediction_on_dem(inp.continuum, inp.fields, f["t"],
+                                                         f["edges"])
     for path in inp.replicas:   # at the same heights above the base top
         r = read_profile_fields(path, ["c_large", "edges", "z", "t"])
         replicas.append(np.stack([np.interp(z - f["edges"][0], r["z"] - r["edges"][0], row,

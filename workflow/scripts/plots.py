@@ -14,13 +14,13 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from continuum.calibration import read_profile_fields  # noqa: E402
-from postprocess.steady import read_thermo  # noqa: E402
-from postprocess.validation import kinetic_energy_series, steadiness  # noqa: E402
-from segflow.h5io import read_provenance, write_text_atomic  # noqa: E402
+from continuum.calibration import read_profile_fields
+from postprocess.steady import read_thermo
+from postprocess.validation import kinetic_energy_series, steadiness
+from segflow.h5io import read_provenance, write_text_atomic
 
 sys.stderr = open(snakemake.log[0], "w")
 out = Path(snakemake.output[0])

@@ -65,6 +65,10 @@ out = {
     "c_range_dem": [float(np.nanmin(f["c_large"])), float(np.nanmax(f["c_large"]))],
     "c_range_continuum": [float(central.min()), float(central.max())],
     "flow_from": info.get("flow_from"),
+    # the large grains' share of the solids in the DEM's bins at the first window: where the
+    # two differ, grains outside the bins (a dilute or still settling top) shift the profile
+    "large_share_dem": float(np.sum(phi[0] * np.nan_to_num(c_dem[0])) / np.sum(phi[0])),
+    "large_share_prediction": float(np.sum(phi[0] * central[0]) / np.sum(phi[0])),
     "provenance": {"fields": read_provenance(inp.fields)["created_utc"],
                    "continuum": read_provenance(inp.continuum)["created_utc"]},
 }

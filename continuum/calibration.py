@@ -42,8 +42,8 @@ from postprocess.uncertainty import (
 
 __all__ = [
     "UNITS", "calibrate", "combine_kappa", "fill_nan", "fit_diffusivity_law",
-    "fit_segregation_rate", "fit_segregation_runs", "flow_profiles", "read_profile_fields",
-    "shear_run", "solve_1d", "steady_windows",
+    "fit_segregation_rate", "fit_segregation_runs", "flow_profile", "flow_profiles",
+    "mixture_diameter", "read_profile_fields", "shear_run", "solve_1d", "steady_windows",
 ]
 
 #: units of the calibrated parameters (all dimensionless) and what they mean
@@ -125,6 +125,44 @@ def solve_1d(z: np.ndarray, c0: np.ndarray, t_out: np.ndarray, flux: ShearRateFl
     res = solve_segregation_1d(z, np.clip(c0, 0.0, 1.0), flux=flux, t_end=float(t_out[-1]),
                                t_out=t_out, dt=float(t_out[-1]) / steps, units="d")
     return np.asarray(res.c)
+
+
+# --------------------------------------------------------------------------- chute flow
+def mixture_diameter(case: Any) -> float:
+    """Volume-weighted mean diameter of the case's mixture, ``f_L d_L + f_S d_S`` (length)."""
+    g = case.grains
+    f_l = float(g.volume_fractions.get("large", 0.0))
+    return f_l * float(g.d_large) + (1.0 - f_l) * float(g.d_small)
+
+
+def flow_profile(fields: Mapping[str, np.ndarray], t_start: float | None, case: Any,
+                 *, name: str) -> dict[str, Any]:
+    """The steady flow of a calibration chute, as a later prediction reads it (JSON-ready).
+
+    ``fields``: its profile fields (``t``, ``z``, ``edges``, ``shear_rate``,
+    ``inertial_number``, ``mean_diameter``, ``phi``); ``t_start``: start of its steady window;
+    ``case``: its validated case (:class:`segflow.case.Case`). Returns ``zeta`` (bin centres
+    over the bed depth ``H = edges[-1] - edges[0]``), ``gamma_dot``, ``inertial``, ``d_bar``,
+    ``phi_profile`` (each ``(n_z,)``), the mean solid fraction of the filled bins ``phi``,
+    ``depth`` (``H``), ``height_d``, ``angle_deg``, ``dimension``, ``d_mix``
+    (:func:`mixture_diameter`), ``windows`` and ``case`` (``name``).
+    """
+    mask = steady_windows(fields["t"], t_start)
+    gd, inertial, dbar = flow_profiles(fields, mask)
+    edges = np.asarray(fields["edges"], dtype=float)
+    depth = float(edges[-1] - edges[0])
+    phi = np.asarray(fields["phi"], dtype=float)[mask]
+    filled = np.isfinite(phi) & (phi > 0.3 * np.nanmax(phi))
+    with warnings.catch_warnings():          # all-NaN bins (empty) are filled below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        phi_z = np.nan_to_num(np.nanmean(phi, axis=0), nan=0.0)
+    return {"case": name, "zeta": ((np.asarray(fields["z"]) - edges[0]) / depth).tolist(),
+            "phi_profile": phi_z.tolist(),
+            "gamma_dot": gd.tolist(), "inertial": inertial.tolist(), "d_bar": dbar.tolist(),
+            "phi": float(np.mean(phi[filled])), "depth": depth,
+            "height_d": float(case.cell.height_d), "angle_deg": float(case.cell.angle_deg),
+            "dimension": int(case.cell.dimension),
+            "d_mix": mixture_diameter(case), "windows": int(mask.sum())}
 
 
 # --------------------------------------------------------------------------- shear sweep
@@ -358,7 +396,7 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
     ``leave_out``: a chute dropped from both lists and from every input before anything is
     fitted (leave-one-out: the parameters that predict it are fitted without it; its data,
     if given, are never read). With ``chute_cases`` (validated cases of the calibration
-    chutes), ``flows`` holds each one's steady flow (:func:`continuum.prediction.flow_profile`)
+    chutes), ``flows`` holds each one's steady flow (:func:`flow_profile`)
     for the predictions. Returns ``calibrated`` (floats; fixed parameters with
     ``*_err = nan``), ``formatted`` (significant digits), ``units``, ``uncertainty`` (how each
     error came about), ``fitted_on`` (the case ids the parameters were fitted on), ``steady``
@@ -437,8 +475,6 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                           | set(shear_fields))
     flows = {}
     if chute_cases is not None:
-        from continuum.prediction import flow_profile
-
         flows = {c: flow_profile(chute_fields[c], steady.get(c, {}).get("t_start"),
                                  chute_cases[c], name=c) for c in runs_3d + runs_2d}
     not_steady = sorted(k for k in used if steady[k]["verdict"] != "steady")

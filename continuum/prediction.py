@@ -10,11 +10,12 @@ comparison (:mod:`continuum.compare`) then reads both.
   (the DEM's bins stop below its dilute top; the comparison coarse-grains the prediction over
   them with the DEM's kernel, :func:`continuum.compare.on_dem_grid`).
 * The **flow** is the steady flow of the calibration chute(s) of the same dimension
-  (:func:`flow_profile`): the time-mean ``|gdot|``, ``I``, ``d_bar`` and ``phi`` over their
-  steady windows, at heights above the base top. A judged bed of another depth takes them at
-  the same height relative to the depth, with Bagnold's scaling (:math:`\\dot\\gamma
-  \\propto \\sqrt{g H}/d`, :math:`I` unchanged; Silbert et al. 2001, GDR MiDi 2004); another
-  mixture scales ``d_bar`` (and ``I`` with it) by the ratio of the mixtures' mean diameters.
+  (:func:`continuum.calibration.flow_profile`): the time-mean ``|gdot|``, ``I``, ``d_bar`` and
+  ``phi`` over their steady windows, at heights above the base top. A judged bed of another
+  depth takes them at the same height relative to the depth, with Bagnold's scaling
+  (:math:`\\dot\\gamma \\propto \\sqrt{g H}/d`, :math:`I` unchanged; Silbert et al. 2001,
+  GDR MiDi 2004); another mixture scales ``d_bar`` (and ``I`` with it) by the ratio of the
+  mixtures' mean diameters.
   Without a calibration chute of the same dimension, the flow is the steady NGF inclined plane
   (:func:`continuum.ngf.inclined_plane`) with the calibrated :math:`\\mu(I)`, and
   :math:`\\dot\\gamma = dv/dz`, :math:`I = \\dot\\gamma\\bar d/\\sqrt{P/\\rho_s}` with the
@@ -32,21 +33,19 @@ from __future__ import annotations
 
 import hashlib
 import math
-import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from continuum.calibration import flow_profiles, solve_1d, steady_windows
+from continuum.calibration import mixture_diameter, solve_1d
 from continuum.errors import ParameterError
 from continuum.fluxes import ShearRateFlux
 from segflow.h5io import Dataset
 
 __all__ = ["ENSEMBLE", "bed_depth", "dem_run_end", "ensemble_values", "file_sha256",
-           "flow_profile", "initial_profile", "linear_band", "mean_flow", "mixture_diameter",
-           "predict_chute"]
+           "initial_profile", "linear_band", "mean_flow", "predict_chute"]
 
 #: the ensemble members, in units of sigma(S_r) from S_r
 ENSEMBLE: tuple[float, ...] = (-1.0, 0.0, 1.0)
@@ -59,13 +58,6 @@ def file_sha256(path: str | Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
-
-
-def mixture_diameter(case: Any) -> float:
-    """Volume-weighted mean diameter of the case's mixture, ``f_L d_L + f_S d_S`` (length)."""
-    g = case.grains
-    f_l = float(g.volume_fractions.get("large", 0.0))
-    return f_l * float(g.d_large) + (1.0 - f_l) * float(g.d_small)
 
 
 def initial_profile(zeta_edges: np.ndarray, initial: str, f_large: float,
@@ -90,42 +82,12 @@ def initial_profile(zeta_edges: np.ndarray, initial: str, f_large: float,
                      where=solids > 0)
 
 
-def flow_profile(fields: Mapping[str, np.ndarray], t_start: float | None, case: Any,
-                 *, name: str) -> dict[str, Any]:
-    """The steady flow of a calibration chute, as a later prediction reads it (JSON-ready).
-
-    ``fields``: its profile fields (``t``, ``z``, ``edges``, ``shear_rate``,
-    ``inertial_number``, ``mean_diameter``, ``phi``); ``t_start``: start of its steady window;
-    ``case``: its validated case (:class:`segflow.case.Case`). Returns ``zeta`` (bin centres
-    over the bed depth ``H = edges[-1] - edges[0]``), ``gamma_dot``, ``inertial``, ``d_bar``,
-    ``phi_profile`` (each ``(n_z,)``), the mean solid fraction of the filled bins ``phi``,
-    ``depth`` (``H``), ``height_d``, ``angle_deg``, ``dimension``, ``d_mix``
-    (:func:`mixture_diameter`), ``windows`` and ``case`` (``name``).
-    """
-    mask = steady_windows(fields["t"], t_start)
-    gd, inertial, dbar = flow_profiles(fields, mask)
-    edges = np.asarray(fields["edges"], dtype=float)
-    depth = float(edges[-1] - edges[0])
-    phi = np.asarray(fields["phi"], dtype=float)[mask]
-    filled = np.isfinite(phi) & (phi > 0.3 * np.nanmax(phi))
-    with warnings.catch_warnings():          # all-NaN bins (empty) are filled below
-        warnings.simplefilter("ignore", RuntimeWarning)
-        phi_z = np.nan_to_num(np.nanmean(phi, axis=0), nan=0.0)
-    return {"case": name, "zeta": ((np.asarray(fields["z"]) - edges[0]) / depth).tolist(),
-            "phi_profile": phi_z.tolist(),
-            "gamma_dot": gd.tolist(), "inertial": inertial.tolist(), "d_bar": dbar.tolist(),
-            "phi": float(np.mean(phi[filled])), "depth": depth,
-            "height_d": float(case.cell.height_d), "angle_deg": float(case.cell.angle_deg),
-            "dimension": int(case.cell.dimension),
-            "d_mix": mixture_diameter(case), "windows": int(mask.sum())}
-
-
 def mean_flow(flows: Sequence[Mapping[str, Any]], z: np.ndarray, height_d: float
               ) -> dict[str, Any]:
-    """The mean of several :func:`flow_profile` records at heights ``z`` above the base top of
-    a bed ``height_d`` deep (in ``d_small``): each record's profiles are read at the same
-    height relative to its own depth, ``z height_d' / height_d`` (constant beyond its bins),
-    and its shear rate is scaled by Bagnold's ``sqrt(height_d / height_d')``."""
+    """The mean of several :func:`continuum.calibration.flow_profile` records at heights ``z``
+    above the base top of a bed ``height_d`` deep (in ``d_small``): each record's profiles are
+    read at the same height relative to its own depth, ``z height_d' / height_d`` (constant
+    beyond its bins), and its shear rate is scaled by Bagnold's ``sqrt(height_d / height_d')``."""
     if not flows:
         raise ValueError("mean_flow: no flow profile")
     prof: dict[str, list[np.ndarray]] = {k: [] for k in ("gamma_dot", "inertial", "d_bar",

@@ -151,7 +151,7 @@ def test_predict_chute_from_the_case_conserves_mass_and_starts_layered():
 
     case = load_case(merge(preset("chute-coupled-ngf-reduced"),
                            {"cell": {"initial": "layered", "height_d": 8.0}}))
-    flow = pr.flow_profile(_synthetic(0.2, 1), 0.0, case, name="a")
+    flow = cal.flow_profile(_synthetic(0.2, 1), 0.0, case, name="a")
     par = {"S_r": 0.2, "S_r_err": 0.05, "D_a": 0.03, "D_b": 0.03} | {
         k: PAPER[k] for k in ("mu_s", "mu_2", "I_0", "A")}
     data, info = pr.predict_chute(case, par, [flow], nbins=16, t_end=40.0,

@@ -127,13 +127,16 @@ def caveats():
     for row in cmp_rows:
         r = dict(zip(cmp_head, row))
         try:
-            rc, r0 = float(r["rms_c"]), float(r["rms_c_static"])
+            rc = float(r["rms_c"])
+            r0 = float(r.get("baseline_rms") or r["rms_c_static"])
         except (KeyError, ValueError):
             continue
         if not rc < 0.5 * r0:
-            what = "calibration fit" if r["case"] in fitted else "prediction"
+            what = ("calibration fit" if r.get("role") == "calibration" or r["case"] in fitted
+                    else "prediction")
             items.append(f"{r['case']} ({what}): the continuum does not beat the "
-                         f"no-segregation baseline twofold (rms_c {rc:.3g} against {r0:.3g}).")
+                         f"no-segregation baseline twofold (rms_c {rc:.3g} against the "
+                         f"baseline's {r0:.3g}).")
     unsteady = {}
     for cl in claims["claims"]:
         for run in cl["runs"]:

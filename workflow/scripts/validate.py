@@ -53,13 +53,15 @@ def engine(cid):
 
 def comparison(cid):
     """A continuum record: the comparison's numbers, and its role, band and fitted-on cases
-    where the comparison records them; a configured calibration run is a calibration."""
+    where the comparison records them (the record's role is authoritative: a calibration
+    chute with replicas is predicted leave-one-out); a configured calibration run whose
+    comparison names no role is a calibration."""
     c = json.loads(Path(f"results/comparison/{cid}.json").read_text())
     rec = {"info": info(cid), "rms_c": c["rms_c"], "rms_c_static": c["rms_c_static"]}
     rec |= {k: c[k] for k in ("role", "fitted_on", "ratio", "ratio_err", "baseline_rms",
                               "rms_c_band", "band", "err", "rms_c_static_err")
             if c.get(k) is not None}
-    if cid in P.calibration:
+    if "role" not in rec and cid in P.calibration:
         rec["role"] = "calibration"
     return rec
 

@@ -2,13 +2,14 @@
 #   make campaign   set up, then run the default Snakemake campaign (reduced size, 2 cores)
 #   make test       set up, then run the test suite
 #   make validation set up, then run the validation campaign (config/validation.yaml, ~1.5 h on 2 cores)
+#   make docs       the reference site (docs/ + the API from the docstrings) into site/
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.stamp-install
 CORES  ?= 2
 
-.PHONY: setup setup-test liggghts test campaign validation bench lint schema clean
+.PHONY: setup setup-test liggghts test campaign validation bench lint schema docs clean
 
 $(STAMP): pyproject.toml setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -61,5 +62,13 @@ schema: setup
 	  $(BIN)/segflow schema $$s -o docs/schema/$$s.schema.json || exit 1; done
 	$(BIN)/segflow schema case --markdown -o docs/case.md
 
+# the reference site (docs/, API from the docstrings) into site/; --strict: a broken link fails
+$(VENV)/.stamp-docs: pyproject.toml $(STAMP)
+	$(BIN)/python -m pip install -q -e ".[docs]"
+	touch $@
+
+docs: $(VENV)/.stamp-docs
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -q
+
 clean:
-	rm -rf $(VENV) .pytest_cache .snakemake
+	rm -rf $(VENV) .pytest_cache .snakemake site

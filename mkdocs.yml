@@ -1,0 +1,58 @@
+# The reference site: `make docs` builds it into site/ with --strict (a broken link or reference
+# fails the build). The API pages render the docstrings of segflow, postprocess and continuum
+# by static analysis (griffe): nothing is imported, so no engine or MPI library is needed.
+site_name: segflow
+site_description: Size segregation in dense bidisperse granular flows, DEM and continuum theory side by side
+docs_dir: docs
+site_dir: site
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+markdown_extensions:
+  - tables
+  - toc:
+      permalink: true
+  - admonition
+  - pymdownx.superfences
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            show_submodules: true
+            members_order: source
+            show_source: false
+            show_root_heading: true
+            heading_level: 2
+            docstring_style: sphinx
+            merge_init_into_class: true
+validation:
+  links:
+    absolute_links: warn
+    unrecognized_links: warn
+    anchors: warn
+nav:
+  - Home: index.md
+  - Using segflow:
+      - install.md
+      - case.md
+      - writing-cases.md
+      - cells.md
+      - engines.md
+      - running.md
+      - cost.md
+      - coarse-graining.md
+      - contract.md
+      - continuum.md
+      - campaign.md
+      - cluster.md
+      - validation.md
+      - performance.md
+  - API reference:
+      - api/segflow.md
+      - api/postprocess.md
+      - api/continuum.md

@@ -1,4 +1,4 @@
-"""Benchmarks for the continuum solvers (issue 4). A script, not a test.
+"""Benchmarks for the continuum solvers. A script, not a test.
 
 Run:  .venv/bin/python benchmarks/bench_continuum.py [--skip-pypde] [--quick]
 

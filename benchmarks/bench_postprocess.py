@@ -1,4 +1,4 @@
-"""Benchmark of segflow's post-processing on one core (issue 3, "Performance").
+"""Benchmark of segflow's post-processing on one core (docs/performance.md).
 
 One frame of 20,000 bidisperse grains and 60,000 contacts in a Lees-Edwards (tilted) box is
 written as LAMMPS text dumps (the data contract's columns), then:

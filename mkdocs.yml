@@ -5,6 +5,11 @@ site_name: segflow
 site_description: Size segregation in dense bidisperse granular flows, DEM and continuum theory side by side
 docs_dir: docs
 site_dir: site
+# the hook is code, not a page
+exclude_docs: |
+  hooks.py
+hooks:
+  - docs/hooks.py
 theme:
   name: material
   features:
@@ -16,6 +21,9 @@ markdown_extensions:
       permalink: true
   - admonition
   - pymdownx.superfences
+  - pymdownx.snippets:
+      base_path: [.]
+      check_paths: true
 plugins:
   - search
   - mkdocstrings:
@@ -52,6 +60,7 @@ nav:
       - cluster.md
       - validation.md
       - performance.md
+      - references.md
   - API reference:
       - api/segflow.md
       - api/postprocess.md

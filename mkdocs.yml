@@ -39,6 +39,10 @@ plugins:
             docstring_style: sphinx
             merge_init_into_class: true
 validation:
+  # a page missing from nav fails the strict build, so every page is reachable
+  nav:
+    omitted_files: warn
+    not_found: warn
   links:
     absolute_links: warn
     unrecognized_links: warn

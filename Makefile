@@ -68,7 +68,7 @@ $(VENV)/.stamp-docs: pyproject.toml $(STAMP)
 	touch $@
 
 docs: $(VENV)/.stamp-docs
-	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict -q
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 clean:
 	rm -rf $(VENV) .pytest_cache .snakemake site

@@ -12,6 +12,7 @@ import re
 from pathlib import Path
 
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -73,3 +74,22 @@ def test_no_path_outside_the_repository(path):
     text = path.read_text(encoding="utf-8")
     found = re.findall(r"(?<![\w.~])/(?:work|tmp|home|root)/[\w./-]*", text)
     assert not found, f"{path.relative_to(ROOT)} names paths outside the repository: {found}"
+
+
+def _nav_pages(node) -> list[str]:
+    """Every page file named in an mkdocs ``nav`` entry (strings, lists, ``{title: page}``)."""
+    if isinstance(node, str):
+        return [node]
+    if isinstance(node, list):
+        return [p for item in node for p in _nav_pages(item)]
+    if isinstance(node, dict):
+        return [p for value in node.values() for p in _nav_pages(value)]
+    return []
+
+
+def test_every_docs_page_is_in_the_site_nav_and_every_nav_entry_exists():
+    config = yaml.safe_load((ROOT / "mkdocs.yml").read_text(encoding="utf-8"))
+    nav = _nav_pages(config["nav"])
+    pages = {str(p.relative_to(ROOT / "docs")) for p in PAGES}
+    assert sorted(pages - set(nav)) == [], "pages under docs/ missing from mkdocs.yml nav"
+    assert sorted(set(nav) - pages) == [], "mkdocs.yml nav names pages that do not exist"

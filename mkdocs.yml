@@ -5,6 +5,8 @@ site_name: segflow
 site_description: Size segregation in dense bidisperse granular flows, DEM and continuum theory side by side
 docs_dir: docs
 site_dir: site
+# pages as case.html, not case/index.html: the site works opened from disk (file://)
+use_directory_urls: false
 # the hook is code, not a page
 exclude_docs: |
   hooks.py

@@ -64,7 +64,10 @@ nav:
       - continuum.md
       - campaign.md
       - cluster.md
-      - validation.md
+      - Validation:
+          - validation.md
+          - validation/README.md
+          - validation/claims.md
       - performance.md
       - references.md
   - API reference:

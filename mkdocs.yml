@@ -70,6 +70,7 @@ nav:
           - validation/claims.md
       - performance.md
       - references.md
+  - architecture.md
   - API reference:
       - api/segflow.md
       - api/postprocess.md

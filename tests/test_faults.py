@@ -525,7 +525,7 @@ def test_snakemake_reruns_a_changed_case_fresh_and_keeps_the_old_partial_run(tmp
             "output": {"dump_interval": 0.5, "thermo_interval": 0.5}}
     cfg = {**tiny, "cases": {"c": {"preset": "chute-coupled-ngf-reduced",
                                    "description": "tiny chute", "overrides": over}},
-           "sweeps": {}, "calibration_chute": "c"}
+           "sweeps": {}, "calibration_chute": "c", "calibration_chute_2d": None}
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(cfg))
     old = _load(preset("chute-coupled-ngf-reduced", **over))
     dem = tmp_path / "results" / "dem"

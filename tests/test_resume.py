@@ -84,3 +84,28 @@ def test_killed_run_resumes_from_checkpoint(preset_name, tmp_path):
     assert th_ref["step"][first_after] > info["step"]
     assert th_res["ke"][first_after] == pytest.approx(th_ref["ke"][first_after], rel=1e-3)
     assert len(res_frames[-1]["id"]) == len(ref_frames[-1]["id"])
+
+
+def _thermo(path, steps):
+    path.write_text("step\ttime\tke\n" + "".join(f"{s}\t{s * 1e-3:g}\t1.0\n" for s in steps))
+
+
+@pytest.mark.parametrize("settle", [[0], [0, 500, 1000]], ids=["settle-shorter-than-a-row",
+                                                                 "settle-with-rows"])
+def test_a_resume_finds_the_production_rows_after_any_settle_stage(tmp_path, settle):
+    """The production stage starts at the table's last step-0 row: a settle stage shorter than
+    the thermo interval leaves only its own step-0 row, with no fall of the step counter
+    between the stages (the SLURM time-limit resume met exactly this table)."""
+    from segflow.run.outputs import trim_to_checkpoint
+
+    every = 2000
+    _thermo(tmp_path / "thermo.tsv", settle + list(range(0, 6 * every + 1, every)))
+    assert trim_to_checkpoint(tmp_path, 4 * every, 10 * every, every) == ""
+    rows = [int(ln.split("\t")[0]) for ln in
+            (tmp_path / "thermo.tsv").read_text().splitlines()[1:]]
+    assert rows == [*settle, 0, every, 2 * every, 3 * every]   # the checkpoint row goes
+    # a production row lost in the middle is still damage
+    _thermo(tmp_path / "thermo.tsv", [*settle, 0, every, 3 * every, 4 * every, 5 * every])
+    why = trim_to_checkpoint(tmp_path, 4 * every, 10 * every, every)
+    assert why == (f"thermo.tsv holds 3 rows of the production stage before step {4 * every} "
+                   "where the run wrote 4")

@@ -133,6 +133,15 @@ def _is_row(line: str) -> bool:
     return bool(line) and line.split("\t")[0].isdigit()
 
 
+def production_start(steps: list[int | None]) -> int:
+    """Index of the production stage's first thermo row: the last row at step 0 (the step
+    counter restarts at 0 for the production stage, and ``fix print`` writes step 0; a
+    settle stage shorter than the thermo interval leaves only its own step-0 row before it,
+    so a fall of the step counter does not mark the stage)."""
+    zeros = [i for i, st in enumerate(steps) if st == 0]
+    return zeros[-1] if zeros else 0
+
+
 def trim_thermo(path: Path, resume_step: int) -> None:
     """Drop thermo rows of the production stage at or after ``resume_step`` (the checkpoint's).
 
@@ -147,13 +156,7 @@ def trim_thermo(path: Path, resume_step: int) -> None:
     if lines and not lines[-1].endswith("\n"):
         lines.pop()
     steps = [int(ln.split("\t")[0]) if _is_row(ln) else None for ln in lines]
-    start = 0  # first row of the last stage (the step counter restarts at each stage)
-    prev = -1
-    for i, st in enumerate(steps):
-        if st is not None:
-            if st < prev:
-                start = i
-            prev = st
+    start = production_start(steps)
     keep = [ln for i, (ln, st) in enumerate(zip(lines, steps, strict=True))
             if (i < start or st is None or st < resume_step)
             and (st is not None or i == 0 or ln != lines[0])]
@@ -223,8 +226,7 @@ def _thermo_damage(path: Path, step: int, thermo_every: int) -> str:
     if any(not _is_row(ln) for ln in lines[1:]):
         return "thermo.tsv holds lines that are no rows"
     steps = [int(ln.split("\t")[0]) for ln in lines[1:]]
-    drops = [i + 1 for i in range(len(steps) - 1) if steps[i + 1] < steps[i]]
-    production = steps[drops[-1]:] if drops else steps
+    production = steps[production_start(steps):]
     if production != list(range(0, step, thermo_every)):
         return (f"thermo.tsv holds {len(production)} rows of the production stage before step "
                 f"{step} where the run wrote {len(range(0, step, thermo_every))}")

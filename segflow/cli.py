@@ -28,7 +28,6 @@ import math
 import re
 import signal
 import sys
-import types
 import typing
 import warnings
 from pathlib import Path
@@ -75,19 +74,10 @@ def _section_models(annotation: Any) -> list[type]:
     discriminated union -> its members); [] for a value field."""
     from pydantic import BaseModel
 
-    if typing.get_origin(annotation) is typing.Annotated:
-        annotation = typing.get_args(annotation)[0]
-    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        members = typing.get_args(annotation)
-    else:
-        members = (annotation,)
-    out = []
-    for m in members:
-        if typing.get_origin(m) is typing.Annotated:
-            m = typing.get_args(m)[0]
-        if isinstance(m, type) and issubclass(m, BaseModel):
-            out.append(m)
-    return out
+    from segflow.schema import annotation_members
+
+    return [m for m in annotation_members(annotation)[0]
+            if isinstance(m, type) and issubclass(m, BaseModel)]
 
 
 def _mapping_keys(annotation: Any) -> tuple[str, ...]:

@@ -47,6 +47,7 @@ from segflow import __version__
 from segflow.case import Case
 from segflow.cells import CELLS, LEGACY_KINDS
 from segflow.fields_spec import ForeignSpec
+from segflow.schema import annotation_members
 
 __all__ = [
     "CONTACT_ALIASES", "CONTACT_COLUMNS", "CONTRACT_VERSION", "FILES", "PARTICLE_REQUIRED",
@@ -524,28 +525,11 @@ def write_schema(name: str, path: str | Path) -> Path:
 _BOUND_SIGNS = (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<"))
 
 
-def _members(annotation: Any) -> tuple[list[Any], bool]:
-    """The types a field's annotation allows (Annotated and unions unwrapped, None left out)
-    and whether None is one of them."""
-    import types
-    import typing
-
-    if typing.get_origin(annotation) is typing.Annotated:
-        annotation = typing.get_args(annotation)[0]
-    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        args = typing.get_args(annotation)
-    else:
-        args = (annotation,)
-    out = [typing.get_args(a)[0] if typing.get_origin(a) is typing.Annotated else a
-           for a in args if a is not type(None)]
-    return out, type(None) in args
-
-
 def _allowed(annotation: Any, metadata: list[Any]) -> str:
     """The allowed values of a field in words: a list of names, a type with its bounds."""
     import typing
 
-    members, _ = _members(annotation)
+    members, _ = annotation_members(annotation)
     words = []
     for m in members:
         if typing.get_origin(m) is typing.Literal:
@@ -589,14 +573,14 @@ def _default(info: Any) -> str:
     if info.default is PydanticUndefined:
         return "required"
     if info.default is None:
-        return "derived (see description)" if _members(info.annotation)[1] else "null"
+        return "derived (see description)" if annotation_members(info.annotation)[1] else "null"
     return f"`{json.dumps(info.default)}`"
 
 
 def _model_rows(model: Any, prefix: str, sections: list[tuple[str, Any]]) -> list[str]:
     rows = []
     for name, info in model.model_fields.items():
-        members, optional = _members(info.annotation)
+        members, optional = annotation_members(info.annotation)
         subs = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
         path = f"{prefix}{name}"
         desc = (info.description or "").replace("|", "\\|").replace("\n", " ")

@@ -6,6 +6,8 @@ define its own section without importing the whole case model.
 
 from __future__ import annotations
 
+import types
+import typing
 from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -32,3 +34,17 @@ def check(cond: bool, field: str, value: Any, allowed: str) -> None:
     """Raise :class:`CaseError` naming ``field``, its ``value`` and what is ``allowed``."""
     if not cond:
         raise CaseError(f"invalid case description: field '{field}' = {value!r}: {allowed}")
+
+
+def annotation_members(annotation: Any) -> tuple[list[Any], bool]:
+    """The types a field's annotation allows (``Annotated`` and unions unwrapped, ``None``
+    left out) and whether ``None`` is one of them."""
+    if typing.get_origin(annotation) is typing.Annotated:
+        annotation = typing.get_args(annotation)[0]
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        args = typing.get_args(annotation)
+    else:
+        args = (annotation,)
+    out = [typing.get_args(a)[0] if typing.get_origin(a) is typing.Annotated else a
+           for a in args if a is not type(None)]
+    return out, type(None) in args

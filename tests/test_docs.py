@@ -93,3 +93,19 @@ def test_every_docs_page_is_in_the_site_nav_and_every_nav_entry_exists():
     pages = {str(p.relative_to(ROOT / "docs")) for p in PAGES}
     assert sorted(pages - set(nav)) == [], "pages under docs/ missing from mkdocs.yml nav"
     assert sorted(set(nav) - pages) == [], "mkdocs.yml nav names pages that do not exist"
+
+
+def test_the_scaling_table_is_the_one_its_script_makes_from_the_committed_runs():
+    """docs/performance.md's 1-vs-2-rank table is generated (benchmarks/scaling_table.py from
+    benchmarks/data/scaling_runs.csv), not typed: every cell, both sizes, both rank counts."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("scaling_table",
+                                                  ROOT / "benchmarks" / "scaling_table.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    table = mod.table(ROOT / "benchmarks" / "data" / "scaling_runs.csv")
+    assert table in (ROOT / "docs" / "performance.md").read_text()
+    cells = {line.split("|")[1].strip() for line in table.splitlines()[2:]}
+    assert cells == {"annular", "chute2d", "chute3d", "shear", "split_bottom"}
+    assert len(table.splitlines()) == 2 + 2 * len(cells)

@@ -88,7 +88,7 @@ def test_no_grain_pinched_by_the_turning_wall(tmp_path):
     Measured on this case (seed 5000; 4 sqrt(d/g) of turning, a dump every 0.25): after the
     pour 0.007 d; while turning flowing-flowing 0.043 d, flowing-fixed (base, outer wall)
     0.040 d, flowing-turning 0.029 d, thermo ``dmin`` bound 0.017 d; seeds 5001-5003 at most
-    0.031 d. Before (a Cartesian base cut along the walls; same case, seeds 5000-5002): after
+    0.031 d. With a Cartesian base cut along the walls (same case, seeds 5000-5002): after
     the pour 0.008-0.011 d, while turning 0.165-0.183 d between a grain caught next to the
     turning wall and a fixed base grain. Tolerance: 0.05 d on each (half the watchdog's
     0.10 d).

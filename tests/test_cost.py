@@ -5,9 +5,9 @@ style) is fitted to the one-rank runs at the smallest and the largest size of ea
 pair style, and must predict every other measured run (the middle sizes, the Hertz chute
 through the linear contacts' fit of pair_style granular, the 2-rank runs whose ranks kept
 their cores) within COST_FACTOR, the factor that `segflow validate` quotes. The
-constant-throughput model (one atom-steps/s figure per pair style, what the estimate used to
-be built on) fails that check on the same rows, so the check can tell a wrong model. The halo
-model is checked on slabs and columns of a periodic box, where the ghost count is exact.
+constant-throughput model (one atom-steps/s figure per pair style) fails that check on the
+same rows, so the check can tell a wrong model. The halo model is checked on slabs and
+columns of a periodic box, where the ghost count is exact.
 """
 
 from __future__ import annotations

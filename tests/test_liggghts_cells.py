@@ -311,7 +311,7 @@ def test_annular_vtheta_decay_same_on_liggghts(tmp_path: Path) -> None:
         eng, seed = job
         folder = run_rendered(annular_case(eng, seed), tmp_path / f"{eng}-{seed}")
         # grains reach the floor through the rough base's holes (256-274 contacts in all
-        # frames, measured; 199-255 on the former Cartesian base): the floor touches them at
+        # frames, measured; 199-255 on a Cartesian base): the floor touches them at
         # z = 0 and pushes them up (but for the viscoelastic pull at the end of a contact:
         # 2-3 % of them, in both engines) -- on LIGGGHTS through the renamed store_force
         # columns and the added contact points

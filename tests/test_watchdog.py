@@ -1,7 +1,7 @@
 """Physics watchdogs: blow-ups are stopped and marked failed, normal runs are not.
 
 The blow-ups of the issue: buoyancy b = 1e6 (overlaps 0.8 d), gravity 300 (0.21 d) and shear
-rate 300 (0.52 d). The last is now refused by validation (expected overlap ~14 d, stiffness
+rate 300 (0.52 d). The last is refused by validation (expected overlap ~14 d, stiffness
 ratio 0.072), before anything runs, and so is the first (B~ = 1.8e3, far outside Bancroft &
 Johnson 2021's buoyancy window).
 """

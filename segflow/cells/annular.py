@@ -5,9 +5,9 @@ rigidly with the wall, type 4; the outer one is fixed, type 3) in front of flat 
 rough bottom is a fixed monolayer of grains on concentric circles 1.1 d apart
 (:func:`~segflow.cells._rotating.annulus_base`), the innermost touching the inner wall grains
 at their largest radial jitter, so the turning wall passes the base across a gap of at most
-0.2 d that no grain enters, whatever its angle. A Cartesian base cut along the walls left
-holes next to the turning wall where a grain was ground against a fixed base grain (overlaps
-of 0.17-0.19 d within a few time units of turning, below 0.05 d now;
+0.2 d that no grain enters, whatever its angle. A Cartesian base cut along the walls leaves
+holes next to the turning wall where a grain is ground against a fixed base grain (overlaps
+of 0.17-0.19 d within a few time units of turning; with the annular base below 0.05 d,
 ``tests/test_annular_walls.py``).
 """
 

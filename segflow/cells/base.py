@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 RCP_3D = 0.64
 RCP_2D = 0.84
 
-#: case.json of older segflow versions named the 2D chute "chute2d" (kind + dimension now)
+#: cell names in case.json of older segflow versions, as (kind, dimension)
 LEGACY_KINDS = {"chute2d": ("chute", 2), "lees_edwards": ("shear_cell", 3)}
 
 

@@ -8,7 +8,7 @@ against Open MPI). What it can run correctly, checked on this version (README "E
   2D chute (in ``dimension 2`` LIGGGHTS integrates grains as discs, mass pi r^2 rho and
   I = m r^2 / 2, ``atom_vec_sphere.cpp`` / ``fix_nve_sphere.cpp``, as segflow's 2D chute on
   LAMMPS does with ``density/disc`` and ``nve/sphere disc``; there is no LIGGGHTS 2D
-  template and no cross-engine check of it yet);
+  template and no cross-engine check of it);
 * contact laws: Hertz-Mindlin (``model hertz tangential history``) only, with its two fixed
   choices: Young's modulus of at least 5e6 Pa in SI units, restitution in (0.05, 1] and a
   tangential damping that is either off or ``sqrt(2 (1 - nu) / (2 - nu))`` times the normal

@@ -167,7 +167,7 @@ def _shear_box(rng, n, gdot, L, sigma_v=0.0, lees_edwards=True):
 def test_uniform_simple_shear_has_no_kinetic_stress(rng):
     """v_x = gdot z at random positions, no fluctuations: sigma^k = 0 to round-off.
 
-    The former definition (about the bin-mean velocity) counted the mean shear across the
+    A kinetic stress about the bin-mean velocity would count the mean shear across the
     kernel, sigma^k_xx ~ rho gdot^2 (w^2 + dz^2/12); here it vanishes to 1e-12 of that scale.
     """
     gdot, L, w = 0.8, 10.0, 1.0
@@ -209,7 +209,7 @@ def test_kinetic_stress_recovers_the_fluctuation_variance(rng):
 
     Each of the 10 bins holds 4,000 grains: the variance estimate has a relative noise of
     about 2.2 % per component and bin; the bias from subtracting a noisy local mean is
-    ~1/N_eff (below 0.1 %). With the mean shear counted (the former definition) sigma^k_xx
+    ~1/N_eff (below 0.1 %). With the mean shear counted (velocity about the bin mean) sigma^k_xx
     would exceed rho s^2 by rho gdot^2 (w^2 + dz^2/12) = 56 % here.
     """
     gdot, L, s = 0.6, 10.0, 0.4

@@ -34,18 +34,26 @@ def prefixes() -> list[Path]:
     return out
 
 
-def preload() -> Path | None:
-    """Load the first ``<prefix>/lib/libmpi.so.12`` globally; its path, or None (none found
-    or it could not be loaded: ``import lammps`` then says why)."""
+def library() -> Path | None:
+    """The first ``<prefix>/lib/libmpi.so.12`` of :func:`prefixes`, or None."""
     for prefix in prefixes():
         lib = prefix / "lib" / LIBRARY
         if lib.exists():
-            try:
-                ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
-            except OSError:
-                return None
             return lib
     return None
+
+
+def preload() -> Path | None:
+    """Load :func:`library` globally; its path, or None (none found or it could not be
+    loaded: ``import lammps`` then says why)."""
+    lib = library()
+    if lib is None:
+        return None
+    try:
+        ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+    except OSError:
+        return None
+    return lib
 
 
 class LammpsImportHook:

@@ -25,7 +25,7 @@ from typing import Any
 
 from segflow.cells import CELLS as ALL_CELLS
 from segflow.engines.base import EngineError, generic_refusal, log_tail
-from segflow_mpi_preload import prefixes, preload
+from segflow_mpi_preload import library, prefixes, preload
 
 NAME = "lammps"
 #: how messages name it
@@ -49,11 +49,8 @@ CELLS: tuple[str, ...] = tuple(ALL_CELLS)
 @lru_cache(maxsize=1)
 def mpi_lib_dir() -> Path | None:
     """The folder holding ``libmpi.so.12`` of the mpich wheel (``<prefix>/lib``)."""
-    for base in prefixes():
-        cand = base / "lib" / "libmpi.so.12"
-        if cand.exists():
-            return cand.parent
-    return None
+    lib = library()
+    return None if lib is None else lib.parent
 
 
 def ensure_lammps_importable() -> Path | None:

@@ -8,9 +8,12 @@ module must be placed in :data:`LAYERS` (docs/architecture.md says what each lay
 from __future__ import annotations
 
 import ast
+import re
 import sys
 from fnmatch import fnmatch
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("segflow", "postprocess", "continuum")
@@ -122,15 +125,9 @@ def test_a_circle_and_an_upward_import_are_found(tmp_path, monkeypatch):
     monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
     g = graph()
     assert g["segflow.case"] == {"segflow.cli"} and g["segflow.cli"] == {"segflow.case"}
-    try:
+    with pytest.raises(AssertionError,
+                       match=re.escape("segflow.case -> segflow.cli -> segflow.case")):
         test_no_import_circle()
-    except AssertionError as err:
-        assert "segflow.case -> segflow.cli -> segflow.case" in str(err)
-    else:
-        raise AssertionError("the circle was not found")
-    try:
+    with pytest.raises(AssertionError,
+                       match=re.escape("segflow.case (ground) imports segflow.cli (top)")):
         test_every_module_has_a_layer_and_imports_nothing_above_it()
-    except AssertionError as err:
-        assert "segflow.case (ground) imports segflow.cli (top)" in str(err)
-    else:
-        raise AssertionError("the upward import was not found")

@@ -203,12 +203,14 @@ def _dump_steps(path: Path) -> list[int]:
 # here within minutes). CPU time per step varies less, and only upwards (a busy neighbour
 # shares caches and memory bandwidth): 53 us at load 2, 56-111 us in single probes at load
 # 3.5-5.5. So the probe takes the least of PROBES short runs (69.6 us at load 4-5, 1.32x the
-# load-2 value), and CPU_WORK / CPU_SPREAD still exceeds the 90 s worst case before the job's
-# own start-up; attempt 2 gets RETRY_FACTOR x the limit, which finishes the rest even at a
-# quarter of a core.
+# load-2 value). The long run's own steps can be cheaper than the short probe's: on the idle
+# machine the probes took 48 us/step and the run 22.7 (2.1x; 2026-12-22), so a 150 CPU-s case
+# finished inside attempt 1's window. CPU_WORK / CPU_SPREAD still exceeds the 90 s worst case
+# before the job's own start-up; attempt 2 gets RETRY_FACTOR x the limit, which finishes the
+# rest even at half a core.
 KILL_WORST = 90.0  # s after the job starts: 1-minute limit + one 30 s check interval
-CPU_WORK = 150.0  # CPU-seconds of production, at the probes' least CPU time per step
-CPU_SPREAD = 1.66  # the least probe may be this much above the run's CPU time per step
+CPU_WORK = 300.0  # CPU-seconds of production, at the probes' least CPU time per step
+CPU_SPREAD = 2.5  # the least probe may be this much above the run's CPU time per step
 PROBES = 3
 RETRY_FACTOR = 8  # mpi.retry_runtime_factor: attempt 2 gets 8 minutes
 

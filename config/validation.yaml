@@ -5,7 +5,12 @@
 # Claims that need more than this get their paper-scale runs in config/paper.yaml.
 campaign: validation
 parameters: calibrated
-calibration_chute: chute3d/angle_deg~25.0_friction~0.4_seed~11
+# the 3D calibration: the mu = 0.4 grains at three slopes (two seeds each), so that mu(I) from
+# one point per run has three inertial numbers; each run is predicted from the other five
+calibration_chute:
+  - chute3d/angle_deg~23.0_friction~0.4_seed~11
+  - chute3d/angle_deg~25.0_friction~0.4_seed~11
+  - chute3d/angle_deg~27.0_friction~0.4_seed~11
 # the 2D cases take their own segregation rate, fitted on the larger fraction at the
 # lower slope (two seeds, each predicted from the other); the other 2D chutes are predicted
 # out of sample (the validation table
@@ -54,7 +59,7 @@ sweeps:
       - {large: 0.75, small: 0.25}
   chute3d:
     preset: chute-dem-segregation-reduced
-    description: LIGGGHTS chute study set-up (Hertz, E = 5 MPa, d_l/d_s = 2) from a layered start (large below small), 16 x 8 x 16 d_s; two slopes at mu = 0.4 and two frictions at 25 deg, both inside the study's mu = 0.1-0.5
+    description: LIGGGHTS chute study set-up (Hertz, E = 5 MPa, d_l/d_s = 2) from a layered start (large below small), 16 x 8 x 16 d_s; three slopes at mu = 0.4 and two frictions at 25 deg, both inside the study's mu = 0.1-0.5
     # run in chunks of 8 s (354 sqrt(d/g)) until the large grains' centre of mass is steady
     # (run.steady, observable com_large), at most 16 s: the kinetic energy of these beds is
     # steady long before their segregation is
@@ -66,6 +71,8 @@ sweeps:
     # is predicted leave-one-out, each from the other
     columns: {angle_deg: cell.angle_deg, friction: contact.friction, seed: run.seed}
     rows:
+      - {angle_deg: 23.0, friction: 0.4, seed: 11}
+      - {angle_deg: 23.0, friction: 0.4, seed: 12}
       - {angle_deg: 25.0, friction: 0.4, seed: 11}
       - {angle_deg: 25.0, friction: 0.4, seed: 12}
       - {angle_deg: 27.0, friction: 0.4, seed: 11}

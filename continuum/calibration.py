@@ -55,7 +55,8 @@ __all__ = [
     "UNITS", "bed_depth", "calibrate", "chute_mu_point", "combine_kappa", "fill_nan",
     "fit_diffusivity_law", "fit_mu_I_runs", "fit_segregation_rate", "fit_segregation_runs",
     "flow_check", "flow_profile", "flow_profiles", "material_of", "mixture_diameter",
-    "read_profile_fields", "shear_mu_point", "shear_run", "solve_1d", "steady_windows",
+    "radial_parameters", "read_profile_fields", "shear_mu_point", "shear_run", "solve_1d",
+    "steady_windows",
 ]
 
 #: units of the calibrated parameters (all dimensionless) and what they mean
@@ -405,6 +406,58 @@ def fit_segregation_rate(z: np.ndarray, c_dem: np.ndarray, t_out: np.ndarray, *,
             "scan": {"log10_S_r": grid.tolist(), "mse": vals.tolist()},
             "method": "least squares of the 1D model against the DEM c(z, t); error from the "
                       f"misfit curvature with N_eff = N / tau = {n}/{tau:.3g}"}
+
+
+# --------------------------------------------------------------------------- rotating cells
+def radial_parameters(fits: Sequence[Mapping[str, Any]], *, geometry: str,
+                      grains: Mapping[str, float]) -> dict[str, Any]:
+    """``C_sr`` and the wall slip lengths of a rotating cell, from the fits on *other* runs.
+
+    ``fits``: records of the coupled model fitted on other annular or split-bottom runs
+    (``case``, ``geometry``, ``grains``, ``C_sr``, ``C_sr_err``, ``slip_length``,
+    ``slip_notes``; :func:`continuum.coupled_dem.coupled_prediction` with ``C_sr`` and the
+    slip calibrated). Only runs of the same ``grains`` (``d_large``, ``d_small``,
+    ``density``) enter: the strain-rate-gradient coefficient is a property of the grains in
+    the model (Liu, Singh & Henann 2023 calibrate it once and predict other flows). ``C_sr``
+    is their inverse-variance mean with the Birge-ratio inflation of
+    :func:`postprocess.uncertainty.combine_runs` (runs that disagree beyond their errors are
+    quoted with their scatter); a fit within its error of 0 enters as the measurement it is.
+    A side wall's slip length is the mean over the runs of the same ``geometry`` whose fit of
+    that wall succeeded (the wall's roughness and motion are the cell's: a split-bottom's
+    turning outer wall is not an annular cell's fixed one); a wall no such run fitted gets no
+    slip, and ``slip_notes`` says so. Raises :class:`ParameterError` when no run qualifies.
+    """
+    def same(g: Mapping[str, float]) -> bool:
+        return all(math.isclose(float(g.get(k, math.nan)), float(grains[k]), rel_tol=1e-9)
+                   for k in ("d_large", "d_small", "density"))
+
+    usable = [f for f in fits if same(f.get("grains") or {})
+              and math.isfinite(float(f.get("C_sr", math.nan)))
+              and math.isfinite(float(f.get("C_sr_err", math.nan)))
+              and float(f["C_sr_err"]) > 0]
+    if not any(f.get("geometry") == geometry for f in usable):
+        raise ParameterError("fits", [f.get("case") for f in fits],
+                             f"at least one other {geometry} run of the same grains with a "
+                             "finite C_sr fit")
+    comb = combine_runs([f["C_sr"] for f in usable], [f["C_sr_err"] for f in usable])
+    slip, notes, slip_from = {"inner": 0.0, "outer": 0.0, "bottom": 0.0}, {}, set()
+    for wall in ("inner", "outer"):
+        vals = [(f["case"], float(f["slip_length"][wall])) for f in usable
+                if f.get("geometry") == geometry
+                and str((f.get("slip_notes") or {}).get(wall, "")).startswith("Navier slip")]
+        if vals:
+            slip[wall] = float(np.mean([v for _, v in vals]))
+            slip_from.update(c for c, _ in vals)
+            notes[wall] = (f"Navier slip {slip[wall]:.4g}: mean of "
+                           f"{', '.join(c for c, _ in vals)}")
+        else:
+            notes[wall] = f"no slip: no other {geometry} run fitted this wall"
+    notes["bottom"] = "no slip (rough base)"
+    return {"C_sr": max(comb.mean, 0.0), "C_sr_err": comb.err,
+            "C_sr_from": [f["case"] for f in usable], "slip_length": slip,
+            "slip_notes": notes, "slip_from": sorted(slip_from),
+            "method": (f"inverse-variance mean of {comb.n_runs} fits on other runs of these grains"
+                       + (f", error x Birge ratio {comb.birge:.3g}" if comb.inflated else ""))}
 
 
 # --------------------------------------------------------------------------- the whole thing

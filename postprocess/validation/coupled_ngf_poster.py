@@ -201,7 +201,9 @@ def annular_claims(runs: Sequence[Run]) -> list[Claim]:
     """The annular cell: the change since the first window, per model (DEM, continuum).
 
     Record: ``info``, ``which`` (``DEM`` / ``continuum``), ``top_inner``, ``top_outer``
-    (per window over the whole run) and ``first`` (first steady window)."""
+    (per window over the whole run), ``first`` (first steady window) and, for the continuum,
+    ``fitted`` (its parameters were fitted on this run: a :data:`FIT`, never agreement; a
+    record without it counts as fitted, the coupled model's default)."""
     if not runs:
         return [missing(ANNULAR, "annular cell")]
     out = []
@@ -211,5 +213,11 @@ def annular_claims(runs: Sequence[Run]) -> list[Claim]:
         spec = Spec(f"annular-inner-top-{r['which']}", SOURCE,
                     f"{ANNULAR.claim} ({r['which']})", ANNULAR.quantity, ANNULAR.published,
                     ANNULAR.estimator)
-        out.append(row(spec, v, e, [r["info"]], note=f"{n} windows against the first"))
+        note = f"{n} windows against the first"
+        if r["which"] == "continuum" and r.get("fitted", True):
+            out.append(row(spec, v, e, [r["info"]], note=note, verdict_as=FIT,
+                           reason="the continuum's C_sr and wall slip were fitted on this run: "
+                                  "a calibration fit, not a test"))
+        else:
+            out.append(row(spec, v, e, [r["info"]], note=note))
     return out

@@ -132,8 +132,10 @@ def ngf_claims(runs: Sequence[Run]) -> list[Claim]:
         return [row(spec, math.nan, math.nan, [r["info"] for r in runs], unresolved=True,
                     reason="no run with both a DEM and a continuum surface band ("
                     + "; ".join(why) + ")") for spec in (NGF_CENTRE, NGF_WIDTH)]
-    why = ("the model's wall slip is fitted on the run's first layer; its μ(I) and A are "
-           "the campaign's calibration, the band is not fitted")
+    own = [r["info"].case for r in runs if r.get("slip_from") is None]
+    why = (("the model's wall slip is fitted on the first layer of " + ", ".join(own)
+            if own else "the model's wall slip is fitted on the other heights' first layers")
+           + "; its μ(I) and A are the campaign's calibration, the band is not fitted")
     out = []
     for spec, pairs in ((NGF_CENTRE, cen), (NGF_WIDTH, wid)):
         v, e, note = combine([p[0] for p in pairs], [p[1] for p in pairs])

@@ -268,14 +268,15 @@ def _rotating_run(case_id: str, case: Case | Mapping[str, Any], n_grains: int,
 def annular_records(fields: Mapping[str, Any], continuum_c: np.ndarray | None,
                     case: Mapping[str, Any], case_id: str, n_grains: int,
                     meas: Mapping[str, Any] | None = None,
-                    thermo: tuple[Sequence[float], Sequence[float]] | None = None
-                    ) -> list[dict[str, Any]]:
+                    thermo: tuple[Sequence[float], Sequence[float]] | None = None,
+                    continuum_fitted: bool = True) -> list[dict[str, Any]]:
     """:func:`annular_claims` records (DEM, and the continuum when given) from annular fields
     ``c_large (T, nr, nz)``, ``phi``, ``r``, ``z``: c_large means of the upper half of the bed
     (bins with phi above half its maximum), inner / outer half of the gap, per window over the
     whole run, and ``first``, the first steady window (the last half when not steady). A
     continuum series sampled at other times than the windows keeps its first and last state
-    (``first`` = 1)."""
+    (``first`` = 1). ``continuum_fitted``: the continuum's parameters were fitted on this run
+    (its record says ``fitted``: a calibration fit, never agreement)."""
     r, z = np.asarray(fields["r"], float), np.asarray(fields["z"], float)
     phi = np.nan_to_num(np.asarray(fields["phi"], float))
     t = np.asarray(fields["t"], float)
@@ -296,7 +297,8 @@ def annular_records(fields: Mapping[str, Any], continuum_c: np.ndarray | None,
         ti = [float(np.nanmean(w[m_in])) if m_in.any() else math.nan for w in c]
         to = [float(np.nanmean(w[m_out])) if m_out.any() else math.nan for w in c]
         out.append({"info": info, "which": which, "top_inner": ti, "top_outer": to,
-                    "first": int(first) if same else 1})
+                    "first": int(first) if same else 1,
+                    **({"fitted": bool(continuum_fitted)} if which == "continuum" else {})})
     return out
 
 
@@ -420,15 +422,16 @@ def _resolving_size(case: Case | Mapping[str, Any], n_grains: int, err: float, c
 def split_bottom_record(fields: Mapping[str, Any], continuum_omega: np.ndarray | None,
                         case: Case | Mapping[str, Any], case_id: str, n_grains: int,
                         meas: Mapping[str, Any] | None = None,
-                        thermo: tuple[Sequence[float], Sequence[float]] | None = None
-                        ) -> dict[str, Any]:
+                        thermo: tuple[Sequence[float], Sequence[float]] | None = None,
+                        slip_from: Sequence[str] | None = None) -> dict[str, Any]:
     """A :func:`~postprocess.validation.fenistein_van_hecke_2003.split_bottom_claims` record
     from a split-bottom run's (r, z) fields (``t``, ``r``, ``z``, ``omega``, ``phi``,
     ``c_large`` ``(T, nr, nz)``), the continuum's steady ``omega`` ``(nr, nz)`` on the same
     grid (or None) and the case: the DEM's surface band over the steady windows (the last
     half when not steady), the model's from its flow, the band change and the size that would
     resolve it. Lengths are in the case's units; ``Omega`` from ``R Omega / sqrt(g d)`` (the
-    derived geometry's)."""
+    derived geometry's). ``slip_from``: the runs the model's wall slip was fitted on (None:
+    this run's own first layer)."""
     case = typed_case(case)
     g, geom = case.grains, derive(case).geometry
     d_s = g.d_small
@@ -437,7 +440,8 @@ def split_bottom_record(fields: Mapping[str, Any], continuum_omega: np.ndarray |
     frac = g.volume_fractions["large"]
     d_mean = frac * d_s * g.size_ratio + (1.0 - frac) * d_s
     rec: dict[str, Any] = {"info": info, "R": R, "R_s": R_s, "H": H, "d_mean": d_mean,
-                           "Omega": Omega, "first": int(first), "dem": None, "ngf": None}
+                           "Omega": Omega, "first": int(first), "dem": None, "ngf": None,
+                           "slip_from": None if slip_from is None else list(slip_from)}
     try:
         rec["dem"] = surface_band(fields, Omega, first=first).to_dict()
     except ValueError as why:

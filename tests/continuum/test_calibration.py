@@ -484,3 +484,47 @@ def test_mu_I_of_one_run_solves_for_mu_s_with_the_paper_saturation():
     assert fit["mu_s_err"] == pytest.approx(0.01 / (1 - w), rel=1e-12)
     assert fit["fixed"] == ["mu_2", "I_0"] and fit["degenerate"] == "1 point"
     assert not fit["lift"]["lifts"]
+
+
+def _radial_fit(case, geometry, C, dC, outer=None, grains=None, inner=None):
+    notes = {"outer": "Navier slip from 6 first-layer samples" if outer is not None else
+             "no slip: no finite first-layer samples", "bottom": "no slip (rough base)"}
+    if inner is not None:
+        notes["inner"] = "Navier slip from 6 first-layer samples"
+    return {"case": case, "geometry": geometry,
+            "grains": grains or {"d_large": 1.5, "d_small": 1.0, "density": 1.0},
+            "C_sr": C, "C_sr_err": dC,
+            "slip_length": {"inner": inner or 0.0, "outer": outer or 0.0, "bottom": 0.0},
+            "slip_notes": notes}
+
+
+def test_radial_parameters_combine_other_runs_of_the_same_grains():
+    """C_sr of a rotating cell from the other runs' fits: the inverse-variance mean over the
+    runs of its grains (other grains left out), Birge-inflated when they disagree; the wall
+    slip only from runs of its own kind, and only walls those runs fitted."""
+    g = {"d_large": 1.5, "d_small": 1.0, "density": 1.0}
+    fits = [_radial_fit("sb/a", "split_bottom", 0.06, 0.01, outer=8.0),
+            _radial_fit("sb/b", "split_bottom", 0.04, 0.02, outer=10.0),
+            _radial_fit("annular", "annular", 0.05, 0.01, outer=2.0, inner=16.0),
+            _radial_fit("other", "split_bottom", 0.5, 0.001, outer=99.0,
+                        grains={"d_large": 2.0, "d_small": 1.0, "density": 1.0})]
+    out = cal.radial_parameters(fits, geometry="split_bottom", grains=g)
+    w = np.array([1e4, 2.5e3, 1e4])
+    x = np.array([0.06, 0.04, 0.05])
+    mean = float(np.sum(w * x) / w.sum())
+    chi2 = float(np.sum(w * (x - mean) ** 2))
+    assert out["C_sr"] == pytest.approx(mean, rel=1e-12)
+    assert out["C_sr_err"] == pytest.approx(max(1.0, math.sqrt(chi2 / 2)) / math.sqrt(w.sum()),
+                                            rel=1e-12)
+    assert out["C_sr_from"] == ["sb/a", "sb/b", "annular"]
+    # the annular cell's walls are not the split-bottom's: its slips do not enter
+    assert out["slip_length"] == {"inner": 0.0, "outer": 9.0, "bottom": 0.0}
+    assert out["slip_from"] == ["sb/a", "sb/b"] and out["slip_notes"]["inner"].startswith("no slip")
+    # runs that disagree beyond their errors: the error is their scatter (Birge ratio > 1)
+    far = [_radial_fit("p", "split_bottom", 0.0, 0.001, outer=8.0),
+           _radial_fit("q", "split_bottom", 0.1, 0.001, outer=8.0)]
+    wide = cal.radial_parameters(far, geometry="split_bottom", grains=g)
+    assert wide["C_sr"] == pytest.approx(0.05) and wide["C_sr_err"] == pytest.approx(0.05)
+    # no other run of the cell's kind: nothing to take the wall slip from
+    with pytest.raises(continuum.ParameterError, match="fits"):
+        cal.radial_parameters(fits[2:3], geometry="split_bottom", grains=g)

@@ -39,14 +39,20 @@ def test_dry_run_resolves_every_rule(tmp_path, cfg):
     proc = snakemake(tmp_path, "--configfile", ROOT / cfg, "-n", "--cores", "2")
     assert proc.returncode == 0, proc.stderr[-3000:] + proc.stdout[-3000:]
     counts = job_counts(proc.stdout)
-    # calibrate_without: one job per calibration chute with replicas (leave-one-out)
-    assert ALL_RULES | {"total"} <= set(counts) <= ALL_RULES | {"total", "calibrate_without"}
+    # calibrate_without: one job per calibration chute with replicas (leave-one-out);
+    # fit_radial: one per rotating cell (annular, split-bottom)
+    optional = {"total", "calibrate_without", "fit_radial"}
+    assert ALL_RULES | {"total"} <= set(counts) <= ALL_RULES | optional
     if cfg == "config/config.yaml":
         assert counts["calibrate_without"] == 2     # chute and chute_replica
     if cfg == "config/validation.yaml":
-        # two seeds of the 3D and of the 2D calibration set-up (an integer 'seed' column of a
-        # sweep reaches the case as an integer: run.seed refuses 11.0)
-        assert counts["calibrate_without"] == 4
+        # two seeds of each of the three 3D calibration slopes and of the 2D calibration
+        # set-up (an integer 'seed' column of a sweep reaches the case as an integer:
+        # run.seed refuses 11.0)
+        assert counts["calibrate_without"] == 8
+        # the three split-bottom heights are predicted from the other rotating runs' fits
+        # (the annular cell and the other heights), which the annular cell's own fit joins
+        assert counts["fit_radial"] == 4
     n = n_cases(ROOT / cfg)
     assert counts["dem"] == counts["fields"] == counts["plots"] == n
     assert counts["calibrate"] == counts["report_html"] == counts["validate"] == 1

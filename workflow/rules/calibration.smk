@@ -41,3 +41,25 @@ rule calibrate_without:
         leave_out=lambda w: w.case,
     script:
         "../scripts/calibrate.py"
+
+
+rule fit_radial:
+    """The coupled axisymmetric model fitted on one rotating run: C_sr from its radial centroid drift, the wall slip from its first radial layer (the other rotating runs are predicted with it)."""
+    input:
+        dem="results/dem/{case}",
+        fields="results/fields/{case}.h5",
+        calibration="results/calibration/calibration.yaml",
+    output:
+        "results/calibration/radial/{case}.json",
+    log:
+        "results/logs/calibration/radial/{case}.log",
+    benchmark:
+        "results/benchmarks/calibration/radial/{case}.tsv"
+    wildcard_constraints:
+        case="|".join(re.escape(c) for c in ids(*ROTATING)) or "(?!)",
+    conda:
+        "../envs/segflow.yaml"
+    params:
+        selected=config["parameters"],
+    script:
+        "../scripts/fit_radial.py"

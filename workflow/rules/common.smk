@@ -190,11 +190,13 @@ def build_cases(cfg):
     cal = cfg["calibration_chute"]
     # without a shear-cell case the calibration takes kappa and the D_z law from config
     # 'paper' (continuum.calibration.calibrate says so in its notes)
-    if cal not in table or table[cal]["kind"] != "chute":
-        raise WorkflowError(
-            f"config key 'calibration_chute' = {cal!r}: must name a chute case; chute cases: "
-            f"{[c for c, r in table.items() if r['kind'] == 'chute']}"
-        )
+    for one in [cal] if isinstance(cal, str) else cal:
+        if one not in table or table[one]["kind"] != "chute":
+            raise WorkflowError(
+                f"config key 'calibration_chute' = {one!r}: must name a chute case (or a "
+                f"list of them); chute cases: "
+                f"{[c for c, r in table.items() if r['kind'] == 'chute']}"
+            )
     cal2 = cfg.get("calibration_chute_2d")
     if cal2 is not None and (
         cal2 not in table

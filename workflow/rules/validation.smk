@@ -41,10 +41,6 @@ rule validate:
         campaign=config["campaign"],
         records_from=f"the segflow campaign '{config['campaign']}'",
         # the continuum's calibration runs: their rows are fits, never agreement
-        calibration=[
-            c
-            for c in (config["calibration_chute"], config.get("calibration_chute_2d"))
-            if c
-        ],
+        calibration=CALIBRATION_CHUTES,
     script:
         "../scripts/validate.py"

@@ -130,8 +130,10 @@ properties:
         units: "-"
         default: false
   calibration_chute:
-    type: string
-    description: id of the chute case whose concentration history fixes the segregation-rate coefficient S_r; its replicas (the same case but for run.seed) join it and each is predicted from the others (leave-one-out, docs/continuum.md)
+    type: ["string", "array"]
+    items: {type: string}
+    minItems: 1
+    description: id of the chute case whose concentration history fixes the segregation-rate coefficient S_r (and whose flow gives mu(I) a point), or a list of them (set-ups at several slopes, so that the one-point-per-run mu(I) fit has several I); the replicas of each (the same case but for run.seed) join it and each is predicted from the others (leave-one-out, docs/continuum.md)
     units: "-"
     default: chute
   calibration_chute_2d:

@@ -19,6 +19,8 @@ with h5py.File(inp.continuum) as fh:
     chute = "z_edges" in fh    # a chute prediction on its own grid
     has_coupled = "c_coupled" in fh
     cc = fh["c"][()]
+    # a rotating cell's prediction: its runs at C_sr - sigma, C_sr, C_sr + sigma
+    band = fh["c_band"][()] if "c_band" in fh else None
     v_ngf = fh["velocity"][()] if "velocity" in fh else None
     omega_ngf = fh["omega"][()] if "omega" in fh else None
     wall_speed = float(fh["wall_speed"][()]) if "wall_speed" in fh else None
@@ -36,7 +38,7 @@ if chute:
         replicas.append(np.stack([np.interp(z - f["edges"][0], r["z"] - r["edges"][0], row,
                                             right=np.nan) for row in r["c_large"]]))
 else:
-    members = cc[None]
+    members = band if band is not None else cc[None]
 judged = compare.judged_errors(members, c_dem, phi, replicas=replicas, baseline=baseline)
 coupled_ngf, flow = None, {}
 if chute:
@@ -89,6 +91,7 @@ out = {
     "com_dem": com_dem.tolist(), "com_continuum": com_con.tolist(), "t": f["t"].tolist(),
     "velocity_err": vel_err, **flow,
     "slip_d": info.get("slip_d"),
+    "radial": info.get("radial"),   # a rotating cell's C_sr and wall slip from other runs
     "c_range_dem": [float(np.nanmin(f["c_large"])), float(np.nanmax(f["c_large"]))],
     "c_range_continuum": [float(central.min()), float(central.max())],
     "flow_from": info.get("flow_from"), "flow_model": info.get("flow"),

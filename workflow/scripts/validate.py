@@ -88,16 +88,21 @@ annular = []
 for cid in ids["annular"]:
     with h5py.File(f"results/continuum/{cid}.h5") as fh:
         cc = fh["c"][()]
+        fitted = cid in json.loads(fh.attrs.get("info", "{}")).get("fitted_on", [])
     annular += V.annular_records(fields(f"results/fields/{cid}.h5"), cc, P.cases[cid]["case"],
-                                 cid, P.cases[cid]["n_flowing"], meas(cid), thermo=thermo(cid))
+                                 cid, P.cases[cid]["n_flowing"], meas(cid), thermo=thermo(cid),
+                                 continuum_fitted=fitted)
 split_bottom = []
 for cid in ids.get("split_bottom", []):
     with h5py.File(f"results/continuum/{cid}.h5") as fh:
         om = fh["omega"][()] if "omega" in fh else None  # the column model has no flow
+        radial = json.loads(fh.attrs.get("info", "{}")).get("radial")
     split_bottom.append(V.split_bottom_record(fields(f"results/fields/{cid}.h5"), om,
                                               P.cases[cid]["case"], cid,
                                               P.cases[cid]["n_flowing"], meas(cid),
-                                              thermo=thermo(cid)))
+                                              thermo=thermo(cid),
+                                              slip_from=radial["slip_from"] if radial
+                                              else None))
 
 engines = {cid: engine(cid) for cid in sorted(P.cases)}
 # created_utc: the date the README table's sentence gives for the records

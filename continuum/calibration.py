@@ -564,13 +564,16 @@ def _mu_I_per_run(runs_3d: Sequence[str], runs_2d: Sequence[str],
     fit3 = fit2 = None
     why = ""
     try:
-        fit3 = fit_mu_I_runs(pts, paper=paper) | {"other_material": other}
+        fit3 = fit_mu_I_runs(pts, paper=paper) | {
+            "other_material": other, "material": [list(m) for m in sorted(mats)]}
     except ValueError as err:
         why = str(err)
     if runs_2d:
         try:
             fit2 = fit_mu_I_runs({c: chute_mu_point(chute_fields[c], t0(c), chute_cases[c])
-                                  for c in runs_2d}, paper=paper)
+                                  for c in runs_2d}, paper=paper) | {
+                "material": [list(m) for m in
+                             sorted({material_of(chute_cases[c].contact) for c in runs_2d})]}
         except ValueError:
             fit2 = None
     return fit3, fit2, why

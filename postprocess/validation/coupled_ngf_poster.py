@@ -16,6 +16,7 @@ import numpy as np
 from postprocess.validation.core import (
     AGREES,
     FIT,
+    NOT_COMPARABLE,
     Claim,
     Spec,
     combine,
@@ -77,7 +78,9 @@ def continuum_claims(comparisons: Sequence[Run]) -> list[Claim]:
     named for it), ``velocity_err_steady`` ± ``velocity_err_steady_err``,
     ``velocity_inside_band``, ``slip_d`` (the NGF flow row, :data:`FLOW`) and
     ``coupled_ngf`` (the coupled model's ``rms_c``, ``ratio``, ``ratio_err``,
-    ``baseline_rms``: its row, :data:`COUPLED`, judged only where the flow row agrees).
+    ``baseline_rms``: its row, :data:`COUPLED`, judged only where the flow row agrees),
+    ``material`` and ``calibration_material`` (the run's contact law and those of the grains
+    the μ(I) was calibrated on: a flow of other grains is :data:`NOT_COMPARABLE`).
     """
     if not comparisons:
         return [missing(CONTINUUM, "compared case")]
@@ -126,11 +129,17 @@ def _flow_and_coupled(c: Run) -> list[Claim]:
             f"DEM's window band; base slip {float(c.get('slip_d', math.nan)):.3g} d̄")
     spec = Spec(f"{FLOW.id}-{case}", SOURCE, f"{FLOW.claim} ({case})", FLOW.quantity,
                 FLOW.published, FLOW.estimator)
-    flow_row = (row(spec, v, e, [c["info"]], note=note, verdict_as=FIT,
-                    reason="μ(I) and the base slip were fitted on this run: a calibration "
-                           "fit, not a test") if fit else
-                row(spec, v, e, [c["info"]], note=note,
-                    reason="the NGF flow with segflow's calibrated rheology misses the DEM's"))
+    other = _other_grains(c)
+    if fit:
+        flow_row = row(spec, v, e, [c["info"]], note=note, verdict_as=FIT,
+                       reason="μ(I) and the base slip were fitted on this run: a calibration "
+                              "fit, not a test")
+    elif other:
+        flow_row = row(spec, v, e, [c["info"]], note=note, verdict_as=NOT_COMPARABLE,
+                       reason=other)
+    else:
+        flow_row = row(spec, v, e, [c["info"]], note=note,
+                       reason="the NGF flow with segflow's calibrated rheology misses the DEM's")
     out = [flow_row]
     cp = c.get("coupled_ngf")
     if isinstance(cp, Mapping) and _finite(cp.get("rms_c")):
@@ -143,6 +152,9 @@ def _flow_and_coupled(c: Run) -> list[Claim]:
         if fit:
             out.append(row(cspec, ratio, err, [c["info"]], note=cnote, verdict_as=FIT,
                            reason="the parameters were fitted on this run: a calibration fit"))
+        elif other:
+            out.append(row(cspec, ratio, err, [c["info"]], note=cnote,
+                           verdict_as=NOT_COMPARABLE, reason=other))
         elif flow_row.verdict != AGREES:
             out.append(row(cspec, ratio, err, [c["info"]], note=cnote, unresolved=True,
                            reason=f"flow not matched: velocity error {v:.3g} of the surface "
@@ -155,6 +167,17 @@ def _flow_and_coupled(c: Run) -> list[Claim]:
                                   "the coupled model does not beat the no-segregation "
                                   "baseline twofold"))
     return out
+
+
+def _other_grains(c: Run) -> str:
+    """Why a run's flow is not comparable with the NGF flow: its grains are not those its
+    μ(I) was calibrated on (μ(I) is a material's: the poster calibrates it on the grains it
+    predicts); "" when they are, or when the record does not say."""
+    mat, cal = c.get("material"), c.get("calibration_material")
+    if not mat or not cal or list(mat) in [list(m) for m in cal]:
+        return ""
+    return (f"μ(I) was calibrated on other grains (contact {tuple(cal[0])}), this run's are "
+            f"{tuple(mat)}: a calibration set of these grains would make it a test")
 
 
 def bagnold_claim(chutes: Sequence[Run]) -> Claim:

@@ -301,6 +301,11 @@ def test_annular_row_is_the_change_since_the_first_window():
             "top_outer": [0.5, 0.5]}
     (row,) = V.annular_claims([cont])
     assert (row.value, row.err) == (pytest.approx(0.04), 0.0)
+    # fitted on this run (C_sr and the wall slip from its own DEM): a fit, never agreement;
+    # a continuum predicted from other runs is judged
+    assert row.verdict == V.FIT and "fitted on this run" in row.reason
+    (row,) = V.annular_claims([cont | {"fitted": False}])
+    assert row.verdict == V.AGREES
 
 
 def test_claims_serialise_without_nan_text():
@@ -648,3 +653,24 @@ def test_ngf_flow_row_gates_the_coupled_model_row():
     # a comparison without the velocity check (an annular cell) has the flux-law row only
     assert len(V.continuum_claims([{"info": pred_info, "rms_c": 0.03,
                                     "rms_c_static": 0.12}])) == 1
+
+
+def test_flow_of_other_grains_is_not_comparable():
+    """A judged chute whose contact law is not that of the grains the μ(I) was calibrated on
+    (friction 0.2 against 0.4): its NGF flow and coupled rows are "not comparable", naming both
+    materials, however small the velocity error; the flux-law row keeps its verdict. The same
+    grains, or a record without materials, are judged as before."""
+    info = V.RunInfo("chute-f02", 1000, 200.0, "t/sqrt(d/g)", True)
+    rec = {"info": info, "role": "prediction", "rms_c": 0.03, "rms_c_static": 0.1,
+           "ratio": 0.3, "ratio_err": 0.05, "flow_model": "calibration chutes",
+           "velocity_err_steady": 0.25, "velocity_err_steady_err": 0.01, "slip_d": 1.5,
+           "coupled_ngf": {"rms_c": 0.03, "ratio": 0.3, "ratio_err": 0.05,
+                           "baseline_rms": 0.1},
+           "material": ["hertz", 0.2, 0.4], "calibration_material": [["hertz", 0.4, 0.4]]}
+    rows = V.continuum_claims([rec])
+    assert [r.verdict for r in rows] == [V.AGREES, V.NOT_COMPARABLE, V.NOT_COMPARABLE]
+    assert "('hertz', 0.4, 0.4)" in rows[1].reason and "('hertz', 0.2, 0.4)" in rows[1].reason
+    same = V.continuum_claims([rec | {"material": ["hertz", 0.4, 0.4]}])
+    assert [r.verdict for r in same] == [V.AGREES, V.DISAGREES, V.UNRESOLVED]
+    bare = {k: v for k, v in rec.items() if k not in ("material", "calibration_material")}
+    assert [r.verdict for r in V.continuum_claims([bare])][1] == V.DISAGREES

@@ -56,7 +56,9 @@ EXPECTED = {
     # Bagnold exponent of every chute is gated; the annular run (6 sqrt(d/g)) is not steady.
     "poster-bagnold": (U, "run not steady"),
     "annular-inner-top-DEM": (U, "run not steady"),
-    "annular-inner-top-continuum": (U, "run not steady"),
+    # the annular continuum's C_sr and wall slip are fitted on the annular run itself (the
+    # campaign has no other rotating run to predict it from): a fit
+    "annular-inner-top-continuum": (FIT, "fitted on this run"),
     # Pe = qH/D grows with the depth, and the quoted experiments' depth is not in the source:
     # not comparable at any size.
     "gray-peclet": (NC, "grows with the bed depth"),

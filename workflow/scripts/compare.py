@@ -92,6 +92,8 @@ out = {
     "velocity_err": vel_err, **flow,
     "slip_d": info.get("slip_d"),
     "radial": info.get("radial"),   # a rotating cell's C_sr and wall slip from other runs
+    # a chute's contact law and that of the grains its mu(I) was calibrated on
+    "material": info.get("material"), "calibration_material": info.get("calibration_material"),
     "c_range_dem": [float(np.nanmin(f["c_large"])), float(np.nanmax(f["c_large"]))],
     "c_range_continuum": [float(central.min()), float(central.max())],
     "flow_from": info.get("flow_from"), "flow_model": info.get("flow"),

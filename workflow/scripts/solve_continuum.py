@@ -20,7 +20,12 @@ import yaml
 
 import postprocess as pp
 from continuum import ConvergenceError, ParameterError
-from continuum.calibration import radial_parameters, read_profile_fields, segregation_parameters
+from continuum.calibration import (
+    material_of,
+    radial_parameters,
+    read_profile_fields,
+    segregation_parameters,
+)
 from continuum.coupled_dem import coupled_prediction
 from continuum.from_dem import annular_prediction, dem_case
 from continuum.prediction import dem_run_end, file_sha256, predict_chute
@@ -44,6 +49,10 @@ if P.cell["kind"] == "chute":
     data, info = predict_chute(case, par, flows, nbins=P.nbins, t_end=dem_run_end(case),
                                gravity=derive(case).gravity, steps=P.steps)
     info["model"] = "chute_prediction"
+    # the grains whose mu(I) the flow is solved with, and this case's (material_of)
+    mu_rec = (cal.get("uncertainty") or {}).get("mu_I_2d" if dim == 2 else "mu_I") or {}
+    info |= {"material": list(material_of(case.contact)),
+             "calibration_material": mu_rec.get("material")}
     description, units = case_to_dict(case), case.units
 else:
     dem = pp.read_case(inp.dem)

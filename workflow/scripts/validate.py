@@ -62,7 +62,8 @@ def comparison(cid):
     rec |= {k: c[k] for k in ("role", "fitted_on", "ratio", "ratio_err", "baseline_rms",
                               "rms_c_band", "band", "err", "rms_c_static_err", "flow_model",
                               "velocity_err_steady", "velocity_err_steady_err",
-                              "velocity_inside_band", "slip_d", "coupled_ngf")
+                              "velocity_inside_band", "slip_d", "coupled_ngf", "material",
+                              "calibration_material")
             if c.get(k) is not None}
     if "role" not in rec and cid in P.calibration:
         rec["role"] = "calibration"

@@ -15,7 +15,9 @@
   (:func:`material_of`), with :func:`postprocess.measure.fit_mu_I`; when the three
   parameters are not constrained, :math:`\\mu_s` alone with :math:`\\mu_2`, :math:`I_0`
   fixed at the paper's and the point that would constrain them named (``lift``). 2D chutes
-  (disks) get their own (``mu_s_2d`` ...). The fit through the steady bins of the
+  (disks) get their own (``mu_s_2d`` ...), and each other contact law of the shear cells its
+  own from those cells (``mu_I_materials``; :func:`material_parameters` gives a case its
+  grains' fit: the rotating cells share the shear cells' grains). The fit through the steady bins of the
   calibration chutes stays in the record as a cross-check (``mu_I_bins``);
 * :func:`fit_segregation_rate` — :math:`S_r` of :class:`~continuum.fluxes.ShearRateFlux` by
   least squares of the 1D model against a chute's concentration history; error from the
@@ -54,7 +56,8 @@ from segflow.quantities import CALIBRATED
 __all__ = [
     "UNITS", "bed_depth", "calibrate", "chute_mu_point", "combine_kappa", "fill_nan",
     "fit_diffusivity_law", "fit_mu_I_runs", "fit_segregation_rate", "fit_segregation_runs",
-    "flow_check", "flow_profile", "flow_profiles", "material_of", "mixture_diameter",
+    "flow_check", "flow_profile", "flow_profiles", "material_key", "material_of",
+    "material_parameters", "mixture_diameter",
     "radial_parameters", "read_profile_fields", "shear_mu_point", "shear_run", "solve_1d",
     "steady_windows",
 ]
@@ -536,14 +539,17 @@ def _mu_I_per_run(runs_3d: Sequence[str], runs_2d: Sequence[str],
                   shear_fields: Mapping[str, Mapping[str, np.ndarray]],
                   shear_contacts: Mapping[str, Any] | None,
                   steady: Mapping[str, Mapping[str, Any]], paper: Mapping[str, float]
-                  ) -> tuple[dict[str, Any] | None, dict[str, Any] | None, str]:
+                  ) -> tuple[dict[str, Any] | None, dict[str, Any] | None, str,
+                             dict[str, dict[str, Any]]]:
     """The per-run mu(I) fits (:func:`fit_mu_I_runs`): 3D from the 3D calibration chutes and
     the shear cells of the same contact law (``shear_contacts``: each cell's ``contact``;
     ``None`` takes every cell), 2D from the 2D calibration chutes alone (disks are another
-    material). Returns ``(fit_3d, fit_2d, why)``, a fit ``None`` where it cannot be made and
-    ``why`` the reason for the 3D one."""
+    material), and one fit per other contact law of the shear cells, from its cells alone
+    (the rheology of the rotating cells' grains: :func:`material_parameters`). Returns
+    ``(fit_3d, fit_2d, why, by_material)``, a fit ``None`` where it cannot be made, ``why``
+    the reason for the 3D one and ``by_material`` keyed by :func:`material_key`."""
     if chute_cases is None:
-        return None, None, "no chute cases given"
+        return None, None, "no chute cases given", {}
 
     def t0(name: str) -> float | None:
         return steady.get(name, {}).get("t_start")
@@ -551,7 +557,8 @@ def _mu_I_per_run(runs_3d: Sequence[str], runs_2d: Sequence[str],
     mats = {material_of(chute_cases[c].contact) for c in runs_3d}
     pts: dict[str, dict[str, float]] = {
         c: chute_mu_point(chute_fields[c], t0(c), chute_cases[c]) for c in runs_3d}
-    other = {}
+    other: dict[str, str] = {}
+    other_pts: dict[tuple[str, float, float], dict[str, dict[str, float]]] = {}
     for name, fs in shear_fields.items():
         if name not in shear_measurements or "mu" not in fs:
             continue
@@ -559,8 +566,18 @@ def _mu_I_per_run(runs_3d: Sequence[str], runs_2d: Sequence[str],
         if shear_contacts is not None and (contact is None or material_of(contact) not in mats):
             other[name] = (f"contact {material_of(contact) if contact else 'unknown'}, the "
                            f"chutes' {sorted(mats)}")
+            if contact is not None:
+                other_pts.setdefault(material_of(contact), {})[name] = shear_mu_point(
+                    shear_measurements[name], fs, t0(name))
             continue
         pts[name] = shear_mu_point(shear_measurements[name], fs, t0(name))
+    by_material = {}
+    for mat, mpts in other_pts.items():
+        try:
+            by_material[material_key(mat)] = fit_mu_I_runs(mpts, paper=paper) | {
+                "material": list(mat)}
+        except ValueError:
+            continue
     fit3 = fit2 = None
     why = ""
     try:
@@ -576,7 +593,27 @@ def _mu_I_per_run(runs_3d: Sequence[str], runs_2d: Sequence[str],
                              sorted({material_of(chute_cases[c].contact) for c in runs_2d})]}
         except ValueError:
             fit2 = None
-    return fit3, fit2, why
+    return fit3, fit2, why, by_material
+
+
+def material_key(material: Sequence[Any]) -> str:
+    """A contact law ``(model, friction, restitution)`` (:func:`material_of`) as a record
+    key: ``linear/0.5/0.8``."""
+    model, friction, restitution = material
+    return f"{model}/{float(friction):g}/{float(restitution):g}"
+
+
+def material_parameters(record: Mapping[str, Any], contact: Any) -> dict[str, Any]:
+    """The mu(I) of a case's grains where the calibration ``record`` fitted their contact law
+    apart from the chutes' (``uncertainty.mu_I_materials``: the shear cells of that law, one
+    point per steady run): ``mu_s``, ``mu_2``, ``I_0`` with their errors and ``mu_I_from``;
+    ``{}`` when it has none (the case then solves with the chutes' mu(I))."""
+    fits = (record.get("uncertainty") or {}).get("mu_I_materials") or {}
+    fit = fits.get(material_key(material_of(contact)))
+    if not fit:
+        return {}
+    return {**{k + e: float(fit[k + e]) for k in ("mu_s", "mu_2", "I_0") for e in ("", "_err")},
+            "mu_I_from": sorted(fit.get("runs", {}))}
 
 
 def flow_check(fields: Mapping[str, np.ndarray], t_start: float | None, case: Any,
@@ -708,7 +745,7 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
     mu_fit["points"] = {"I": Iv.tolist(), "mu": muv.tolist()}
     mu_fit["shear_points"] = {"I": I_sh, "mu": mu_sh}
     mu_fit["chute_windows"] = windows
-    mu_runs, mu_runs_2d, why_runs = _mu_I_per_run(
+    mu_runs, mu_runs_2d, why_runs, mu_materials = _mu_I_per_run(
         runs_3d, runs_2d, chute_fields, chute_cases, shear_measurements, shear_fields,
         shear_contacts, steady, paper)
     mu_cal = mu_runs if mu_runs is not None else mu_fit
@@ -766,6 +803,7 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                         "mu_I_bins": {k: v for k, v in mu_fit.items()
                                       if k not in ("points", "shear_points")},
                         **({"mu_I_2d": mu_runs_2d} if mu_runs_2d is not None else {}),
+                        **({"mu_I_materials": mu_materials} if mu_materials else {}),
                         "S_r": {k: v for k, v in sr.items() if k != "scan"},
                         **({"S_r_2d": {k: v for k, v in sr2.items() if k != "scan"}}
                            if sr2 is not None else {}),

@@ -469,6 +469,18 @@ def test_calibrate_takes_mu_I_from_per_run_points_of_one_material():
     assert 0 < sh["mu_err"] < 0.004
     # the NGF flow check ran on the calibration chute (a plug flow here: no base shear)
     assert set(out["flow_checks"]) == {"chute"} and "slip_d" in c_
+    # the other contact law gets its own mu(I) from its cell alone: one point at I = 0.2,
+    # so mu_s solves mu(I) with the paper's mu_2, I_0 exactly; a case of that law takes it,
+    # a case of the chutes' law keeps the chutes' (no entry)
+    other = out["uncertainty"]["mu_I_materials"]["linear/0.2/0.8"]
+    assert sorted(other["runs"]) == ["shear/run5.json"] and other["material"] == [
+        "linear", 0.2, 0.8]
+    w = 0.2 / (PAPER["I_0"] + 0.2)
+    mu_s5 = (float(mu_I(0.2, *true)) - PAPER["mu_2"] * w) / (1 - w)
+    got = cal.material_parameters(out, contact | {"friction": 0.2})
+    assert got["mu_s"] == pytest.approx(mu_s5, abs=1e-9) and got["mu_2"] == PAPER["mu_2"]
+    assert got["mu_I_from"] == ["shear/run5.json"]
+    assert cal.material_parameters(out, contact) == {}
 
 
 def test_mu_I_of_one_run_solves_for_mu_s_with_the_paper_saturation():

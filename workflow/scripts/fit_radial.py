@@ -9,7 +9,11 @@ import sys
 import yaml
 
 import postprocess as pp
-from continuum.calibration import read_profile_fields, segregation_parameters
+from continuum.calibration import (
+    material_parameters,
+    read_profile_fields,
+    segregation_parameters,
+)
 from continuum.coupled_dem import coupled_prediction
 from continuum.from_dem import dem_case
 from continuum.prediction import file_sha256
@@ -21,6 +25,7 @@ inp, case_id = snakemake.input, snakemake.wildcards.case
 cal = yaml.safe_load(open(inp.calibration))
 dem = pp.read_case(inp.dem)
 par, _ = segregation_parameters(cal[snakemake.params.selected], dem.dimension)
+par |= material_parameters(cal, dem.case.contact)   # the grains' own mu(I), where fitted
 _, info = coupled_prediction(read_profile_fields(inp.fields), dem, par)
 fit, g = info["coupled"], dem_case(dem).grains
 record = {

@@ -22,6 +22,7 @@ import postprocess as pp
 from continuum import ConvergenceError, ParameterError
 from continuum.calibration import (
     material_of,
+    material_parameters,
     radial_parameters,
     read_profile_fields,
     segregation_parameters,
@@ -60,6 +61,7 @@ else:
     fields = read_profile_fields(inp.fields)
     hashes["fields"] = file_sha256(inp.fields)
     par, sr_from = segregation_parameters(cal[which], dem.dimension)
+    par |= material_parameters(cal, dem.case.contact)   # the grains' own mu(I), where fitted
     options, radial = {}, None
     if P.role == "prediction":   # C_sr and the wall slip from the other rotating runs' fits
         g = dem_case(dem).grains
@@ -94,7 +96,8 @@ info |= {"S_r_from": sr_from, "role": P.role, "fitted_on": fitted_on,
          "inputs_sha256": hashes, "S_r": float(par["S_r"]),
          "S_r_err": float(par.get("S_r_err", float("nan"))),
          "slip_d": float(par.get("slip_d", float("nan"))),
-         "mu_I": {k: float(par[k]) for k in ("mu_s", "mu_2", "I_0", "A") if k in par}}
+         "mu_I": {k: float(par[k]) for k in ("mu_s", "mu_2", "I_0", "A") if k in par},
+         "mu_I_from": par.get("mu_I_from", "the calibration chutes")}
 write_h5(snakemake.output[0], data, kind="continuum",
          provenance=provenance(case=description, stage="continuum",
                                inputs={**dict(inp.items()), "parameters": which,

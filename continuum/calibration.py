@@ -17,8 +17,8 @@
   fixed at the paper's and the point that would constrain them named (``lift``). 2D chutes
   (disks) get their own (``mu_s_2d`` ...), and each other contact law of the shear cells its
   own from those cells (``mu_I_materials``; :func:`material_parameters` gives a case its
-  grains' fit: the rotating cells share the shear cells' grains). The fit through the steady bins of the
-  calibration chutes stays in the record as a cross-check (``mu_I_bins``);
+  grains' fit: the rotating cells share the shear cells' grains). The fit through the
+  steady bins of the calibration chutes stays in the record as a cross-check (``mu_I_bins``);
 * :func:`fit_segregation_rate` — :math:`S_r` of :class:`~continuum.fluxes.ShearRateFlux` by
   least squares of the 1D model against a chute's concentration history; error from the
   curvature of the misfit with ``N_eff = N / tau`` independent residuals;

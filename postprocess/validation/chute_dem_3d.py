@@ -3,8 +3,10 @@ bi-disperse granular flows down chute" (3D DEM, Hertz, d_l/d_s = 2, layered star
 
 Records (:func:`~postprocess.validation.records.chute_record`): ``info`` (time in
 ``sqrt(d/g)``), ``angle``, ``friction``, ``initial`` (``layered``/``mixed``), ``t`` (scaled),
-``alpha`` (eq. 5), and for tracked runs ``contacts_small_sinking``, ``contacts_large_rising``
-(mean contacts per tracked grain, arrays over the tracked grains).
+``alpha`` (eq. 5), ``time_unit_s`` (``sqrt(d/g)`` in seconds; SI cases only), ``depth_d``
+and ``width_d`` (settled bed depth and cell width in small diameters), and for tracked runs
+``contacts_small_sinking``, ``contacts_large_rising`` (mean contacts per tracked grain, arrays
+over the tracked grains).
 """
 
 from __future__ import annotations
@@ -34,9 +36,13 @@ FRICTION_RANGE = (0.1, 0.5)
 
 #: the published claims of this module's rows (chute_dem_3d.yaml)
 CLAIMS = load_specs(__name__, SOURCE)
-INVERTS, SLOPE, FRICTION, CONTACTS = (
-    CLAIMS[k] for k in ("chute-inverts", "chute-slope", "chute-friction", "chute-contacts"))
-SPECS = (INVERTS, SLOPE, FRICTION, CONTACTS)
+INVERTS, SLOPE, FRICTION, CONTACTS, ONSET = (
+    CLAIMS[k] for k in ("chute-inverts", "chute-slope", "chute-friction", "chute-contacts",
+                        "chute-onset"))
+SPECS = (INVERTS, SLOPE, FRICTION, CONTACTS, ONSET)
+#: the study's sample (section 2 and table 1: 40 x 40 d_s, 22,634 grains settled 21 d_s deep)
+#: and the α at which segregation has started (a tenth of the mixed state's 0.5)
+STUDY_BED_D, STUDY_WIDTH_D, ONSET_ALPHA = 21.0, 40.0, 0.05
 
 
 def final_alpha(t: np.ndarray, a: np.ndarray, frac: float = 0.25) -> tuple[float, float]:
@@ -155,10 +161,51 @@ def contacts_claim(layered: Sequence[Run]) -> Claim:
                note="; ".join([note, *notes]))
 
 
+def onset_time(t: np.ndarray, a: np.ndarray, level: float = ONSET_ALPHA) -> tuple[float, float]:
+    """``(t, err)`` at which ``a`` first reaches ``level`` (linear between samples; error the
+    sample spacing over √12); NaN when it never does."""
+    t, a = np.asarray(t, float), np.asarray(a, float)
+    hit = np.flatnonzero(np.isfinite(a) & (a >= level))
+    if hit.size == 0 or t.size < 2:
+        return math.nan, math.nan
+    i = int(hit[0])
+    if i == 0:
+        return float(t[0]), float(t[1] - t[0]) / math.sqrt(12.0)
+    t_on = t[i - 1] + (level - a[i - 1]) / (a[i] - a[i - 1]) * (t[i] - t[i - 1])
+    return float(t_on), float(t[i] - t[i - 1]) / math.sqrt(12.0)
+
+
+def onset_claim(layered: Sequence[Run]) -> Claim:
+    """The delay before segregation starts (group I: μ = 0.4), in seconds, every such run
+    entering; judged only on beds of the study's sample size, since the study attributes the
+    delay to the rearrangement and dilation of the sample as a whole (§ 3.1)."""
+    runs = [c for c in layered if math.isclose(c["friction"], 0.4)
+            and c.get("time_unit_s") is not None]
+    if not runs:
+        return missing(ONSET, "layered 3D chute at μ = 0.4 in SI units")
+    on = [onset_time(np.asarray(c["t"], float) * c["time_unit_s"], c["alpha"]) for c in runs]
+    ok = [(c, o) for c, o in zip(runs, on, strict=True) if math.isfinite(o[0])]
+    if not ok:
+        return row(ONSET, math.nan, math.nan, [c["info"] for c in runs], unresolved=True,
+                   reason=f"α(t) never reaches {ONSET_ALPHA:g} in these runs")
+    v, e, note = combine([o[0] for _, o in ok], [max(o[1], 1e-9) for _, o in ok])
+    beds = sorted({(round(c["depth_d"], 1), round(c["width_d"], 1)) for c, _ in ok})
+    small = [b for b in beds if b[0] < 0.9 * STUDY_BED_D or b[1] < 0.9 * STUDY_WIDTH_D]
+    each = "; ".join(f"{c['info'].case}: {format_value(*o)} s" for c, o in ok)
+    if small:
+        sizes = ", ".join(f"{d:g} d_s deep, {w:g} d_s wide" for d, w in small)
+        return row(ONSET, v, e, [c["info"] for c, _ in ok], gated=False, unresolved=True,
+                   note=f"{note}; {each}",
+                   reason=f"the study's delay is the rearrangement and dilation of its "
+                          f"{STUDY_WIDTH_D:g} × {STUDY_WIDTH_D:g} d_s sample, "
+                          f"{STUDY_BED_D:g} d_s deep (§ 3.1); these beds are {sizes}")
+    return row(ONSET, v, e, [c["info"] for c, _ in ok], gated=False, note=f"{note}; {each}")
+
+
 def chute_claims(chutes: Sequence[Run]) -> list[Claim]:
     """Every row of the study from the campaign's layered 3D chutes."""
     layered = [c for c in chutes if c.get("initial") == "layered"]
     if not layered:
         return [missing(s, "3D chute from a layered start") for s in SPECS]
     return [inverts_claim(layered), slope_claim(layered), friction_claim(layered),
-            contacts_claim(layered)]
+            contacts_claim(layered), onset_claim(layered)]

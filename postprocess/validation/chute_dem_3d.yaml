@@ -48,3 +48,18 @@ chute-contacts:
     cite: section 4, figures 6–7 (≈ 3 against ≈ 8 contacts)
   estimator: contacts per frame over the whole run of the small grains that sank most and the
     large grains that rose most, every tracked run combined
+
+chute-onset:
+  claim: after a delay, segregation starts at 18–20 s (group I, μ = 0.4)
+  quantity: time at which α(t) first reaches 0.05, every layered μ = 0.4 run combined [s]
+  published:
+    kind: range
+    lo: 18.0
+    hi: 20.0
+    text: 18–20 s
+    tolerance: paper data
+    cite: 'section 3.1, figure 2 (group I: θ = 21.5–30°, μ = 0.4, 40 × 40 d_s sample 21 d_s
+      deep): the delay is the rearrangement and dilation of the sample as a whole'
+  estimator: first time α(t) of eq. 5 reaches 0.05 (a tenth of the mixed state's 0.5), linear
+    between windows, error the window spacing over √12; runs combined; judged only on a bed of
+    the study's size (the delay is the whole sample's dilation)

@@ -217,6 +217,10 @@ def chute_record(meas: Mapping[str, Any], fields: Mapping[str, Any],
         "c_err": np.nanstd(c, axis=0, ddof=1) / math.sqrt(nw) if nw > 1 else None,
         "v": np.nanmean(np.asarray(fields["velocity"], float)[first:, :, 0], axis=0),
         "t_ke": (t - t[0]) / tau, "ke": ke, "steady_index": idx,
+        # the bed's size in small diameters, and the time scale in seconds (SI cases)
+        "depth_d": case.cell.height_d,
+        "width_d": getattr(case.cell, "width_d", None) or case.cell.length_d,
+        "time_unit_s": float(tau) if case.units == "si" else None,
     }
     if seg:
         ts = np.asarray(seg["t"], float)

@@ -674,3 +674,26 @@ def test_flow_of_other_grains_is_not_comparable():
     assert [r.verdict for r in same] == [V.AGREES, V.DISAGREES, V.UNRESOLVED]
     bare = {k: v for k, v in rec.items() if k not in ("material", "calibration_material")}
     assert [r.verdict for r in V.continuum_claims([bare])][1] == V.DISAGREES
+
+
+def test_onset_row_reads_alpha_in_seconds_and_judges_only_the_study_size():
+    """α(t) = 0 until 18.5 s, then 0.02 per second: it reaches 0.05 at 21.0 s, exactly (linear
+    between samples 1 s apart; error 1/√12 s). On the study's 40 × 40 d_s, 21 d_s deep bed
+    that is judged against 18–20 s (disagrees: 21 − 20 > 2 × 0.29); a 16 d_s bed is not
+    resolved and says why; a run that never reaches 0.05 has no onset."""
+    t_s = np.arange(0.0, 40.0, 1.0)
+    alpha = np.clip(0.02 * (t_s - 18.5), 0.0, None)
+    unit = 0.0226                                              # sqrt(d/g) in seconds
+    run = {"info": V.RunInfo("c", 22634, 40 / unit, "t/sqrt(d/g)", True), "friction": 0.4,
+           "initial": "layered", "t": t_s / unit, "alpha": alpha, "time_unit_s": unit,
+           "depth_d": 21.0, "width_d": 40.0}
+    row = V.chute_dem_3d.onset_claim([run])
+    assert row.value == pytest.approx(21.0, abs=1e-9)
+    assert row.err == pytest.approx(1 / math.sqrt(12), rel=1e-9)
+    assert row.verdict == V.DISAGREES
+    early = dict(run, alpha=np.clip(0.02 * (t_s - 16.0), 0.0, None))   # 0.05 at 18.5 s
+    assert V.chute_dem_3d.onset_claim([early]).verdict == V.AGREES
+    small = V.chute_dem_3d.onset_claim([dict(run, depth_d=16.0, width_d=8.0)])
+    assert small.verdict == V.UNRESOLVED and "16 d_s deep, 8 d_s wide" in small.reason
+    flat = V.chute_dem_3d.onset_claim([dict(run, alpha=np.zeros_like(t_s))])
+    assert flat.verdict == V.UNRESOLVED and "never reaches" in flat.reason

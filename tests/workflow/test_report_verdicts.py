@@ -62,6 +62,9 @@ EXPECTED = {
     # Pe = qH/D grows with the depth, and the quoted experiments' depth is not in the source:
     # not comparable at any size.
     "gray-peclet": (NC, "grows with the bed depth"),
+    # The chute study's onset time is in seconds of its SI grains (μ = 0.4); the tiny chute is
+    # the poster's reduced-unit bed (μ = 0.5): no run of that kind.
+    "chute-onset": (U, "no run of this kind"),
     # The tiny campaign has no split-bottom cell: its band rows have no run to judge.
     "fvh-band-centre": (U, "no run of this kind"),
     "fvh-band-width": (U, "no run of this kind"),

@@ -54,11 +54,30 @@ from postprocess.uncertainty import (
 from segflow.quantities import CALIBRATED
 
 __all__ = [
-    "UNITS", "bed_depth", "calibrate", "chute_mu_point", "combine_kappa", "fill_nan",
-    "fit_diffusivity_law", "fit_mu_I_runs", "fit_segregation_rate", "fit_segregation_runs",
-    "flow_check", "flow_profile", "flow_profiles", "material_key", "material_of",
-    "material_parameters", "mixture_diameter",
-    "radial_parameters", "read_profile_fields", "shear_mu_point", "shear_run", "solve_1d",
+    "UNITS",
+    "amplitude_from_misfit",
+    "bed_depth",
+    "calibrate",
+    "chute_mu_point",
+    "combine_kappa",
+    "fill_nan",
+    "fit_diffusivity_law",
+    "fit_mu_I_runs",
+    "fit_nonlocal_amplitude",
+    "fit_segregation_rate",
+    "fit_segregation_runs",
+    "flow_check",
+    "flow_profile",
+    "flow_profiles",
+    "material_key",
+    "material_of",
+    "material_parameters",
+    "mixture_diameter",
+    "radial_parameters",
+    "read_profile_fields",
+    "shear_mu_point",
+    "shear_run",
+    "solve_1d",
     "steady_windows",
 ]
 
@@ -482,7 +501,7 @@ def segregation_parameters(params: Mapping[str, float], dimension: int
     """
     out = dict(params)
     if int(dimension) == 2:
-        for k in ("mu_s", "mu_2", "I_0", "slip_d"):
+        for k in ("mu_s", "mu_2", "I_0", "A", "slip_d"):
             if math.isfinite(float(out.get(k + "_2d", math.nan))):
                 out[k], out[k + "_err"] = float(out[k + "_2d"]), float(out[k + "_2d_err"])
     if int(dimension) == 2 and "S_r_2d" in out and math.isfinite(float(out["S_r_2d"])):
@@ -575,7 +594,8 @@ def _mu_I_per_run(runs_3d: Sequence[str], runs_2d: Sequence[str],
     for mat, mpts in other_pts.items():
         try:
             by_material[material_key(mat)] = fit_mu_I_runs(mpts, paper=paper) | {
-                "material": list(mat)}
+                "material": list(mat), "A": float(paper["A"]),
+                "A_note": "the poster's: no chute of these grains to fit it on"}
         except ValueError:
             continue
     fit3 = fit2 = None
@@ -606,14 +626,16 @@ def material_key(material: Sequence[Any]) -> str:
 def material_parameters(record: Mapping[str, Any], contact: Any) -> dict[str, Any]:
     """The mu(I) of a case's grains where the calibration ``record`` fitted their contact law
     apart from the chutes' (``uncertainty.mu_I_materials``: the shear cells of that law, one
-    point per steady run): ``mu_s``, ``mu_2``, ``I_0`` with their errors and ``mu_I_from``;
-    ``{}`` when it has none (the case then solves with the chutes' mu(I))."""
+    point per steady run): ``mu_s``, ``mu_2``, ``I_0`` with their errors, ``mu_I_from`` and the
+    nonlocal amplitude ``A`` those grains take (the poster's); ``{}`` when it has none (the
+    case then solves with the chutes' mu(I))."""
     fits = (record.get("uncertainty") or {}).get("mu_I_materials") or {}
     fit = fits.get(material_key(material_of(contact)))
     if not fit:
         return {}
-    return {**{k + e: float(fit[k + e]) for k in ("mu_s", "mu_2", "I_0") for e in ("", "_err")},
-            "mu_I_from": sorted(fit.get("runs", {}))}
+    out = {**{k + e: float(fit[k + e]) for k in ("mu_s", "mu_2", "I_0") for e in ("", "_err")},
+           "mu_I_from": sorted(fit.get("runs", {}))}
+    return out | ({"A": float(fit["A"])} if "A" in fit else {})
 
 
 def flow_check(fields: Mapping[str, np.ndarray], t_start: float | None, case: Any,
@@ -645,6 +667,74 @@ def flow_check(fields: Mapping[str, np.ndarray], t_start: float | None, case: An
         return {"status": f"failed: {err}", "slip_d": math.nan, "velocity_err": math.nan,
                 "inside_band": math.nan}
     return out | {"status": "ok", "slip_d": out["slip_length"] / d, "d_mix": d}
+
+
+#: the nonlocal amplitudes the fit scans (log-spaced; the poster's 0.43 inside)
+A_GRID = np.geomspace(0.05, 3.0, 25)
+
+
+def fit_nonlocal_amplitude(runs: Sequence[str],
+                           chute_fields: Mapping[str, Mapping[str, np.ndarray]],
+                           chute_cases: Mapping[str, Any], steady: Mapping[str, Mapping[str, Any]],
+                           params: Mapping[str, float], *, grid: ArrayLike = A_GRID
+                           ) -> dict[str, Any]:
+    """The NGF nonlocal amplitude A from the calibration chutes' steady velocity profiles.
+
+    For each A of ``grid`` the NGF inclined plane of each run (:func:`flow_check`, its base
+    slip fitted at that A, μ(I) of ``params``) gives the rms velocity misfit over the surface
+    speed; A minimises the mean square misfit over the runs (a parabola in log A through the
+    grid's best three), and its error is the jackknife over the runs (each left out in turn;
+    none with one run). A minimum at an end of the grid is no fit (``resolved`` False): the
+    profiles do not fix A there (a local rheology fits them as well), and the record says
+    which end. Returns ``A``, ``A_err``, ``resolved``, ``why``, ``grid``, ``misfit`` (the mean
+    square per grid value) and ``runs``."""
+    A = np.asarray(grid, float)
+    names = list(runs)
+    err = np.array([[flow_check(chute_fields[c], steady.get(c, {}).get("t_start"),
+                                chute_cases[c], dict(params) | {"A": float(a)})["velocity_err"]
+                     for a in A] for c in names])
+    return amplitude_from_misfit(A, err) | {"runs": names}
+
+
+def amplitude_from_misfit(A: ArrayLike, err: ArrayLike) -> dict[str, Any]:
+    """The selection of :func:`fit_nonlocal_amplitude` from ``err`` ``(n_runs, n_A)``, each
+    run's velocity misfit at each amplitude of the grid ``A``: the least mean square over the
+    runs (parabola in log A through the best three), the jackknife error over the runs, and
+    ``resolved`` False with ``why`` when the least is at an end of the grid."""
+    A, err = np.asarray(A, float), np.atleast_2d(np.asarray(err, float))
+
+    def best(rows: Sequence[int]) -> tuple[float, int]:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            m = np.nanmean(err[list(rows)] ** 2, axis=0)
+        if not np.isfinite(m).any():
+            return math.nan, -1
+        j = int(np.nanargmin(m))
+        if j in (0, A.size - 1) or not np.isfinite(m[j - 1:j + 2]).all():
+            return float(A[j]), j
+        x, y = np.log(A[j - 1:j + 2]), m[j - 1:j + 2]
+        c2, c1, _ = np.polyfit(x, y, 2)
+        return float(np.exp(-c1 / (2 * c2))) if c2 > 0 else float(A[j]), j
+
+    n = err.shape[0]
+    a_best, j = best(range(n))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        misfit = np.nanmean(err**2, axis=0)
+    out: dict[str, Any] = {"grid": A.tolist(), "misfit": misfit.tolist(),
+                           "method": "A minimising the mean square NGF velocity misfit of the "
+                                     "calibration chutes (base slip fitted at each A), parabola "
+                                     "in log A; error: jackknife over the runs"}
+    if j < 0 or j in (0, A.size - 1):
+        end = "no run's NGF solved" if j < 0 else (
+            f"the misfit is least at the scan's {'lower' if j == 0 else 'upper'} end "
+            f"(A = {A[j]:.3g}): the profiles do not fix A")
+        return out | {"A": math.nan, "A_err": math.nan, "resolved": False, "why": end}
+    a_err = math.nan
+    if n > 1:
+        jack = np.array([best([i for i in range(n) if i != k])[0] for k in range(n)])
+        a_err = float(math.sqrt((n - 1) / n * np.sum((jack - jack.mean()) ** 2)))
+    return out | {"A": a_best, "A_err": a_err, "resolved": True, "why": ""}
 
 
 def _flow_checks(runs: Sequence[str], chute_fields: Mapping[str, Mapping[str, np.ndarray]],
@@ -767,12 +857,18 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
         calibrated |= {f"{k}_2d{e}": mu_runs_2d[k + e] for k in ("mu_s", "mu_2", "I_0")
                        for e in ("", "_err")}
     checks: dict[str, Any] = {}
+    a_fits: dict[str, dict[str, Any]] = {}
     if chute_cases is not None:     # the NGF flow on the calibration chutes, base slip fitted
         for runs, suffix in ((runs_3d, ""), (runs_2d, "_2d")):
             if not runs:
                 continue
             par = {k: calibrated.get(k + suffix, calibrated[k]) for k in ("mu_s", "mu_2",
                                                                          "I_0", "A")}
+            a_fit = fit_nonlocal_amplitude(runs, chute_fields, chute_cases, steady, par)
+            a_fits[suffix or "3d"] = a_fit
+            if a_fit["resolved"]:
+                par["A"] = a_fit["A"]
+                calibrated |= {f"A{suffix}": a_fit["A"], f"A{suffix}_err": a_fit["A_err"]}
             chk, sl, sl_err = _flow_checks(runs, chute_fields, chute_cases, steady, par)
             checks |= chk
             calibrated |= {f"slip_d{suffix}": sl, f"slip_d{suffix}_err": sl_err}
@@ -807,7 +903,7 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                         "S_r": {k: v for k, v in sr.items() if k != "scan"},
                         **({"S_r_2d": {k: v for k, v in sr2.items() if k != "scan"}}
                            if sr2 is not None else {}),
-                        "A": "not calibrated (paper value, fixed)"},
+                        "A": a_fits or "not calibrated (paper value, fixed)"},
         "notes": {
             "kappa": (f"{kap['method']}; chi2/dof = {kap['chi2']:.3g}/{kap['dof']}, Birge "
                       f"ratio {kap['birge']:.3g}, heaviest run {kap['max_weight']:.0%} of the "
@@ -824,7 +920,10 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
                      f" (no per-run fit: {why_runs})"),
             "mu_I_bins": "cross-check: the calibration chutes' interior bins of their steady "
                          f"windows and the shear runs' means, {mu_fit['method']}",
-            "A": "NGF nonlocal amplitude: not calibrated (paper value)",
+            "A": "; ".join(
+                f"{dim}: " + (f"{f['method']} ({len(f['runs'])} runs)" if f["resolved"] else
+                              f"the poster's value: {f['why']}") for dim, f in a_fits.items())
+            or "NGF nonlocal amplitude: not calibrated (paper value)",
             "slip_d": "NGF base slip length over the mixture diameter: v_b of the parabola "
                       "through each calibration chute's three lowest bins over the NGF's base "
                       "shear rate, mean over the chutes of a dimension (error: their spread)"},

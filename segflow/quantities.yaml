@@ -98,4 +98,5 @@ calibrated:
   slip_d: ['1', 'NGF base slip length over the mixture diameter, v_b = slip_d d gdot(0), fitted on
       the 3D calibration chutes'' base slip']
   slip_d_2d: ['1', slip_d of the 2D calibration chutes (used by 2D cases)]
-  A: ['1', NGF nonlocal amplitude]
+  A: ['1', 'NGF nonlocal amplitude, fitted on the 3D calibration chutes'' steady velocity profiles (the poster''s where they do not fix it)']
+  A_2d: ['1', A of the 2D calibration chutes (used by 2D cases)]

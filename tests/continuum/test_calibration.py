@@ -540,3 +540,25 @@ def test_radial_parameters_combine_other_runs_of_the_same_grains():
     # no other run of the cell's kind: nothing to take the wall slip from
     with pytest.raises(continuum.ParameterError, match="fits"):
         cal.radial_parameters(fits[2:3], geometry="split_bottom", grains=g)
+
+
+def test_nonlocal_amplitude_from_the_velocity_misfit():
+    """A mean square misfit exactly quadratic in log A with its least at A = 0.4 gives 0.4
+    (the parabola through the best three grid values is exact); two runs whose least lie at
+    0.3 and 0.5 give their mean log, and the jackknife error of the two one-run fits,
+    sqrt((n - 1)/n x sum of squares) = |0.5 - 0.3| / 2 for n = 2; a misfit that only grows
+    with A (a local rheology fits best) is no fit, and the record says at which end."""
+    A = cal.A_GRID
+
+    def err(a0):
+        return np.sqrt(1e-4 + 1e-3 * np.log(A / a0) ** 2)
+
+    one = cal.amplitude_from_misfit(A, err(0.4)[None])
+    assert one["resolved"] and one["A"] == pytest.approx(0.4, rel=1e-9)
+    assert math.isnan(one["A_err"])
+    two = cal.amplitude_from_misfit(A, np.stack([err(0.3), err(0.5)]))
+    # the mean of two parabolas in log A has its least at the mean log: sqrt(0.3 x 0.5)
+    assert two["A"] == pytest.approx(math.sqrt(0.15), rel=1e-9)
+    assert two["A_err"] == pytest.approx(0.5 * (0.5 - 0.3), rel=1e-9)
+    local = cal.amplitude_from_misfit(A, np.sqrt(1e-4 + 1e-3 * A)[None])
+    assert not local["resolved"] and math.isnan(local["A"]) and "lower end" in local["why"]

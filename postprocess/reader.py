@@ -403,7 +403,7 @@ def _box(bounds: np.ndarray, flags: str, case: CaseData, path: Path) -> Box:
     box = Box.from_lammps_bounds(bounds, triclinic=triclinic,
                                  periodic=periodic,  # type: ignore[arg-type]
                                  dimension=case.dimension)
-    if case.shear_rate and case.kind == "shear_cell":
+    if case.shear_rate:   # a Lees-Edwards box: its case.json records the imposed shear rate
         g = case.depth_axis
         box.image_velocity[g, case.flow_axis] = case.shear_rate * box.lengths[g]
     return box

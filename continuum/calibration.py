@@ -865,7 +865,7 @@ def calibrate(*, shear_measurements: Mapping[str, Mapping[str, Any]],
             par = {k: calibrated.get(k + suffix, calibrated[k]) for k in ("mu_s", "mu_2",
                                                                          "I_0", "A")}
             a_fit = fit_nonlocal_amplitude(runs, chute_fields, chute_cases, steady, par)
-            a_fits[suffix or "3d"] = a_fit
+            a_fits["2d" if suffix else "3d"] = a_fit
             if a_fit["resolved"]:
                 par["A"] = a_fit["A"]
                 calibrated |= {f"A{suffix}": a_fit["A"], f"A{suffix}_err": a_fit["A_err"]}

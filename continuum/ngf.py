@@ -45,6 +45,7 @@ Units: any consistent set (SI by default: ``G = 9.81`` m/s^2, ``rho_s = 2500`` k
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -135,6 +136,17 @@ def _lap1d(n: int, h: float, bc_lo: tuple[str, float], bc_hi: tuple[str, float])
     return ab, src
 
 
+def _scaled_operator(lap: FloatArray, a: FloatArray, diag: FloatArray) -> FloatArray:
+    """The banded matrix ``a_i Lap_ij + diag_i delta_ij`` (``lap`` in the 3 x n layout of
+    :func:`scipy.linalg.solve_banded`): the Jacobian of :math:`a g'' + f(g)` with
+    :math:`f'(g)` = ``diag``, the one matrix every 1D fluidity solve inverts."""
+    ab = np.zeros_like(lap)
+    ab[1] = a * lap[1] + diag
+    ab[0, 1:] = a[:-1] * lap[0, 1:]
+    ab[2, :-1] = a[1:] * lap[2, :-1]
+    return ab
+
+
 def _banded_matvec(ab: FloatArray, x: FloatArray) -> FloatArray:
     y = ab[1] * x
     y[:-1] += ab[0, 1:] * x[1:]
@@ -190,12 +202,7 @@ def _fluidity_1d(
         K = params.K(mu)
         if params.A == 0:
             return gloc.copy(), {"iterations": 0}
-        ab = lap * a[None, :]  # row scaling: a_i * Lap_ij  (banded layout: row i entries)
-        ab = np.zeros_like(lap)
-        ab[1] = a * lap[1] - K
-        ab[0, 1:] = a[:-1] * lap[0, 1:]
-        ab[2, :-1] = a[1:] * lap[2, :-1]
-        g = solve_banded((1, 1), ab, -K * gloc - a * src)
+        g = solve_banded((1, 1), _scaled_operator(lap, a, -K), -K * gloc - a * src)
         return g, {"iterations": 1}
     if form != "dynamic":
         raise ParameterError("form", form, "'linear' or 'dynamic'")
@@ -218,11 +225,7 @@ def _fluidity_1d(
         gold = g.copy()
         for _ in range(20):
             R = resid(g) - t0 * (g - gold) / dtau
-            ab = np.zeros_like(lap)
-            ab[1] = a * lap[1] + Kd - 2 * Q * g - t0 / dtau
-            ab[0, 1:] = a[:-1] * lap[0, 1:]
-            ab[2, :-1] = a[1:] * lap[2, :-1]
-            dg = solve_banded((1, 1), ab, -R)
+            dg = solve_banded((1, 1), _scaled_operator(lap, a, Kd - 2 * Q * g - t0 / dtau), -R)
             g = g + dg
             if np.max(np.abs(dg)) <= 1e-13 * max(1e-300, np.max(np.abs(g))) + 1e-300:
                 break
@@ -260,6 +263,12 @@ class Material:
     def lithostatic(self, depth: FloatArray, cos_theta: float = 1.0) -> FloatArray:
         """:math:`\\phi\\rho_s G\\cos\\theta\\,d` at the depths ``d`` below a free surface."""
         return self.phi * self.rho_s * self.G * cos_theta * depth
+
+
+def _gravity_material(params: NGFParams, G: float, rho_s: float, phi: float) -> Material:
+    """The :class:`Material` of a problem whose pressure gravity sets (``G > 0``)."""
+    check_positive("G", G)
+    return Material(params, G, rho_s, phi)
 
 
 @dataclass(frozen=True)
@@ -427,8 +436,7 @@ def inclined_plane(
     """
     check_positive("h", h)
     check_positive("n", n)
-    check_positive("G", G)
-    material = Material(params, G, rho_s, phi)
+    material = _gravity_material(params, G, rho_s, phi)
     problem = InclinedPlane(Grid1D(z0=0.0, z1=h, n=int(n)), theta,
                             _mean_diameter(c, d, d_large, d_small, (int(n),)), material,
                             bc_base, bc_surface, form)
@@ -491,7 +499,7 @@ def inclined_plane_transient(
         lin, Q, shift = -params.K(mu), np.zeros(n), params.K(mu) * gloc
     elif form == "dynamic":
         lin = params.K_signed(mu)
-        Pf = phi * rho_s * G * np.cos(theta) * (h - steady.z_faces)
+        Pf = Material(params, G, rho_s, phi).lithostatic(h - steady.z_faces, np.cos(theta))
         Q = params.dynamic_Q(mu, _cell_mean_pressure(P, Pf), db, rho_s)
         shift = np.zeros(n)
     else:
@@ -515,11 +523,7 @@ def inclined_plane_transient(
                     + shift
                     - t0 * (g - gold) / st
                 )
-                ab = np.zeros_like(lap)
-                ab[1] = a * lap[1] + lin - 2 * Q * g - t0 / st
-                ab[0, 1:] = a[:-1] * lap[0, 1:]
-                ab[2, :-1] = a[1:] * lap[2, :-1]
-                dg = solve_banded((1, 1), ab, -R)
+                dg = solve_banded((1, 1), _scaled_operator(lap, a, lin - 2 * Q * g - t0 / st), -R)
                 g = g + dg
                 if np.max(np.abs(dg)) <= 1e-12 * max(np.max(np.abs(g)), 1e-300):
                     break
@@ -741,38 +745,31 @@ def _axisym_cell(
     H: float,
     Omega: float,
     *,
-    params: NGFParams,
-    c,
-    d,
-    d_large,
-    d_small,
-    G,
-    rho_s,
-    phi,
+    material: Material,
+    c: ArrayLike | None,
+    d: float | None,
+    d_large: float | None,
+    d_small: float | None,
     walls: dict[str, Any],
     g_bc: dict[str, BC],
     check: bool = True,
-    surcharge: float | None = None,
 ) -> AxisymmetricCell:
-    check_positive("G", G)
-    check_positive("rho_s", rho_s)
-    check_positive("phi", phi)
+    """The immutable problem on ``grid``: lithostatic pressure below the free surface at ``H``,
+    the mean grain diameter of ``c`` (or ``d``), the ``walls`` and the fluidity BCs."""
+    check_positive("G", material.G)
     db = _mean_diameter(c, d, d_large, d_small, grid.shape)
     h = max(float(grid.spacing[0][0]), float(grid.spacing[1][0]))
     if check:
-        params.check_resolution(h, float(db.min()), "nr/nz")
+        material.params.check_resolution(h, float(db.min()), "nr/nz")
     zc = grid.centres[1]
-    # lithostatic pressure, optionally with a surcharge on the free surface
-    Ps = 0.0 if surcharge is None else float(surcharge)
-    check_positive("surcharge", Ps, strict=False)
-    P = Ps + phi * rho_s * G * (H - zc)[None, :] * np.ones((grid.shape[0], 1))
+    P = material.lithostatic((H - zc)[None, :] * np.ones((grid.shape[0], 1)))
     gbc = {
         side: _parse_bc(f"g_bc[{side!r}]", g_bc.get(side, "neumann"))
         for side in ("inner", "outer", "bottom", "top")
     }
     return AxisymmetricCell(
-        grid=grid, P=P, dbar=db, rheology=params, rho_s=rho_s, walls=walls, g_bc=gbc,
-        omega_scale=abs(Omega),
+        grid=grid, P=P, dbar=db, rheology=material.params, rho_s=material.rho_s, walls=walls,
+        g_bc=gbc, omega_scale=abs(Omega),
     )  # fmt: skip
 
 
@@ -802,20 +799,47 @@ def _solver(solver: NewtonSolver | None, tol: float | None) -> NewtonSolver:
     return s if tol is None else replace(s, tol=tol)
 
 
-def _nested_solve(cell, solver: NewtonSolver, *, x0, nr, nz, c, coarse):
-    """Warm-start from a 2x coarser grid (nested iteration) unless ``x0`` is given, then solve.
+@dataclass(frozen=True)
+class _SteadyAxisymmetric:
+    """What :func:`annular` and :func:`split_bottom` hand the one steady solve they share: the
+    ``geometry`` name, the radial span ``r``, the fill depth ``H``, the drive ``Omega``, the
+    ``walls`` on a grid (a function of the radial cell centres and ``nz``) and the junction
+    ``band`` (reported in ``info``)."""
 
-    ``coarse(nr, nz, c)`` solves the same problem on the coarser grid; a coarse failure (an
-    under-resolved grid may fail) falls back to a cold start. Returns ``(x, info)``.
-    """
-    x0 = as_vector(x0, (nr, nz))
-    if x0 is None and solver.nested and min(nr, nz) >= solver.nest_min:
-        cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), nr // 2, nz // 2)
-        try:
-            x0 = _interp_state(coarse(nr // 2, nz // 2, cc), cell.grid)
-        except ConvergenceError:
-            x0 = None
-    return solver.solve(cell, x0)
+    geometry: str
+    r: tuple[float, float]
+    H: float
+    Omega: float
+    walls: Callable[[FloatArray, int], dict[str, Wall | None]]
+    band: float
+
+    def solve(self, material: Material, grains: tuple[Any, Any, Any, Any], g_bc: dict[str, BC],
+              nr: int, nz: int, solver: NewtonSolver, x0: NGFState | FloatArray | None = None,
+              *, check: bool = True) -> AxisymmetricFlowResult:
+        """The problem on an ``nr`` x ``nz`` grid (``grains`` = ``(c, d, d_large, d_small)``),
+        solved by ``solver``: warm-started from ``x0``, else from the same problem solved on a
+        2x coarser grid (nested iteration, when ``min(nr, nz) >= solver.nest_min``; a coarse
+        failure -- an under-resolved grid may fail -- falls back to a cold start)."""
+        c, d, d_large, d_small = grains
+        grid = AxisymmetricGrid(r=self.r, z=(0.0, self.H), nr=nr, nz=nz)
+        cell = _axisym_cell(
+            grid, self.H, self.Omega, material=material, c=c, d=d, d_large=d_large,
+            d_small=d_small, walls=self.walls(grid.centres[0], nz), g_bc=g_bc, check=check,
+        )  # fmt: skip
+        x0 = as_vector(x0, (nr, nz))
+        if x0 is None and solver.nested and min(nr, nz) >= solver.nest_min:
+            n_r, n_z = nr // 2, nz // 2
+            cc = c if c is None or np.ndim(c) == 0 else _coarsen(np.asarray(c, float), n_r, n_z)
+            try:
+                coarse = self.solve(material, (cc, d, d_large, d_small), g_bc, n_r, n_z,
+                                    replace(solver, tol=1e-7), check=False)
+                x0 = _interp_state(coarse, grid)
+            except ConvergenceError:
+                x0 = None
+        x, info = solver.solve(cell, x0)
+        res = _axisym_result(cell, x, info, self.geometry)
+        res.info["corner_band"] = self.band
+        return res
 
 
 #: default width of the regularised wall-junction band, in mean grain diameters
@@ -903,34 +927,24 @@ def annular(
     if bottom not in ("stress_free", "fixed", "rotating"):
         raise ParameterError("bottom", bottom, "one of 'stress_free', 'fixed', 'rotating'")
     slv = _solver(solver, tol)
-    grid = AxisymmetricGrid(r=(R_i, R_o), z=(0.0, H), nr=nr, nz=nz)
-    rc = grid.centres[0]
     band = 0.0 if bottom == "stress_free" else _corner_band(corner_band, d, d_large, d_small, c)
-    if bottom == "fixed":
-        wb = Omega * (corner_ramp((rc - R_i) / band) if band > 0 else np.zeros(nr))
-    elif bottom == "rotating":
-        wb = Omega * (1.0 - corner_ramp((R_o - rc) / band) if band > 0 else np.ones(nr))
-    walls: dict[str, Any] = {
-        "inner": Wall(np.full(nz, Omega), _slip(slip_length, "inner")),
-        "outer": Wall(np.zeros(nz), _slip(slip_length, "outer")),
-        "bottom": None if bottom == "stress_free" else Wall(wb, _slip(slip_length, "bottom")),
-    }
-    cell = _axisym_cell(
-        grid, H, Omega, params=params, c=c, d=d, d_large=d_large, d_small=d_small, G=G,
-        rho_s=rho_s, phi=phi, walls=walls, g_bc=g_bc or {}, check=_check,
-    )  # fmt: skip
-    x, info = _nested_solve(
-        cell, slv, x0=x0, nr=nr, nz=nz, c=c,
-        coarse=lambda n_r, n_z, cc: annular(
-            R_i, R_o, H, Omega, d, params=params, nr=n_r, nz=n_z, c=cc, d_large=d_large,
-            d_small=d_small, G=G, rho_s=rho_s, phi=phi, bottom=bottom, g_bc=g_bc,
-            slip_length=slip_length, corner_band=band, solver=replace(slv, tol=1e-7),
-            _check=False,
-        ),
-    )  # fmt: skip
-    res = _axisym_result(cell, x, info, "annular")
-    res.info["corner_band"] = band
-    return res
+    sides = ("inner", "outer") if bottom == "stress_free" else ("inner", "outer", "bottom")
+    slips = {side: _slip(slip_length, side) for side in sides}
+
+    def walls(rc: FloatArray, nz: int) -> dict[str, Wall | None]:
+        base = None
+        if bottom == "fixed":
+            wb = Omega * (corner_ramp((rc - R_i) / band) if band > 0 else np.zeros(rc.size))
+            base = Wall(wb, slips["bottom"])
+        elif bottom == "rotating":
+            wb = Omega * (1.0 - corner_ramp((R_o - rc) / band) if band > 0 else np.ones(rc.size))
+            base = Wall(wb, slips["bottom"])
+        return {"inner": Wall(np.full(nz, Omega), slips["inner"]),
+                "outer": Wall(np.zeros(nz), slips["outer"]), "bottom": base}
+
+    problem = _SteadyAxisymmetric("annular", (R_i, R_o), H, Omega, walls, band)
+    return problem.solve(_gravity_material(params, G, rho_s, phi), (c, d, d_large, d_small),
+                         g_bc or {}, nr, nz, slv, x0, check=_check)
 
 
 def annular_transient(
@@ -1065,29 +1079,17 @@ def split_bottom(
     if not R_s < R:
         raise ParameterError("R_s", R_s, f"must be smaller than R = {R}")
     slv = _solver(solver, tol)
-    grid = AxisymmetricGrid(r=(0.0, R), z=(0.0, H), nr=nr, nz=nz)
-    rc = grid.centres[0]
     band = _corner_band(corner_band, d, d_large, d_small, c)
-    ramp = (
-        1.0 - corner_ramp((rc - (R_s - band / 2)) / band) if band > 0 else (rc > R_s).astype(float)
-    )
-    walls: dict[str, Any] = {
-        "inner": None,
-        "outer": Wall(np.full(nz, Omega), _slip(slip_length, "outer")),
-        "bottom": Wall(Omega * ramp, _slip(slip_length, "bottom")),
-    }
-    cell = _axisym_cell(
-        grid, H, Omega, params=params, c=c, d=d, d_large=d_large, d_small=d_small, G=G,
-        rho_s=rho_s, phi=phi, walls=walls, g_bc=g_bc or {}, check=_check,
-    )  # fmt: skip
-    x, info = _nested_solve(
-        cell, slv, x0=x0, nr=nr, nz=nz, c=c,
-        coarse=lambda n_r, n_z, cc: split_bottom(
-            R, R_s, H, Omega, d, params=params, nr=n_r, nz=n_z, c=cc, d_large=d_large,
-            d_small=d_small, G=G, rho_s=rho_s, phi=phi, g_bc=g_bc, slip_length=slip_length,
-            corner_band=band, solver=replace(slv, tol=1e-7), _check=False,
-        ),
-    )  # fmt: skip
-    res = _axisym_result(cell, x, info, "split_bottom")
-    res.info["corner_band"] = band
-    return res
+    slips = {side: _slip(slip_length, side) for side in ("outer", "bottom")}
+
+    def walls(rc: FloatArray, nz: int) -> dict[str, Wall | None]:
+        if band > 0:
+            ramp = 1.0 - corner_ramp((rc - (R_s - band / 2)) / band)
+        else:
+            ramp = (rc > R_s).astype(float)
+        return {"inner": None, "outer": Wall(np.full(nz, Omega), slips["outer"]),
+                "bottom": Wall(Omega * ramp, slips["bottom"])}
+
+    problem = _SteadyAxisymmetric("split_bottom", (0.0, R), H, Omega, walls, band)
+    return problem.solve(_gravity_material(params, G, rho_s, phi), (c, d, d_large, d_small),
+                         g_bc or {}, nr, nz, slv, x0, check=_check)

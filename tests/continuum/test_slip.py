@@ -39,8 +39,8 @@ def _couette_cell(nr, ell, nz=6):
     z only, so omega(r) = a + b / r^2 at every height."""
     g = ngf.AxisymmetricGrid(r=(10.0, 16.0), z=(0.0, 6.0), nr=nr, nz=nz)
     return ngf._axisym_cell(
-        g, 6.0, 0.1, params=NGFParams(), c=None, d=1.0, d_large=None, d_small=None, G=1.0,
-        rho_s=1.0, phi=0.6, g_bc={}, check=False,
+        g, 6.0, 0.1, material=ngf.Material(NGFParams(), G=1.0, rho_s=1.0, phi=0.6), c=None,
+        d=1.0, d_large=None, d_small=None, g_bc={}, check=False,
         walls={"inner": Wall(np.full(nz, 0.1), ell), "outer": np.zeros(nz), "bottom": None},
     )  # fmt: skip
 

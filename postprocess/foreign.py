@@ -8,14 +8,16 @@ A segflow case folder carries ``case.json``; dumps written by anyone else's scri
 (``segflow fields FOLDER --spec SPEC -o OUT.h5``). Before any work the spec is checked
 against the dump's first frame (:func:`case_from_spec`), and the kernel and the expected work
 against the grid (:func:`fields_from_spec`): a unit slip is one refusal, not an hour of
-coarse-graining. Example (the LAMMPS bench chute)::
+coarse-graining. Example (the LAMMPS bench chute; ``tests/test_foreign.py`` coarse-grains
+that chute's dumps with this very spec)::
 
     particles: particles.dump.gz          # dump custom; gzip is recognised by its content
-    columns: {c_r: radius}                # dump header name -> segflow name, where they differ
     contacts:                             # optional: compute pair/local + property/local
       file: contacts.dump
       format: lammps                      # or liggghts (compute pair/gran/local)
-      columns: {"c_ids[1]": id1, "c_ids[2]": id2, "c_pl[1]": bx, ...}
+      columns: {"c_ids[1]": id1, "c_ids[2]": id2, "c_pl[1]": bx, "c_pl[2]": by, "c_pl[3]": bz,
+                "c_pl[4]": fnx, "c_pl[5]": fny, "c_pl[6]": fnz,
+                "c_pl[7]": ftx, "c_pl[8]": fty, "c_pl[9]": ftz}
     units: lj
     dimension: 3
     timestep: 1.0e-4
@@ -23,7 +25,9 @@ coarse-graining. Example (the LAMMPS bench chute)::
     species:
       - {type: 1, name: grains, diameter: from_dump, density: 1.0}
       - {type: 2, name: base, diameter: 1.0, density: 1.0, frozen: true}
-    boundaries: {x: periodic, y: periodic, z: [wall, open]}
+    boundaries: {x: periodic, y: periodic, z: wall}   # or z: [wall, open], one per end
+    engine: {name: lammps}
+    # particle columns named otherwise: columns: {c_r: radius} (dump header -> segflow name)
     # sheared periodic cell: add  lees_edwards: {shear_rate: 0.5}  (flow and depth periodic)
 
 Particle columns segflow reads (after renaming): ``id type`` and ``radius`` (or ``diameter``;

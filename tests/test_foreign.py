@@ -15,18 +15,20 @@
 from __future__ import annotations
 
 import gzip
+import itertools
 import math
 import os
 import shutil
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.special import erf
 
-from postprocess import read_fields
+from postprocess import foreign, read_fields
 from postprocess.foreign import SpecError, case_from_spec, fields_from_spec, iter_spec_frames
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,26 +36,17 @@ DATA = Path(__file__).parent / "data" / "foreign"
 ANGLE = 26.0          # in.chute: fix gravity 1.0 chute 26.0
 WIDTH = 1.0           # kernel width = grain diameter
 
-# deliberate: the docstring example of postprocess.foreign written out for this dump: the
-# documentation shows a user's file, this one is the test's input
-CHUTE_SPEC = """\
-particles: particles.dump.gz
-contacts:
-  file: contacts.dump
-  format: lammps
-  columns: {"c_ids[1]": id1, "c_ids[2]": id2, "c_pl[1]": bx, "c_pl[2]": by, "c_pl[3]": bz,
-            "c_pl[4]": fnx, "c_pl[5]": fny, "c_pl[6]": fnz,
-            "c_pl[7]": ftx, "c_pl[8]": fty, "c_pl[9]": ftz}
-units: lj
-dimension: 3
-timestep: 1.0e-4
-axes: {flow: x, depth: z}
-species:
-  - {type: 1, name: grains, diameter: from_dump, density: 1.0}
-  - {type: 2, name: base, diameter: 1.0, density: 1.0, frozen: true}
-boundaries: {x: periodic, y: periodic, z: wall}
-engine: {name: lammps}
-"""
+def _documented_spec() -> str:
+    """The example spec of :mod:`postprocess.foreign`'s docstring (an indented literal block
+    after ``::``): the chute test runs what the documentation shows a user."""
+    doc = foreign.__doc__ or ""
+    block = doc.split("Example (the LAMMPS bench chute", 1)[1].split("::\n\n", 1)[1]
+    lines = itertools.takewhile(lambda line: not line or line.startswith("    "),
+                                block.splitlines())
+    return textwrap.dedent("\n".join(lines)).strip() + "\n"
+
+
+CHUTE_SPEC = _documented_spec()
 
 CHUTE_TAIL = """
 # --- added for segflow's foreign-data test: half the bed (x < 20), two dumps, 200 steps

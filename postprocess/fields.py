@@ -173,6 +173,37 @@ class _Sums:
         return {k: v / self.n for k, v in self.data.items()}
 
 
+@dataclass
+class _Windows:
+    """Time windows of ``size`` consecutive frames, as every field accumulation averages them:
+    per window the mean of the deposits' extensive sums (``means``) and the mean frame time
+    (``times``); a trailing incomplete window is dropped."""
+
+    size: int
+    means: list[dict[str, np.ndarray]] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    current: _Sums = field(default_factory=_Sums)
+
+    def add(self, dep: Any, time: float) -> None:
+        self.current.add(dep, time)
+        if self.current.n == self.size:
+            self.means.append(self.current.mean())
+            self.times.append(self.current.t / self.current.n)
+            self.current = _Sums()
+
+    def fields(self, case: CaseData, *, dim: int, f: int, g: int) -> dict[str, np.ndarray]:
+        """:func:`derive` of every window, stacked: arrays ``(n_windows, ...)``, per-species
+        ones ``(S, n_windows, ...)``; plus ``c_large`` and ``c_small``."""
+        per = [derive(e, dim=dim, f=f, g=g) for e in self.means]
+        data: dict[str, np.ndarray] = {}
+        for key in per[0]:
+            arr = np.stack([p[key] for p in per])
+            data[key] = np.moveaxis(arr, 1, 0) if key in SPECIES_KEYS else arr
+        data["c_large"] = data["concentration"][case.large]
+        data["c_small"] = data["concentration"][case.small]
+        return data
+
+
 def _tensor_invariants(sig: np.ndarray, f: int, g: int, dim: int
                        ) -> tuple[np.ndarray, np.ndarray]:
     """Pressure ``tr/D`` and shear stress ``-(s_fg + s_gf)/2`` of ``(..., 3, 3)`` tensors."""
@@ -380,38 +411,22 @@ def profile_fields(
         raise ValueError(f"window={window!r}: need at least one frame per window")
     window = int(window)
     stream, (start, stop, step) = _frame_stream(case, frames, frames_iter)
-    nsp = len(case.flowing)
     grid: Axis | None = None
-    sums = _Sums()
-    out: list[dict[str, np.ndarray]] = []
-    times: list[float] = []
+    wins = _Windows(window)
     dep = None
     jump = None
     for fr in stream:
         if grid is None:
             grid = make_axis(fr.box, ax, nbins=nbins, bin_edges=bin_edges, walls=walls)
-            dep = ProfileDeposit(grid, ax, kern, nsp)
+            dep = ProfileDeposit(grid, ax, kern, len(case.flowing))
         assert dep is not None
-        sums.add(dep.compute(fr), fr.time)
+        wins.add(dep.compute(fr), fr.time)
         jump = fr.box.image_velocity[ax]
-        if sums.n == window:
-            out.append(sums.mean())
-            times.append(sums.t / sums.n)
-            sums = _Sums()
-    if grid is None or not out:
+    if grid is None or not wins.means:
         raise ValueError(f"profile_fields: no complete window of {window} frames in "
                          f"{getattr(case, 'path', 'the frame stream')} (frames={frames})")
-    dim = case.dimension
     f = case.flow_axis
-    per = [derive(e, dim=dim, f=f, g=ax) for e in out]
-    data: dict[str, np.ndarray] = {}
-    for key in per[0]:
-        arr = np.stack([p[key] for p in per])
-        if key in SPECIES_KEYS:
-            arr = np.moveaxis(arr, 1, 0)          # (S, n_windows, ...)
-        data[key] = arr
-    data["c_large"] = data["concentration"][case.large]
-    data["c_small"] = data["concentration"][case.small]
+    data = wins.fields(case, dim=case.dimension, f=f, g=ax)
     vf = data["velocity"][..., f]
     data["shear_rate"] = np.stack([_gradient(v, grid, float(jump[f])) for v in vf])
     rho_p = _safe_div(data["density"], data["phi"])
@@ -423,7 +438,7 @@ def profile_fields(
                 "n_bins": grid.n, "periodic": grid.period is not None,
                 "walls": list(grid.walls)}
     return ProfileFields(case=case, axis=ax, kernel=kern, edges=grid.edges, window=window,
-                         data=data, t=np.asarray(times), settings=settings)
+                         data=data, t=np.asarray(wins.times), settings=settings)
 
 
 def _gradient(v: np.ndarray, grid: Axis, jump: float) -> np.ndarray:
@@ -589,11 +604,8 @@ def annular_fields(
                          f"{case.dimension}")
     kern = make_kernel(kernel, _check_width(case, width))
     stream, _ = _frame_stream(case, frames, frames_iter)
-    nsp = len(case.flowing)
     raxis = zaxis = None
-    sums = _Sums()
-    out: list[dict[str, np.ndarray]] = []
-    times: list[float] = []
+    wins = _Windows(window)
     ctr = None
     dep = None
     for fr in stream:
@@ -613,27 +625,18 @@ def annular_fields(
             zr = z_range if z_range is not None else (box.lo[2], box.hi[2])
             zaxis = make_axis(box, 2, nbins=nz, lo=zr[0], hi=zr[1], name="z_range",
                               walls=wall.get("z"))
-            dep = AnnularDeposit(raxis, zaxis, kern, nsp, ctr, n_quad=n_quad)
-        sums.add(dep.compute(fr), fr.time)
-        if sums.n == window:
-            out.append(sums.mean())
-            times.append(sums.t / sums.n)
-            sums = _Sums()
-    if not out or raxis is None or zaxis is None:
+            dep = AnnularDeposit(raxis, zaxis, kern, len(case.flowing), ctr, n_quad=n_quad)
+        wins.add(dep.compute(fr), fr.time)
+    if not wins.means or raxis is None or zaxis is None:
         raise ValueError(f"annular_fields: no complete window of {window} frames")
-    per = [derive(e, dim=3, f=1, g=0) for e in out]   # shear stress tau_r_theta
-    data = {k: np.stack([p[k] for p in per]) for k in per[0]}
-    for key in SPECIES_KEYS:
-        data[key] = np.moveaxis(data[key], 1, 0)
-    data["c_large"] = data["concentration"][case.large]
-    data["c_small"] = data["concentration"][case.small]
-    ang = np.stack([e["angular_momentum"].sum(0) for e in out])
-    mom_inertia = np.stack([e["inertia"].sum(0) for e in out])
+    data = wins.fields(case, dim=3, f=1, g=0)   # shear stress tau_r_theta
+    ang = np.stack([e["angular_momentum"].sum(0) for e in wins.means])
+    mom_inertia = np.stack([e["inertia"].sum(0) for e in wins.means])
     data["omega"] = _safe_div(ang, mom_inertia)
     settings = {"kernel": kern.name, "width": kern.width, "window": window, "nr": int(nr),
                 "nz": int(nz), "center": list(map(float, ctr)), "n_quad": int(n_quad),
                 "walls": {"r": list(raxis.walls), "z": list(zaxis.walls)}}
-    return AnnularFields(case, raxis.edges, zaxis.edges, np.asarray(times), data, settings)
+    return AnnularFields(case, raxis.edges, zaxis.edges, np.asarray(wins.times), data, settings)
 
 
 # --------------------------------------------------------------------------- 3D boxes
@@ -689,10 +692,7 @@ def box_fields(
         raise ValueError(f"nbins={nbins!r}: need three bin counts (n_x, n_y, n_z)")
     kern = make_kernel(kernel, _check_width(case, width))
     stream, _ = _frame_stream(case, frames, frames_iter)
-    nsp = len(case.flowing)
-    sums = _Sums()
-    out: list[dict[str, np.ndarray]] = []
-    times: list[float] = []
+    wins = _Windows(window)
     dep = None
     axes: list[Axis] = []
     for fr in stream:
@@ -705,24 +705,16 @@ def box_fields(
                               walls=None if walls is None else walls[d])
                     for d, n in enumerate(nbins)]
             vol = np.einsum("i,j,k->ijk", *(a.widths for a in axes))
-            dep = GridDeposit(axes, kern, nsp, lambda x: (x, None), vol, n_quad=n_quad)
-        sums.add(dep.compute(fr), fr.time)
-        if sums.n == window:
-            out.append(sums.mean())
-            times.append(sums.t / sums.n)
-            sums = _Sums()
-    if not out:
+            dep = GridDeposit(axes, kern, len(case.flowing), lambda x: (x, None), vol,
+                              n_quad=n_quad)
+        wins.add(dep.compute(fr), fr.time)
+    if not wins.means:
         raise ValueError(f"box_fields: no complete window of {window} frames")
-    per = [derive(e, dim=case.dimension, f=case.flow_axis, g=case.depth_axis) for e in out]
-    data = {k: np.stack([p[k] for p in per]) for k in per[0]}
-    for key in SPECIES_KEYS:
-        data[key] = np.moveaxis(data[key], 1, 0)
-    data["c_large"] = data["concentration"][case.large]
-    data["c_small"] = data["concentration"][case.small]
+    data = wins.fields(case, dim=case.dimension, f=case.flow_axis, g=case.depth_axis)
     settings = {"kernel": kern.name, "width": kern.width, "window": window,
                 "nbins": [int(n) for n in nbins], "n_quad": int(n_quad),
                 "walls": [list(a.walls) for a in axes]}
-    return BoxFields(case, [a.edges for a in axes], np.asarray(times), data, settings)
+    return BoxFields(case, [a.edges for a in axes], np.asarray(wins.times), data, settings)
 
 
 # --------------------------------------------------------------------------- work, progress

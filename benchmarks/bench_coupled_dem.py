@@ -49,8 +49,8 @@ def main() -> None:
         out = coupled_comparison(f, Omega=Om, d_large=1.5, d_small=1.0, params=NGFParams(A=A))
         cpu = time.process_time() - c0
         print(f"A = {A}: {cpu:.1f} s CPU ({cpu / base:.1f}x the baseline), {out.info['runs']} "
-              f"runs on {out.info['grid']}; C_sr = {out.C_sr:.4g} +- {out.C_sr_err:.2g} "
-              f"(fields: 0.1); slip {out.slip_length}; {out.reason}")
+              f"runs on {out.info['grid']}; C_sr = {out.fit.C_sr:.4g} +- {out.fit.C_sr_err:.2g} "
+              f"(fields: 0.1); slip {out.slip_length}; {out.fit.reason}")
 
 
 if __name__ == "__main__":

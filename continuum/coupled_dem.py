@@ -79,41 +79,42 @@ class ModelRun:
     mass_drift: float
 
 
-# deliberate: a result record of named fields, alike in shape to other records only
 @dataclass(frozen=True)
 class CoupledComparison:
     """Result of :func:`coupled_comparison` (all lengths in the fields' units).
 
-    ``run`` is the main run (at the calibrated ``C_sr``, or at 0 when unresolved);
-    ``sensitivity`` the runs of the sweep; ``C_sr``/``C_sr_err`` the fit (NaN when
-    unresolved); ``dem`` holds the DEM's ``c``, ``v_theta``, ``dr``, ``dz``, ``noise_r``.
+    ``fit`` is the C_sr step's :class:`CsrFit`: the main run (``run``, at the calibrated
+    ``C_sr``, or at 0 when unresolved), ``C_sr``/``C_sr_err`` (NaN when unresolved), whether it
+    is ``resolved`` and the ``reason``; ``sensitivity`` the runs of the sweep; ``dem`` holds the
+    DEM's ``c``, ``v_theta``, ``dr``, ``dz``, ``noise_r``.
     """
 
     geometry: str
     t: FloatArray
     r: FloatArray
     z: FloatArray
-    run: ModelRun
+    fit: CsrFit
     sensitivity: tuple[ModelRun, ...]
-    C_sr: float
-    C_sr_err: float
-    resolved: bool
-    reason: str
     slip_length: dict[str, float]
     slip_notes: dict[str, str]
     velocity: dict[str, float]
     dem: dict[str, Any] = field(repr=False)
     info: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def run(self) -> ModelRun:
+        """The main run (the fit's)."""
+        return self.fit.main
+
     def summary(self) -> dict[str, Any]:
         """Flat JSON-ready numbers: errors of the main run, C_sr and the sensitivity."""
         return {
             "geometry": self.geometry,
-            "C_sr": self.C_sr,
-            "C_sr_err": self.C_sr_err,
+            "C_sr": self.fit.C_sr,
+            "C_sr_err": self.fit.C_sr_err,
             "C_sr_used": self.run.C_sr,
-            "C_sr_resolved": self.resolved,
-            "C_sr_reason": self.reason,
+            "C_sr_resolved": self.fit.resolved,
+            "C_sr_reason": self.fit.reason,
             "slip_length": dict(self.slip_length),
             "slip_notes": dict(self.slip_notes),
             **{f"v_{k}": v for k, v in self.velocity.items()},
@@ -499,9 +500,8 @@ def compare_runs(model: CoupledModel, fit: CsrFit, runs: dict[float, ModelRun],
                               v_scale=abs(s.wall_speed), mask=np.isfinite(s.v_dem))
     nr, nz = s.V.shape
     return CoupledComparison(
-        geometry=s.geometry, t=s.t_out, r=s.rc, z=s.zc + s.z0, run=fit.main,
-        sensitivity=tuple(runs[C] for C in vals), C_sr=fit.C_sr, C_sr_err=fit.C_sr_err,
-        resolved=fit.resolved, reason=fit.reason, slip_length=model.slip_length,
+        geometry=s.geometry, t=s.t_out, r=s.rc, z=s.zc + s.z0, fit=fit,
+        sensitivity=tuple(runs[C] for C in vals), slip_length=model.slip_length,
         slip_notes=notes, velocity=vel,
         dem={"c": s.c_dem, "v_theta": s.v_dem, "dr": s.dr, "dz": s.dz, "noise_r": s.noise_r,
              "drift_err": float(np.sqrt(2.0) * s.noise_r)},

@@ -47,10 +47,11 @@ def test_calibrated_C_sr_recovers_the_one_used(fields_csr):
     [0, 1]; the slip lengths fitted from the first layer are positive and the inner one within
     20 % of 0.5 (measured 0.46; finite-difference wall shear rate on 0.75 d bins)."""
     out = coupled_comparison(fields_csr, C_sr_values=(0.0, 0.1), **KW)
-    assert out.resolved, out.reason
-    assert abs(out.C_sr - 0.08) < max(3 * out.C_sr_err, 0.004), (out.C_sr, out.C_sr_err)
-    assert 0 < out.C_sr_err < 0.02
-    assert out.run.C_sr == out.C_sr
+    fit = out.fit
+    assert fit.resolved, fit.reason
+    assert abs(fit.C_sr - 0.08) < max(3 * fit.C_sr_err, 0.004), (fit.C_sr, fit.C_sr_err)
+    assert 0 < fit.C_sr_err < 0.02
+    assert out.run.C_sr == fit.C_sr
     e = out.run.errors
     assert e["rms_c"] < 0.02 and e["rms_c"] < 0.2 * e["rms_c_static"], e
     assert e["centroid_r_err"] < 0.02 and e["centroid_z_err"] < 0.02, e
@@ -65,7 +66,7 @@ def test_calibrated_C_sr_recovers_the_one_used(fields_csr):
     drs = [s.dr[-1] for s in out.sensitivity]
     assert drs[0] > drs[-1]
     s = out.summary()
-    assert s["C_sr_used"] == out.C_sr and len(s["sensitivity"]) == 2
+    assert s["C_sr_used"] == out.fit.C_sr and len(s["sensitivity"]) == 2
 
 
 def test_unresolved_drift_returns_the_sensitivity():
@@ -74,8 +75,8 @@ def test_unresolved_drift_returns_the_sensitivity():
     sweep shows what 0.1 would do (inward drift > 0.1 d more than at 0)."""
     f = _fields(0.0)
     out = coupled_comparison(f, C_sr_values=(0.0, 0.1), noise_r=0.2, **KW)
-    assert not out.resolved and "not resolved" in out.reason
-    assert np.isnan(out.C_sr) and out.run.C_sr == 0.0
+    assert not out.fit.resolved and "not resolved" in out.fit.reason
+    assert np.isnan(out.fit.C_sr) and out.run.C_sr == 0.0
     assert out.run.errors["rms_c"] < 0.02
     s0, s1 = out.sensitivity
     assert s1.dr[-1] < s0.dr[-1] - 0.1
@@ -138,7 +139,7 @@ def test_split_bottom_fields_reproduced_at_the_given_C_sr():
                                                     res.c.shape)}
     out = coupled_comparison(f, geometry="split_bottom", R_s=R_s, C_sr=0.1, slip=0.3,
                              C_sr_values=(0.0, 0.1), **{**KW, "Omega": Om})
-    assert out.run.C_sr == 0.1 and out.reason == "C_sr given"
+    assert out.run.C_sr == 0.1 and out.fit.reason == "C_sr given"
     assert out.run.errors["rms_c"] < 1e-3 and out.run.mass_drift < 1e-12
     assert_allclose(out.run.c[0], 0.5, atol=1e-12)
     assert out.velocity["rms_wall"] < 1e-3 and out.velocity["rms_bulk"] < 1e-3, out.velocity

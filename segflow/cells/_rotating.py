@@ -1,14 +1,15 @@
 """What the two turning-cylinder cells (:mod:`~segflow.cells.annular`,
 :mod:`~segflow.cells.split_bottom`) share: the poured-bed fields of their case sections, the
-wall speed and bulk numbers, the species of grains moved rigidly with a turning wall, the ring
-of wall grains on a cylinder, the box around the cylinder and the rotation's template context.
+cell protocol they answer alike (:class:`TurningCell`: geometry record, bulk numbers, drive,
+floor, flow region), the species of grains moved rigidly with a turning wall, the ring of wall
+grains on a cylinder, the box around the cylinder and the rotation's template context.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -16,7 +17,7 @@ from pydantic import Field
 from segflow.cells.base import (
     BASE_TOP,
     Bulk,
-    Drive,
+    CellType,
     FlowBounds,
     InitialGrains,
     gravity_drive,
@@ -25,6 +26,7 @@ from segflow.cells.base import (
 
 if TYPE_CHECKING:
     from segflow.case import Case, Derived
+    from segflow.cells.base import Drive, Geometry
 
 #: the case-section fields of a bed poured into a cylinder
 Packing = Annotated[float, Field(gt=0.2, le=0.7, default=0.6,
@@ -73,22 +75,6 @@ def annulus_base(rng: np.random.Generator, r_in: float, r_out: float, d: float) 
     return base_heights(rng, np.vstack(rings), d)
 
 
-def wall_motion(wall_froude: float, gravity: float, d_small: float,
-                radius: float) -> dict[str, float]:
-    """The geometry record's ``omega`` and ``wall_speed`` of a wall of ``radius`` turning at
-    the Froude number ``radius Omega / sqrt(g d_small)``."""
-    omega = wall_froude * math.sqrt(gravity * d_small) / radius
-    return {"omega": omega, "wall_speed": omega * radius}
-
-
-def rotating_bulk(case: Case, solid: float, height: float, wall_speed: float,
-                  gravity: float) -> Bulk:
-    """Bulk numbers of a bed of ``height`` under gravity sheared by a wall at ``wall_speed``."""
-    return Bulk(solid=solid,
-                expected_pressure=case.grains.density * case.cell.packing * gravity * height,
-                char_velocity=max(wall_speed, math.sqrt(gravity * case.grains.d_small)))
-
-
 def turning_wall_species(case: Case, diameter: float, name: str) -> dict[str, Any]:
     """Grains glued to a turning wall: not integrated, moved rigidly by the engine (type 4)."""
     return {"type": 4, "name": name, "frozen": True, "density": case.grains.density,
@@ -127,20 +113,65 @@ def rotation_context(omega: float, box: dict[str, Any]) -> dict[str, Any]:
             "zhi": 4.0 * box["hi"][2]}  # walls far above any bouncing grain
 
 
-def rough_floor(case: Case, rough: bool) -> float:
-    """The bed's floor of a turning cell: the rough base's mean top (:data:`BASE_TOP` small
-    diameters: its grains are small ones), or the flat floor at 0."""
-    return BASE_TOP * case.grains.d_small if rough else 0.0
+class TurningCell(CellType):
+    """The cell protocol as both turning-cylinder cells answer it alike: the geometry record
+    (its radii scaled from the case section by the table ``radii``, the fill height, the
+    turning wall's speed, the wall grains), the bulk numbers of the bed between the wall
+    faces, the drive, the floor and the flow region.
 
+    A subclass sets ``radii`` (pairs of geometry-record field and case-section field, in small
+    diameters), ``turning`` (the record field of the turning wall's radius) and
+    :meth:`wall_faces`, and says whether its walls and bottom are rough.
+    """
 
-def annular_bounds(floor: float, faces: tuple[float, float], rough: bool) -> FlowBounds:
-    """The (r, z) region of a turning cell: between the side walls' ``faces``, in z from the
-    ``floor`` to the free surface."""
-    return FlowBounds("annular", "z", floor, r_range=faces,
-                      why="the rough base's mean top" if rough else "the flat floor")
+    radii: ClassVar[tuple[tuple[str, str], ...]]
+    turning: ClassVar[str]
 
+    def rough_walls(self, case: Case) -> bool:
+        """Whether the side walls are a layer of wall grains (else flat cylinders)."""
+        return True
 
-def rotating_drive(case: Case, derived: Derived) -> Drive:
-    """The poured bed under gravity and its turning wall (:func:`gravity_drive`)."""
-    geom: Any = derived.geometry  # either turning cell's record: height, wall_speed
-    return gravity_drive(case, derived.gravity, geom.height, geom.wall_speed)
+    def rough_bottom(self, case: Case) -> bool:
+        """Whether the bottom is a monolayer of base grains (else the flat floor)."""
+        return True
+
+    def geometry(self, case: Case, gravity: float) -> Geometry:
+        """The radii, the fill height, ``omega`` and ``wall_speed`` of the wall turning at the
+        Froude number ``radius Omega / sqrt(g d_small)``, the wall grains' diameter (0 for
+        flat walls)."""
+        cell, ds = case.cell, case.grains.d_small
+        sizes = {name: getattr(cell, field) * ds for name, field in self.radii}
+        omega = cell.wall_froude * math.sqrt(gravity * ds) / sizes[self.turning]
+        return self.geometry_type(**sizes, height=cell.height_d * ds, omega=omega,
+                                  wall_speed=omega * sizes[self.turning],
+                                  wall_grain_diameter=ds if self.rough_walls(case) else 0.0)
+
+    def bulk(self, case: Case, geom: Geometry, gravity: float) -> Bulk:
+        """The bed between the wall faces (the wall grains' fronts, or the flat cylinders) up
+        to the fill height, under gravity, sheared by the turning wall."""
+        inner, outer = self.wall_faces(geom)
+        rec: Any = geom  # either turning cell's record: height, wall_speed
+        return Bulk(solid=case.cell.packing * math.pi * (outer**2 - inner**2) * rec.height,
+                    expected_pressure=case.grains.density * case.cell.packing * gravity
+                    * rec.height,
+                    char_velocity=max(rec.wall_speed, math.sqrt(gravity * case.grains.d_small)))
+
+    def drive(self, case: Case, derived: Derived) -> Drive:
+        """The poured bed under gravity and its turning wall (:func:`gravity_drive`)."""
+        geom: Any = derived.geometry
+        return gravity_drive(case, derived.gravity, geom.height, geom.wall_speed)
+
+    def bed_floor(self, case: Case, geom: Geometry) -> float:
+        """The rough base's mean top (:data:`BASE_TOP` small diameters: its grains are small
+        ones), or the flat floor at 0."""
+        return BASE_TOP * case.grains.d_small if self.rough_bottom(case) else 0.0
+
+    def flow_bounds(self, case: Case | None, geom: Geometry | None) -> FlowBounds | None:
+        """The (r, z) region: between the side walls' faces, in z from the floor to the free
+        surface."""
+        if case is None or not isinstance(geom, self.geometry_type):
+            return None
+        rough = self.rough_bottom(case)
+        return FlowBounds("annular", "z", self.bed_floor(case, geom),
+                          r_range=self.wall_faces(geom),
+                          why="the rough base's mean top" if rough else "the flat floor")

@@ -13,7 +13,6 @@ of 0.17-0.19 d within a few time units of turning; with the annular base below 0
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -21,12 +20,12 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from segflow.cells import _rotating as rot
-from segflow.cells.base import CellType, Geometry, base_species, class_diameters, poured_bed
+from segflow.cells.base import Geometry, base_species, class_diameters, poured_bed
 from segflow.schema import Model, bounded
 
 if TYPE_CHECKING:
     from segflow.case import Case, Derived
-    from segflow.cells.base import Bulk, Drive, FlowBounds, InitialGrains
+    from segflow.cells.base import InitialGrains
 
 
 class AnnularCell(Model):
@@ -73,34 +72,24 @@ class AnnularGeometry(Geometry):
     wall_grain_diameter: float
 
 
-class Annular(CellType):
+class Annular(rot.TurningCell):
     kind = "annular"
     model = AnnularCell
     geometry_type = AnnularGeometry
     summary = ("cylindrical Couette cell with gravity: turning inner wall, fixed outer wall, "
                "rough or flat walls and bottom, free top")
+    radii = (("inner_radius", "inner_radius_d"), ("outer_radius", "outer_radius_d"))
+    turning = "inner_radius"
 
-    def geometry(self, case: Case, gravity: float) -> AnnularGeometry:
-        cell, ds = case.cell, case.grains.d_small
-        Ri = cell.inner_radius_d * ds
-        return AnnularGeometry(inner_radius=Ri, outer_radius=cell.outer_radius_d * ds,
-                               height=cell.height_d * ds,
-                               **rot.wall_motion(cell.wall_froude, gravity, ds, Ri),
-                               wall_grain_diameter=ds if cell.walls == "rough" else 0.0)
+    def rough_walls(self, case: Case) -> bool:
+        return case.cell.walls == "rough"
 
-    def bulk(self, case: Case, geom: Geometry, gravity: float) -> Bulk:
-        assert isinstance(geom, AnnularGeometry)
-        cell, ds = case.cell, case.grains.d_small
-        Ri, Ro, H = geom.inner_radius, geom.outer_radius, geom.height
-        if cell.walls == "rough":  # the wall grains' front faces bound the flowing annulus
-            solid = cell.packing * math.pi * ((Ro - 0.5 * ds) ** 2 - (Ri + 0.5 * ds) ** 2) * H
-        else:
-            solid = cell.packing * math.pi * (Ro**2 - Ri**2) * H
-        return rot.rotating_bulk(case, solid, H, geom.wall_speed, gravity)
+    def rough_bottom(self, case: Case) -> bool:
+        return case.cell.bottom == "rough"
 
     def frozen_species(self, case: Case, geom: Geometry) -> list[dict[str, Any]]:
         rows = [base_species(case, case.grains.d_small)]
-        if case.cell.walls == "rough":
+        if self.rough_walls(case):
             rows.append(rot.turning_wall_species(case, case.grains.d_small, "inner_wall"))
         return rows
 
@@ -110,7 +99,6 @@ class Annular(CellType):
 
         geom = derived.geometry
         assert isinstance(geom, AnnularGeometry)
-        cell = case.cell
         d_small, d_large = class_diameters(case, rng, derived.n_small, derived.n_large)
         Ri, Ro = geom.inner_radius, geom.outer_radius
         face = rot.WALL_FACE * geom.wall_grain_diameter
@@ -123,38 +111,25 @@ class Annular(CellType):
                        jitter_inside=True)
         ds = case.grains.d_small
         base = None
-        if cell.bottom == "rough":
+        if self.rough_bottom(case):
             # circles from where they touch the wall grains at their largest radial jitter
             # (0.1 d): a gap of at most 0.2 d that no grain enters, whatever the wall's angle
             off = 0.6 * geom.wall_grain_diameter + 0.5 * ds
             base = rot.annulus_base(rng, Ri + off, Ro - off, ds)
         *parts, ztop = poured_bed(case, rng, d_small, d_large, fp, d_base=ds,
                                   rough=base is not None, dim=3, base=base)
-        if cell.walls == "rough":
+        if self.rough_walls(case):
             for radius, wall_type in ((Ri, 4), (Ro, 3)):
                 rot.add_wall_ring(rng, parts, radius, geom.wall_grain_diameter, ztop, wall_type)
         return rot.cylinder_grains(case, parts, Ro, geom.wall_grain_diameter, ztop)
 
     forcing = "run.gravity / cell.wall_froude"
 
-    def drive(self, case: Case, derived: Derived) -> Drive:
-        return rot.rotating_drive(case, derived)
-
     def wall_faces(self, geom: Geometry) -> tuple[float, float]:
         """The inner and outer wall grains' fronts (the cylinders themselves for flat walls)."""
         assert isinstance(geom, AnnularGeometry)
         face = 0.5 * geom.wall_grain_diameter
         return (geom.inner_radius + face, geom.outer_radius - face)
-
-    def bed_floor(self, case: Case, geom: Geometry) -> float:
-        return rot.rough_floor(case, case.cell.bottom == "rough")
-
-    def flow_bounds(self, case: Case | None, geom: Geometry | None) -> FlowBounds | None:
-        """The gap between the walls' faces, from the bottom to the free surface."""
-        if case is None or not isinstance(geom, AnnularGeometry):
-            return None
-        return rot.annular_bounds(self.bed_floor(case, geom), self.wall_faces(geom),
-                                  case.cell.bottom == "rough")
 
     def context(self, case: Case, derived: Derived, box: dict[str, Any]) -> dict[str, Any]:
         geom = derived.geometry
@@ -163,7 +138,7 @@ class Annular(CellType):
         return {"inner_radius": geom.inner_radius, "outer_radius": geom.outer_radius,
                 "inner_backstop": geom.inner_radius - backstop,
                 "outer_backstop": geom.outer_radius + backstop,
-                "bottom": case.cell.bottom, "rough_walls": case.cell.walls == "rough",
+                "bottom": case.cell.bottom, "rough_walls": self.rough_walls(case),
                 **rot.rotation_context(geom.omega, box)}
 
 

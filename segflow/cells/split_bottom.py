@@ -14,7 +14,6 @@ widens and moves inward as it rises (Fenistein & van Hecke 2003).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -22,12 +21,12 @@ import numpy as np
 from pydantic import model_validator
 
 from segflow.cells import _rotating as rot
-from segflow.cells.base import CellType, Geometry, base_species, class_diameters, poured_bed
+from segflow.cells.base import Geometry, base_species, class_diameters, poured_bed
 from segflow.schema import Model, bounded
 
 if TYPE_CHECKING:
     from segflow.case import Case, Derived
-    from segflow.cells.base import Bulk, Drive, FlowBounds, InitialGrains
+    from segflow.cells.base import InitialGrains
 
 
 class SplitBottomCell(Model):
@@ -54,6 +53,9 @@ class SplitBottomCell(Model):
         return self
 
 
+# deliberate: a section model and geometry record declare each cell's own fields, alike in
+# shape to the annular cell's (their order is the committed schema's); the arithmetic the two
+# turning cells share is rot.TurningCell
 @dataclass(frozen=True)
 class SplitBottomGeometry(Geometry):
     radius: float
@@ -92,29 +94,14 @@ def split_base(rng: np.random.Generator, split_radius: float, outer: float, d: f
     return rot.base_heights(rng, np.vstack(pos), d), np.concatenate(turning)
 
 
-# deliberate: the cell protocol (kind, section model, geometry record, geometry) has one shape
-# in every cell; the turning-wall arithmetic is _rotating.wall_motion
-class SplitBottom(CellType):
+class SplitBottom(rot.TurningCell):
     kind = "split_bottom"
     model = SplitBottomCell
     geometry_type = SplitBottomGeometry
     summary = ("split-bottom cell (Fenistein & van Hecke 2003): fixed central disc, bottom ring "
                "and outer cylinder turning together, rough walls and bottom, free top")
-
-    def geometry(self, case: Case, gravity: float) -> SplitBottomGeometry:
-        cell, ds = case.cell, case.grains.d_small
-        R = cell.radius_d * ds
-        return SplitBottomGeometry(radius=R, split_radius=cell.split_radius_d * ds,
-                                   height=cell.height_d * ds,
-                                   **rot.wall_motion(cell.wall_froude, gravity, ds, R),
-                                   wall_grain_diameter=ds)
-
-    def bulk(self, case: Case, geom: Geometry, gravity: float) -> Bulk:
-        assert isinstance(geom, SplitBottomGeometry)
-        cell, ds = case.cell, case.grains.d_small
-        # the wall grains' front faces bound the flowing cylinder
-        solid = cell.packing * math.pi * (geom.radius - 0.5 * ds) ** 2 * geom.height
-        return rot.rotating_bulk(case, solid, geom.height, geom.wall_speed, gravity)
+    radii = (("radius", "radius_d"), ("split_radius", "split_radius_d"))
+    turning = "radius"
 
     def frozen_species(self, case: Case, geom: Geometry) -> list[dict[str, Any]]:
         return [base_species(case, case.grains.d_small),
@@ -142,22 +129,10 @@ class SplitBottom(CellType):
         rot.add_wall_ring(rng, parts, R, geom.wall_grain_diameter, ztop, 4)
         return rot.cylinder_grains(case, parts, R, geom.wall_grain_diameter, ztop)
 
-    def drive(self, case: Case, derived: Derived) -> Drive:
-        return rot.rotating_drive(case, derived)
-
     def wall_faces(self, geom: Geometry) -> tuple[float, float]:
         """From the axis (a mirror, no wall) to the outer wall grains' fronts."""
         assert isinstance(geom, SplitBottomGeometry)
         return (0.0, geom.radius - 0.5 * geom.wall_grain_diameter)
-
-    def bed_floor(self, case: Case, geom: Geometry) -> float:
-        return rot.rough_floor(case, True)
-
-    def flow_bounds(self, case: Case | None, geom: Geometry | None) -> FlowBounds | None:
-        """From the axis to the outer wall's face, from the rough bottom to the free surface."""
-        if case is None or not isinstance(geom, SplitBottomGeometry):
-            return None
-        return rot.annular_bounds(self.bed_floor(case, geom), self.wall_faces(geom), True)
 
     def context(self, case: Case, derived: Derived, box: dict[str, Any]) -> dict[str, Any]:
         geom = derived.geometry

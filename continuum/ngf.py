@@ -47,7 +47,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import scipy.sparse.linalg as spla
@@ -322,8 +322,32 @@ def _flow_fields(z: FloatArray, zf: FloatArray, vf: FloatArray, g: FloatArray,
     }
 
 
+class _FluidityBCs:
+    """The parsed fluidity BCs of a 1D problem: ``bc_lo`` at ``z0``, ``bc_hi`` at ``z1``, read
+    from the problem's two BC fields named by ``bc_fields``."""
+
+    bc_fields: ClassVar[tuple[str, str]]
+
+    def _bc(self, end: int) -> tuple[str, float]:
+        name = self.bc_fields[end]
+        return _parse_bc(name, getattr(self, name))
+
+    def check_bcs(self) -> None:
+        """Refuse a malformed BC (one line naming the field) before any solve."""
+        for end in (0, 1):
+            self._bc(end)
+
+    @property
+    def bc_lo(self) -> tuple[str, float]:
+        return self._bc(0)
+
+    @property
+    def bc_hi(self) -> tuple[str, float]:
+        return self._bc(1)
+
+
 @dataclass(frozen=True)
-class InclinedPlane:
+class InclinedPlane(_FluidityBCs):
     """Steady NGF flow down an inclined plane on ``grid`` (:class:`~continuum.grids.Grid1D`,
     no-slip base at ``z0 = 0``, free surface at ``z1 = h``); see :func:`inclined_plane`.
 
@@ -338,6 +362,7 @@ class InclinedPlane:
     bc_base: BC = "neumann"
     bc_surface: BC = "neumann"
     form: str = "linear"
+    bc_fields = ("bc_base", "bc_surface")
 
     def __post_init__(self) -> None:
         if not 0 < self.theta < np.pi / 2:
@@ -346,16 +371,7 @@ class InclinedPlane:
         self.material.params.check_resolution(_cell_size(self.grid), float(np.min(self.dbar)), "n")
         self.material.params.check_mu(np.full(self.grid.n_cells, np.tan(self.theta)),
                                       "theta (tan theta)")
-        _parse_bc("bc_base", self.bc_base)
-        _parse_bc("bc_surface", self.bc_surface)
-
-    @property
-    def bc_lo(self) -> tuple[str, float]:
-        return _parse_bc("bc_base", self.bc_base)
-
-    @property
-    def bc_hi(self) -> tuple[str, float]:
-        return _parse_bc("bc_surface", self.bc_surface)
+        self.check_bcs()
 
     def stress(self, solver: FluiditySolver1D
                ) -> tuple[FloatArray, FloatArray, FloatArray, dict[str, Any]]:
@@ -551,7 +567,7 @@ def _wall_rates(gd: FloatArray) -> tuple[float, float]:
 
 
 @dataclass(frozen=True)
-class PlanarShear:
+class PlanarShear(_FluidityBCs):
     """Steady planar shear on ``grid`` between a fixed base and a plate at ``z1 = H`` moving at
     ``V`` under the normal stress ``P0``, gravity ``material.G`` normal to the plates, Navier
     slip lengths ``slip_base``, ``slip_top``; see :func:`planar_shear`."""
@@ -566,23 +582,15 @@ class PlanarShear:
     form: str = "linear"
     slip_base: float = 0.0
     slip_top: float = 0.0
+    bc_fields = ("bc_base", "bc_top")
 
     def __post_init__(self) -> None:
         check_positive("V", self.V)
         check_positive("P0", self.P0)
         self.material.params.check_resolution(_cell_size(self.grid), float(np.min(self.dbar)), "n")
-        _parse_bc("bc_base", self.bc_base)
-        _parse_bc("bc_top", self.bc_top)
+        self.check_bcs()
         check_positive("slip_base", self.slip_base, strict=False)
         check_positive("slip_top", self.slip_top, strict=False)
-
-    @property
-    def bc_lo(self) -> tuple[str, float]:
-        return _parse_bc("bc_base", self.bc_base)
-
-    @property
-    def bc_hi(self) -> tuple[str, float]:
-        return _parse_bc("bc_top", self.bc_top)
 
     def pressure(self) -> tuple[FloatArray, FloatArray]:
         """``P = P0 + phi rho_s G (H - z)`` at the cells and the faces."""

@@ -34,9 +34,11 @@ description names its dimension in these units (``[length]``, ``[time]``,
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import re
 import typing
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -415,16 +417,12 @@ def _header(name: str, title: str, description: str) -> dict[str, Any]:
 
 
 def _case_folder() -> dict[str, Any]:
-    body = CaseFolder.model_json_schema()
-    doc = _header(
-        "case-folder", "segflow case folder (case.json)",
+    doc = _from_model(
+        CaseFolder, "case-folder", "segflow case folder (case.json)",
         " ".join((CaseFolder.__doc__ or "").split()) + " Units: 'si' = m, kg, s; 'lj' = "
         "reduced sigma, m_lj, tau; each field names its dimension ([length], [time], ...). "
         "Not expressible here and checked by the reader: cell.dimension equals dimension, "
         "species types are unique, flow and depth axes differ.")
-    body.pop("title", None)
-    body.pop("description", None)
-    doc.update(body)
     doc["allOf"] = _geometry_rules()
     doc["x-segflow-files"] = [f.to_json() for f in FILES]
     doc["x-segflow-units"] = _units()
@@ -449,29 +447,30 @@ def _from_model(model: Any, name: str, title: str, description: str) -> dict[str
     return doc
 
 
-def _case() -> dict[str, Any]:
-    return _from_model(
-        Case, "case", "segflow case description",
-        "A DEM case (segflow run's input; the 'case' key of case.json): cell, grains, "
-        "contact law, run, output, engine. Lengths ending in _d are multiples of the small "
-        "grain diameter. segflow validate checks more than this schema can: volume "
-        "fractions sum to 1, the timestep against the contact time, the stiffness against "
-        "the expected pressure, the engine's capabilities.")
-
-
-def _fields_spec() -> dict[str, Any]:
-    return _from_model(
-        ForeignSpec, "fields-spec", "segflow fields spec (dumps without case.json)",
-        "The YAML spec of 'segflow fields FOLDER --spec SPEC' (segflow.fields_spec): the "
-        "particle and contact dumps, column renaming, species, units, axes and boundaries "
-        "that case.json would otherwise give. Checked by the reader beyond this schema: "
-        "column targets are segflow names, species types unique and at least one flowing, "
-        "disks only in 2D, Lees-Edwards flow and depth axes periodic, flow and depth "
-        "differ, periodicity agrees with the dump's box flags.")
-
+#: the schemas that are one model's own: name -> (model, title, description)
+_MODEL_SCHEMAS: dict[str, tuple[Any, str, str]] = {
+    "case": (Case, "segflow case description",
+             "A DEM case (segflow run's input; the 'case' key of case.json): cell, grains, "
+             "contact law, run, output, engine. Lengths ending in _d are multiples of the small "
+             "grain diameter. segflow validate checks more than this schema can: volume "
+             "fractions sum to 1, the timestep against the contact time, the stiffness against "
+             "the expected pressure, the engine's capabilities."),
+    "fields-spec": (ForeignSpec, "segflow fields spec (dumps without case.json)",
+                    "The YAML spec of 'segflow fields FOLDER --spec SPEC' (segflow.fields_spec): "
+                    "the particle and contact dumps, column renaming, species, units, axes and "
+                    "boundaries that case.json would otherwise give. Checked by the reader "
+                    "beyond this schema: column targets are segflow names, species types unique "
+                    "and at least one flowing, disks only in 2D, Lees-Edwards flow and depth "
+                    "axes periodic, flow and depth differ, periodicity agrees with the dump's "
+                    "box flags."),
+}
 
 #: the exported schemas: name -> builder
-SCHEMAS = {"case-folder": _case_folder, "case": _case, "fields-spec": _fields_spec}
+SCHEMAS: dict[str, Callable[[], dict[str, Any]]] = {
+    "case-folder": _case_folder,
+    **{name: functools.partial(_from_model, model, name, title, description)
+       for name, (model, title, description) in _MODEL_SCHEMAS.items()},
+}
 
 
 def schema(name: str = "case-folder") -> dict[str, Any]:

@@ -24,7 +24,13 @@ from continuum.fluxes import FlowFields, FluxLaw, simple_shear_N
 from continuum.grids import Grid1D
 from continuum.results import SegregationResult
 from continuum.rheology import DEFAULT_PARAMS, NGFParams
-from continuum.segregation import ImplicitSolver, SegregationPDE, output_times, run
+from continuum.segregation import (
+    ImplicitSolver,
+    SegregationPDE,
+    output_times,
+    result_on_grid,
+    run,
+)
 
 
 def _final_flow(flow: Any, direction: str) -> dict[str, tuple[Any, str, str]]:
@@ -87,16 +93,8 @@ def coupled_inclined_plane(
     t, c, info = run(
         pde, c0, t_out=times, dt=dt or t_end / 200, update_flow=update, solver=ImplicitSolver()
     )
-    last = flows[-1]
-    return SegregationResult(
-        coords={"z": grid.z},
-        t=t,
-        c=c,
-        units={"z": "m"},
-        info=info,
-        meta={"flux": type(flux).__name__, "geometry": "inclined_plane"},
-        extra=_final_flow(last, "downslope"),
-    )
+    return result_on_grid(grid, t, c, info=info, extra=_final_flow(flows[-1], "downslope"),
+                          meta={"flux": type(flux).__name__, "geometry": "inclined_plane"})
 
 
 # deliberate: public drivers take flux, t_end, t_out, dt by keyword as solve_segregation_1d
@@ -198,17 +196,9 @@ def coupled_axisymmetric(
         info["steady_check"] = float(np.max(np.abs(cn - cf))) / h * t_scale
     vol = state["grid"].volumes
     info["enriched_fraction"] = float((c[-1] > 0.9) @ vol / vol.sum())
-    r, z = state["grid"].centres
-    last = state["res"]
-    return SegregationResult(
-        coords={"r": r, "z": z},
-        t=t,
-        c=c.reshape(times.size, nr, nz),
-        units={"r": "m", "z": "m"},
-        info=info,
-        meta={"flux": type(flux).__name__, "geometry": geometry},
-        extra=_final_flow(last, "azimuthal"),
-    )
+    return result_on_grid(state["grid"], t, c, info=info,
+                          extra=_final_flow(state["res"], "azimuthal"),
+                          meta={"flux": type(flux).__name__, "geometry": geometry})
 
 
 def coupled_annular(

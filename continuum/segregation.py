@@ -487,6 +487,23 @@ def run_adaptive(
     return t_out, out, info
 
 
+def result_on_grid(grid: _FaceGrid, t: FloatArray, c: FloatArray, *, meta: dict[str, Any],
+                   info: dict[str, Any] | None = None, length: str = "m",
+                   t_units: str | None = None,
+                   extra: dict[str, tuple[FloatArray, str, str]] | None = None
+                   ) -> SegregationResult:
+    """The result of a run on ``grid``: the cell centres named by the grid's axes (in
+    ``length``), ``c`` as ``(n_t, *grid.shape)`` (a controller's ``(n_t, n_cells)`` reshaped;
+    a per-species ``(n_t, n, N)`` kept), ``t_units`` where ``t`` is not a time."""
+    c = np.asarray(c)
+    units = dict.fromkeys(grid.axes, length) | ({} if t_units is None else {"t": t_units})
+    return SegregationResult(
+        coords=dict(zip(grid.axes, grid.centres, strict=True)), t=t,
+        c=c.reshape(c.shape[0], *grid.shape) if c.ndim == 2 else c, units=units,
+        info={} if info is None else info, meta=meta, extra={} if extra is None else extra,
+    )  # fmt: skip
+
+
 # ----------------------------------------------------------------------------------------------
 # drivers
 # ----------------------------------------------------------------------------------------------
@@ -591,14 +608,8 @@ def solve_segregation_1d(
             dt_growth=dt_growth,
             dt_max=t_end / 10,
         )
-    return SegregationResult(
-        coords={"z": grid.z},
-        t=t,
-        c=c,
-        units={"z": units},
-        info=info,
-        meta={"flux": type(flux).__name__, "scheme": scheme, "order": label},
-    )
+    return result_on_grid(grid, t, c, info=info, length=units,
+                          meta={"flux": type(flux).__name__, "scheme": scheme, "order": label})
 
 
 # deliberate: public keyword signature of a driver, as solve_segregation_1d (callers use names)
@@ -710,13 +721,7 @@ def solve_polydisperse_1d(
             phi = x
             t += st
         out[k] = phi
-    return SegregationResult(
-        coords={"z": grid.z},
-        t=times,
-        c=out,
-        units={"z": "m"},
-        meta={"flux": "PolydisperseFlux", "n_species": n},
-    )
+    return result_on_grid(grid, times, out, meta={"flux": "PolydisperseFlux", "n_species": n})
 
 
 def _chute_boundary(grid: CartesianGrid2D, u_in: FloatArray, u_out: FloatArray, c_in: FloatArray):
@@ -753,8 +758,8 @@ def solve_segregation_2d(
     """
     c0 = np.asarray(c0, dtype=float).reshape(grid.shape)
     check_concentration("c0", c0)
-    nx, nz = grid.shape
-    xc, zc = grid.centres
+    nz = grid.shape[1]
+    zc = grid.centres[1]
     zmask = grid.face_axis == 0
     un = np.zeros(grid.face_left.size)
     un[zmask] = u(grid.face_pos[zmask], zc[grid.face_right[zmask] % nz])
@@ -779,14 +784,7 @@ def solve_segregation_2d(
         dt_growth=dt_growth,
         dt_max=t_end / 5,
     )
-    return SegregationResult(
-        coords={"x": xc, "z": zc},
-        t=t,
-        c=c.reshape(times.size, nx, nz),
-        units={"x": "m", "z": "m"},
-        info=info,
-        meta={"flux": type(flux).__name__},
-    )
+    return result_on_grid(grid, t, c, info=info, meta={"flux": type(flux).__name__})
 
 
 def steady_chute(
@@ -815,14 +813,8 @@ def steady_chute(
     xs = np.asarray(x, dtype=float)
     dx = float(np.min(np.diff(xs))) / max(1, int(substeps)) if xs.size > 1 else float(xs[0])
     xo, c, info = run(pde, c_in, t_out=xs, dt=dx)
-    return SegregationResult(
-        coords={"z": grid.z},
-        t=xo,
-        c=c,
-        units={"z": "m", "t": "m (x station)"},
-        info=info,
-        meta={"flux": type(flux).__name__, "kind": "steady chute, x-marching"},
-    )
+    return result_on_grid(grid, xo, c, info=info, t_units="m (x station)",
+                          meta={"flux": type(flux).__name__, "kind": "steady chute, x-marching"})
 
 
 def mass(result: SegregationResult, volumes: Sequence[float] | None = None) -> FloatArray:

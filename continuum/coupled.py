@@ -41,8 +41,7 @@ def _final_flow(flow: Any, direction: str) -> dict[str, tuple[Any, str, str]]:
     }
 
 
-# the drivers' keywords (c0, flux, t_end, t_out, dt) are solve_segregation_1d's on purpose: one
-# calling convention for every segregation driver
+# deliberate: c0, flux, t_end, t_out, dt are solve_segregation_1d's keywords, one convention
 def coupled_inclined_plane(
     h: float,
     theta: float,

@@ -394,8 +394,7 @@ class InclinedPlane(_FluidityBCs):
                           info={"geometry": "inclined_plane", "form": self.form, **info})
 
 
-# deliberate: each public driver spells out the same material keywords (documented per driver);
-# inside, they build the one Material the problem objects share
+# deliberate: the public drivers' keyword signatures share the material block (one Material inside)
 def inclined_plane(
     h: float,
     theta: float,

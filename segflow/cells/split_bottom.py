@@ -53,9 +53,7 @@ class SplitBottomCell(Model):
         return self
 
 
-# deliberate: a section model and geometry record declare each cell's own fields, alike in
-# shape to the annular cell's (their order is the committed schema's); the arithmetic the two
-# turning cells share is rot.TurningCell
+# deliberate: each cell declares its own section, record and protocol fields (schema order)
 @dataclass(frozen=True)
 class SplitBottomGeometry(Geometry):
     radius: float

@@ -320,14 +320,6 @@ def max_useful_ranks(box: Sequence[float], width: float, pattern: str = "* * *",
     return best
 
 
-#: the ``processors`` pattern each cell's LAMMPS template sets ("* * *": LAMMPS's own choice)
-GRID_PATTERN: dict[tuple[str, int], str] = {
-    ("chute", 3): "* * 1",
-    ("chute", 2): "* 1 1",
-    ("shear_cell", 3): "* * *",
-    ("annular", 3): "* * 1",
-    ("split_bottom", 3): "* * 1",
-}
 #: ghost cutoff over the largest grain diameter: the contact distance d_max plus the
 #: neighbour skin 0.1 d_max (segflow.render)
 GHOST_WIDTH_OVER_DMAX = 1.1
@@ -340,18 +332,8 @@ def decomposition(case: Any, derived: Any | None = None) -> tuple[tuple[float, f
     length, the shear cell's cube, the square around the annular and split-bottom cells'
     outer wall (padded by two largest grains and a wall grain, as the cells build it)."""
     d = derived if derived is not None else derive(case)
-    g = d.geometry
     dmax = float(max_diameter(case))
-    kind, dim = str(d.cell.kind), int(d.dimension)
-    if kind == "chute":
-        box = (g.length, g.width, g.height) if dim == 3 else (g.length, g.height, 1.0)
-    elif kind == "shear_cell":
-        box = (g.box, g.box, g.box)
-    else:
-        radius = g.outer_radius if kind == "annular" else g.radius
-        side = 2.0 * (radius + 2.0 * dmax + g.wall_grain_diameter)
-        box = (side, side, g.height)
-    pattern = GRID_PATTERN.get((kind, dim), "* * *")
+    box, pattern = d.cell.domain(case, d.geometry, dmax)
     return tuple(float(v) for v in box), pattern, GHOST_WIDTH_OVER_DMAX * dmax
 
 

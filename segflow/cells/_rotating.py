@@ -166,6 +166,14 @@ class TurningCell(CellType):
         ones), or the flat floor at 0."""
         return BASE_TOP * case.grains.d_small if self.rough_bottom(case) else 0.0
 
+    def domain(self, case: Case, geom: Geometry, dmax: float
+               ) -> tuple[tuple[float, float, float], str]:
+        """The square around the outermost wall, padded by two largest grains and a wall
+        grain as the template builds it, and the fill height; z is never split."""
+        radius = max(float(getattr(geom, name)) for name, _ in self.radii)
+        side = 2.0 * (radius + 2.0 * dmax + float(getattr(geom, "wall_grain_diameter")))
+        return (side, side, float(geom.height)), "* * 1"
+
     def flow_bounds(self, case: Case | None, geom: Geometry | None) -> FlowBounds | None:
         """The (r, z) region: between the side walls' faces, in z from the floor to the free
         surface."""

@@ -302,6 +302,13 @@ class CellType:
                       energy=grain_mass(d, rho, self.dimension(case.cell)) * g * d,
                       time_unit="t/sqrt(d/g)", time_label="t / √(d/g)")
 
+    def domain(self, case: Case, geom: Geometry, dmax: float
+               ) -> tuple[tuple[float, float, float], str]:
+        """The LAMMPS box the cell's template builds, in case units, and the ``processors``
+        grid it sets (``"* * *"``: LAMMPS's own choice); ``dmax`` is the largest grain
+        diameter (:func:`max_diameter`)."""
+        raise NotImplementedError(f"cell kind {self.kind!r} declares no domain")
+
     def wall_faces(self, geom: Geometry) -> tuple[float, float] | None:
         """The radii of the side walls' faces (where the flowing grains touch them: the wall
         grains' fronts) of a cell turning about the z axis; ``None`` for the others."""

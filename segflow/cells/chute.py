@@ -217,6 +217,15 @@ class Chute(CellType):
         """z normal to the base in 3D, y in 2D (the box is bounded along it: ``fm``)."""
         return "z" if case.cell.dimension == 3 else "y"
 
+    def domain(self, case: Case, geom: Geometry, dmax: float
+               ) -> tuple[tuple[float, float, float], str]:
+        """The base (length x width) and the height; the height is never split among ranks
+        (the bed's density varies along it), nor the 2D chute's one-grain-thick z."""
+        assert isinstance(geom, ChuteGeometry)
+        if case.cell.dimension == 3:
+            return (geom.length, geom.width, geom.height), "* * 1"
+        return (geom.length, geom.height, 1.0), "* 1 1"
+
     def drive(self, case: Case, derived: Derived) -> Drive:
         assert isinstance(derived.geometry, ChuteGeometry)
         return gravity_drive(case, derived.gravity, derived.geometry.height, 0.0)

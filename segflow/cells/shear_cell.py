@@ -191,6 +191,12 @@ class Shear(CellType):
         gradient, wraps), so a centre of mass along it is no height."""
         return None
 
+    def domain(self, case: Case, geom: Geometry, dmax: float
+               ) -> tuple[tuple[float, float, float], str]:
+        """The periodic cube, split by LAMMPS's own choice."""
+        assert isinstance(geom, ShearGeometry)
+        return (geom.box, geom.box, geom.box), "* * *"
+
     forcing = "cell.shear_rate"
 
     def drive(self, case: Case, derived: Derived) -> Drive:

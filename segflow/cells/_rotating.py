@@ -171,7 +171,7 @@ class TurningCell(CellType):
         """The square around the outermost wall, padded by two largest grains and a wall
         grain as the template builds it, and the fill height; z is never split."""
         radius = max(float(getattr(geom, name)) for name, _ in self.radii)
-        side = 2.0 * (radius + 2.0 * dmax + float(getattr(geom, "wall_grain_diameter")))
+        side = 2.0 * (radius + 2.0 * dmax + float(geom.wall_grain_diameter))
         return (side, side, float(geom.height)), "* * 1"
 
     def flow_bounds(self, case: Case | None, geom: Geometry | None) -> FlowBounds | None:

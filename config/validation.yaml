@@ -21,9 +21,11 @@ cases:
   annular:
     preset: annular-coupled-ngf-reduced
     description: annular shear cell with gravity (R_i = 5 d, R_o = 10 d, H = 6 d), mixed start; large grains should gather at the top near the inner wall
+    # 400 sqrt(d/g) (about 30 turns of the inner wall): the top's inner-outer difference
+    # grows by a few hundredths over the run, so its error needs the windows of a long run
     overrides:
-      run: {settle_time: 12.0, duration: 80.0}
-      output: {dump_interval: 2.0, thermo_interval: 0.5}
+      run: {settle_time: 12.0, duration: 400.0}
+      output: {dump_interval: 4.0, thermo_interval: 0.5}
 
 sweeps:
   shear:
@@ -110,10 +112,11 @@ sweeps:
     description: split-bottom cell (Fenistein & van Hecke 2003), R = 20 d, R_s = 14 d, three fill heights H/R_s = 0.36, 0.46, 0.57 (inside the centre law's H/R_s <= 0.6), d_l/d_s = 1.5 mixed start, R Omega / sqrt(g d) = 1; surface band centre and width against the paper's laws and the coupled NGF model, large grains into the band
     # the largest cell whose three heights cost at most 0.4 core-hours together
     # (benchmarks/paper_bill.py); 100 sqrt(d/g) is 0.8 turns of the wall: the band forms
-    # within a small fraction of a turn, the segregation row says what a longer run would need
+    # within a small fraction of a turn, the segregation row says what a longer run would need;
+    # a height whose kinetic energy is not steady by then runs a second chunk (at most 200)
     overrides:
       cell: {radius_d: 20.0, split_radius_d: 14.0}
-      run: {settle_time: 10.0, duration: 100.0}
+      run: {settle_time: 10.0, duration: 100.0, steady: {observable: ke, max_duration: 200.0}}
       output: {dump_interval: 2.0, thermo_interval: 0.5}
     columns: {height_d: cell.height_d}
     rows:

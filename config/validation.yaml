@@ -112,11 +112,12 @@ sweeps:
     description: split-bottom cell (Fenistein & van Hecke 2003), R = 20 d, R_s = 14 d, three fill heights H/R_s = 0.36, 0.46, 0.57 (inside the centre law's H/R_s <= 0.6), d_l/d_s = 1.5 mixed start, R Omega / sqrt(g d) = 1; surface band centre and width against the paper's laws and the coupled NGF model, large grains into the band
     # the largest cell whose three heights cost at most 0.4 core-hours together
     # (benchmarks/paper_bill.py); 100 sqrt(d/g) is 0.8 turns of the wall: the band forms
-    # within a small fraction of a turn, the segregation row says what a longer run would need;
-    # a height whose kinetic energy is not steady by then runs a second chunk (at most 200)
+    # within a small fraction of a turn, the segregation row says what a longer run would need
+    # (a second chunk of 100 at H = 8 d reaches overlaps of 0.102 d_small at t = 143, beyond the
+    # watchdog's 0.1: a longer run of this cell needs stiffer grains, ~3x the steps)
     overrides:
       cell: {radius_d: 20.0, split_radius_d: 14.0}
-      run: {settle_time: 10.0, duration: 100.0, steady: {observable: ke, max_duration: 200.0}}
+      run: {settle_time: 10.0, duration: 100.0}
       output: {dump_interval: 2.0, thermo_interval: 0.5}
     columns: {height_d: cell.height_d}
     rows:

@@ -1,7 +1,7 @@
 # segflow: two commands do everything (see README "Quick start").
 #   make campaign   set up, then run the default Snakemake campaign (reduced size, 2 cores)
 #   make test       set up, then run the test suite
-#   make validation set up, then run the validation campaign (config/validation.yaml, ~2.6 CPU-hours of DEM)
+#   make validation set up, then run the validation campaign (config/validation.yaml, ~2.7 CPU-hours of DEM)
 #   make docs       the reference site (docs/ + the API from the docstrings) into site/
 PYTHON ?= python3
 VENV   := .venv

@@ -54,6 +54,7 @@ from postprocess.uncertainty import (
 from segflow.quantities import CALIBRATED
 
 __all__ = [
+    "GRAIN_KEYS",
     "UNITS",
     "amplitude_from_misfit",
     "bed_depth",
@@ -69,12 +70,14 @@ __all__ = [
     "flow_check",
     "flow_profile",
     "flow_profiles",
+    "grain_identity",
     "material_key",
     "material_of",
     "material_parameters",
     "mixture_diameter",
     "radial_parameters",
     "read_profile_fields",
+    "rotating_parameters",
     "shear_mu_point",
     "shear_run",
     "solve_1d",
@@ -431,6 +434,25 @@ def fit_segregation_rate(z: np.ndarray, c_dem: np.ndarray, t_out: np.ndarray, *,
 
 
 # --------------------------------------------------------------------------- rotating cells
+#: the grain numbers by which :func:`radial_parameters` tells two rotating runs' grains apart
+GRAIN_KEYS = ("d_large", "d_small", "density")
+
+
+def grain_identity(grains: Any) -> dict[str, float]:
+    """A case's grains (``case.grains``) as :func:`radial_parameters` compares them."""
+    return {k: float(getattr(grains, k)) for k in GRAIN_KEYS}
+
+
+def rotating_parameters(record: Mapping[str, Any], selected: str, dem: Any
+                        ) -> tuple[dict[str, Any], str]:
+    """The parameter set a rotating cell's coupled model solves with, and where its ``S_r``
+    came from: :func:`segregation_parameters` of the case folder ``dem``'s dimension, with its
+    grains' own mu(I) where the calibration ``record`` has it (:func:`material_parameters`).
+    ``selected``: the record's parameter set (``calibrated`` / ``paper``)."""
+    par, source = segregation_parameters(record[selected], dem.dimension)
+    return par | material_parameters(record, dem.case.contact), source
+
+
 def radial_parameters(fits: Sequence[Mapping[str, Any]], *, geometry: str,
                       grains: Mapping[str, float]) -> dict[str, Any]:
     """``C_sr`` and the wall slip lengths of a rotating cell, from the fits on *other* runs.
@@ -438,10 +460,10 @@ def radial_parameters(fits: Sequence[Mapping[str, Any]], *, geometry: str,
     ``fits``: records of the coupled model fitted on other annular or split-bottom runs
     (``case``, ``geometry``, ``grains``, ``C_sr``, ``C_sr_err``, ``slip_length``,
     ``slip_notes``; :func:`continuum.coupled_dem.coupled_prediction` with ``C_sr`` and the
-    slip calibrated). Only runs of the same ``grains`` (``d_large``, ``d_small``,
-    ``density``) enter: the strain-rate-gradient coefficient is a property of the grains in
-    the model (Liu, Singh & Henann 2023 calibrate it once and predict other flows). ``C_sr``
-    is their inverse-variance mean with the Birge-ratio inflation of
+    slip calibrated). Only runs of the same ``grains`` (:func:`grain_identity`) enter: the
+    strain-rate-gradient coefficient is a property of the grains in the model (Liu, Singh &
+    Henann 2023 calibrate it once and predict other flows). ``C_sr`` is their inverse-variance
+    mean with the Birge-ratio inflation of
     :func:`postprocess.uncertainty.combine_runs` (runs that disagree beyond their errors are
     quoted with their scatter); a fit within its error of 0 enters as the measurement it is.
     A side wall's slip length is the mean over the runs of the same ``geometry`` whose fit of
@@ -451,7 +473,7 @@ def radial_parameters(fits: Sequence[Mapping[str, Any]], *, geometry: str,
     """
     def same(g: Mapping[str, float]) -> bool:
         return all(math.isclose(float(g.get(k, math.nan)), float(grains[k]), rel_tol=1e-9)
-                   for k in ("d_large", "d_small", "density"))
+                   for k in GRAIN_KEYS)
 
     usable = [f for f in fits if same(f.get("grains") or {})
               and math.isfinite(float(f.get("C_sr", math.nan)))
@@ -703,24 +725,22 @@ def amplitude_from_misfit(A: ArrayLike, err: ArrayLike) -> dict[str, Any]:
     ``resolved`` False with ``why`` when the least is at an end of the grid."""
     A, err = np.asarray(A, float), np.atleast_2d(np.asarray(err, float))
 
-    def best(rows: Sequence[int]) -> tuple[float, int]:
+    def best(rows: Sequence[int]) -> tuple[float, int, np.ndarray]:
+        """(A of the least mean square over ``rows``, its grid index or -1, the mean square)"""
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             m = np.nanmean(err[list(rows)] ** 2, axis=0)
         if not np.isfinite(m).any():
-            return math.nan, -1
+            return math.nan, -1, m
         j = int(np.nanargmin(m))
         if j in (0, A.size - 1) or not np.isfinite(m[j - 1:j + 2]).all():
-            return float(A[j]), j
+            return float(A[j]), j, m
         x, y = np.log(A[j - 1:j + 2]), m[j - 1:j + 2]
         c2, c1, _ = np.polyfit(x, y, 2)
-        return float(np.exp(-c1 / (2 * c2))) if c2 > 0 else float(A[j]), j
+        return float(np.exp(-c1 / (2 * c2))) if c2 > 0 else float(A[j]), j, m
 
     n = err.shape[0]
-    a_best, j = best(range(n))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        misfit = np.nanmean(err**2, axis=0)
+    a_best, j, misfit = best(range(n))
     out: dict[str, Any] = {"grid": A.tolist(), "misfit": misfit.tolist(),
                            "method": "A minimising the mean square NGF velocity misfit of the "
                                      "calibration chutes (base slip fitted at each A), parabola "

@@ -9,11 +9,7 @@ import sys
 import yaml
 
 import postprocess as pp
-from continuum.calibration import (
-    material_parameters,
-    read_profile_fields,
-    segregation_parameters,
-)
+from continuum.calibration import grain_identity, read_profile_fields, rotating_parameters
 from continuum.coupled_dem import coupled_prediction
 from continuum.from_dem import dem_case
 from continuum.prediction import file_sha256
@@ -24,13 +20,11 @@ sys.stderr = open(snakemake.log[0], "w")
 inp, case_id = snakemake.input, snakemake.wildcards.case
 cal = yaml.safe_load(open(inp.calibration))
 dem = pp.read_case(inp.dem)
-par, _ = segregation_parameters(cal[snakemake.params.selected], dem.dimension)
-par |= material_parameters(cal, dem.case.contact)   # the grains' own mu(I), where fitted
+par, _ = rotating_parameters(cal, snakemake.params.selected, dem)
 _, info = coupled_prediction(read_profile_fields(inp.fields), dem, par)
-fit, g = info["coupled"], dem_case(dem).grains
+fit = info["coupled"]
 record = {
-    "case": case_id, "geometry": dem.kind,
-    "grains": {"d_large": g.d_large, "d_small": g.d_small, "density": g.density},
+    "case": case_id, "geometry": dem.kind, "grains": grain_identity(dem_case(dem).grains),
     **{k: fit[k] for k in ("C_sr", "C_sr_err", "C_sr_resolved", "C_sr_reason", "slip_length",
                            "slip_notes")},
     "inputs_sha256": {"fields": file_sha256(inp.fields),

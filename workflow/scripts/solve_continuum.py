@@ -21,10 +21,11 @@ import yaml
 import postprocess as pp
 from continuum import ConvergenceError, ParameterError
 from continuum.calibration import (
+    grain_identity,
     material_of,
-    material_parameters,
     radial_parameters,
     read_profile_fields,
+    rotating_parameters,
     segregation_parameters,
 )
 from continuum.coupled_dem import coupled_prediction
@@ -60,16 +61,13 @@ else:
     description, units = dem.description, dem.units
     fields = read_profile_fields(inp.fields)
     hashes["fields"] = file_sha256(inp.fields)
-    par, sr_from = segregation_parameters(cal[which], dem.dimension)
-    par |= material_parameters(cal, dem.case.contact)   # the grains' own mu(I), where fitted
+    par, sr_from = rotating_parameters(cal, which, dem)
     options, radial = {}, None
     if P.role == "prediction":   # C_sr and the wall slip from the other rotating runs' fits
-        g = dem_case(dem).grains
         fits = [json.loads(Path(p).read_text()) for p in inp.radial]
         hashes |= {f"radial:{f['case']}": file_sha256(p) for f, p in zip(fits, inp.radial)}
         radial = radial_parameters(fits, geometry=P.cell["kind"],
-                                   grains={"d_large": g.d_large, "d_small": g.d_small,
-                                           "density": g.density})
+                                   grains=grain_identity(dem_case(dem).grains))
         C, dC = radial["C_sr"], radial["C_sr_err"]
         options = {"C_sr": C, "C_sr_values": sorted({max(C - dC, 0.0), C, C + dC}),
                    "slip": radial["slip_length"]}

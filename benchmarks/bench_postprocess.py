@@ -70,7 +70,7 @@ def build_case(folder: Path, n_frames: int = 2, seed: int = 7) -> None:
     tilt = 0.3 * L
     h = np.array([[L, 0, tilt], [0, L, 0], [0, 0, L]])
     case = {
-        "case": {"name": "bench"}, "derived": {}, "engine": {"name": "lammps"},
+        "engine": {"name": "lammps"},
         "species": [{"type": 1, "name": "small", "diameter": 1.0, "density": 1.0},
                     {"type": 2, "name": "large", "diameter": 1.5, "density": 1.0}],
         "cell": "shear_cell", "dimension": 3, "units": "lj", "timestep": 1e-4,
